@@ -1,0 +1,78 @@
+# lodcast build. `make demo` and `make test` install missing packages first
+# (scripts/deps.sh), so a fresh Debian machine needs nothing else.
+
+PREFIX ?= /usr/local
+BUILD  ?= build
+CC     ?= cc
+
+PKGS       := libzstd zlib
+PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
+PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
+# teem and niftiio ship no .pc files on Debian.
+TEEM_LIBS  := -lteem
+NIFTI_CFLAGS := -I/usr/include/nifti
+NIFTI_LIBS := -lniftiio -lznz
+
+WARN    := -Wall -Wextra -Wshadow -Wundef -Wmissing-prototypes -Wstrict-prototypes
+ifeq ($(CI),true)
+WARN    += -Werror
+endif
+OPT     ?= -O2 -g
+CFLAGS  += -std=c11 $(OPT) $(WARN) -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64 $(PKG_CFLAGS) $(NIFTI_CFLAGS)
+LDLIBS  += $(TEEM_LIBS) $(NIFTI_LIBS) $(PKG_LIBS) -lm -lpthread
+
+LIB_SRC  := $(filter-out src/main.c,$(wildcard src/*.c))
+LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
+TEST_SRC := $(wildcard tests/unit/test_*.c)
+TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+
+.PHONY: all deps test demo install bench-prep asan ubsan tsan clean
+
+all: $(BUILD)/lodcast
+
+deps:
+	@bash scripts/deps.sh
+
+$(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h)
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -c $< -o $@
+
+$(BUILD)/liblodcast.a: $(LIB_OBJ)
+	@rm -f $@
+	ar rcs $@ $^
+
+$(BUILD)/lodcast: $(BUILD)/obj/main.o $(BUILD)/liblodcast.a
+	$(CC) $(CFLAGS) $^ -o $@ $(LDLIBS)
+
+$(BUILD)/tests/%: tests/unit/%.c tests/unit/check.h $(BUILD)/liblodcast.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Isrc -Itests/unit $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
+test: deps
+	@$(MAKE) --no-print-directory $(BUILD)/lodcast $(TEST_BIN)
+	@bash tests/run.sh $(BUILD)
+
+demo: deps
+	@$(MAKE) --no-print-directory $(BUILD)/lodcast
+	@bash scripts/demo.sh $(BUILD)/lodcast
+
+bench-prep: deps
+	@$(MAKE) --no-print-directory $(BUILD)/lodcast
+	@bash scripts/bench_prep.sh $(BUILD)/lodcast
+
+install: $(BUILD)/lodcast
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/lodcast/kernels $(DESTDIR)$(PREFIX)/share/lodcast/lua
+	install -m 755 $(BUILD)/lodcast $(DESTDIR)$(PREFIX)/bin/lodcast
+	cp -R kernels/. $(DESTDIR)$(PREFIX)/share/lodcast/kernels/
+	cp -R lua/. $(DESTDIR)$(PREFIX)/share/lodcast/lua/
+
+# Sanitizer builds go to their own folders and run the same tests.
+asan:
+	@$(MAKE) --no-print-directory test BUILD=build-asan OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
+ubsan:
+	@$(MAKE) --no-print-directory test BUILD=build-ubsan OPT="-O1 -g -fsanitize=undefined -fno-sanitize-recover=undefined"
+tsan:
+	@$(MAKE) --no-print-directory test BUILD=build-tsan OPT="-O1 -g -fsanitize=thread"
+
+clean:
+	rm -rf build build-asan build-ubsan build-tsan

@@ -1,0 +1,345 @@
+#include "brickfile.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zlib.h>
+#include <zstd.h>
+
+#include "bytestream.h"
+#include "source.h"
+#include "zorder.h"
+
+/* ---- little-endian fields ---- */
+
+static void put_u32(uint8_t *p, uint32_t v)
+{
+  for (int i = 0; i < 4; i++) p[i] = (uint8_t)(v >> (8 * i));
+}
+static void put_u64(uint8_t *p, uint64_t v)
+{
+  for (int i = 0; i < 8; i++) p[i] = (uint8_t)(v >> (8 * i));
+}
+static void put_f64(uint8_t *p, double d)
+{
+  uint64_t v;
+  memcpy(&v, &d, 8);
+  put_u64(p, v);
+}
+static void put_f32(uint8_t *p, float f)
+{
+  uint32_t v;
+  memcpy(&v, &f, 4);
+  put_u32(p, v);
+}
+static uint32_t get_u32(const uint8_t *p)
+{
+  return (uint32_t)p[0] | (uint32_t)p[1] << 8 | (uint32_t)p[2] << 16 | (uint32_t)p[3] << 24;
+}
+static uint64_t get_u64(const uint8_t *p) { return get_u32(p) | (uint64_t)get_u32(p + 4) << 32; }
+static double get_f64(const uint8_t *p)
+{
+  uint64_t v = get_u64(p);
+  double d;
+  memcpy(&d, &v, 8);
+  return d;
+}
+static float get_f32(const uint8_t *p)
+{
+  uint32_t v = get_u32(p);
+  float f;
+  memcpy(&f, &v, 4);
+  return f;
+}
+
+enum { HEADER_CRC_AT = LC_BRICK_HEADER_BYTES - 4, ENTRY_FIXED = 24, ENTRY_PER_LEVEL = 16 };
+
+uint64_t lc_brick_entry_bytes(uint32_t levels, uint32_t bins)
+{
+  return ENTRY_FIXED + (uint64_t)levels * ENTRY_PER_LEVEL + (uint64_t)bins * 4;
+}
+
+void lc_brick_encode_header(const lc_BrickHeader *h, uint32_t table_crc, uint8_t *buf)
+{
+  memset(buf, 0, LC_BRICK_HEADER_BYTES);
+  memcpy(buf, LC_BRICK_MAGIC, 8);
+  put_u32(buf + 8, LC_BRICK_VERSION);
+  put_u32(buf + 12, LC_BRICK_HEADER_BYTES);
+  for (int a = 0; a < 3; a++) {
+    put_u32(buf + 16 + 4 * a, h->dims[a]);
+    put_u32(buf + 48 + 4 * a, h->grid[a]);
+    put_f64(buf + 64 + 8 * a, h->spacing[a]);
+  }
+  put_u32(buf + 28, (uint32_t)h->input_type);
+  put_u32(buf + 32, (uint32_t)h->stored_type);
+  put_u32(buf + 36, h->block);
+  put_u32(buf + 40, h->levels);
+  put_u32(buf + 44, h->bins);
+  put_u32(buf + 60, h->nblocks);
+  put_f64(buf + 88, h->value_min);
+  put_f64(buf + 96, h->value_max);
+  put_f64(buf + 104, h->quant_offset);
+  put_f64(buf + 112, h->quant_scale);
+  put_u32(buf + 120, h->stored_min);
+  put_u32(buf + 124, h->stored_max);
+  put_u64(buf + 128, h->table_offset);
+  put_u64(buf + 136, h->table_bytes);
+  put_u64(buf + 144, h->data_offset);
+  put_u64(buf + 152, h->data_bytes);
+  put_u64(buf + 160, h->input_bytes);
+  put_u32(buf + 168, table_crc);
+  put_u32(buf + HEADER_CRC_AT, (uint32_t)crc32(0, buf, HEADER_CRC_AT));
+}
+
+static void decode_header(const uint8_t *buf, lc_BrickHeader *h, uint32_t *table_crc)
+{
+  for (int a = 0; a < 3; a++) {
+    h->dims[a] = get_u32(buf + 16 + 4 * a);
+    h->grid[a] = get_u32(buf + 48 + 4 * a);
+    h->spacing[a] = get_f64(buf + 64 + 8 * a);
+  }
+  h->input_type = (lc_VoxelType)get_u32(buf + 28);
+  h->stored_type = (lc_VoxelType)get_u32(buf + 32);
+  h->block = get_u32(buf + 36);
+  h->levels = get_u32(buf + 40);
+  h->bins = get_u32(buf + 44);
+  h->nblocks = get_u32(buf + 60);
+  h->value_min = get_f64(buf + 88);
+  h->value_max = get_f64(buf + 96);
+  h->quant_offset = get_f64(buf + 104);
+  h->quant_scale = get_f64(buf + 112);
+  h->stored_min = get_u32(buf + 120);
+  h->stored_max = get_u32(buf + 124);
+  h->table_offset = get_u64(buf + 128);
+  h->table_bytes = get_u64(buf + 136);
+  h->data_offset = get_u64(buf + 144);
+  h->data_bytes = get_u64(buf + 152);
+  h->input_bytes = get_u64(buf + 160);
+  *table_crc = get_u32(buf + 168);
+}
+
+void lc_brick_encode_entry(const lc_BrickHeader *h, const lc_BlockMeta *m, const uint32_t *hist,
+                           uint8_t *buf)
+{
+  for (int a = 0; a < 3; a++) put_u32(buf + 4 * a, m->pos[a]);
+  put_u32(buf + 12, m->min);
+  put_u32(buf + 16, m->max);
+  put_f32(buf + 20, m->mean);
+  uint8_t *p = buf + ENTRY_FIXED;
+  for (uint32_t k = 0; k < h->levels; k++, p += ENTRY_PER_LEVEL) {
+    put_u64(p, m->offset[k]);
+    put_u32(p + 8, m->csize[k]);
+    put_f32(p + 12, m->rms[k]);
+  }
+  for (uint32_t i = 0; i < h->bins; i++) put_u32(p + 4 * i, hist[i]);
+}
+
+static void decode_entry(const lc_BrickHeader *h, const uint8_t *buf, lc_BlockMeta *m, uint32_t *hist)
+{
+  memset(m, 0, sizeof *m);
+  for (int a = 0; a < 3; a++) m->pos[a] = get_u32(buf + 4 * a);
+  m->min = get_u32(buf + 12);
+  m->max = get_u32(buf + 16);
+  m->mean = get_f32(buf + 20);
+  const uint8_t *p = buf + ENTRY_FIXED;
+  for (uint32_t k = 0; k < h->levels; k++, p += ENTRY_PER_LEVEL) {
+    m->offset[k] = get_u64(p);
+    m->csize[k] = get_u32(p + 8);
+    m->rms[k] = get_f32(p + 12);
+  }
+  for (uint32_t i = 0; i < h->bins; i++) hist[i] = get_u32(p + 4 * i);
+}
+
+uint64_t lc_brick_level_bytes(const lc_BrickHeader *h, int level)
+{
+  return (uint64_t)lc_level_cells(h->block, level) * lc_voxel_size(h->stored_type);
+}
+
+void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint32_t ext[3])
+{
+  for (int a = 0; a < 3; a++) {
+    uint32_t start = pos[a] * h->block;
+    ext[a] = h->dims[a] - start < h->block ? h->dims[a] - start : h->block;
+  }
+}
+
+/* ---- validation ---- */
+
+static int valid_block_size(uint32_t b) { return b == 8 || b == 16 || b == 32 || b == 64; }
+
+static int check_header(const char *path, const lc_BrickHeader *h, uint64_t file_size, lc_Err *err)
+{
+  if (!valid_block_size(h->block) || h->levels != (uint32_t)lc_levels_for_block(h->block))
+    return lc_fail(err, LC_E_FORMAT, "%s: block size %u with %u levels is invalid", path, h->block, h->levels);
+  if (h->bins < LC_MIN_BINS || h->bins > LC_MAX_BINS)
+    return lc_fail(err, LC_E_FORMAT, "%s: %u histogram bins is outside %d..%d", path, h->bins,
+                   LC_MIN_BINS, LC_MAX_BINS);
+  if ((h->stored_type != LC_U8 && h->stored_type != LC_U16) || lc_voxel_size(h->input_type) == 0)
+    return lc_fail(err, LC_E_FORMAT, "%s: unknown voxel type in header", path);
+  uint64_t dims[3] = {h->dims[0], h->dims[1], h->dims[2]};
+  int rc = lc_check_dims(path, dims, err);
+  if (rc != LC_OK) return rc;
+  uint64_t nblocks;
+  for (int a = 0; a < 3; a++) {
+    if (h->grid[a] != (h->dims[a] + h->block - 1) / h->block)
+      return lc_fail(err, LC_E_FORMAT, "%s: block grid %u along %c does not match %u voxels of block %u",
+                     path, h->grid[a], "xyz"[a], h->dims[a], h->block);
+    if (!(h->spacing[a] > 0) || !isfinite(h->spacing[a]))
+      return lc_fail(err, LC_E_FORMAT, "%s: spacing along %c is not positive", path, "xyz"[a]);
+  }
+  if (lc_mul3_checked(h->grid[0], h->grid[1], h->grid[2], UINT32_MAX, &nblocks) != 0 || nblocks != h->nblocks)
+    return lc_fail(err, LC_E_FORMAT, "%s: block count %u does not match the grid", path, h->nblocks);
+  uint32_t maxcode = h->stored_type == LC_U8 ? 255 : 65535;
+  if (h->stored_min > h->stored_max || h->stored_max > maxcode || !isfinite(h->quant_scale) ||
+      !(h->quant_scale > 0) || !isfinite(h->quant_offset) || !(h->value_min <= h->value_max))
+    return lc_fail(err, LC_E_FORMAT, "%s: value range or quantisation in header is invalid", path);
+  uint64_t entry = lc_brick_entry_bytes(h->levels, h->bins);
+  if (h->table_offset != LC_BRICK_HEADER_BYTES || h->table_bytes != entry * nblocks ||
+      h->data_offset != h->table_offset + h->table_bytes)
+    return lc_fail(err, LC_E_FORMAT, "%s: block table size or offsets are inconsistent", path);
+  if (h->data_offset > file_size || h->data_bytes != file_size - h->data_offset)
+    return lc_fail(err, LC_E_TRUNCATED, "%s: file is %llu bytes but its header announces %llu", path,
+                   (unsigned long long)file_size, (unsigned long long)(h->data_offset + h->data_bytes));
+  return LC_OK;
+}
+
+static int check_table(lc_Brick *b, const uint32_t *order, lc_Err *err)
+{
+  const lc_BrickHeader *h = &b->h;
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    const lc_BlockMeta *m = &b->blocks[i];
+    uint32_t expect = order[i];
+    uint32_t got = m->pos[0] + h->grid[0] * (m->pos[1] + h->grid[1] * m->pos[2]);
+    if (m->pos[0] >= h->grid[0] || m->pos[1] >= h->grid[1] || m->pos[2] >= h->grid[2] || got != expect)
+      return lc_fail(err, LC_E_FORMAT, "%s: block table entry %u is out of Z-order", b->path, i);
+    if (m->min > m->max || m->max > h->stored_max || m->min < h->stored_min)
+      return lc_fail(err, LC_E_FORMAT, "%s: block %u has an invalid value range", b->path, i);
+    for (uint32_t k = 0; k < h->levels; k++) {
+      uint64_t bound = ZSTD_compressBound((size_t)lc_brick_level_bytes(h, (int)k));
+      if (m->csize[k] == 0 || m->csize[k] > bound || m->offset[k] > h->data_bytes ||
+          m->csize[k] > h->data_bytes - m->offset[k])
+        return lc_fail(err, LC_E_FORMAT, "%s: block %u level %u frame lies outside the data", b->path, i, k);
+    }
+    b->index_of[expect] = i;
+  }
+  return LC_OK;
+}
+
+lc_Brick *lc_brick_open(const char *path, lc_Err *err)
+{
+  uint8_t head[LC_BRICK_HEADER_BYTES];
+  uint8_t *table = NULL;
+  uint32_t *order = NULL, table_crc;
+  lc_Brick *b = calloc(1, sizeof *b);
+  if (!b) {
+    lc_fail(err, LC_E_NOMEM, "%s: out of memory", path);
+    return NULL;
+  }
+  snprintf(b->path, sizeof b->path, "%s", path);
+  int64_t size = lc_file_size(path);
+  b->file = fopen(path, "rb");
+  if (size < 0 || !b->file) {
+    lc_fail(err, LC_E_IO, "%s: cannot open: %s", path, strerror(errno));
+    goto fail;
+  }
+  if (fread(head, 1, sizeof head, b->file) != sizeof head) {
+    lc_fail(err, LC_E_TRUNCATED, "%s: shorter than a brick file header", path);
+    goto fail;
+  }
+  if (memcmp(head, LC_BRICK_MAGIC, 8) != 0) {
+    lc_fail(err, LC_E_FORMAT, "%s: not a lodcast brick file (bad magic)", path);
+    goto fail;
+  }
+  if (get_u32(head + 8) != LC_BRICK_VERSION || get_u32(head + 12) != LC_BRICK_HEADER_BYTES) {
+    lc_fail(err, LC_E_UNSUPPORTED, "%s: brick file version %u (this lodcast reads %u)", path,
+            get_u32(head + 8), LC_BRICK_VERSION);
+    goto fail;
+  }
+  if (get_u32(head + HEADER_CRC_AT) != (uint32_t)crc32(0, head, HEADER_CRC_AT)) {
+    lc_fail(err, LC_E_CORRUPT, "%s: header checksum mismatch", path);
+    goto fail;
+  }
+  decode_header(head, &b->h, &table_crc);
+  if (check_header(path, &b->h, (uint64_t)size, err) != LC_OK) goto fail;
+
+  const lc_BrickHeader *h = &b->h;
+  uint64_t entry = lc_brick_entry_bytes(h->levels, h->bins);
+  table = malloc((size_t)h->table_bytes);
+  b->blocks = malloc(sizeof *b->blocks * h->nblocks);
+  b->hist = malloc(sizeof *b->hist * (size_t)h->nblocks * h->bins);
+  b->index_of = malloc(sizeof *b->index_of * h->nblocks);
+  order = malloc(sizeof *order * h->nblocks);
+  b->dctx = ZSTD_createDCtx();
+  if (!table || !b->blocks || !b->hist || !b->index_of || !order || !b->dctx ||
+      lc_zorder(h->grid, order) != 0) {
+    lc_fail(err, LC_E_NOMEM, "%s: out of memory for a table of %u blocks", path, h->nblocks);
+    goto fail;
+  }
+  if (fread(table, 1, (size_t)h->table_bytes, b->file) != h->table_bytes) {
+    lc_fail(err, LC_E_TRUNCATED, "%s: block table is truncated", path);
+    goto fail;
+  }
+  if ((uint32_t)crc32(0, table, (uInt)h->table_bytes) != table_crc) {
+    lc_fail(err, LC_E_CORRUPT, "%s: block table checksum mismatch", path);
+    goto fail;
+  }
+  for (uint32_t i = 0; i < h->nblocks; i++)
+    decode_entry(h, table + entry * i, &b->blocks[i], b->hist + (size_t)i * h->bins);
+  if (check_table(b, order, err) != LC_OK) goto fail;
+  free(table);
+  free(order);
+  return b;
+fail:
+  free(table);
+  free(order);
+  lc_brick_close(b);
+  return NULL;
+}
+
+void lc_brick_close(lc_Brick *b)
+{
+  if (!b) return;
+  if (b->file) fclose(b->file);
+  ZSTD_freeDCtx(b->dctx);
+  free(b->blocks);
+  free(b->hist);
+  free(b->index_of);
+  free(b);
+}
+
+/* Every frame prep writes carries a content checksum: the frame header
+   descriptor (the byte after the magic number) has bit 2 set. */
+static int frame_has_checksum(const uint8_t *frame, size_t size)
+{
+  return size > 5 && get_u32(frame) == ZSTD_MAGICNUMBER && (frame[4] & 4) != 0;
+}
+
+int lc_brick_read_level(lc_Brick *b, uint32_t block, int level, void *dst, lc_Err *err)
+{
+  if (block >= b->h.nblocks || level < 0 || (uint32_t)level >= b->h.levels)
+    return lc_fail(err, LC_E_RANGE, "%s: no block %u level %d", b->path, block, level);
+  const lc_BlockMeta *m = &b->blocks[block];
+  size_t csize = m->csize[level], want = (size_t)lc_brick_level_bytes(&b->h, level);
+  void *frame = malloc(csize);
+  int rc = LC_OK;
+  if (!frame) return lc_fail(err, LC_E_NOMEM, "%s: out of memory", b->path);
+  if (fseeko(b->file, (off_t)(b->h.data_offset + m->offset[level]), SEEK_SET) != 0 ||
+      fread(frame, 1, csize, b->file) != csize) {
+    rc = lc_fail(err, LC_E_TRUNCATED, "%s: block %u level %d frame cannot be read", b->path, block, level);
+    goto done;
+  }
+  if (!frame_has_checksum(frame, csize) || ZSTD_getFrameContentSize(frame, csize) != want) {
+    rc = lc_fail(err, LC_E_CORRUPT, "%s: block %u level %d: bad zstd frame header", b->path, block, level);
+    goto done;
+  }
+  size_t got = ZSTD_decompressDCtx(b->dctx, dst, want, frame, csize);
+  if (ZSTD_isError(got) || got != want)
+    rc = lc_fail(err, LC_E_CORRUPT, "%s: block %u level %d: %s", b->path, block, level,
+                 ZSTD_isError(got) ? ZSTD_getErrorName(got) : "wrong decoded size");
+  else if (b->h.stored_type == LC_U16 && lc_host_big_endian())
+    lc_swap_bytes(dst, 2, want / 2);
+done:
+  free(frame);
+  return rc;
+}

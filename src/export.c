@@ -1,0 +1,100 @@
+#include "export.h"
+
+#include <errno.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+void lc_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3])
+{
+  for (int a = 0; a < 3; a++) out[a] = (h->dims[a] + (1u << level) - 1) >> level;
+}
+
+static int write_header(FILE *f, const lc_Brick *b, int level, const uint32_t d[3])
+{
+  const lc_BrickHeader *h = &b->h;
+  double s = (double)(1u << level);
+  return fprintf(f,
+                 "NRRD0004\n"
+                 "# lodcast export of %s at level %d\n"
+                 "type: %s\n"
+                 "dimension: 3\n"
+                 "sizes: %u %u %u\n"
+                 "spacings: %.15g %.15g %.15g\n"
+                 "endian: little\n"
+                 "encoding: raw\n"
+                 "lodcast_value_offset:=%.17g\n"
+                 "lodcast_value_scale:=%.17g\n"
+                 "lodcast_input_type:=%s\n"
+                 "\n",
+                 b->path, level, h->stored_type == LC_U8 ? "unsigned char" : "unsigned short", d[0],
+                 d[1], d[2], h->spacing[0] * s, h->spacing[1] * s, h->spacing[2] * s,
+                 h->quant_offset, h->quant_scale, lc_voxel_name(h->input_type)) < 0 ? -1 : 0;
+}
+
+/* Decodes the row of blocks at grid z = bz into slab (d[0] x d[1] x n voxels). */
+static int decode_row(lc_Brick *b, int level, uint32_t bz, const uint32_t d[3], uint8_t *slab,
+                      uint8_t *block, lc_Err *err)
+{
+  const lc_BrickHeader *h = &b->h;
+  const size_t bytes = lc_voxel_size(h->stored_type);
+  const uint32_t n = h->block >> level;
+  for (uint32_t by = 0; by < h->grid[1]; by++)
+    for (uint32_t bx = 0; bx < h->grid[0]; bx++) {
+      uint32_t index = b->index_of[bx + h->grid[0] * (by + h->grid[1] * bz)];
+      int rc = lc_brick_read_level(b, index, level, block, err);
+      if (rc != LC_OK) return rc;
+      uint32_t x0 = bx * n, y0 = by * n;
+      uint32_t ex = d[0] - x0 < n ? d[0] - x0 : n, ey = d[1] - y0 < n ? d[1] - y0 : n;
+      for (uint32_t z = 0; z < n; z++)
+        for (uint32_t y = 0; y < ey; y++)
+          memcpy(slab + (((size_t)z * d[1] + y0 + y) * d[0] + x0) * bytes,
+                 block + (((size_t)z * n + y) * n) * bytes, ex * bytes);
+    }
+  return LC_OK;
+}
+
+int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
+{
+  const lc_BrickHeader *h = &b->h;
+  if (level < 0 || (uint32_t)level >= h->levels)
+    return lc_fail(err, LC_E_USAGE, "--level %d: %s has levels 0..%u", level, b->path, h->levels - 1);
+  char tmp_path[1100];
+  snprintf(tmp_path, sizeof tmp_path, "%s.tmp", out_path);
+  uint32_t d[3];
+  lc_level_dims(h, level, d);
+  const uint32_t n = h->block >> level;
+  const size_t bytes = lc_voxel_size(h->stored_type);
+  const size_t slice_bytes = (size_t)d[0] * d[1] * bytes;
+  uint8_t *slab = malloc(slice_bytes * n);
+  uint8_t *block = malloc((size_t)lc_brick_level_bytes(h, level));
+  FILE *f = fopen(tmp_path, "wb");
+  int rc = LC_OK;
+  if (!f) {
+    rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", tmp_path, strerror(errno));
+    goto done;
+  }
+  if (!slab || !block) {
+    rc = lc_fail(err, LC_E_NOMEM, "out of memory exporting %s", b->path);
+    goto done;
+  }
+  if (write_header(f, b, level, d) != 0) goto write_error;
+  for (uint32_t bz = 0; bz < h->grid[2]; bz++) {
+    if ((rc = decode_row(b, level, bz, d, slab, block, err)) != LC_OK) goto done;
+    uint32_t z0 = bz * n, nz = d[2] - z0 < n ? d[2] - z0 : n;
+    if (bytes == 2 && lc_host_big_endian()) lc_swap_bytes(slab, 2, slice_bytes * nz / 2);
+    if (fwrite(slab, 1, slice_bytes * nz, f) != slice_bytes * nz) goto write_error;
+  }
+  if (fflush(f) != 0) goto write_error;
+  goto done;
+write_error:
+  rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
+done:
+  if (f && fclose(f) != 0 && rc == LC_OK) rc = lc_fail(err, LC_E_IO, "%s: write failed", tmp_path);
+  if (rc == LC_OK && rename(tmp_path, out_path) != 0)
+    rc = lc_fail(err, LC_E_IO, "%s: cannot rename into place: %s", out_path, strerror(errno));
+  if (rc != LC_OK) remove(tmp_path);
+  free(slab);
+  free(block);
+  return rc;
+}

@@ -1,0 +1,120 @@
+#include "info.h"
+
+#include <string.h>
+
+#include "export.h"
+
+typedef struct LevelTotals {
+  uint64_t raw[LC_MAX_LEVELS], compressed[LC_MAX_LEVELS], raw_all, compressed_all;
+} LevelTotals;
+
+static void level_totals(const lc_Brick *b, LevelTotals *t)
+{
+  memset(t, 0, sizeof *t);
+  for (uint32_t k = 0; k < b->h.levels; k++) {
+    t->raw[k] = lc_brick_level_bytes(&b->h, (int)k) * b->h.nblocks;
+    for (uint32_t i = 0; i < b->h.nblocks; i++) t->compressed[k] += b->blocks[i].csize[k];
+    t->raw_all += t->raw[k];
+    t->compressed_all += t->compressed[k];
+  }
+}
+
+static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
+{
+  const lc_BrickHeader *h = &b->h;
+  uint64_t file_bytes = h->data_offset + h->data_bytes;
+  fprintf(out, "file:         %s (%llu bytes)\n", b->path, (unsigned long long)file_bytes);
+  fprintf(out, "dims:         %u x %u x %u\n", h->dims[0], h->dims[1], h->dims[2]);
+  fprintf(out, "spacing:      %g x %g x %g mm\n", h->spacing[0], h->spacing[1], h->spacing[2]);
+  fprintf(out, "input type:   %s\n", lc_voxel_name(h->input_type));
+  fprintf(out, "stored type:  %s\n", lc_voxel_name(h->stored_type));
+  fprintf(out, "value range:  %.9g .. %.9g\n", h->value_min, h->value_max);
+  fprintf(out, "quantisation: value = %.9g + %.9g * stored (step %.9g%s)\n", h->quant_offset,
+          h->quant_scale, h->quant_scale, h->quant_scale == 1.0 ? ", exact" : "");
+  fprintf(out, "block:        %u (levels L0..L%u)\n", h->block, h->levels - 1);
+  fprintf(out, "block grid:   %u x %u x %u = %u blocks\n", h->grid[0], h->grid[1], h->grid[2], h->nblocks);
+  fprintf(out, "histogram:    %u bins over stored %u..%u\n", h->bins, h->stored_min, h->stored_max);
+  fprintf(out, "level  dims              raw bytes      compressed     ratio\n");
+  for (uint32_t k = 0; k < h->levels; k++) {
+    uint32_t d[3];
+    lc_level_dims(h, (int)k, d);
+    fprintf(out, "L%-5u %-5u x %-5u x %-5u %-14llu %-14llu %.2f\n", k, d[0], d[1], d[2],
+            (unsigned long long)t->raw[k], (unsigned long long)t->compressed[k],
+            t->compressed[k] ? (double)t->raw[k] / (double)t->compressed[k] : 0.0);
+  }
+  fprintf(out, "compression:  %.2f:1 (all levels), input %llu bytes -> file %llu bytes (%.2f:1)\n",
+          (double)t->raw_all / (double)t->compressed_all, (unsigned long long)h->input_bytes,
+          (unsigned long long)file_bytes, (double)h->input_bytes / (double)file_bytes);
+}
+
+static void print_json_string(FILE *out, const char *s)
+{
+  fputc('"', out);
+  for (; *s; s++) {
+    if (*s == '"' || *s == '\\') fprintf(out, "\\%c", *s);
+    else if ((unsigned char)*s < 0x20) fprintf(out, "\\u%04x", (unsigned char)*s);
+    else fputc(*s, out);
+  }
+  fputc('"', out);
+}
+
+static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
+{
+  const lc_BrickHeader *h = &b->h;
+  fprintf(out, "{\"file\": ");
+  print_json_string(out, b->path);
+  fprintf(out, ", \"file_bytes\": %llu, \"dims\": [%u, %u, %u], \"spacing\": [%.17g, %.17g, %.17g], ",
+          (unsigned long long)(h->data_offset + h->data_bytes), h->dims[0], h->dims[1], h->dims[2],
+          h->spacing[0], h->spacing[1], h->spacing[2]);
+  fprintf(out, "\"input_type\": \"%s\", \"stored_type\": \"%s\", \"range\": [%.17g, %.17g], ",
+          lc_voxel_name(h->input_type), lc_voxel_name(h->stored_type), h->value_min, h->value_max);
+  fprintf(out, "\"quant_offset\": %.17g, \"quant_step\": %.17g, \"stored_range\": [%u, %u], ",
+          h->quant_offset, h->quant_scale, h->stored_min, h->stored_max);
+  fprintf(out, "\"block\": %u, \"levels\": %u, \"bins\": %u, \"grid\": [%u, %u, %u], \"blocks\": %u, ",
+          h->block, h->levels, h->bins, h->grid[0], h->grid[1], h->grid[2], h->nblocks);
+  fprintf(out, "\"input_bytes\": %llu, \"level_bytes\": [", (unsigned long long)h->input_bytes);
+  for (uint32_t k = 0; k < h->levels; k++)
+    fprintf(out, "%s{\"level\": %u, \"raw\": %llu, \"compressed\": %llu}", k ? ", " : "", k,
+            (unsigned long long)t->raw[k], (unsigned long long)t->compressed[k]);
+  fprintf(out, "], \"compression_ratio\": %.6g}\n", (double)t->raw_all / (double)t->compressed_all);
+}
+
+void lc_info_print(FILE *out, const lc_Brick *b, int json)
+{
+  LevelTotals t;
+  level_totals(b, &t);
+  if (json) print_json(out, b, &t);
+  else print_text(out, b, &t);
+}
+
+int lc_info_print_block(FILE *out, const lc_Brick *b, uint32_t block, int json, lc_Err *err)
+{
+  const lc_BrickHeader *h = &b->h;
+  if (block >= h->nblocks)
+    return lc_fail(err, LC_E_RANGE, "--block %u: %s has blocks 0..%u", block, b->path, h->nblocks - 1);
+  const lc_BlockMeta *m = &b->blocks[block];
+  const uint32_t *hist = b->hist + (size_t)block * h->bins;
+  uint32_t ext[3];
+  lc_brick_block_extent(h, m->pos, ext);
+  if (json) {
+    fprintf(out, "{\"block\": %u, \"grid\": [%u, %u, %u], \"extent\": [%u, %u, %u], \"min\": %u, "
+            "\"max\": %u, \"mean\": %.9g, \"rms\": [", block, m->pos[0], m->pos[1], m->pos[2],
+            ext[0], ext[1], ext[2], m->min, m->max, m->mean);
+    for (uint32_t k = 0; k < h->levels; k++) fprintf(out, "%s%.9g", k ? ", " : "", m->rms[k]);
+    fprintf(out, "], \"frame_bytes\": [");
+    for (uint32_t k = 0; k < h->levels; k++) fprintf(out, "%s%u", k ? ", " : "", m->csize[k]);
+    fprintf(out, "], \"histogram\": [");
+    for (uint32_t i = 0; i < h->bins; i++) fprintf(out, "%s%u", i ? ", " : "", hist[i]);
+    fprintf(out, "]}\n");
+    return LC_OK;
+  }
+  fprintf(out, "block %u at grid (%u, %u, %u), %u x %u x %u real voxels\n", block, m->pos[0],
+          m->pos[1], m->pos[2], ext[0], ext[1], ext[2]);
+  fprintf(out, "stored min %u, max %u, mean %.6g\n", m->min, m->max, m->mean);
+  for (uint32_t k = 0; k < h->levels; k++)
+    fprintf(out, "L%u  rms %-12.6g frame %u bytes\n", k, m->rms[k], m->csize[k]);
+  fprintf(out, "histogram:");
+  for (uint32_t i = 0; i < h->bins; i++) fprintf(out, " %u", hist[i]);
+  fprintf(out, "\n");
+  return LC_OK;
+}

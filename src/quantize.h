@@ -1,0 +1,38 @@
+/* The mapping from input values to the brick file's stored type: u8 for 8-bit
+   input, u16 for the rest. Integer data whose range fits is stored exactly
+   (step 1); wider or float data is mapped linearly from its value range. */
+#ifndef LC_QUANTIZE_H
+#define LC_QUANTIZE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "error.h"
+#include "source.h"
+#include "voxel.h"
+
+typedef struct lc_Quant {
+  lc_VoxelType stored;      /* LC_U8 or LC_U16 */
+  double offset, scale;     /* input value = offset + scale * stored; scale is the step */
+  double min, max;          /* the input's value range, in input units */
+  uint32_t stored_min, stored_max;
+  int exact;                /* 1 when every input value is stored without loss */
+} lc_Quant;
+
+/* Called with bytes done so far of total during long passes; may be NULL. */
+typedef void (*lc_ProgressFn)(void *ctx, uint64_t done, uint64_t total);
+
+/* Streams the whole source once to find its value range (NaN or Inf is an
+   LC_E_RANGE error naming the first such voxel), chooses the mapping, and
+   rewinds the source. */
+int lc_quant_scan(lc_Source *src, lc_Quant *q, lc_ProgressFn progress, void *progress_ctx,
+                  lc_Err *err);
+
+/* The mapping for a known range (what lc_quant_scan chooses after its pass). */
+void lc_quant_choose(const lc_SourceInfo *info, double min, double max, lc_Quant *q);
+
+/* Converts n voxels of src's type (host order) to the stored type. */
+void lc_quant_apply(const lc_Quant *q, const lc_SourceInfo *info, const void *in, size_t n,
+                    void *out);
+
+#endif

@@ -1,0 +1,33 @@
+/* Voxel types of input volumes and of the brick file. */
+#ifndef LC_VOXEL_H
+#define LC_VOXEL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+typedef enum lc_VoxelType {
+  LC_U8 = 1, LC_I8, LC_U16, LC_I16, LC_U32, LC_I32, LC_F32
+} lc_VoxelType;
+
+/* Bytes per voxel of t; 0 for an unknown type. */
+size_t lc_voxel_size(lc_VoxelType t);
+
+/* "u8", "i16", ...; "?" for an unknown type. */
+const char *lc_voxel_name(lc_VoxelType t);
+
+/* Parses "u8" ... "f32"; returns 0 and sets *t, or -1 for an unknown name. */
+int lc_voxel_parse(const char *name, lc_VoxelType *t);
+
+/* Value of voxel i of an array of type t in host byte order, as a double. */
+double lc_voxel_get(const void *data, lc_VoxelType t, size_t i);
+
+/* Reverses the byte order of n voxels of size elem in place. */
+void lc_swap_bytes(void *data, size_t elem, size_t n);
+
+/* 1 when this host is big-endian. */
+int lc_host_big_endian(void);
+
+/* a*b*c with overflow checking: 0 on success, -1 if the product exceeds limit. */
+int lc_mul3_checked(uint64_t a, uint64_t b, uint64_t c, uint64_t limit, uint64_t *out);
+
+#endif
