@@ -1,0 +1,42 @@
+#!/usr/bin/env bash
+# Runs every test suite (the C unit-test binaries in BUILD/tests and the shell
+# suites in tests/cli) and adds up their "N passed, N failed" lines. A suite that
+# crashes or prints no such line counts as one failure.
+set -u
+build=${1:-build}
+export LODCAST="$PWD/$build/lodcast"
+export LODCAST_TEST_DATA="$PWD/tests/data"
+export LODCAST_TMP=$(mktemp -d)
+trap 'rm -rf "$LODCAST_TMP"' EXIT
+
+passed=0
+failed=0
+for suite in "$build"/tests/test_* tests/cli/test_*.sh; do
+  [ -e "$suite" ] || continue
+  name=$(basename "$suite")
+  case "$suite" in
+    *.sh) out=$(bash "$suite" 2>"$LODCAST_TMP/stderr"); rc=$? ;;
+    *) out=$("$suite" 2>"$LODCAST_TMP/stderr"); rc=$? ;;
+  esac
+  line=$(printf '%s\n' "$out" | grep -E '^[0-9]+ passed, [0-9]+ failed$' | tail -n 1)
+  if [ -z "$line" ]; then
+    echo "$name: CRASHED or printed no result (exit $rc)"
+    cat "$LODCAST_TMP/stderr"
+    failed=$((failed + 1))
+    continue
+  fi
+  p=${line%% passed*}
+  f=${line#*passed, }
+  f=${f%% failed*}
+  passed=$((passed + p))
+  failed=$((failed + f))
+  if [ "$f" -gt 0 ] || [ "$rc" -ne 0 ]; then
+    echo "$name: $line (exit $rc)"
+    cat "$LODCAST_TMP/stderr"
+    [ "$f" -eq 0 ] && failed=$((failed + 1))
+  else
+    echo "$name: $line"
+  fi
+done
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]

@@ -1,0 +1,222 @@
+/* The file round trip: prep real raw files of odd dims, then every level of
+   every block decodes to what brute force computes from the input, the
+   metadata matches, and export reproduces L0 bit for bit. */
+#include <stdint.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "brickfile.h"
+#include "check.h"
+#include "export.h"
+#include "prep.h"
+#include "zorder.h"
+
+static uint64_t rng_state = 987654321;
+static uint32_t rng(void)
+{
+  rng_state = rng_state * 6364136223846793005ull + 1442695040888963407ull;
+  return (uint32_t)(rng_state >> 33);
+}
+
+static char tmpdir[1024];
+
+static void tmp_path(char *out, size_t size, const char *name)
+{
+  int n = snprintf(out, size, "%s/%s", tmpdir, name);
+  if (n < 0 || (size_t)n >= size) abort();
+}
+
+/* Brute-force level-k value at level-cell (x, y, z) of the whole volume. */
+static uint32_t brute_level(const uint16_t *v, const uint32_t d[3], uint32_t B, int k, uint32_t x,
+                            uint32_t y, uint32_t z)
+{
+  uint32_t c[3] = {x, y, z}, n = B >> k;
+  for (int a = 0; a < 3; a++) {
+    /* Past the volume: repeat the nearest real cell of the same block. */
+    uint32_t block_start = c[a] / n * n, real = (d[a] - block_start * (1u << k) + (1u << k) - 1) >> k;
+    if (c[a] >= block_start + real) c[a] = block_start + real - 1;
+  }
+  uint64_t sum = 0, cnt = 0;
+  uint32_t s = 1u << k;
+  for (uint32_t zz = c[2] * s; zz < (c[2] + 1) * s && zz < d[2]; zz++)
+    for (uint32_t yy = c[1] * s; yy < (c[1] + 1) * s && yy < d[1]; yy++)
+      for (uint32_t xx = c[0] * s; xx < (c[0] + 1) * s && xx < d[0]; xx++) {
+        sum += v[((size_t)zz * d[1] + yy) * d[0] + xx];
+        cnt++;
+      }
+  return (uint32_t)((2 * sum + cnt) / (2 * cnt));
+}
+
+static lc_Brick *prep_raw(const char *name, const void *data, size_t bytes, const uint32_t d[3],
+                          lc_VoxelType type, uint32_t B, uint32_t bins, int threads)
+{
+  char raw_path[1100], out[1100];
+  tmp_path(raw_path, sizeof raw_path, name);
+  if (snprintf(out, sizeof out, "%s.lcv", raw_path) >= (int)sizeof out) abort();
+  FILE *f = fopen(raw_path, "wb");
+  fwrite(data, 1, bytes, f);
+  fclose(f);
+  lc_RawOptions raw = {.has_dims = 1, .dims = {d[0], d[1], d[2]}, .type = type, .spacing = {0.5, 1, 2}};
+  lc_Err err = {0};
+  lc_Source *src = lc_source_open(raw_path, &raw, &err);
+  CHECK(src != NULL, "open raw: %s", err.msg);
+  if (!src) return NULL;
+  lc_PrepOptions opt = lc_prep_defaults();
+  opt.block = B;
+  opt.bins = bins;
+  opt.threads = threads;
+  opt.progress = 0;
+  int rc = lc_prep(src, out, &opt, NULL, &err);
+  lc_source_close(src);
+  CHECK(rc == LC_OK, "prep: %s", err.msg);
+  char leftover[1200];
+  snprintf(leftover, sizeof leftover, "%s.tmp", out);
+  CHECK(access(leftover, F_OK) != 0, "no temporary file left after prep");
+  lc_Brick *b = lc_brick_open(out, &err);
+  CHECK(b != NULL, "open brick: %s", err.msg);
+  return b;
+}
+
+static void check_u16_roundtrip(const uint32_t d[3], uint32_t B, uint32_t bins, int threads)
+{
+  size_t n = (size_t)d[0] * d[1] * d[2];
+  uint16_t *v = malloc(n * 2);
+  for (size_t i = 0; i < n; i++) v[i] = (uint16_t)(i % 97 < 60 ? 1000 + rng() % 3000 : 200 + (i % 13));
+  lc_Brick *b = prep_raw("u16.raw", v, n * 2, d, LC_U16, B, bins, threads);
+  if (!b) return;
+  const lc_BrickHeader *h = &b->h;
+  CHECK(h->block == B && h->levels == (uint32_t)lc_levels_for_block(B) && h->bins == bins, "header B/levels/bins");
+  CHECK(h->stored_type == LC_U16 && h->quant_scale == 1.0 && h->quant_offset == 0.0, "u16 stored as is");
+  CHECK(h->spacing[0] == 0.5 && h->spacing[2] == 2.0, "spacing kept");
+  uint32_t *order = malloc(h->nblocks * sizeof *order);
+  lc_zorder(h->grid, order);
+  int bad_voxels = 0, bad_meta = 0, bad_order = 0;
+  uint16_t *level = malloc((size_t)lc_brick_level_bytes(h, 0));
+  lc_Err err = {0};
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    const lc_BlockMeta *m = &b->blocks[i];
+    bad_order += m->pos[0] + h->grid[0] * (m->pos[1] + h->grid[1] * m->pos[2]) != order[i];
+    uint32_t ext[3];
+    lc_brick_block_extent(h, m->pos, ext);
+    for (uint32_t k = 0; k < h->levels; k++) {
+      int rc = lc_brick_read_level(b, i, (int)k, level, &err);
+      CHECK(rc == LC_OK, "read block %u level %u: %s", i, k, err.msg);
+      uint32_t nk = B >> k;
+      for (uint32_t z = 0; z < nk; z++)
+        for (uint32_t y = 0; y < nk; y++)
+          for (uint32_t x = 0; x < nk; x++)
+            bad_voxels += level[(z * nk + y) * nk + x] !=
+                          brute_level(v, d, B, (int)k, m->pos[0] * nk + x, m->pos[1] * nk + y, m->pos[2] * nk + z);
+    }
+    /* metadata against brute force over the block's real voxels */
+    uint32_t vmin = UINT32_MAX, vmax = 0, hist[LC_MAX_BINS] = {0};
+    double sum = 0, sq1 = 0;
+    size_t cnt = 0;
+    for (uint32_t z = 0; z < ext[2]; z++)
+      for (uint32_t y = 0; y < ext[1]; y++)
+        for (uint32_t x = 0; x < ext[0]; x++, cnt++) {
+          uint32_t X = m->pos[0] * B + x, Y = m->pos[1] * B + y, Z = m->pos[2] * B + z;
+          uint32_t val = v[((size_t)Z * d[1] + Y) * d[0] + X];
+          vmin = val < vmin ? val : vmin;
+          vmax = val > vmax ? val : vmax;
+          sum += val;
+          hist[lc_hist_bin(val, h->stored_min, h->stored_max, bins)]++;
+          double dd = (double)val - brute_level(v, d, B, 1, X / 2, Y / 2, Z / 2);
+          sq1 += dd * dd;
+        }
+    bad_meta += m->min != vmin || m->max != vmax || fabs(m->mean - sum / cnt) > 1e-3 * (1 + sum / cnt) ||
+                memcmp(hist, b->hist + (size_t)i * bins, bins * 4) != 0 ||
+                fabs(m->rms[1] - sqrt(sq1 / cnt)) > 1e-3 * (1 + sqrt(sq1 / cnt)) || m->rms[0] != 0;
+  }
+  CHECK(bad_order == 0, "%d blocks out of Z-order", bad_order);
+  CHECK(bad_voxels == 0, "%ux%ux%u B=%u: %d decoded voxels differ from brute force", d[0], d[1], d[2], B, bad_voxels);
+  CHECK(bad_meta == 0, "%d blocks with wrong metadata", bad_meta);
+
+  /* export L0: the input voxels bit for bit */
+  char out[1100];
+  tmp_path(out, sizeof out, "l0.nrrd");
+  CHECK(lc_export_nrrd(b, 0, out, &err) == LC_OK, "export: %s", err.msg);
+  FILE *f = fopen(out, "rb");
+  fseek(f, 0, SEEK_END);
+  long size = ftell(f);
+  fseek(f, size - (long)(n * 2), SEEK_SET);
+  uint16_t *back = malloc(n * 2);
+  CHECK(fread(back, 2, n, f) == n, "read export");
+  fclose(f);
+  CHECK(memcmp(back, v, n * 2) == 0, "exported L0 equals the input");
+  free(back);
+  free(level);
+  free(order);
+  free(v);
+  lc_brick_close(b);
+}
+
+static void check_quantisation(void)
+{
+  /* i32 whose range fits 16 bits: stored exactly, shifted by the minimum. */
+  const uint32_t d[3] = {9, 7, 5};
+  int32_t vi[315];
+  for (int i = 0; i < 315; i++) vi[i] = -1207 + (i * 37) % 4590;
+  lc_Brick *b = prep_raw("i32.raw", vi, sizeof vi, d, LC_I32, 8, 32, 1);
+  if (b) {
+    CHECK(b->h.quant_offset == -1207 && b->h.quant_scale == 1.0, "i32 offset %g scale %g", b->h.quant_offset, b->h.quant_scale);
+    int32_t lo = INT32_MAX, hi = INT32_MIN;
+    for (int i = 0; i < 315; i++) lo = vi[i] < lo ? vi[i] : lo, hi = vi[i] > hi ? vi[i] : hi;
+    CHECK(b->h.value_min == lo && b->h.value_max == hi, "i32 range %g..%g", b->h.value_min, b->h.value_max);
+    uint16_t level[512];
+    lc_Err err;
+    lc_brick_read_level(b, 0, 0, level, &err);
+    int exact = 1;
+    for (int z = 0; z < 5; z++)
+      for (int y = 0; y < 7; y++)
+        for (int x = 0; x < 8; x++) exact &= level[(z * 8 + y) * 8 + x] + b->h.quant_offset == vi[x + 9 * (y + 7 * z)];
+    CHECK(exact, "stored = value - min for every voxel of block 0");
+    lc_brick_close(b);
+  }
+  /* f32: mapped linearly onto 0..65535 from its range */
+  float vf[315];
+  for (int i = 0; i < 315; i++) vf[i] = (float)(0.25 + 0.5 * sin(i * 0.1));
+  b = prep_raw("f32.raw", vf, sizeof vf, d, LC_F32, 8, 32, 2);
+  if (b) {
+    double lo = 1e9, hi = -1e9;
+    for (int i = 0; i < 315; i++) lo = fmin(lo, vf[i]), hi = fmax(hi, vf[i]);
+    CHECK(b->h.value_min == lo && b->h.value_max == hi, "f32 range %g..%g", b->h.value_min, b->h.value_max);
+    CHECK_NEAR(b->h.quant_scale, (hi - lo) / 65535, 1e-15, "f32 step");
+    CHECK(b->h.stored_min == 0 && b->h.stored_max == 65535, "f32 uses the whole u16 range");
+    uint16_t level[512];
+    lc_Err err;
+    lc_brick_read_level(b, 0, 0, level, &err);
+    int worst = 0;
+    for (int i = 0; i < 8; i++) {
+      double back = b->h.quant_offset + b->h.quant_scale * level[i];
+      worst |= fabs(back - vf[i]) > 0.5 * b->h.quant_scale + 1e-7;
+    }
+    CHECK(!worst, "f32 values within half a step after the mapping");
+    lc_brick_close(b);
+  }
+  /* i8: an 8-bit type stays 8-bit */
+  int8_t v8[315];
+  for (int i = 0; i < 315; i++) v8[i] = (int8_t)(i % 200 - 100);
+  b = prep_raw("i8.raw", v8, sizeof v8, d, LC_I8, 8, 8, 1);
+  if (b) {
+    CHECK(b->h.stored_type == LC_U8 && b->h.quant_offset == -100 && b->h.quant_scale == 1, "i8 -> u8 shifted by min");
+    lc_brick_close(b);
+  }
+}
+
+int main(void)
+{
+  const char *base = getenv("LODCAST_TMP");
+  snprintf(tmpdir, sizeof tmpdir, "%s/brickfile-XXXXXX", base && *base ? base : "/tmp");
+  if (!mkdtemp(tmpdir)) return 1;
+  const uint32_t odd[3] = {37, 23, 19}, cube[3] = {32, 32, 32}, thin[3] = {70, 5, 41};
+  check_u16_roundtrip(odd, 8, 32, 2);
+  check_u16_roundtrip(odd, 16, 16, 1);
+  check_u16_roundtrip(cube, 16, 256, 2);
+  check_u16_roundtrip(thin, 32, 64, 2);
+  check_quantisation();
+  char cmd[1200];
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
+  if (system(cmd) != 0) return 1;
+  return check_summary();
+}

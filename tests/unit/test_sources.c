@@ -1,0 +1,212 @@
+/* Every reader on the real test volumes (dims, spacing, type, min, max, mean
+   and two voxels, as computed independently from the files), the raw reader,
+   and the generators. */
+#include <stdint.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "check.h"
+#include "source.h"
+
+typedef struct Expect {
+  const char *file, *format;
+  uint32_t dims[3];
+  double spacing[3];
+  lc_VoxelType type;
+  double min, max, mean, v123, centre;
+} Expect;
+
+/* From a separate pure-Python decoder of the same files (see tests/data/README.md). */
+static const Expect volumes[] = {
+  {"aneurism-256-u8/aneurism.nhdr", "nrrd", {256, 256, 256}, {1, 1, 1}, LC_U8, 0, 255, 1.06921, 0, 0},
+  {"bonsai-256-u8/bonsai.nii.gz", "nifti", {256, 256, 256}, {1, 1, 1}, LC_U8, 0, 255, 13.4648, 40, 69},
+  {"ct-abdomen-122x101x112-i32/example_ct.nii.gz", "nifti", {122, 101, 112}, {3, 3, 3}, LC_I32, -1207, 3382, -360.02, -1023, 164},
+  {"ct-chest-256x256x133-u8/LIDC2.mha", "metaimage", {256, 256, 133}, {1.40625, 1.40625, 2.5}, LC_U8, 0, 255, 7.05451, 0, 128},
+  {"ct-head-64x64x93-i16/quarter.nhdr", "nrrd", {64, 64, 93}, {3.2, 3.2, 1.5}, LC_I16, 0, 3926, 507.687, 0, 122},
+  {"engine-256x256x128-u8/engine.nii.gz", "nifti", {256, 256, 128}, {1, 1, 1}, LC_U8, 0, 255, 20.6936, 0, 136},
+  {"heptane-302-u8/heptane.nii.gz", "nifti", {302, 302, 302}, {1, 1, 1}, LC_U8, 0, 255, 7.76586, 0, 39},
+  {"hydrogen-64-f32/hydrogen.nhdr", "nrrd", {64, 64, 64}, {1, 1, 1}, LC_F32, 0, 1, 0.0185242, 0, 0},
+  {"tooth-103x94x161-u16be/tooth.nhdr", "nrrd", {103, 94, 161}, {1, 1, 1}, LC_U16, 0, 1300, 526.871, 397, 783},
+};
+
+typedef struct Scan {
+  double min, max, sum;
+  double v123, centre;
+} Scan;
+
+/* Reads the whole source in slabs of `chunk` slices. */
+static int scan_source(lc_Source *s, uint32_t chunk, Scan *out)
+{
+  const lc_SourceInfo *in = &s->info;
+  const uint32_t nx = in->dims[0], ny = in->dims[1], nz = in->dims[2];
+  void *buf = malloc(lc_source_slice_bytes(in) * chunk);
+  Scan sc = {1e300, -1e300, 0, 0, 0};
+  lc_Err err = {0};
+  for (uint32_t z = 0; z < nz; z += chunk) {
+    uint32_t n = nz - z < chunk ? nz - z : chunk;
+    if (lc_source_read(s, buf, n, &err) != LC_OK) {
+      fprintf(stderr, "read: %s\n", err.msg);
+      free(buf);
+      return -1;
+    }
+    for (size_t i = 0; i < (size_t)nx * ny * n; i++) {
+      double v = in->value_scale * lc_voxel_get(buf, in->type, i) + in->value_offset;
+      sc.min = v < sc.min ? v : sc.min;
+      sc.max = v > sc.max ? v : sc.max;
+      sc.sum += v;
+      size_t x = i % nx, y = (i / nx) % ny, zz = z + i / ((size_t)nx * ny);
+      if (x == 1 && y == 2 && zz == 3) sc.v123 = v;
+      if (x == nx / 2 && y == ny / 2 && zz == nz / 2) sc.centre = v;
+    }
+  }
+  free(buf);
+  *out = sc;
+  return 0;
+}
+
+static void test_volume(const Expect *e)
+{
+  char path[1024];
+  snprintf(path, sizeof path, "%s/%s", check_data_dir(), e->file);
+  lc_Err err = {0};
+  lc_Source *s = lc_source_open(path, NULL, &err);
+  CHECK(s != NULL, "%s: %s", e->file, err.msg);
+  if (!s) return;
+  const lc_SourceInfo *in = &s->info;
+  CHECK(strcmp(in->format, e->format) == 0, "%s: format %s", e->file, in->format);
+  CHECK(memcmp(in->dims, e->dims, sizeof e->dims) == 0, "%s: dims %ux%ux%u", e->file, in->dims[0], in->dims[1], in->dims[2]);
+  for (int a = 0; a < 3; a++) CHECK_NEAR(in->spacing[a], e->spacing[a], 1e-9, e->file);
+  CHECK(in->type == e->type, "%s: type %s", e->file, lc_voxel_name(in->type));
+  Scan sc;
+  if (scan_source(s, 7, &sc) == 0) {
+    double n = (double)e->dims[0] * e->dims[1] * e->dims[2];
+    CHECK(sc.min == e->min && sc.max == e->max, "%s: range %g..%g", e->file, sc.min, sc.max);
+    CHECK_NEAR(sc.sum / n, e->mean, 1e-5 * fabs(e->mean) + 1e-6, e->file);
+    CHECK(sc.v123 == e->v123 && sc.centre == e->centre, "%s: voxels %g %g", e->file, sc.v123, sc.centre);
+  }
+  /* Rewind gives the same data again (prep reads twice). */
+  Scan again;
+  CHECK(lc_source_rewind(s, &err) == LC_OK && scan_source(s, 16, &again) == 0 && again.sum == sc.sum,
+        "%s: rewind and read again", e->file);
+  lc_source_close(s);
+}
+
+static void test_raw(void)
+{
+  const char *base = getenv("LODCAST_TMP");
+  char path[1024];
+  snprintf(path, sizeof path, "%s/raw-%d.bin", base && *base ? base : "/tmp", (int)getpid());
+  /* 3 header bytes, then 4x3x2 big-endian i16 counting from -5 */
+  FILE *f = fopen(path, "wb");
+  fwrite("HDR", 1, 3, f);
+  for (int i = 0; i < 24; i++) {
+    int16_t v = (int16_t)(i - 5);
+    uint8_t be[2] = {(uint8_t)((uint16_t)v >> 8), (uint8_t)v};
+    fwrite(be, 1, 2, f);
+  }
+  fclose(f);
+  lc_RawOptions raw = {.has_dims = 1, .dims = {4, 3, 2}, .type = LC_I16, .big_endian = 1,
+                       .spacing = {0.5, 0.5, 2}, .offset = 3};
+  lc_Err err = {0};
+  lc_Source *s = lc_source_open(path, &raw, &err);
+  CHECK(s != NULL, "raw open: %s", err.msg);
+  if (s) {
+    int16_t v[24];
+    CHECK(lc_source_read(s, v, 2, &err) == LC_OK, "raw read: %s", err.msg);
+    int ok = 1;
+    for (int i = 0; i < 24; i++) ok &= v[i] == i - 5;
+    CHECK(ok, "big-endian i16 after a 3-byte offset");
+    CHECK(s->info.spacing[2] == 2.0, "raw spacing");
+    lc_source_close(s);
+  }
+  raw.dims[2] = 3; /* announces more than the file holds */
+  s = lc_source_open(path, &raw, &err);
+  CHECK(s == NULL && strstr(err.msg, path) && strstr(err.msg, "truncated"), "short raw file: %s", err.msg);
+  lc_source_close(s);
+  remove(path);
+}
+
+static void test_generators(void)
+{
+  lc_Err err = {0};
+  lc_Source *s = lc_source_open("gen:marschner-lobb:41", NULL, &err);
+  CHECK(s && s->info.type == LC_F32 && s->info.dims[2] == 41, "marschner-lobb: %s", err.msg);
+  Scan sc;
+  if (s && scan_source(s, 5, &sc) == 0) CHECK(sc.min >= 0 && sc.max <= 1 && sc.max > 0.9, "ML range %g..%g", sc.min, sc.max);
+  lc_source_close(s);
+
+  s = lc_source_open("gen:sphere-shells:30,20,10", NULL, &err);
+  CHECK(s && s->info.type == LC_U16 && s->info.dims[0] == 30 && s->info.dims[1] == 20, "sphere-shells: %s", err.msg);
+  if (s && scan_source(s, 3, &sc) == 0) CHECK(sc.min == 0 && sc.max > 1000, "shells range %g..%g", sc.min, sc.max);
+  lc_source_close(s);
+
+  Scan a, b, c;
+  lc_Source *n1 = lc_source_open("gen:noise:17,9,33:7", NULL, &err);
+  lc_Source *n2 = lc_source_open("gen:noise:17,9,33:7", NULL, &err);
+  lc_Source *n3 = lc_source_open("gen:noise:17,9,33:8", NULL, &err);
+  CHECK(n1 && n2 && n3, "noise: %s", err.msg);
+  if (n1 && n2 && n3 && scan_source(n1, 4, &a) == 0 && scan_source(n2, 33, &b) == 0 && scan_source(n3, 4, &c) == 0)
+    CHECK(a.sum == b.sum && a.sum != c.sum, "noise is deterministic per seed and differs between seeds");
+  lc_source_close(n1);
+  lc_source_close(n2);
+  lc_source_close(n3);
+
+  const char *bad[] = {"gen:noise:0,4,4", "gen:sphere-shells:4,4", "gen:what:3", "gen:marschner-lobb:x",
+                       "gen:upscale:0.5:foo.nrrd", "gen:noise:4000000,4000000,4000000"};
+  for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+    s = lc_source_open(bad[i], NULL, &err);
+    CHECK(s == NULL && strstr(err.msg, bad[i]), "bad generator %s: %s", bad[i], err.msg);
+    lc_source_close(s);
+  }
+}
+
+static void test_upscale(void)
+{
+  char spec[1200], path[1024];
+  snprintf(path, sizeof path, "%s/ct-head-64x64x93-i16/quarter.nhdr", check_data_dir());
+  lc_Err err = {0};
+  snprintf(spec, sizeof spec, "gen:upscale:1:%s", path);
+  lc_Source *one = lc_source_open(spec, NULL, &err), *orig = lc_source_open(path, NULL, &err);
+  Scan a, b;
+  CHECK(one && orig && scan_source(one, 10, &a) == 0 && scan_source(orig, 10, &b) == 0 && a.sum == b.sum,
+        "upscale by 1 is the identity: %s", err.msg);
+  lc_source_close(one);
+  lc_source_close(orig);
+
+  snprintf(spec, sizeof spec, "gen:upscale:2:%s", path);
+  lc_Source *up = lc_source_open(spec, NULL, &err);
+  CHECK(up && up->info.dims[0] == 128 && up->info.dims[2] == 186 && up->info.type == LC_I16, "upscale 2: %s", err.msg);
+  if (!up) return;
+  CHECK_NEAR(up->info.spacing[0], 1.6, 1e-12, "upscaled spacing halves");
+  /* Output voxel (2i+1) sits at source coordinate i + 0.25: 3/4 of voxel i, 1/4 of i+1. */
+  orig = lc_source_open(path, NULL, &err);
+  int16_t *src = malloc(64 * 64 * 93 * 2), *dst = malloc(128 * 128 * 186 * 2);
+  lc_source_read(orig, src, 93, &err);
+  lc_source_read(up, dst, 186, &err);
+  int bad = 0;
+  for (int z = 10; z < 12; z++)
+    for (int y = 20; y < 22; y++)
+      for (int x = 30; x < 33; x++) {
+        double e = 0;
+        for (int c = 0; c < 8; c++) {
+          int dx = c & 1, dy = (c >> 1) & 1, dz = c >> 2;
+          e += (dx ? 0.25 : 0.75) * (dy ? 0.25 : 0.75) * (dz ? 0.25 : 0.75) *
+               src[((z + dz) * 64 + y + dy) * 64 + x + dx];
+        }
+        bad += dst[((2 * z + 1) * 128 + 2 * y + 1) * 128 + 2 * x + 1] != (int16_t)lrint(e);
+      }
+  CHECK(bad == 0, "%d upscaled voxels differ from trilinear interpolation", bad);
+  free(src);
+  free(dst);
+  lc_source_close(orig);
+  lc_source_close(up);
+}
+
+int main(void)
+{
+  for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++) test_volume(&volumes[i]);
+  test_raw();
+  test_generators();
+  test_upscale();
+  return check_summary();
+}
