@@ -49,15 +49,15 @@ $(BUILD)/tests/%: tests/unit/%.c tests/unit/check.h $(BUILD)/liblodcast.a
 	$(CC) $(CFLAGS) -Isrc -Itests/unit $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
 
 test: deps
-	@$(MAKE) --no-print-directory $(BUILD)/lodcast $(TEST_BIN)
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast $(TEST_BIN)
 	@bash tests/run.sh $(BUILD)
 
 demo: deps
-	@$(MAKE) --no-print-directory $(BUILD)/lodcast
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@bash scripts/demo.sh $(BUILD)/lodcast
 
 bench-prep: deps
-	@$(MAKE) --no-print-directory $(BUILD)/lodcast
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@bash scripts/bench_prep.sh $(BUILD)/lodcast
 
 install: $(BUILD)/lodcast
@@ -68,11 +68,11 @@ install: $(BUILD)/lodcast
 
 # Sanitizer builds go to their own folders and run the same tests.
 asan:
-	@$(MAKE) --no-print-directory test BUILD=build-asan OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
+	@$(MAKE) -s --no-print-directory test BUILD=build-asan OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
 ubsan:
-	@$(MAKE) --no-print-directory test BUILD=build-ubsan OPT="-O1 -g -fsanitize=undefined -fno-sanitize-recover=undefined"
+	@$(MAKE) -s --no-print-directory test BUILD=build-ubsan OPT="-O1 -g -fsanitize=undefined -fno-sanitize-recover=undefined"
 tsan:
-	@$(MAKE) --no-print-directory test BUILD=build-tsan OPT="-O1 -g -fsanitize=thread"
+	@$(MAKE) -s --no-print-directory test BUILD=build-tsan OPT="-O1 -g -fsanitize=thread"
 
 clean:
 	rm -rf build build-asan build-ubsan build-tsan

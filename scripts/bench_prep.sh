@@ -163,7 +163,7 @@ bench_case() {
   printf '  %-26s %9.3f %9.3f %9.3f %9s %6.1f MiB\n' "lodcast prep (original)" \
     "$o_med" "$o_min" "$o_max" "$os" "$(awk -v k="$orig_rss" 'BEGIN { print k / 1024 }')"
   printf '  ratio prep/zstd (median/median): %sx, target <= %sx: %s\n' "$ratio" "$target_ratio" "$verdict"
-  summary+=("$(printf '%-14s prep %8s MB/s   zstd %8s MB/s   ratio %6sx   %s' \
+  summary+=("$(printf '%-15s prep %8s MB/s   zstd %8s MB/s   ratio %6sx   %s' \
     "$name" "$ps" "$zs" "$ratio" "$verdict")")
   rm -f "$nrrd"
 }
@@ -179,7 +179,7 @@ echo "case sphere-1024-u16: $big_spec (memory bound check, 1 run)"
 free=$(free_kib)
 if [ "$free" -lt "$big_min_free_kib" ]; then
   echo "  SKIPPED: only $((free / 1024)) MiB free in $tmp, the case needs 4096 MiB"
-  summary+=("$(printf '%-14s SKIPPED (under 4 GB free disk)' sphere-1024-u16)")
+  summary+=("$(printf '%-15s SKIPPED (under 4 GB free disk)' sphere-1024-u16)")
 else
   run_timed "$tmp/big" "$lodcast" prep "$big_spec" -o "$tmp/big.lcv" --quiet
   big_bytes=$((1024 * 1024 * 1024 * 2))
@@ -191,7 +191,7 @@ else
   printf '  input %.1f MB generated, %.2f s, %s MB/s (incl. generation), output %s MB\n' \
     "$(awk -v b="$big_bytes" 'BEGIN { print b / 1e6 }')" "$secs" "$big_mbs" "$big_lcv"
   printf '  peak RSS %s MiB, limit < %s MiB: %s\n' "$big_mib" "$rss_limit_mib" "$big_verdict"
-  summary+=("$(printf '%-14s peak RSS %7s MiB (limit %s MiB)   %8s MB/s   %s' \
+  summary+=("$(printf '%-15s peak RSS %7s MiB (limit %s MiB)   %8s MB/s   %s' \
     sphere-1024-u16 "$big_mib" "$rss_limit_mib" "$big_mbs" "$big_verdict")")
 fi
 
