@@ -38,6 +38,10 @@ command -v zstd >/dev/null || die "zstd not found (make deps installs it)"
 tmp=$(mktemp -d "${TMPDIR:-/tmp}/bench_prep.XXXXXX")
 trap 'rm -rf "$tmp"' EXIT
 cd "$tmp"
+# Every run uses this one copy, so a rebuild during the benchmark cannot mix binaries.
+lodcast_src=$lodcast
+cp "$lodcast_src" "$tmp/lodcast"
+lodcast=$tmp/lodcast
 
 free_kib() { df -Pk "$tmp" | awk 'NR == 2 { print $4 }'; }
 
@@ -94,7 +98,11 @@ hr() { printf '%*s\n' 78 '' | tr ' ' '-'; }
 # --- header ---------------------------------------------------------------------------
 cpu=$(awk -F': *' '/^model name/ { print $2; exit }' /proc/cpuinfo 2>/dev/null || true)
 zstd_version=$(zstd -V 2>&1 | sed -n 's/.* v\([0-9][0-9.]*\).*/\1/p' | head -n 1)
-echo "lodcast prep benchmark ($("$lodcast" version), $(date -u '+%Y-%m-%d %H:%M UTC'))"
+version=$("$lodcast" version) || die "$lodcast_src version failed"
+echo "lodcast prep benchmark ($version, $(date -u '+%Y-%m-%d %H:%M UTC'))"
+printf '  binary:  %s (built %s)\n' "$lodcast_src" "$(date -u -r "$lodcast_src" '+%Y-%m-%d %H:%M:%S UTC')"
+tree=$(git -C "$repo" describe --always --dirty 2>/dev/null || echo "not a git checkout")
+printf '  source:  %s\n' "$tree"
 printf '  machine: %s cores, %s\n' "$(nproc)" "${cpu:-unknown CPU}"
 printf '  zstd:    %s (reference: zstd -3 -T2 -q -c FILE > /dev/null)\n' "${zstd_version:-unknown}"
 printf '  rounds:  %s, alternating prep / zstd; small inputs repeated to >= %s MB per sample\n' \

@@ -135,7 +135,7 @@ void lc_brick_encode_entry(const lc_BrickHeader *h, const lc_BlockMeta *m, const
   for (uint32_t i = 0; i < h->bins; i++) put_u32(p + 4 * i, hist[i]);
 }
 
-static void decode_entry(const lc_BrickHeader *h, const uint8_t *buf, lc_BlockMeta *m, uint32_t *hist)
+void lc_brick_decode_entry(const lc_BrickHeader *h, const uint8_t *buf, lc_BlockMeta *m, uint32_t *hist)
 {
   memset(m, 0, sizeof *m);
   for (int a = 0; a < 3; a++) m->pos[a] = get_u32(buf + 4 * a);
@@ -199,7 +199,7 @@ static int check_header(const char *path, const lc_BrickHeader *h, uint64_t file
       h->data_offset != h->table_offset + h->table_bytes)
     return lc_fail(err, LC_E_FORMAT, "%s: block table size or offsets are inconsistent", path);
   if (h->data_offset > file_size || h->data_bytes != file_size - h->data_offset)
-    return lc_fail(err, LC_E_TRUNCATED, "%s: file is %llu bytes but its header announces %llu", path,
+    return lc_fail(err, LC_E_TRUNCATED, "%s: truncated or padded: file is %llu bytes, its header announces %llu", path,
                    (unsigned long long)file_size, (unsigned long long)(h->data_offset + h->data_bytes));
   return LC_OK;
 }
@@ -285,7 +285,7 @@ lc_Brick *lc_brick_open(const char *path, lc_Err *err)
     goto fail;
   }
   for (uint32_t i = 0; i < h->nblocks; i++)
-    decode_entry(h, table + entry * i, &b->blocks[i], b->hist + (size_t)i * h->bins);
+    lc_brick_decode_entry(h, table + entry * i, &b->blocks[i], b->hist + (size_t)i * h->bins);
   if (check_table(b, order, err) != LC_OK) goto fail;
   free(table);
   free(order);

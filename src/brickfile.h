@@ -60,6 +60,9 @@ void lc_brick_encode_header(const lc_BrickHeader *h, uint32_t table_crc, uint8_t
 void lc_brick_encode_entry(const lc_BrickHeader *h, const lc_BlockMeta *m, const uint32_t *hist,
                            uint8_t *buf);
 
+/* Parses one table entry; hist receives h->bins counts. No validation. */
+void lc_brick_decode_entry(const lc_BrickHeader *h, const uint8_t *buf, lc_BlockMeta *m, uint32_t *hist);
+
 /* Opens and validates a brick file: magic, version, header CRC, every size
    against overflow and the file's real size, the table's CRC, Z-order and
    frame bounds. Returns NULL with err naming the file and the problem. */

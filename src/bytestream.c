@@ -101,17 +101,18 @@ static int open_part(lc_ByteStream *s, int index, lc_Err *err)
   return LC_OK;
 }
 
-/* After a compressed part's last byte: nothing may follow. */
+/* After a compressed part's last byte: nothing may follow. Extra data is decoded
+   to the stream's end first, so that corruption is reported as corruption. */
 static int check_part_end(lc_ByteStream *s, lc_Err *err)
 {
   if (s->parts[s->current].encoding == LC_ENC_RAW) return LC_OK;
-  unsigned char extra;
-  int64_t got = inflate_some(s, &extra, 1, err);
+  unsigned char sink[4096];
+  int64_t got = inflate_some(s, sink, 1, err);
+  if (got <= 0) return got < 0 ? (err ? err->code : LC_E_CORRUPT) : LC_OK;
+  while (!s->z_ended && (got = inflate_some(s, sink, sizeof sink, err)) > 0) continue;
   if (got < 0) return err ? err->code : LC_E_CORRUPT;
-  if (got > 0)
-    return lc_fail(err, LC_E_FORMAT, "%s: holds more decompressed data than the header's %llu bytes",
-                   s->parts[s->current].path, (unsigned long long)s->parts[s->current].bytes);
-  return LC_OK;
+  return lc_fail(err, LC_E_FORMAT, "%s: holds more decompressed data than the %llu bytes expected",
+                 s->parts[s->current].path, (unsigned long long)s->parts[s->current].bytes);
 }
 
 lc_ByteStream *lc_bytestream_open(const lc_StreamPart *parts, int nparts, int allow_trailing,
@@ -132,12 +133,12 @@ lc_ByteStream *lc_bytestream_open(const lc_StreamPart *parts, int nparts, int al
     if (p->encoding != LC_ENC_RAW) continue;
     uint64_t need = p->file_offset + p->bytes;
     if ((uint64_t)size < need) {
-      lc_fail(err, LC_E_TRUNCATED, "%s: truncated: holds %lld bytes, the header announces %llu",
+      lc_fail(err, LC_E_TRUNCATED, "%s: truncated: holds %lld bytes, %llu expected",
               p->path, (long long)size, (unsigned long long)need);
       return NULL;
     }
     if ((uint64_t)size > need && !allow_trailing) {
-      lc_fail(err, LC_E_FORMAT, "%s: holds %lld bytes but the header announces %llu",
+      lc_fail(err, LC_E_FORMAT, "%s: holds %lld bytes, %llu expected",
               p->path, (long long)size, (unsigned long long)need);
       return NULL;
     }

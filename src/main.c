@@ -27,9 +27,10 @@ static const char usage[] =
   "  paths      where the kernels and the Lua library are found\n"
   "  version\n";
 
+/* Misuse: one line naming the problem; `lodcast help` has the whole usage. */
 static int die_usage(const char *msg)
 {
-  fprintf(stderr, "lodcast: %s\n%s", msg, usage);
+  fprintf(stderr, "lodcast: %s (see 'lodcast help')\n", msg);
   return 2;
 }
 
@@ -96,6 +97,8 @@ static int cmd_prep(int argc, char **argv)
   const char *input = NULL, *output = NULL;
   int have_type = 0;
   unsigned long long v;
+  static const char *const valued[] = {"-o", "--block", "--bins", "--zstd", "--threads", "--dims",
+                                        "--type", "--endian", "--spacing", "--offset"};
   for (int i = 0; i < argc; i++) {
     const char *a = argv[i], *val = NULL;
     if (strcmp(a, "--quiet") == 0) {
@@ -106,6 +109,12 @@ static int cmd_prep(int argc, char **argv)
       if (input) return die_usage("prep takes one INPUT");
       input = a;
       continue;
+    }
+    int known = 0;
+    for (size_t k = 0; k < sizeof valued / sizeof valued[0]; k++) known |= strcmp(a, valued[k]) == 0;
+    if (!known) {
+      fprintf(stderr, "lodcast: unknown option %s (see 'lodcast help')\n", a);
+      return 2;
     }
     if (!(val = option_value(argc, argv, &i))) {
       fprintf(stderr, "lodcast: %s needs a value\n", a);
@@ -123,7 +132,7 @@ static int cmd_prep(int argc, char **argv)
     else if (strcmp(a, "--spacing") == 0 && parse_triple_f64(val, raw.spacing) == 0) continue;
     else if (strcmp(a, "--offset") == 0 && parse_uint(val, 0, UINT64_MAX, &v) == 0) raw.offset = v;
     else {
-      fprintf(stderr, "lodcast: bad option or value: %s %s\n", a, val);
+      fprintf(stderr, "lodcast: bad value for %s: %s\n", a, val);
       return 2;
     }
   }
@@ -225,6 +234,6 @@ int main(int argc, char **argv)
     fputs(usage, stdout);
     return 0;
   }
-  fprintf(stderr, "lodcast: unknown command '%s'\n%s", cmd, usage);
+  fprintf(stderr, "lodcast: unknown command '%s' (see 'lodcast help')\n", cmd);
   return 2;
 }

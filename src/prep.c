@@ -42,9 +42,10 @@ typedef struct Prep {
   WorkerScratch *scratch;
   int nworkers;
   atomic_int compress_failed;
-  lc_BlockMeta *meta;            /* row-major, nblocks */
-  uint32_t *hist;                /* row-major, nblocks * bins */
-  FILE *data;                    /* frames in slab order */
+  uint32_t *zindex;              /* row-major block index -> its place in Z-order */
+  uint8_t *entry;                /* one encoded table entry */
+  FILE *out;                     /* the brick file under its temporary name */
+  FILE *data;                    /* frames in slab order, before they are put in Z-order */
   uint64_t data_bytes;
 } Prep;
 
@@ -93,34 +94,47 @@ static void compress_block(void *ctx, int worker, size_t index)
   }
 }
 
-/* Appends the slab's frames to the data file and records each block's metadata. */
-static int write_slab_outputs(Prep *p, lc_Err *err, const char *tmp_path)
+/* Appends the slab's frames to the data file and writes each block's table
+   entry at its Z-order place, with offsets into the data file for now. */
+static int write_slab_outputs(Prep *p, lc_Err *err, const char *tmp_path, const char *data_path)
 {
   const lc_BrickHeader *h = &p->h;
+  const uint64_t entry_bytes = lc_brick_entry_bytes(h->levels, h->bins);
   size_t row = (size_t)h->grid[0] * h->grid[1];
   size_t first = (size_t)(p->slab_z / h->block) * row;
   for (size_t i = 0; i < row; i++) {
     const BlockOutput *out = &p->outputs[i];
-    lc_BlockMeta *m = &p->meta[first + i];
+    lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), p->slab_z / h->block},
+                      .min = out->stats.min, .max = out->stats.max, .mean = (float)out->stats.mean};
     size_t total = 0;
-    m->pos[0] = (uint32_t)(i % h->grid[0]);
-    m->pos[1] = (uint32_t)(i / h->grid[0]);
-    m->pos[2] = p->slab_z / h->block;
-    m->min = out->stats.min;
-    m->max = out->stats.max;
-    m->mean = (float)out->stats.mean;
     for (uint32_t k = 0; k < h->levels; k++) {
-      m->rms[k] = (float)out->stats.rms[k];
-      m->offset[k] = p->data_bytes + total;
-      m->csize[k] = (uint32_t)out->csize[k];
+      m.rms[k] = (float)out->stats.rms[k];
+      m.offset[k] = p->data_bytes + total;
+      m.csize[k] = (uint32_t)out->csize[k];
       total += out->csize[k];
     }
-    memcpy(p->hist + (first + i) * h->bins, out->hist, h->bins * sizeof *p->hist);
     if (fwrite(out->frames, 1, total, p->data) != total)
-      return lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
+      return lc_fail(err, LC_E_IO, "%s: write failed: %s", data_path, strerror(errno));
     p->data_bytes += total;
+    lc_brick_encode_entry(h, &m, out->hist, p->entry);
+    off_t at = (off_t)(LC_BRICK_HEADER_BYTES + entry_bytes * p->zindex[first + i]);
+    if (pwrite(fileno(p->out), p->entry, (size_t)entry_bytes, at) != (ssize_t)entry_bytes)
+      return lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
   }
   return LC_OK;
+}
+
+/* zindex[row-major index] = place in Z-order. */
+static int zorder_index(const lc_BrickHeader *h, uint32_t *zindex)
+{
+  uint32_t *order = malloc(sizeof *order * h->nblocks);
+  if (!order || lc_zorder(h->grid, order) != 0) {
+    free(order);
+    return -1;
+  }
+  for (uint32_t i = 0; i < h->nblocks; i++) zindex[order[i]] = i;
+  free(order);
+  return 0;
 }
 
 static int setup(Prep *p, const lc_Quant *q, lc_Err *err)
@@ -159,11 +173,12 @@ static int setup(Prep *p, const lc_Quant *q, lc_Err *err)
   p->native[1] = malloc(slab_voxels * lc_voxel_size(in->type));
   p->stored = malloc(slab_voxels * (size_t)p->bytes);
   p->outputs = calloc(row, sizeof *p->outputs);
-  p->meta = calloc(h->nblocks, sizeof *p->meta);
-  p->hist = malloc((size_t)h->nblocks * h->bins * sizeof *p->hist);
+  p->zindex = malloc(sizeof *p->zindex * h->nblocks);
+  p->entry = malloc((size_t)lc_brick_entry_bytes(h->levels, h->bins));
   p->nworkers = p->opt->threads > 0 ? p->opt->threads : lc_cpu_count();
   p->scratch = calloc((size_t)p->nworkers, sizeof *p->scratch);
-  if (!p->native[0] || !p->native[1] || !p->stored || !p->outputs || !p->meta || !p->hist || !p->scratch)
+  if (!p->native[0] || !p->native[1] || !p->stored || !p->outputs || !p->zindex || !p->entry ||
+      !p->scratch || zorder_index(h, p->zindex) != 0)
     return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
   for (size_t i = 0; i < row; i++)
     if (!(p->outputs[i].frames = malloc(p->frames_capacity)))
@@ -197,13 +212,15 @@ static void teardown(Prep *p)
   free(p->native[0]);
   free(p->native[1]);
   free(p->stored);
-  free(p->meta);
-  free(p->hist);
+  free(p->zindex);
+  free(p->entry);
   if (p->data) fclose(p->data);
+  if (p->out) fclose(p->out);
 }
 
 /* The slab pass: slab s+1 is read while the workers compress slab s. */
-static int process_slabs(Prep *p, lc_Pool *pool, const lc_Quant *q, const char *data_path, lc_Err *err)
+static int process_slabs(Prep *p, lc_Pool *pool, const lc_Quant *q, const char *tmp_path,
+                         const char *data_path, lc_Err *err)
 {
   const lc_SourceInfo *in = &p->src->info;
   const uint32_t B = p->h.block, nz = in->dims[2];
@@ -222,7 +239,7 @@ static int process_slabs(Prep *p, lc_Pool *pool, const lc_Quant *q, const char *
     lc_pool_wait(pool);
     if (rc == LC_OK && atomic_load(&p->compress_failed))
       rc = lc_fail(err, LC_E_NOMEM, "%s: zstd compression failed", in->name);
-    if (rc == LC_OK) rc = write_slab_outputs(p, err, data_path);
+    if (rc == LC_OK) rc = write_slab_outputs(p, err, tmp_path, data_path);
     lc_progress_update(&bar, (uint64_t)(z + p->slab_nz) * lc_source_slice_bytes(in), p->h.input_bytes);
   }
   lc_progress_end(&bar, p->h.input_bytes);
@@ -231,72 +248,65 @@ static int process_slabs(Prep *p, lc_Pool *pool, const lc_Quant *q, const char *
   return rc;
 }
 
-static int copy_frame(FILE *from, uint64_t offset, size_t size, FILE *to, uint8_t *buf, lc_Err *err,
-                      const char *from_path, const char *to_path)
+/* Copies size bytes at offset of the data file to the end of the output. */
+static int copy_frames(Prep *p, uint64_t offset, size_t size, uint8_t *buf, lc_Err *err,
+                       const char *tmp_path, const char *data_path)
 {
-  if (fseeko(from, (off_t)offset, SEEK_SET) != 0 || fread(buf, 1, size, from) != size)
-    return lc_fail(err, LC_E_IO, "%s: read back failed", from_path);
-  if (fwrite(buf, 1, size, to) != size)
-    return lc_fail(err, LC_E_IO, "%s: write failed: %s", to_path, strerror(errno));
+  if (fseeko(p->data, (off_t)offset, SEEK_SET) != 0 || fread(buf, 1, size, p->data) != size)
+    return lc_fail(err, LC_E_IO, "%s: read back failed", data_path);
+  if (fwrite(buf, 1, size, p->out) != size)
+    return lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
   return LC_OK;
 }
 
-/* Writes header, table and frames in Z-order to tmp_path. */
+/* Walks the table in Z-order: appends each block's frames after the table,
+   points its entry at them, and finally writes the header (until then the file
+   has no magic and does not open). */
 static int assemble(Prep *p, const char *tmp_path, const char *data_path, lc_Err *err)
 {
   lc_BrickHeader *h = &p->h;
-  uint64_t entry = lc_brick_entry_bytes(h->levels, h->bins);
-  uint32_t *order = malloc(sizeof *order * h->nblocks);
-  uint8_t *frame = malloc(p->frames_capacity);
-  uint8_t *entry_buf = malloc((size_t)entry);
+  const uint64_t entry_bytes = lc_brick_entry_bytes(h->levels, h->bins);
+  uint8_t *frames = malloc(p->frames_capacity);
+  uint32_t hist[LC_MAX_BINS];
   uint8_t head[LC_BRICK_HEADER_BYTES] = {0};
-  FILE *out = fopen(tmp_path, "wb");
+  const int fd = fileno(p->out);
   int rc = LC_OK;
-  if (!out) {
-    rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", tmp_path, strerror(errno));
-    goto done;
-  }
-  if (!order || !frame || !entry_buf || lc_zorder(h->grid, order) != 0) {
-    rc = lc_fail(err, LC_E_NOMEM, "out of memory writing %s", tmp_path);
-    goto done;
-  }
+  if (!frames) return lc_fail(err, LC_E_NOMEM, "out of memory writing %s", tmp_path);
   h->table_offset = LC_BRICK_HEADER_BYTES;
-  h->table_bytes = entry * h->nblocks;
+  h->table_bytes = entry_bytes * h->nblocks;
   h->data_offset = h->table_offset + h->table_bytes;
   h->data_bytes = p->data_bytes;
-  /* The header is written last: until then the file has no magic and does not open. */
-  if (fwrite(head, 1, sizeof head, out) != sizeof head) goto write_error;
+  if (fseeko(p->out, (off_t)h->data_offset, SEEK_SET) != 0) goto write_error;
   uint64_t at = 0;
   uint32_t crc = (uint32_t)crc32(0, NULL, 0);
-  for (uint32_t i = 0; i < h->nblocks; i++) {
-    lc_BlockMeta m = p->meta[order[i]];
-    for (uint32_t k = 0; k < h->levels; k++) {
-      m.offset[k] = at;
-      at += m.csize[k];
-    }
-    lc_brick_encode_entry(h, &m, p->hist + (size_t)order[i] * h->bins, entry_buf);
-    crc = (uint32_t)crc32(crc, entry_buf, (uInt)entry);
-    if (fwrite(entry_buf, 1, (size_t)entry, out) != entry) goto write_error;
-  }
   for (uint32_t i = 0; i < h->nblocks && rc == LC_OK; i++) {
-    const lc_BlockMeta *m = &p->meta[order[i]];
+    off_t entry_at = (off_t)(h->table_offset + entry_bytes * i);
+    lc_BlockMeta m;
+    if (pread(fd, p->entry, (size_t)entry_bytes, entry_at) != (ssize_t)entry_bytes) goto write_error;
+    lc_brick_decode_entry(h, p->entry, &m, hist);
+    uint64_t from = m.offset[0];
     size_t size = 0;
-    for (uint32_t k = 0; k < h->levels; k++) size += m->csize[k];
-    rc = copy_frame(p->data, m->offset[0], size, out, frame, err, data_path, tmp_path);
+    for (uint32_t k = 0; k < h->levels; k++) {
+      m.offset[k] = at + size;
+      size += m.csize[k];
+    }
+    rc = copy_frames(p, from, size, frames, err, tmp_path, data_path);
+    at += size;
+    lc_brick_encode_entry(h, &m, hist, p->entry);
+    crc = (uint32_t)crc32(crc, p->entry, (uInt)entry_bytes);
+    if (rc == LC_OK && (fflush(p->out) != 0 ||
+                        pwrite(fd, p->entry, (size_t)entry_bytes, entry_at) != (ssize_t)entry_bytes))
+      goto write_error;
   }
   if (rc != LC_OK) goto done;
   lc_brick_encode_header(h, crc, head);
-  if (fseeko(out, 0, SEEK_SET) != 0 || fwrite(head, 1, sizeof head, out) != sizeof head) goto write_error;
-  if (fflush(out) != 0 || fsync(fileno(out)) != 0) goto write_error;
+  if (fflush(p->out) != 0 || pwrite(fd, head, sizeof head, 0) != (ssize_t)sizeof head || fsync(fd) != 0)
+    goto write_error;
   goto done;
 write_error:
   rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
 done:
-  if (out && fclose(out) != 0 && rc == LC_OK)
-    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
-  free(order);
-  free(frame);
-  free(entry_buf);
+  free(frames);
   return rc;
 }
 
@@ -325,13 +335,20 @@ int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_
     rc = lc_fail(err, LC_E_NOMEM, "cannot start %d worker threads", p.nworkers);
     goto done;
   }
+  p.out = fopen(tmp_path, "w+b");
   p.data = fopen(data_path, "w+b");
-  if (!p.data) {
-    rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", data_path, strerror(errno));
+  if (!p.out || !p.data) {
+    rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", p.out ? data_path : tmp_path, strerror(errno));
     goto done;
   }
-  if ((rc = process_slabs(&p, pool, &q, data_path, err)) != LC_OK) goto done;
+  if ((rc = process_slabs(&p, pool, &q, tmp_path, data_path, err)) != LC_OK) goto done;
   if ((rc = assemble(&p, tmp_path, data_path, err)) != LC_OK) goto done;
+  if (fclose(p.out) != 0) {
+    p.out = NULL;
+    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
+    goto done;
+  }
+  p.out = NULL;
   if (rename(tmp_path, out_path) != 0) {
     rc = lc_fail(err, LC_E_IO, "%s: cannot rename into place: %s", out_path, strerror(errno));
     goto done;

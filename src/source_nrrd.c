@@ -24,7 +24,8 @@ static int nrrd_voxel_type(int t, lc_VoxelType *out)
   }
 }
 
-/* teem's biff messages are several lines; keep the innermost (last) one. */
+/* teem's biff messages are several lines of "[nrrd] function: text"; keep the
+   text of the innermost (last) one. */
 static void fail_with_biff(const char *path, lc_Err *err)
 {
   char *msg = biffGetDone(NRRD);
@@ -33,8 +34,8 @@ static void fail_with_biff(const char *path, lc_Err *err)
   while (n > 0 && (line[n - 1] == '\n' || line[n - 1] == ' ')) line[--n] = '\0';
   char *last = strrchr(line, '\n');
   if (last) line = last + 1;
-  while (*line == ' ' || *line == '[') line++;
-  lc_fail(err, LC_E_FORMAT, "%s: bad NRRD header: %s", path, line);
+  char *text = strstr(line, ": ");
+  lc_fail(err, LC_E_FORMAT, "%s: cannot read NRRD: %s", path, text ? text + 2 : line);
   free(msg);
 }
 

@@ -19,7 +19,7 @@ prep_rss() { "$LODCAST" prep "$1" -o "$2" --quiet --threads 2 | sed -n 's/.*peak
 short=$(prep_rss gen:noise:256,256,64 "$work/short.lcv")
 tall=$(prep_rss gen:noise:256,256,1024 "$work/tall.lcv")
 check "rss-independent-of-nz (${short} MiB at z=64, ${tall} MiB at z=1024)" \
-  awk -v a="$short" -v b="$tall" 'BEGIN { exit !(a > 0 && b < a + 8) }'
+  awk -v a="$short" -v b="$tall" 'BEGIN { exit !(a > 0 && b < a + 2) }'
 rm -f "$work"/short.lcv "$work"/tall.lcv
 
 # An interrupted run leaves nothing that opens: kill prep mid-way.
