@@ -5,7 +5,7 @@ PREFIX ?= /usr/local
 BUILD  ?= build
 CC     ?= cc
 
-PKGS       := libzstd zlib
+PKGS       := libzstd zlib libpng OpenCL lua5.4
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS   := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 # teem and niftiio ship no .pc files on Debian.

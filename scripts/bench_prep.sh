@@ -88,8 +88,9 @@ stats() {
 nrrd_data_bytes() {
   local size header_end
   size=$(stat -c %s "$1")
-  header_end=$(head -c 65536 "$1" | grep -a -b -m 1 -x '' | cut -d: -f1) ||
-    die "$1: no end of NRRD header found"
+  head -c 65536 "$1" >"$tmp/header"
+  header_end=$(LC_ALL=C grep -a -b -m 1 -x '' "$tmp/header") || die "$1: no end of NRRD header found"
+  header_end=${header_end%%:*}
   echo $((size - header_end - 1))
 }
 
@@ -171,6 +172,8 @@ bench_case() {
   printf '  %-26s %9.3f %9.3f %9.3f %9s %6.1f MiB\n' "lodcast prep (original)" \
     "$o_med" "$o_min" "$o_max" "$os" "$(awk -v k="$orig_rss" 'BEGIN { print k / 1024 }')"
   printf '  ratio prep/zstd (median/median): %sx, target <= %sx: %s\n' "$ratio" "$target_ratio" "$verdict"
+  printf '  (fastest/fastest, less sensitive to other load: %sx)\n' \
+    "$(awk -v p="$p_min" -v z="$z_min" 'BEGIN { printf "%.2f", p / z }')"
   summary+=("$(printf '%-15s prep %8s MB/s   zstd %8s MB/s   ratio %6sx   %s' \
     "$name" "$ps" "$zs" "$ratio" "$verdict")")
   rm -f "$nrrd"
@@ -205,5 +208,5 @@ fi
 
 echo
 hr
-echo "summary"
+echo "summary (load after the run: $(cut -d' ' -f1-3 /proc/loadavg))"
 printf '  %s\n' "${summary[@]}"

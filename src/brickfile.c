@@ -1,6 +1,7 @@
 #include "brickfile.h"
 
 #include <errno.h>
+#include <stdatomic.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -226,6 +227,9 @@ static int check_table(lc_Brick *b, const uint32_t *order, lc_Err *err)
   return LC_OK;
 }
 
+/* Process-wide source of lc_Brick ids (a counter, not configuration). */
+static atomic_uint_fast64_t next_brick_id = 1;
+
 lc_Brick *lc_brick_open(const char *path, lc_Err *err)
 {
   uint8_t head[LC_BRICK_HEADER_BYTES];
@@ -289,6 +293,7 @@ lc_Brick *lc_brick_open(const char *path, lc_Err *err)
   if (check_table(b, order, err) != LC_OK) goto fail;
   free(table);
   free(order);
+  b->id = atomic_fetch_add(&next_brick_id, 1);
   return b;
 fail:
   free(table);

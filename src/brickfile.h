@@ -45,6 +45,7 @@ typedef struct lc_Brick {
   lc_BlockMeta *blocks;             /* nblocks, in file (Z-) order */
   uint32_t *hist;                   /* nblocks * bins counts */
   uint32_t *index_of;               /* row-major grid index -> table index */
+  uint64_t id;                      /* unique per open file in this process: renderers key caches on it */
   char path[1024];
   FILE *file;
   void *dctx;                       /* ZSTD_DCtx */

@@ -6,8 +6,11 @@
 #include <sys/resource.h>
 
 #include "brickfile.h"
+#include "cli_diff.h"
+#include "cli_render.h"
 #include "export.h"
 #include "info.h"
+#include "lua_run.h"
 #include "paths.h"
 #include "prep.h"
 #include "source.h"
@@ -24,6 +27,10 @@ static const char usage[] =
   "       gen:upscale:FACTOR:FILE\n"
   "  info FILE.lcv [--json] [--block I]\n"
   "  export FILE.lcv --level L -o OUT.nrrd\n"
+  "  render FILE.lcv -o OUT.png [--size WxH] [--tf PRESET] [--eye x,y,z] [--target x,y,z]\n"
+  "       [--up x,y,z] [--fov DEG | --ortho H] [--step S] [--sampling nb|ii] [--level L]\n"
+  "       [--background r,g,b] [--ert A] [--device SEL] [--reference] [--verbose]\n"
+  "  SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...])\n"
   "  paths      where the kernels and the Lua library are found\n"
   "  version\n";
 
@@ -225,7 +232,12 @@ int main(int argc, char **argv)
   if (strcmp(cmd, "prep") == 0) return cmd_prep(argc - 2, argv + 2);
   if (strcmp(cmd, "info") == 0) return cmd_info(argc - 2, argv + 2);
   if (strcmp(cmd, "export") == 0) return cmd_export(argc - 2, argv + 2);
+  size_t len = strlen(cmd);
+  if (len > 4 && strcmp(cmd + len - 4, ".lua") == 0) return lc_run_script(argc - 1, argv + 1);
+  if (strcmp(cmd, "script") == 0 && argc > 2) return lc_run_script(argc - 2, argv + 2);
+  if (strcmp(cmd, "render") == 0) return lc_cmd_render(argc - 2, argv + 2);
   if (strcmp(cmd, "paths") == 0) return cmd_paths();
+  if (strcmp(cmd, "diff") == 0) return lc_cmd_diff(argc - 2, argv + 2);
   if (strcmp(cmd, "version") == 0 || strcmp(cmd, "--version") == 0) {
     printf("lodcast %s\n", LODCAST_VERSION);
     return 0;

@@ -1,0 +1,54 @@
+/* Structs shared by the host (C11) and the OpenCL kernels: fixed-width scalars
+   and float arrays only, explicit padding, no bool/size_t/pointers/float3.
+   The host checks the layout with _Static_assert (src/raycast.c). */
+#ifndef LC_SHARED_H
+#define LC_SHARED_H
+
+#ifdef __OPENCL_VERSION__
+typedef uint lc_u32;
+typedef float lc_f32;
+#else
+#include <stdint.h>
+typedef uint32_t lc_u32;
+typedef float lc_f32;
+#endif
+
+#define LC_SAMPLING_NB 0u
+#define LC_SAMPLING_II 1u
+#define LC_BRICK_ABSENT 0xffffffffu
+
+/* Everything one frame's kernel needs besides the buffers. World units are
+   voxel units times spacing; positions inside the volume are in L0 voxels. */
+typedef struct lc_FrameParams {
+  lc_f32 eye[4];          /* camera origin (perspective) or centre of the view plane */
+  lc_f32 forward[4];      /* f, unit */
+  lc_f32 right[4];        /* r, unit */
+  lc_f32 up[4];           /* u, unit */
+  lc_f32 inv_spacing[4];  /* voxels per world unit, per axis */
+  lc_f32 box[4];          /* the volume's extent in world units, dims * spacing */
+  lc_f32 background[4];   /* RGB; w unused */
+  lc_f32 tan_half_fov;    /* perspective: tan(fov / 2) */
+  lc_f32 half_height;     /* orthographic: h / 2 */
+  lc_f32 aspect;          /* width / height */
+  lc_f32 step_world;      /* sample spacing along the ray, world units */
+  lc_f32 ert;             /* early ray termination threshold on opacity */
+  lc_f32 value_scale;     /* normalised value = stored * value_scale + value_bias */
+  lc_f32 value_bias;
+  lc_f32 pad0;
+  lc_u32 dims[4];         /* volume voxels per axis; w unused */
+  lc_u32 grid[4];         /* blocks per axis; w unused */
+  lc_u32 width, height;
+  lc_u32 block;           /* B */
+  lc_u32 ortho;
+  lc_u32 sampling;        /* LC_SAMPLING_NB or LC_SAMPLING_II */
+  lc_u32 tf_size;
+  lc_u32 pad1, pad2;
+} lc_FrameParams;
+
+/* Where one block's selected level lives in the atlas. */
+typedef struct lc_BrickRef {
+  lc_u32 offset;          /* first voxel in the atlas, or LC_BRICK_ABSENT */
+  lc_u32 level;           /* LOD level: (B >> level)^3 voxels, x fastest */
+} lc_BrickRef;
+
+#endif

@@ -1,0 +1,167 @@
+#line 2 "raycast.cl"
+/* Ray casting through the packed brick atlas (lc_shared.h is prepended by the
+   host). Built with -DLC_ATLAS_T=uchar or ushort. One work item per pixel. */
+
+/* Trilinear fetch inside one brick of n^3 voxels at `base`; u is the position in
+   the brick's own voxel units (cell centres at i + 0.5), clamped into
+   [0.5, n - 0.5] per axis: NB sampling (thesis eq. 3.9-3.10). */
+static float brick_sample(global const LC_ATLAS_T *atlas, uint base, int n, float3 u)
+{
+  if (n == 1) return (float)atlas[base];
+  float3 q = clamp(u, 0.5f, (float)n - 0.5f) - 0.5f;
+  int3 i0 = min(convert_int3(q), (int3)(n - 2));
+  float3 t = q - convert_float3(i0);
+  uint row = (uint)n, slice = (uint)(n * n);
+  uint p = base + (uint)i0.x + row * (uint)i0.y + slice * (uint)i0.z;
+  float c000 = atlas[p], c100 = atlas[p + 1], c010 = atlas[p + row], c110 = atlas[p + row + 1];
+  float c001 = atlas[p + slice], c101 = atlas[p + slice + 1];
+  float c011 = atlas[p + slice + row], c111 = atlas[p + slice + row + 1];
+  float c00 = mix(c000, c100, t.x), c10 = mix(c010, c110, t.x);
+  float c01 = mix(c001, c101, t.x), c11 = mix(c011, c111, t.x);
+  return mix(mix(c00, c10, t.y), mix(c01, c11, t.y), t.z);
+}
+
+/* NB sample of block b (grid coordinates) at p (L0 voxels). */
+static float block_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                          constant lc_FrameParams *fp, int3 b, float3 p)
+{
+  uint index = (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
+  lc_BrickRef ref = bricks[index];
+  int n = (int)(fp->block >> ref.level);
+  float3 in_brick = (p - convert_float3(b * (int)fp->block)) / (float)(1u << ref.level);
+  return brick_sample(atlas, ref.offset, n, in_brick);
+}
+
+static int brick_edge(global const lc_BrickRef *bricks, constant lc_FrameParams *fp, int3 b)
+{
+  return (int)(fp->block >> bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)].level);
+}
+
+/* e_ij for the face between lower block i and upper block j (thesis eq. 3.11-3.25). */
+static float edge_weight(float rho, float delta_i, float delta_j)
+{
+  return clamp((rho + delta_i) / (delta_i + delta_j), 0.0f, 1.0f);
+}
+
+/* II sampling: Maximum Distance weights over the 2x2x2 blocks sharing the block
+   corner nearest to p; missing neighbours outside the volume are clamped. */
+static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                       constant lc_FrameParams *fp, float3 p)
+{
+  float B = (float)fp->block;
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  int3 own = clamp(convert_int3(floor(p / B)), (int3)(0), gmax);
+  int n_own = brick_edge(bricks, fp, own);
+  float3 in_own = (p - convert_float3(own) * B) / B; /* block-normalised */
+  float d_own = 0.5f / (float)n_own;
+  if (all(in_own >= (float3)(d_own)) && all(in_own <= (float3)(1.0f - d_own)))
+    return block_sample(atlas, bricks, fp, own, p); /* deep inside: one fetch */
+
+  int3 corner = convert_int3(floor(p / B + 0.5f));
+  float3 rho = (p - convert_float3(corner) * B) / B;
+  float psi[8], delta[8];
+  for (int k = 0; k < 8; k++) {
+    int3 b = clamp(corner - 1 + (int3)(k & 1, (k >> 1) & 1, k >> 2), (int3)(0), gmax);
+    delta[k] = 0.5f / (float)brick_edge(bricks, fp, b);
+    psi[k] = block_sample(atlas, bricks, fp, b, p);
+  }
+  /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
+  float e12 = edge_weight(rho.x, delta[0], delta[1]), e34 = edge_weight(rho.x, delta[2], delta[3]);
+  float e56 = edge_weight(rho.x, delta[4], delta[5]), e78 = edge_weight(rho.x, delta[6], delta[7]);
+  float e13 = edge_weight(rho.y, delta[0], delta[2]), e24 = edge_weight(rho.y, delta[1], delta[3]);
+  float e57 = edge_weight(rho.y, delta[4], delta[6]), e68 = edge_weight(rho.y, delta[5], delta[7]);
+  float e15 = edge_weight(rho.z, delta[0], delta[4]), e26 = edge_weight(rho.z, delta[1], delta[5]);
+  float e37 = edge_weight(rho.z, delta[2], delta[6]), e48 = edge_weight(rho.z, delta[3], delta[7]);
+  float w[8];
+  w[0] = (1 - e12) * (1 - e13) * (1 - e15);
+  w[1] = e12 * (1 - e24) * (1 - e26);
+  w[2] = (1 - e34) * e13 * (1 - e37);
+  w[3] = e34 * e24 * (1 - e48);
+  w[4] = (1 - e56) * (1 - e57) * e15;
+  w[5] = e56 * (1 - e68) * e26;
+  w[6] = (1 - e78) * e57 * e37;
+  w[7] = e78 * e68 * e48;
+  float sum = 0.0f, wsum = 0.0f;
+  for (int k = 0; k < 8; k++) {
+    sum += w[k] * psi[k];
+    wsum += w[k];
+  }
+  return wsum > 0.0f ? sum / wsum : psi[0];
+}
+
+/* NB sampling: the block containing p, clamped to its own samples. */
+static float nb_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                       constant lc_FrameParams *fp, float3 p)
+{
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  int3 b = clamp(convert_int3(floor(p / (float)fp->block)), (int3)(0), gmax);
+  return block_sample(atlas, bricks, fp, b, p);
+}
+
+/* Entry and exit of the ray o + t d with the box [0, box]; 0 when it misses.
+   Axis-parallel components are handled without dividing by zero. */
+static int ray_box(float3 o, float3 d, float3 box, float *t0, float *t1)
+{
+  float lo = 0.0f, hi = INFINITY;
+  float oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z}, ba[3] = {box.x, box.y, box.z};
+  for (int a = 0; a < 3; a++) {
+    if (fabs(da[a]) < 1e-12f) {
+      if (oa[a] < 0.0f || oa[a] > ba[a]) return 0;
+      continue;
+    }
+    float inv = 1.0f / da[a];
+    float ta = (0.0f - oa[a]) * inv, tb = (ba[a] - oa[a]) * inv;
+    lo = fmax(lo, fmin(ta, tb));
+    hi = fmin(hi, fmax(ta, tb));
+  }
+  *t0 = lo;
+  *t1 = hi;
+  return hi > lo;
+}
+
+static float4 tf_lookup(global const float4 *tf, uint size, float v)
+{
+  float x = clamp(v, 0.0f, 1.0f) * (float)(size - 1);
+  uint i = min((uint)x, size - 2);
+  return mix(tf[i], tf[i + 1], x - (float)i);
+}
+
+kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
+                    global const lc_BrickRef *bricks, global const float4 *tf,
+                    global uchar4 *image, global uint *row_samples)
+{
+  uint x = get_global_id(0), y = get_global_id(1);
+  if (x >= fp->width || y >= fp->height) return;
+  float sx = 2.0f * ((float)x + 0.5f) / (float)fp->width - 1.0f;
+  float sy = 1.0f - 2.0f * ((float)y + 0.5f) / (float)fp->height;
+  float3 f = vload3(0, fp->forward), r = vload3(0, fp->right), u = vload3(0, fp->up);
+  float3 o = vload3(0, fp->eye), d;
+  if (fp->ortho) {
+    o += sx * fp->half_height * fp->aspect * r + sy * fp->half_height * u;
+    d = f;
+  } else {
+    d = normalize(f + sx * fp->tan_half_fov * fp->aspect * r + sy * fp->tan_half_fov * u);
+  }
+  float3 inv_spacing = vload3(0, fp->inv_spacing);
+  float3 color = (float3)(0.0f);
+  float alpha = 0.0f;
+  uint samples = 0;
+  float t0, t1;
+  if (ray_box(o, d, vload3(0, fp->box), &t0, &t1)) {
+    float step = fp->step_world;
+    for (uint k = 0;; k++) {
+      float t = t0 + ((float)k + 0.5f) * step;
+      if (t >= t1) break;
+      float3 p = (o + t * d) * inv_spacing;
+      float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, p) : nb_sample(atlas, bricks, fp, p);
+      float4 c = tf_lookup(tf, fp->tf_size, raw * fp->value_scale + fp->value_bias);
+      samples++;
+      color += (1.0f - alpha) * c.w * c.xyz;
+      alpha += (1.0f - alpha) * c.w;
+      if (alpha >= fp->ert) break;
+    }
+  }
+  float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
+  image[y * fp->width + x] = (uchar4)(convert_uchar3_sat_rte(out * 255.0f), 255);
+  atomic_add(&row_samples[y], samples);
+}

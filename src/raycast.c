@@ -1,0 +1,317 @@
+#include "raycast.h"
+
+#include <math.h>
+#include <stddef.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "../kernels/lc_shared.h"
+#include "atlas.h"
+#include "clcontext.h"
+#include "paths.h"
+#include "progress.h"
+
+_Static_assert(sizeof(lc_FrameParams) == 7 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
+_Static_assert(offsetof(lc_FrameParams, dims) == 144, "lc_FrameParams.dims offset");
+_Static_assert(offsetof(lc_FrameParams, width) == 176, "lc_FrameParams.width offset");
+_Static_assert(sizeof(lc_BrickRef) == 8, "lc_BrickRef layout");
+
+/* The device copy of one volume at one selection. */
+typedef struct ResidentAtlas {
+  uint64_t brick_id;            /* 0 when empty */
+  uint8_t *levels;              /* the selection it holds, per block */
+  uint32_t nblocks;
+  cl_mem atlas, bricks;
+  uint64_t bytes;
+} ResidentAtlas;
+
+struct lc_Renderer {
+  lc_CLContext cl;
+  char device[520];
+  char *source;                 /* lc_shared.h + raycast.cl */
+  cl_program program[2];        /* per stored type: [0] uchar, [1] ushort; built on first use */
+  cl_kernel kernel[2];
+  ResidentAtlas resident;
+};
+
+static char *read_text(const char *path, lc_Err *err)
+{
+  FILE *f = fopen(path, "rb");
+  if (!f) {
+    lc_fail(err, LC_E_IO, "%s: cannot open kernel source", path);
+    return NULL;
+  }
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  char *text = n >= 0 && n < (1 << 24) ? malloc((size_t)n + 1) : NULL;
+  if (!text || fread(text, 1, (size_t)n, f) != (size_t)n) {
+    free(text);
+    fclose(f);
+    lc_fail(err, LC_E_IO, "%s: cannot read kernel source", path);
+    return NULL;
+  }
+  text[n] = '\0';
+  fclose(f);
+  return text;
+}
+
+/* The kernel source: the shared header, then the kernel (whose #line keeps
+   compiler messages pointing into raycast.cl). */
+static char *load_kernel_source(lc_Err *err)
+{
+  char dir[4096], path[4200];
+  if (lc_data_dir(dir, sizeof dir) != 0) {
+    lc_fail(err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
+    return NULL;
+  }
+  snprintf(path, sizeof path, "%s/kernels/lc_shared.h", dir);
+  char *shared = read_text(path, err);
+  snprintf(path, sizeof path, "%s/kernels/raycast.cl", dir);
+  char *kernel = shared ? read_text(path, err) : NULL;
+  char *all = kernel ? malloc(strlen(shared) + strlen(kernel) + 2) : NULL;
+  if (all) sprintf(all, "%s\n%s", shared, kernel);
+  else if (kernel) lc_fail(err, LC_E_NOMEM, "out of memory");
+  free(shared);
+  free(kernel);
+  return all;
+}
+
+lc_Renderer *lc_renderer_new(const char *device, int verbose, lc_Err *err)
+{
+  lc_Renderer *r = calloc(1, sizeof *r);
+  if (!r) {
+    lc_fail(err, LC_E_NOMEM, "out of memory");
+    return NULL;
+  }
+  if (lc_cl_open(&r->cl, device, err) != LC_OK) goto fail;
+  snprintf(r->device, sizeof r->device, "%s / %s", r->cl.platform_name, r->cl.device_name);
+  if (verbose) fprintf(stderr, "lodcast: OpenCL device: %s\n", r->device);
+  if (!(r->source = load_kernel_source(err))) goto fail;
+  return r;
+fail:
+  lc_renderer_free(r);
+  return NULL;
+}
+
+static void release_resident(ResidentAtlas *ra)
+{
+  if (ra->atlas) clReleaseMemObject(ra->atlas);
+  if (ra->bricks) clReleaseMemObject(ra->bricks);
+  free(ra->levels);
+  memset(ra, 0, sizeof *ra);
+}
+
+void lc_renderer_free(lc_Renderer *r)
+{
+  if (!r) return;
+  release_resident(&r->resident);
+  for (int i = 0; i < 2; i++) {
+    if (r->kernel[i]) clReleaseKernel(r->kernel[i]);
+    if (r->program[i]) clReleaseProgram(r->program[i]);
+  }
+  lc_cl_close(&r->cl);
+  free(r->source);
+  free(r);
+}
+
+const char *lc_renderer_device(const lc_Renderer *r) { return r->device; }
+
+static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, lc_Err *err)
+{
+  int i = stored == LC_U16;
+  if (r->kernel[i]) return r->kernel[i];
+  const char *options = i ? "-DLC_ATLAS_T=ushort -cl-fast-relaxed-math" : "-DLC_ATLAS_T=uchar -cl-fast-relaxed-math";
+  if (lc_cl_build(&r->cl, r->source, options, &r->program[i], err) != LC_OK) return NULL;
+  cl_int status;
+  r->kernel[i] = clCreateKernel(r->program[i], "raycast", &status);
+  if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
+  return r->kernel[i];
+}
+
+static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
+
+/* Places every block's selected level in a new atlas (largest bricks first, so
+   they pack without gaps) and uploads it with the block table. */
+static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, const uint32_t *count,
+                            lc_Err *err)
+{
+  const lc_BrickHeader *h = &b->h;
+  ResidentAtlas *ra = &r->resident;
+  const size_t elem = lc_voxel_size(h->stored_type);
+  uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
+  uint64_t bytes = (uint64_t)slots * lc_level_cells(h->block, 0) * elem;
+  if (bytes > r->cl.max_alloc || bytes > r->cl.global_mem)
+    return lc_fail(err, LC_E_NOMEM, "the selection needs an atlas of %llu bytes; the device %s allows %llu "
+                   "per buffer (%llu in all)", (unsigned long long)bytes, r->cl.device_name,
+                   (unsigned long long)r->cl.max_alloc, (unsigned long long)r->cl.global_mem);
+  release_resident(ra);
+  lc_Atlas *atlas = lc_atlas_new(slots ? slots : 1, h->block, (int)h->levels);
+  uint8_t *staging = malloc(bytes ? (size_t)bytes : 1);
+  lc_BrickRef *refs = malloc(sizeof *refs * h->nblocks);
+  ra->levels = malloc(h->nblocks);
+  int rc = LC_OK;
+  if (!atlas || !staging || !refs || !ra->levels) {
+    rc = lc_fail(err, LC_E_NOMEM, "out of memory for an atlas of %llu bytes", (unsigned long long)bytes);
+    goto done;
+  }
+  for (int k = 0; k < (int)h->levels && rc == LC_OK; k++)
+    for (uint32_t i = 0; i < h->nblocks && rc == LC_OK; i++) {
+      if (levels[i] != k) continue;
+      int64_t offset = lc_atlas_alloc(atlas, k);
+      if (offset < 0) {
+        rc = lc_fail(err, LC_E_NOMEM, "atlas allocation failed at block %u", i);
+        break;
+      }
+      refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k};
+      rc = lc_brick_read_level(b, b->index_of[i], k, staging + (size_t)offset * elem, err);
+    }
+  if (rc != LC_OK) goto done;
+  cl_int status;
+  ra->atlas = clCreateBuffer(r->cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes ? (size_t)bytes : elem,
+                             staging, &status);
+  if ((rc = lc_cl_check(status, "atlas buffer", err)) != LC_OK) goto done;
+  ra->bricks = clCreateBuffer(r->cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *refs * h->nblocks,
+                              refs, &status);
+  if ((rc = lc_cl_check(status, "brick table buffer", err)) != LC_OK) goto done;
+  memcpy(ra->levels, levels, h->nblocks);
+  ra->nblocks = h->nblocks;
+  ra->brick_id = b->id;
+  ra->bytes = bytes;
+done:
+  if (rc != LC_OK) release_resident(ra);
+  lc_atlas_free(atlas);
+  free(staging);
+  free(refs);
+  return rc;
+}
+
+static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_RenderOptions *opt,
+                        const lc_CameraBasis *cam)
+{
+  memset(fp, 0, sizeof *fp);
+  for (int a = 0; a < 3; a++) {
+    fp->eye[a] = (float)cam->eye[a];
+    fp->forward[a] = (float)cam->f[a];
+    fp->right[a] = (float)cam->r[a];
+    fp->up[a] = (float)cam->u[a];
+    fp->inv_spacing[a] = (float)(1.0 / h->spacing[a]);
+    fp->box[a] = (float)(h->dims[a] * h->spacing[a]);
+    fp->background[a] = (float)opt->background[a];
+    fp->dims[a] = h->dims[a];
+    fp->grid[a] = h->grid[a];
+  }
+  fp->tan_half_fov = (float)cam->tan_half_fov;
+  fp->half_height = (float)cam->half_height;
+  fp->aspect = (float)opt->width / (float)opt->height;
+  fp->step_world = (float)lc_render_step_world(opt, h);
+  fp->ert = (float)opt->ert;
+  double range = (double)h->stored_max - h->stored_min;
+  fp->value_scale = range > 0 ? (float)(1.0 / range) : 0.0f;
+  fp->value_bias = range > 0 ? (float)(-(double)h->stored_min / range) : 0.0f;
+  fp->width = opt->width;
+  fp->height = opt->height;
+  fp->block = h->block;
+  fp->ortho = (lc_u32)cam->ortho;
+  fp->sampling = opt->sampling == LC_II ? LC_SAMPLING_II : LC_SAMPLING_NB;
+  fp->tf_size = opt->tf_size;
+}
+
+/* Sets the kernel's arguments and runs it; the image and per-row sample counts
+   come back in out and row_samples. */
+static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
+                      lc_Image *out, uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
+{
+  cl_int st = CL_SUCCESS;
+  cl_context ctx = r->cl.context;
+  cl_mem all[4] = {NULL, NULL, NULL, NULL};
+  cl_mem params = clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *fp, (void *)fp, &st);
+  cl_mem tf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                                               sizeof(float) * 4 * fp->tf_size, (void *)tf_table, &st) : NULL;
+  cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
+  cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
+                                                 sizeof(uint32_t) * fp->height, row_samples, &st) : NULL;
+  all[0] = params, all[1] = tf, all[2] = image, all[3] = rows;
+  int rc = lc_cl_check(st, "frame buffers", err);
+  if (rc != LC_OK) goto done;
+  cl_mem args[6] = {params, r->resident.atlas, r->resident.bricks, tf, image, rows};
+  for (cl_uint i = 0; i < 6 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
+  if ((rc = lc_cl_check(st, "clSetKernelArg", err)) != LC_OK) goto done;
+  size_t global[2] = {fp->width, fp->height};
+  double t = lc_now();
+  st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, NULL, global, NULL, 0, NULL, NULL);
+  if (st == CL_SUCCESS) st = clFinish(r->cl.queue);
+  if ((rc = lc_cl_check(st, "ray casting kernel", err)) != LC_OK) goto done;
+  *ms_render = ms_since(t);
+  t = lc_now();
+  st = clEnqueueReadBuffer(r->cl.queue, image, CL_TRUE, 0, (size_t)fp->width * fp->height * 4, out->rgba, 0, NULL, NULL);
+  if (st == CL_SUCCESS)
+    st = clEnqueueReadBuffer(r->cl.queue, rows, CL_TRUE, 0, sizeof(uint32_t) * fp->height, row_samples, 0, NULL, NULL);
+  rc = lc_cl_check(st, "reading the image back", err);
+  *ms_readback = ms_since(t);
+done:
+  for (int i = 0; i < 4; i++)
+    if (all[i]) clReleaseMemObject(all[i]);
+  return rc;
+}
+
+int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image **out,
+              lc_RenderStats *stats, lc_Err *err)
+{
+  const lc_BrickHeader *h = &b->h;
+  lc_RenderStats st = {0};
+  lc_CameraBasis cam;
+  uint8_t *levels = NULL;
+  float *tf_table = NULL;
+  uint32_t *row_samples = NULL;
+  lc_Image *img = NULL;
+  double t_start = lc_now(), t = t_start;
+  *out = NULL;
+  int rc = lc_render_check_options(opt, err);
+  if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &cam, err);
+  if (rc != LC_OK) return rc;
+  cl_kernel k = kernel_for(r, h->stored_type, err);
+  if (!k) return err ? err->code : LC_E_IO;
+
+  levels = malloc(h->nblocks);
+  tf_table = malloc(sizeof(float) * 4 * opt->tf_size);
+  row_samples = calloc(opt->height, sizeof *row_samples);
+  img = lc_image_new(opt->width, opt->height, err);
+  if (!levels || !tf_table || !row_samples || !img) {
+    rc = img ? lc_fail(err, LC_E_NOMEM, "out of memory") : (err ? err->code : LC_E_NOMEM);
+    goto done;
+  }
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    int level;
+    if ((rc = lc_render_block_level(opt, b, i, &level, err)) != LC_OK) goto done;
+    levels[i] = (uint8_t)level;
+    st.blocks_per_level[level]++;
+  }
+  st.ms_select = ms_since(t);
+
+  t = lc_now();
+  ResidentAtlas *ra = &r->resident;
+  st.atlas_reused = ra->brick_id == b->id && ra->nblocks == h->nblocks && memcmp(ra->levels, levels, h->nblocks) == 0;
+  if (!st.atlas_reused && (rc = upload_selection(r, b, levels, st.blocks_per_level, err)) != LC_OK) goto done;
+  st.atlas_bytes = ra->bytes;
+  lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size, tf_table);
+  st.ms_upload = ms_since(t);
+
+  lc_FrameParams fp;
+  fill_params(&fp, h, opt, &cam);
+  rc = run_kernel(r, k, &fp, tf_table, img, row_samples, &st.ms_render, &st.ms_readback, err);
+  for (uint32_t y = 0; y < opt->height; y++) st.samples += row_samples[y];
+  st.ms_total = ms_since(t_start);
+done:
+  free(levels);
+  free(tf_table);
+  free(row_samples);
+  if (rc != LC_OK) {
+    lc_image_free(img);
+    return rc;
+  }
+  *out = img;
+  if (stats) *stats = st;
+  return LC_OK;
+}

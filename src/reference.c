@@ -1,0 +1,177 @@
+#include "reference.h"
+
+#include <math.h>
+#include <stdatomic.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "camera.h"
+#include "pool.h"
+#include "progress.h"
+
+struct lc_Reference {
+  lc_BrickHeader h;
+  void *voxels;                 /* dense L0, x fastest, stored type */
+};
+
+lc_Reference *lc_reference_new(lc_Brick *b, lc_Err *err)
+{
+  const lc_BrickHeader *h = &b->h;
+  const size_t elem = lc_voxel_size(h->stored_type), B = h->block;
+  lc_Reference *ref = calloc(1, sizeof *ref);
+  uint8_t *block = malloc((size_t)lc_brick_level_bytes(h, 0));
+  if (ref) ref->voxels = malloc((size_t)h->dims[0] * h->dims[1] * h->dims[2] * elem);
+  if (!ref || !block || !ref->voxels) {
+    lc_fail(err, LC_E_NOMEM, "%s: out of memory for the reference volume", b->path);
+    goto fail;
+  }
+  ref->h = *h;
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    const lc_BlockMeta *m = &b->blocks[i];
+    uint32_t ext[3];
+    if (lc_brick_read_level(b, i, 0, block, err) != LC_OK) goto fail;
+    lc_brick_block_extent(h, m->pos, ext);
+    for (uint32_t z = 0; z < ext[2]; z++)
+      for (uint32_t y = 0; y < ext[1]; y++) {
+        size_t dst = (((size_t)m->pos[2] * B + z) * h->dims[1] + m->pos[1] * B + y) * h->dims[0] + m->pos[0] * B;
+        memcpy((uint8_t *)ref->voxels + dst * elem, block + ((z * B + y) * B) * elem, ext[0] * elem);
+      }
+  }
+  free(block);
+  return ref;
+fail:
+  free(block);
+  lc_reference_free(ref);
+  return NULL;
+}
+
+void lc_reference_free(lc_Reference *ref)
+{
+  if (!ref) return;
+  free(ref->voxels);
+  free(ref);
+}
+
+typedef struct Frame {
+  const lc_Reference *ref;
+  const lc_RenderOptions *opt;
+  lc_CameraBasis cam;
+  double step_world, value_scale, value_bias, box[3];
+  lc_Image *img;
+  atomic_uint_fast64_t samples;
+} Frame;
+
+static double voxel_at(const lc_Reference *ref, size_t i)
+{
+  return ref->h.stored_type == LC_U8 ? ((const uint8_t *)ref->voxels)[i] : ((const uint16_t *)ref->voxels)[i];
+}
+
+/* Trilinear between cell centres, clamp-to-edge outside; p in voxels. */
+static double trilinear(const lc_Reference *ref, const double p[3])
+{
+  const uint32_t *d = ref->h.dims;
+  size_t i0[3], i1[3];
+  double t[3];
+  for (int a = 0; a < 3; a++) {
+    double q = p[a] - 0.5, hi = d[a] - 1.0;
+    q = q < 0 ? 0 : (q > hi ? hi : q);
+    double f = floor(q);
+    i0[a] = (size_t)f;
+    i1[a] = i0[a] + 1 < d[a] ? i0[a] + 1 : i0[a];
+    t[a] = q - f;
+  }
+  double v = 0;
+  for (int c = 0; c < 8; c++) {
+    size_t x = c & 1 ? i1[0] : i0[0], y = c & 2 ? i1[1] : i0[1], z = c & 4 ? i1[2] : i0[2];
+    double w = (c & 1 ? t[0] : 1 - t[0]) * (c & 2 ? t[1] : 1 - t[1]) * (c & 4 ? t[2] : 1 - t[2]);
+    if (w != 0) v += w * voxel_at(ref, (z * d[1] + y) * d[0] + x);
+  }
+  return v;
+}
+
+/* Slab test with axis-parallel components handled explicitly; 0 on a miss. */
+static int ray_box(const double o[3], const double dir[3], const double box[3], double *t0, double *t1)
+{
+  double lo = 0, hi = INFINITY;
+  for (int a = 0; a < 3; a++) {
+    if (fabs(dir[a]) < 1e-300) {
+      if (o[a] < 0 || o[a] > box[a]) return 0;
+      continue;
+    }
+    double ta = -o[a] / dir[a], tb = (box[a] - o[a]) / dir[a];
+    lo = fmax(lo, fmin(ta, tb));
+    hi = fmin(hi, fmax(ta, tb));
+  }
+  *t0 = lo;
+  *t1 = hi;
+  return hi > lo;
+}
+
+static void render_row(void *ctx, int worker, size_t y)
+{
+  (void)worker;
+  Frame *f = ctx;
+  const lc_RenderOptions *opt = f->opt;
+  const lc_BrickHeader *h = &f->ref->h;
+  uint64_t samples = 0;
+  for (uint32_t x = 0; x < opt->width; x++) {
+    double o[3], dir[3], t0, t1, color[3] = {0, 0, 0}, alpha = 0;
+    lc_camera_ray(&f->cam, opt->width, opt->height, x, (uint32_t)y, o, dir);
+    if (ray_box(o, dir, f->box, &t0, &t1)) {
+      for (uint64_t k = 0;; k++) {
+        double t = t0 + (k + 0.5) * f->step_world;
+        if (t >= t1) break;
+        double p[3];
+        for (int a = 0; a < 3; a++) p[a] = (o[a] + t * dir[a]) / h->spacing[a];
+        double v = trilinear(f->ref, p) * f->value_scale + f->value_bias, rgba[4];
+        lc_tf_eval(opt->tf, v, h->value_min, h->value_max, rgba);
+        double a = 1.0 - pow(1.0 - rgba[3], opt->step);
+        samples++;
+        for (int c = 0; c < 3; c++) color[c] += (1 - alpha) * a * rgba[c];
+        alpha += (1 - alpha) * a;
+        if (alpha >= opt->ert) break;
+      }
+    }
+    uint8_t *px = f->img->rgba + ((size_t)y * opt->width + x) * 4;
+    for (int c = 0; c < 3; c++) {
+      double v = color[c] + (1 - alpha) * opt->background[c];
+      px[c] = (uint8_t)lround(255.0 * (v < 0 ? 0 : (v > 1 ? 1 : v)));
+    }
+    px[3] = 255;
+  }
+  atomic_fetch_add(&f->samples, samples);
+}
+
+int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image **out,
+                        lc_RenderStats *stats, lc_Err *err)
+{
+  double t_start = lc_now();
+  *out = NULL;
+  Frame f = {.ref = ref, .opt = opt};
+  int rc = lc_render_check_options(opt, err);
+  if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &f.cam, err);
+  if (rc != LC_OK) return rc;
+  const lc_BrickHeader *h = &ref->h;
+  double range = (double)h->stored_max - h->stored_min;
+  f.value_scale = range > 0 ? 1.0 / range : 0.0;
+  f.value_bias = range > 0 ? -(double)h->stored_min / range : 0.0;
+  f.step_world = lc_render_step_world(opt, h);
+  for (int a = 0; a < 3; a++) f.box[a] = h->dims[a] * h->spacing[a];
+  if (!(f.img = lc_image_new(opt->width, opt->height, err))) return err ? err->code : LC_E_NOMEM;
+  lc_Pool *pool = lc_pool_new(lc_cpu_count());
+  if (!pool) {
+    lc_image_free(f.img);
+    return lc_fail(err, LC_E_NOMEM, "cannot start the reference renderer's threads");
+  }
+  lc_pool_start(pool, render_row, &f, opt->height);
+  lc_pool_wait(pool);
+  lc_pool_free(pool);
+  *out = f.img;
+  if (stats) {
+    memset(stats, 0, sizeof *stats);
+    stats->samples = atomic_load(&f.samples);
+    stats->blocks_per_level[0] = h->nblocks;
+    stats->ms_render = stats->ms_total = 1000.0 * (lc_now() - t_start);
+  }
+  return LC_OK;
+}

@@ -1,0 +1,44 @@
+#include "render.h"
+
+#include <math.h>
+
+lc_RenderOptions lc_render_defaults(void)
+{
+  return (lc_RenderOptions){.width = 512, .height = 512, .tf_size = LC_TF_DEFAULT_SIZE, .step = 0.5,
+                            .sampling = LC_II, .ert = 0.99};
+}
+
+int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err)
+{
+  if (opt->width < 1 || opt->height < 1 || opt->width > LC_MAX_IMAGE_SIDE || opt->height > LC_MAX_IMAGE_SIDE)
+    return lc_fail(err, LC_E_USAGE, "image size %ux%u is outside 1x1..%ux%u", opt->width, opt->height,
+                   LC_MAX_IMAGE_SIDE, LC_MAX_IMAGE_SIDE);
+  if (!(opt->step >= 1e-3 && opt->step <= 1e3))
+    return lc_fail(err, LC_E_USAGE, "step %g is outside 0.001..1000 voxels", opt->step);
+  if (!(opt->ert > 0 && opt->ert <= 1))
+    return lc_fail(err, LC_E_USAGE, "early termination threshold %g is outside (0, 1]", opt->ert);
+  if (!opt->tf) return lc_fail(err, LC_E_USAGE, "no transfer function");
+  if (opt->tf_size < 2 || opt->tf_size > 65536)
+    return lc_fail(err, LC_E_USAGE, "transfer function table size %u is outside 2..65536", opt->tf_size);
+  if (opt->sampling != LC_NB && opt->sampling != LC_II) return lc_fail(err, LC_E_USAGE, "unknown sampling");
+  for (int c = 0; c < 3; c++)
+    if (!(opt->background[c] >= 0 && opt->background[c] <= 1))
+      return lc_fail(err, LC_E_USAGE, "background components must be in [0, 1]");
+  return LC_OK;
+}
+
+int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32_t index, int *level,
+                          lc_Err *err)
+{
+  int l = opt->levels ? opt->levels[index] : opt->level;
+  if (l < 0 || (uint32_t)l >= b->h.levels)
+    return lc_fail(err, LC_E_RANGE, "block %u: level %d is outside 0..%u", index, l, b->h.levels - 1);
+  *level = l;
+  return LC_OK;
+}
+
+double lc_render_step_world(const lc_RenderOptions *opt, const lc_BrickHeader *h)
+{
+  double s = fmin(h->spacing[0], fmin(h->spacing[1], h->spacing[2]));
+  return opt->step * s;
+}
