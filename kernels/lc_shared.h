@@ -49,6 +49,9 @@ typedef struct lc_FrameParams {
 typedef struct lc_BrickRef {
   lc_u32 offset;          /* first voxel in the atlas, or LC_BRICK_ABSENT */
   lc_u32 level;           /* LOD level: (B >> level)^3 voxels, x fastest */
+  lc_u32 coarsest_near;   /* smallest brick edge among this block and its 26 neighbours:
+                             II needs all 8 blocks only within 1/(2 * that) of a face */
+  lc_u32 pad;
 } lc_BrickRef;
 
 #endif

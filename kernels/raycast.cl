@@ -51,11 +51,13 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   float B = (float)fp->block;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   int3 own = clamp(convert_int3(floor(p / B)), (int3)(0), gmax);
-  int n_own = brick_edge(bricks, fp, own);
+  uint own_index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
   float3 in_own = (p - convert_float3(own) * B) / B; /* block-normalised */
-  float d_own = 0.5f / (float)n_own;
-  if (all(in_own >= (float3)(d_own)) && all(in_own <= (float3)(1.0f - d_own)))
-    return block_sample(atlas, bricks, fp, own, p); /* deep inside: one fetch */
+  /* Every e is 0 or 1 when the sample is farther from the faces than the
+     largest delta around: then the block's own NB sample is the whole answer. */
+  float margin = 0.5f / (float)bricks[own_index].coarsest_near;
+  if (all(in_own >= (float3)(margin)) && all(in_own <= (float3)(1.0f - margin)))
+    return block_sample(atlas, bricks, fp, own, p);
 
   int3 corner = convert_int3(floor(p / B + 0.5f));
   float3 rho = (p - convert_float3(corner) * B) / B;

@@ -84,9 +84,9 @@ static void print_stats(const lc_DiffStats *st, int json)
   printf("dE76     mean %9.4f  p99 %9.4f  max %9.4f\n", st->de76_mean, st->de76_p99, st->de76_max);
   printf("dE2000   mean %9.4f  p99 %9.4f  max %9.4f\n", st->de2000_mean, st->de2000_p99,
          st->de2000_max);
-  printf("rmse     %9.4f\n", st->rmse);
-  if (isfinite(st->psnr)) printf("psnr     %9.4f dB\n", st->psnr);
-  else printf("psnr     %9s\n", "inf");
+  printf("rmse          %9.4f\n", st->rmse);
+  if (isfinite(st->psnr)) printf("psnr          %9.4f dB\n", st->psnr);
+  else printf("psnr          %9s\n", "inf");
 }
 
 int lc_cmd_diff(int argc, char **argv)

@@ -50,6 +50,22 @@ static double opt_number(lua_State *L, int t, const char *key, double def)
   return v;
 }
 
+/* An integral option in [lo, hi]; checked here because casting an out-of-range
+   double to an unsigned field is undefined behaviour. */
+static lua_Integer opt_integer(lua_State *L, int t, const char *key, lua_Integer def, lua_Integer lo,
+                               lua_Integer hi)
+{
+  lua_Integer v = def;
+  if (lua_getfield(L, t, key) != LUA_TNIL) {
+    int isint;
+    v = lua_tointegerx(L, -1, &isint);
+    if (!isint || v < lo || v > hi)
+      luaL_error(L, "option '%s' must be an integer in %I..%I, got %s", key, lo, hi, luaL_tolstring(L, -1, NULL));
+  }
+  lua_pop(L, 1);
+  return v;
+}
+
 static const char *opt_string(lua_State *L, int t, const char *key, const char *def)
 {
   int type = lua_getfield(L, t, key);
@@ -169,10 +185,10 @@ static int l_preprocess(lua_State *L)
   const char *input = opt_string(L, 1, "input", NULL), *output = opt_string(L, 1, "output", NULL);
   if (!input || !output) return luaL_error(L, "preprocess needs input= and output=");
   lc_PrepOptions opt = lc_prep_defaults();
-  opt.block = (uint32_t)opt_number(L, 1, "block", opt.block);
-  opt.bins = (uint32_t)opt_number(L, 1, "bins", opt.bins);
-  opt.zstd_level = (int)opt_number(L, 1, "zstd", opt.zstd_level);
-  opt.threads = (int)opt_number(L, 1, "threads", opt.threads);
+  opt.block = (uint32_t)opt_integer(L, 1, "block", opt.block, 1, INT32_MAX);
+  opt.bins = (uint32_t)opt_integer(L, 1, "bins", opt.bins, 1, INT32_MAX);
+  opt.zstd_level = (int)opt_integer(L, 1, "zstd", opt.zstd_level, INT32_MIN, INT32_MAX);
+  opt.threads = (int)opt_integer(L, 1, "threads", opt.threads, 0, INT32_MAX);
   opt.progress = lua_getfield(L, 1, "quiet") == LUA_TNIL || !lua_toboolean(L, -1);
   lua_pop(L, 1);
   lc_Err err = {0};
@@ -191,7 +207,8 @@ static int l_preprocess(lua_State *L)
 static int l_tf_new(lua_State *L)
 {
   /* Called as lodcast.tf{...}: argument 1 is the lodcast.tf table itself. */
-  luaL_checktype(L, 2, LUA_TTABLE);
+  if (!lua_istable(L, 2))
+    return luaL_error(L, "tf: expected a table of points {value, r, g, b, a}, got %s", luaL_typename(L, 2));
   int n = (int)luaL_len(L, 2);
   if (n < 1 || n > LC_TF_MAX_POINTS) return luaL_error(L, "tf: needs 1..%d points, got %d", LC_TF_MAX_POINTS, n);
   double (*points)[5] = lua_newuserdatauv(L, sizeof(double[5]) * (size_t)n, 0); /* scratch, collected */
@@ -256,8 +273,12 @@ static void camera_from_table(lua_State *L, int t, lc_Camera *cam)
   if (!opt_vec3(L, t, "eye", cam->eye)) luaL_error(L, "camera needs eye = {x, y, z}");
   if (!opt_vec3(L, t, "target", cam->target)) luaL_error(L, "camera needs target = {x, y, z}");
   if (!opt_vec3(L, t, "up", cam->up)) cam->up[2] = 1;
+  /* Present at all means orthographic, so a bad height is an error, not a silent perspective. */
+  cam->ortho = lua_getfield(L, t, "ortho_height") != LUA_TNIL;
+  int has_fov = lua_getfield(L, t, "fov") != LUA_TNIL;
+  lua_pop(L, 2);
+  if (cam->ortho && has_fov) luaL_error(L, "camera: set fov or ortho_height, not both");
   cam->ortho_height = opt_number(L, t, "ortho_height", 0);
-  cam->ortho = cam->ortho_height > 0;
   cam->fov = opt_number(L, t, "fov", 30);
   lc_CameraBasis basis;
   lc_Err err = {0};
@@ -312,16 +333,20 @@ static void read_render_options(lua_State *L, int t, const lc_Brick *b, lc_Rende
   /* the TF userdata stays on the stack */
   opt->step = opt_number(L, t, "step", opt->step);
   opt->ert = opt_number(L, t, "ert", opt->ert);
-  opt->tf_size = (uint32_t)opt_number(L, t, "tf_size", opt->tf_size);
+  opt->tf_size = (uint32_t)opt_integer(L, t, "tf_size", opt->tf_size, 0, INT32_MAX);
   const char *sampling = opt_string(L, t, "sampling", "ii");
   if (strcmp(sampling, "ii") != 0 && strcmp(sampling, "nb") != 0)
     luaL_error(L, "option 'sampling' must be \"nb\" or \"ii\", got \"%s\"", sampling);
   opt->sampling = sampling[0] == 'i' ? LC_II : LC_NB;
-  opt->level = (int)opt_number(L, t, "level", 0);
+  opt->level = (int)opt_integer(L, t, "level", 0, 0, (lua_Integer)b->h.levels - 1);
   opt_vec3(L, t, "background", opt->background);
   if (lua_getfield(L, t, "levels") != LUA_TNIL) {
     if (!lua_istable(L, -1)) luaL_error(L, "option 'levels' must be a table of levels, one per block");
     int lt = lua_gettop(L);
+    lua_Integer n = luaL_len(L, lt);
+    if (n != (lua_Integer)b->h.nblocks)
+      luaL_error(L, "option 'levels' must have one level per block: the volume has %d blocks, the table %I entries",
+                 (int)b->h.nblocks, n);
     uint8_t *levels = lua_newuserdatauv(L, b->h.nblocks, 0);
     for (uint32_t i = 0; i < b->h.nblocks; i++) {
       lua_geti(L, lt, (lua_Integer)i + 1);
@@ -432,6 +457,7 @@ static void read_color(lua_State *L, int i, uint8_t rgba[4])
 static int image_blit(lua_State *L)
 {
   lc_Image *dst = checkimage(L, 1), *src = checkimage(L, 2);
+  luaL_argcheck(L, src != dst, 2, "cannot blit an image onto itself");
   lc_image_blit(dst, src, (int)luaL_checkinteger(L, 3), (int)luaL_checkinteger(L, 4));
   return 0;
 }
@@ -573,8 +599,8 @@ static int l_reference(lua_State *L)
   lc_Brick *b = checkbrick(L, 1);
   lc_RenderOptions opt = lc_render_defaults();
   luaL_checktype(L, 2, LUA_TTABLE);
-  opt.width = (uint32_t)opt_number(L, 2, "width", 512);
-  opt.height = (uint32_t)opt_number(L, 2, "height", 512);
+  opt.width = (uint32_t)opt_integer(L, 2, "width", 512, 1, LC_MAX_IMAGE_SIDE);
+  opt.height = (uint32_t)opt_integer(L, 2, "height", 512, 1, LC_MAX_IMAGE_SIDE);
   read_render_options(L, 2, b, &opt);
   lc_Err err = {0};
   if (!v->reference && !(v->reference = lc_reference_new(b, &err))) return fail_result(L, &err);

@@ -31,6 +31,7 @@ static const char usage[] =
   "       [--up x,y,z] [--fov DEG | --ortho H] [--step S] [--sampling nb|ii] [--level L]\n"
   "       [--background r,g,b] [--ert A] [--device SEL] [--reference] [--verbose]\n"
   "  SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...])\n"
+  "  diff A.png B.png [--heatmap OUT.png] [--max DE] [--json]\n"
   "  paths      where the kernels and the Lua library are found\n"
   "  version\n";
 

@@ -222,16 +222,46 @@ static void colormap(double t, uint8_t rgba[4])
   rgba[3] = 255;
 }
 
-enum { TICKS = 5 }; /* labels 0, max/4, max/2, 3max/4, max */
+enum { MAX_TICKS = 8 };
 
 static const uint8_t legend_bg[4] = {24, 24, 28, 255}, legend_ink[4] = {235, 235, 235, 255};
 
-/* The legend's geometry, in pixels, for text scale s. */
+/* The legend's geometry, in pixels, for text scale s, and its tick values. */
 typedef struct Legend {
   int s, margin, text_h, bar_w, tick_w, label_x_gap;
   int width, min_height;
-  char labels[TICKS][32];
+  int nticks;
+  double scale_max, ticks[MAX_TICKS];
+  char labels[MAX_TICKS][32];
 } Legend;
+
+/* Ticks at multiples of a round step (1, 2, 2.5 or 5 times a power of ten) from 0:
+   the finest step giving at most 5 intervals, or one up to twice as coarse that
+   lands exactly on scale_max. scale_max is always the top tick, replacing a
+   multiple that would crowd it. Returns the number of ticks (2..7). */
+static int choose_ticks(double scale_max, double ticks[MAX_TICKS])
+{
+  static const double mantissas[8] = {1, 2, 2.5, 5, 10, 20, 25, 50};
+  const double decade = pow(10.0, floor(log10(scale_max / 5.0)));
+  int k = 0;
+  while (k < 7 && scale_max / (mantissas[k] * decade) > 5.0 + 1e-9) k++;
+  double step = mantissas[k] * decade;
+  for (int j = k; j < 8 && mantissas[j] <= 2 * mantissas[k]; j++) {
+    const double n = scale_max / (mantissas[j] * decade);
+    if (n >= 2 - 1e-9 && fabs(n - round(n)) < 1e-9) {
+      step = mantissas[j] * decade;
+      break;
+    }
+  }
+  int n = 0;
+  while (n < MAX_TICKS - 1 && n * step < scale_max * (1 - 1e-9)) {
+    ticks[n] = n * step;
+    n++;
+  }
+  if (n > 1 && scale_max - ticks[n - 1] < 0.6 * step) n--;
+  ticks[n++] = scale_max;
+  return n;
+}
 
 static void legend_layout(Legend *lg, double scale_max, uint32_t h)
 {
@@ -242,15 +272,17 @@ static void legend_layout(Legend *lg, double scale_max, uint32_t h)
   lg->bar_w = 14 * s;
   lg->tick_w = 4 * s;
   lg->label_x_gap = 3 * s;
+  lg->scale_max = scale_max;
+  lg->nticks = choose_ticks(scale_max, lg->ticks);
   int label_w = lc_text_width("dE76", s) - lg->bar_w - lg->tick_w - lg->label_x_gap;
-  for (int i = 0; i < TICKS; i++) {
-    snprintf(lg->labels[i], sizeof lg->labels[i], "%.4g", scale_max * i / (TICKS - 1));
+  for (int i = 0; i < lg->nticks; i++) {
+    snprintf(lg->labels[i], sizeof lg->labels[i], "%.6g", lg->ticks[i]);
     int lw = lc_text_width(lg->labels[i], s);
     if (lw > label_w) label_w = lw;
   }
   lg->width = lg->margin + lg->bar_w + lg->tick_w + lg->label_x_gap + label_w + lg->margin;
-  /* caption, half a label above the bar, a bar of 40s, half a label below it */
-  lg->min_height = 3 * lg->margin + 2 * lg->text_h + 40 * s;
+  /* caption, half a label above the bar, a bar of 60s, half a label below it */
+  lg->min_height = 3 * lg->margin + 2 * lg->text_h + 60 * s;
 }
 
 static void draw_legend(lc_Image *img, int x0, const Legend *lg)
@@ -265,8 +297,8 @@ static void draw_legend(lc_Image *img, int x0, const Legend *lg)
     colormap((double)(bottom - y) / (bottom - top), rgba);
     lc_image_fill_rect(img, bar_x, y, lg->bar_w, 1, rgba);
   }
-  for (int i = 0; i < TICKS; i++) {
-    const int y = bottom - (int)lround((double)i * (bottom - top) / (TICKS - 1));
+  for (int i = 0; i < lg->nticks; i++) {
+    const int y = bottom - (int)lround(lg->ticks[i] / lg->scale_max * (bottom - top));
     const int tx = bar_x + lg->bar_w + 1;
     lc_image_fill_rect(img, tx, y - (s - 1) / 2, lg->tick_w, s, legend_ink);
     lc_image_draw_text(img, tx + lg->tick_w + lg->label_x_gap, y - half, lg->labels[i], s, legend_ink);

@@ -15,7 +15,7 @@
 _Static_assert(sizeof(lc_FrameParams) == 7 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
 _Static_assert(offsetof(lc_FrameParams, dims) == 144, "lc_FrameParams.dims offset");
 _Static_assert(offsetof(lc_FrameParams, width) == 176, "lc_FrameParams.width offset");
-_Static_assert(sizeof(lc_BrickRef) == 8, "lc_BrickRef layout");
+_Static_assert(sizeof(lc_BrickRef) == 16, "lc_BrickRef layout");
 
 /* The device copy of one volume at one selection. */
 typedef struct ResidentAtlas {
@@ -132,6 +132,26 @@ static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, lc_Err *err)
 
 static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
 
+/* For each block, the smallest brick edge among itself and its 26 neighbours. */
+static void set_coarsest_near(const lc_BrickHeader *h, const uint8_t *levels, lc_BrickRef *refs)
+{
+  const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
+  for (int z = 0, i = 0; z < g[2]; z++)
+    for (int y = 0; y < g[1]; y++)
+      for (int x = 0; x < g[0]; x++, i++) {
+        int coarsest = 0;
+        for (int dz = -1; dz <= 1; dz++)
+          for (int dy = -1; dy <= 1; dy++)
+            for (int dx = -1; dx <= 1; dx++) {
+              int nx = x + dx, ny = y + dy, nz = z + dz;
+              if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
+              int l = levels[nx + g[0] * (ny + g[1] * nz)];
+              coarsest = l > coarsest ? l : coarsest;
+            }
+        refs[i].coarsest_near = h->block >> coarsest;
+      }
+}
+
 /* Places every block's selected level in a new atlas (largest bricks first, so
    they pack without gaps) and uploads it with the block table. */
 static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, const uint32_t *count,
@@ -164,10 +184,11 @@ static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, 
         rc = lc_fail(err, LC_E_NOMEM, "atlas allocation failed at block %u", i);
         break;
       }
-      refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k};
+      refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k, .pad = 0};
       rc = lc_brick_read_level(b, b->index_of[i], k, staging + (size_t)offset * elem, err);
     }
   if (rc != LC_OK) goto done;
+  set_coarsest_near(h, levels, refs);
   cl_int status;
   ra->atlas = clCreateBuffer(r->cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes ? (size_t)bytes : elem,
                              staging, &status);

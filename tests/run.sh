@@ -5,17 +5,19 @@
 set -u
 build=${1:-build}
 export LODCAST="$PWD/$build/lodcast"
+export LODCAST_DATA="$PWD"
 export LODCAST_TEST_DATA="$PWD/tests/data"
 export LODCAST_TMP=$(mktemp -d)
 trap 'rm -rf "$LODCAST_TMP"' EXIT
 
 passed=0
 failed=0
-for suite in "$build"/tests/test_* tests/cli/test_*.sh; do
+for suite in "$build"/tests/test_* tests/cli/test_*.sh tests/lua/test_*.lua; do
   [ -e "$suite" ] || continue
   name=$(basename "$suite")
   case "$suite" in
     *.sh) out=$(bash "$suite" 2>"$LODCAST_TMP/stderr"); rc=$? ;;
+    *.lua) out=$("$LODCAST" "$suite" 2>"$LODCAST_TMP/stderr"); rc=$? ;;
     *) out=$("$suite" 2>"$LODCAST_TMP/stderr"); rc=$? ;;
   esac
   line=$(printf '%s\n' "$out" | grep -E '^[0-9]+ passed, [0-9]+ failed$' | tail -n 1)
@@ -32,6 +34,7 @@ for suite in "$build"/tests/test_* tests/cli/test_*.sh; do
   failed=$((failed + f))
   if [ "$f" -gt 0 ] || [ "$rc" -ne 0 ]; then
     echo "$name: $line (exit $rc)"
+    printf '%s\n' "$out" | grep '^FAIL' || true
     cat "$LODCAST_TMP/stderr"
     [ "$f" -eq 0 ] && failed=$((failed + 1))
   else

@@ -1,0 +1,73 @@
+-- A keyframed fly-through of the bundled CT chest, rendered frame by frame to PNG.
+--
+--   lodcast samples/flythrough.lua [OUT_DIR] [FRAMES]
+--
+-- OUT_DIR (default out/flythrough) receives ct-chest.lcv (preprocessed from
+-- samples/data on the first run) and frame_0001.png ... frame_NNNN.png; FRAMES
+-- defaults to 24. The camera starts behind the patient, high, swings round the
+-- side and low past the front, then flies in and zooms onto the heart. Make a
+-- video with e.g. `ffmpeg -framerate 12 -i out/flythrough/frame_%04d.png fly.mp4`.
+
+local path = lodcast.path
+
+local out_dir = arg[1] or "out/flythrough"
+local frames = math.tointeger(tonumber(arg[2] or "24"))
+if not frames or frames < 1 then error("FRAMES must be a positive integer, got " .. tostring(arg[2]), 0) end
+local SIZE = 256
+
+-- The sample data lives beside this script, wherever it is run from.
+local script_dir = arg[0]:match("^(.*)/[^/]*$") or "."
+local INPUT = script_dir .. "/data/ct-chest-256x256x133-u8/LIDC2.mha"
+
+local function shell_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
+
+local function exists(file)
+  local f = io.open(file, "rb")
+  if f then f:close() end
+  return f ~= nil
+end
+
+local function ensure_brick(file)
+  if not exists(file) then
+    print(string.format("preprocessing %s -> %s", INPUT, file))
+    assert(lodcast.preprocess{input = INPUT, output = file, quiet = true})
+  end
+  return assert(lodcast.open(file))
+end
+
+if not os.execute("mkdir -p " .. shell_quote(out_dir)) then error("cannot create " .. out_dir, 0) end
+local vol = ensure_brick(out_dir .. "/ct-chest.lcv")
+
+-- World units are mm over voxel indices (the file's direction matrix is not
+-- applied): in this scan +y points to the patient's front and -z to the head.
+local centre = {}
+for i = 1, 3 do centre[i] = vol.dims[i] * vol.spacing[i] / 2 end
+local FRONT, SIDE, HEAD = {0, 1, 0}, {1, 0, 0}, {0, 0, -1}
+
+-- The point `front`, `side`, `head` mm from the centre along the body's axes.
+local function body(front, side, head)
+  local p = {}
+  for i = 1, 3 do p[i] = centre[i] + front * FRONT[i] + side * SIDE[i] + head * HEAD[i] end
+  return p
+end
+
+local heart = body(30, 20, -20)
+local fly = path.keyframes{
+  {eye = body(-800, -300, 320), target = centre, up = HEAD, fov = 32}, -- behind, high
+  {eye = body(0, -880, 80), target = centre, up = HEAD, fov = 30},     -- the side
+  {eye = body(720, -600, -240), target = centre, up = HEAD, fov = 32}, -- front, low
+  {eye = body(880, 120, 60), target = centre, up = HEAD, fov = 28},     -- the front
+  {eye = body(600, 50, -10), target = heart, up = HEAD, fov = 20},      -- in, onto the heart
+}
+
+local renderer = lodcast.renderer{width = SIZE, height = SIZE}
+print(string.format("%d frames of %dx%d on %s", frames, SIZE, SIZE, renderer.device))
+local total = 0
+for i, camera in ipairs(fly:sample(frames)) do
+  local img = renderer:render(vol, {camera = camera, tf = "ct-skin-bone"})
+  local file = string.format("%s/frame_%04d.png", out_dir, i)
+  assert(img:save(file))
+  total = total + img.stats.ms.total
+  print(string.format("frame %d/%d  %7.1f ms  %s", i, frames, img.stats.ms.total, file))
+end
+print(string.format("%d frames in %.1f s (%.1f ms per frame)", frames, total / 1000, total / frames))

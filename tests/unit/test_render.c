@@ -1,0 +1,434 @@
+/* The OpenCL ray caster against the double-precision CPU reference on real CT
+   data: L0 agreement (perspective, orthographic, outside, inside, axis-aligned
+   and grazing rays), II against NB on a checkerboard of levels, II at a uniform
+   level against trilinear on that level, and determinism. */
+#include <stdint.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "brickfile.h"
+#include "check.h"
+#include "metrics.h"
+#include "prep.h"
+#include "raycast.h"
+#include "reference.h"
+
+static char tmpdir[1024];
+static lc_Renderer *renderer;
+
+static lc_Brick *prep_file(const char *input, const char *name, uint32_t block)
+{
+  char out[1200];
+  snprintf(out, sizeof out, "%s/%s.lcv", tmpdir, name);
+  lc_Err err = {0};
+  lc_Source *src = lc_source_open(input, NULL, &err);
+  CHECK(src != NULL, "open %s: %s", input, err.msg);
+  if (!src) return NULL;
+  lc_PrepOptions opt = lc_prep_defaults();
+  opt.block = block;
+  opt.progress = 0;
+  int rc = lc_prep(src, out, &opt, NULL, &err);
+  lc_source_close(src);
+  CHECK(rc == LC_OK, "prep %s: %s", input, err.msg);
+  lc_Brick *b = rc == LC_OK ? lc_brick_open(out, &err) : NULL;
+  CHECK(b != NULL, "open brick: %s", err.msg);
+  return b;
+}
+
+static lc_Brick *prep_data(const char *rel, const char *name, uint32_t block)
+{
+  char path[1200];
+  snprintf(path, sizeof path, "%s/%s", check_data_dir(), rel);
+  return prep_file(path, name, block);
+}
+
+/* A camera looking at the volume's centre from direction dir (unit), at
+   `dist` times the box's half diagonal. */
+static lc_Camera view(const lc_BrickHeader *h, const double dir[3], double dist, int ortho)
+{
+  lc_Camera c = {.fov = 30, .ortho = ortho, .up = {0, 0, 1}};
+  double r = 0;
+  for (int a = 0; a < 3; a++) {
+    c.target[a] = 0.5 * h->dims[a] * h->spacing[a];
+    r += c.target[a] * c.target[a];
+  }
+  r = sqrt(r);
+  for (int a = 0; a < 3; a++) c.eye[a] = c.target[a] + dir[a] * dist * r;
+  if (fabs(dir[2]) > 0.99) c.up[0] = 0, c.up[1] = 1, c.up[2] = 0;
+  c.ortho_height = 2.2 * r;
+  return c;
+}
+
+typedef struct Compare {
+  lc_DiffStats d;
+  uint64_t samples_kernel, samples_reference;
+} Compare;
+
+static int compare(lc_Brick *b, lc_Reference *ref, const lc_RenderOptions *opt, const lc_RenderOptions *ref_opt,
+                   Compare *out)
+{
+  lc_Err err = {0};
+  lc_Image *a = NULL, *r = NULL;
+  lc_RenderStats sa, sr;
+  int rc = lc_render(renderer, b, opt, &a, &sa, &err);
+  CHECK(rc == LC_OK, "render: %s", err.msg);
+  if (rc == LC_OK) rc = lc_reference_render(ref, ref_opt ? ref_opt : opt, &r, &sr, &err);
+  CHECK(rc == LC_OK, "reference: %s", err.msg);
+  if (rc == LC_OK) rc = lc_image_diff(a, r, &out->d, NULL, &err);
+  if (rc == LC_OK) {
+    out->samples_kernel = sa.samples;
+    out->samples_reference = sr.samples;
+  }
+  lc_image_free(a);
+  lc_image_free(r);
+  return rc;
+}
+
+static void test_l0_against_reference(lc_Brick *b, const char *name, const lc_TF *tf)
+{
+  lc_Err err = {0};
+  lc_Reference *ref = lc_reference_new(b, &err);
+  CHECK(ref != NULL, "reference volume: %s", err.msg);
+  if (!ref) return;
+  const double front[3] = {0, -1, 0}, oblique[3] = {0.6, -0.64, 0.48}, axis_x[3] = {1, 0, 0}, top[3] = {0, 0, 1};
+  struct { const char *what; const double *dir; double dist; int ortho; } views[] = {
+    {"perspective outside", oblique, 2.5, 0}, {"orthographic outside", oblique, 2.5, 1},
+    {"perspective along +x", axis_x, 2.5, 0}, {"orthographic along z (axis-aligned rays)", top, 2.5, 1},
+    {"perspective inside", oblique, 0.3, 0}, {"orthographic inside", front, 0.2, 1},
+  };
+  for (size_t i = 0; i < sizeof views / sizeof views[0]; i++) {
+    lc_RenderOptions opt = lc_render_defaults();
+    opt.width = 128, opt.height = 112;
+    opt.tf = tf;
+    opt.camera = view(&b->h, views[i].dir, views[i].dist, views[i].ortho);
+    Compare c;
+    if (compare(b, ref, &opt, NULL, &c) != LC_OK) continue;
+    CHECK(c.d.de76_mean < 0.5 && c.d.de76_max < 3, "%s, %s: kernel vs reference mean dE76 %.3f max %.3f", name,
+          views[i].what, c.d.de76_mean, c.d.de76_max);
+    CHECK(c.samples_kernel > 0 && llabs((long long)c.samples_kernel - (long long)c.samples_reference) <
+                                      (long long)(c.samples_reference / 100 + 10),
+          "%s, %s: samples %llu vs %llu", name, views[i].what, (unsigned long long)c.samples_kernel,
+          (unsigned long long)c.samples_reference);
+  }
+  /* Grazing: orthographic rays exactly in the plane y = 0 of the box's face. */
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = 96, opt.height = 96;
+  opt.tf = tf;
+  double ext_x = b->h.dims[0] * b->h.spacing[0], ext_z = b->h.dims[2] * b->h.spacing[2];
+  opt.camera = (lc_Camera){.eye = {-10, 0, 0.5 * ext_z}, .target = {ext_x, 0, 0.5 * ext_z}, .up = {0, 0, 1},
+                           .ortho = 1, .ortho_height = 2 * ext_z};
+  Compare c;
+  if (compare(b, ref, &opt, NULL, &c) == LC_OK)
+    CHECK(c.d.de76_max < 3, "%s, grazing rays on a face: max dE76 %.3f", name, c.d.de76_max);
+  lc_reference_free(ref);
+}
+
+/* Levels alternating 0 and `coarse` like a 3D checkerboard. */
+static uint8_t *checkerboard(const lc_BrickHeader *h, int coarse)
+{
+  uint8_t *levels = malloc(h->nblocks);
+  for (uint32_t z = 0, i = 0; z < h->grid[2]; z++)
+    for (uint32_t y = 0; y < h->grid[1]; y++)
+      for (uint32_t x = 0; x < h->grid[0]; x++, i++) levels[i] = (uint8_t)(((x + y + z) & 1) ? coarse : 0);
+  return levels;
+}
+
+static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3], double dist)
+{
+  lc_Err err = {0};
+  lc_Reference *ref = lc_reference_new(b, &err);
+  if (!ref) return;
+  uint8_t *levels = checkerboard(&b->h, 2);
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 160;
+  opt.tf = tf;
+  opt.camera = view(&b->h, dir, dist, 0);
+  opt.levels = levels;
+  Compare nb, ii;
+  opt.sampling = LC_NB;
+  int ok = compare(b, ref, &opt, NULL, &nb) == LC_OK;
+  opt.sampling = LC_II;
+  ok = ok && compare(b, ref, &opt, NULL, &ii) == LC_OK;
+  if (ok) {
+    printf("  %s checkerboard L0/L2: NB mean dE76 %.3f p99 %.3f, II mean %.3f p99 %.3f\n", name, nb.d.de76_mean,
+           nb.d.de76_p99, ii.d.de76_mean, ii.d.de76_p99);
+    CHECK(ii.d.de76_mean < nb.d.de76_mean, "%s: II mean dE76 %.3f must be below NB's %.3f", name, ii.d.de76_mean,
+          nb.d.de76_mean);
+    CHECK(ii.d.de76_p99 < nb.d.de76_p99, "%s: II p99 dE76 %.3f must be below NB's %.3f", name, ii.d.de76_p99,
+          nb.d.de76_p99);
+  }
+  free(levels);
+  lc_reference_free(ref);
+}
+
+/* ---- sample values: an orthographic camera inside the volume with a fully
+   opaque grey-ramp TF shows, per pixel, the reconstructed value at the ray's
+   first sample, which an independent CPU implementation of NB and II
+   (DESIGN.md's formulas) predicts. ---- */
+
+typedef struct Decoded {
+  const lc_BrickHeader *h;
+  const uint8_t *levels;
+  double **data; /* per row-major block: its selected level as doubles */
+} Decoded;
+
+static Decoded decode_selection(lc_Brick *b, const uint8_t *levels)
+{
+  Decoded d = {.h = &b->h, .levels = levels, .data = calloc(b->h.nblocks, sizeof(double *))};
+  uint16_t *buf = malloc((size_t)lc_brick_level_bytes(&b->h, 0));
+  lc_Err err;
+  for (uint32_t i = 0; i < b->h.nblocks; i++) {
+    int k = levels[i];
+    size_t n = lc_level_cells(b->h.block, k);
+    d.data[i] = malloc(n * sizeof(double));
+    lc_brick_read_level(b, b->index_of[i], k, buf, &err);
+    for (size_t v = 0; v < n; v++)
+      d.data[i][v] = b->h.stored_type == LC_U8 ? ((uint8_t *)buf)[v] : buf[v];
+  }
+  free(buf);
+  return d;
+}
+
+static void free_decoded(Decoded *d)
+{
+  for (uint32_t i = 0; i < d->h->nblocks; i++) free(d->data[i]);
+  free(d->data);
+}
+
+static int clampi(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
+
+/* NB (eq. 3.9-3.10): trilinear inside block g, position clamped to its samples. */
+static double cpu_nb(const Decoded *d, const int g[3], const double p[3])
+{
+  uint32_t i = (uint32_t)g[0] + d->h->grid[0] * ((uint32_t)g[1] + d->h->grid[1] * (uint32_t)g[2]);
+  int k = d->levels[i], n = (int)(d->h->block >> k);
+  int i0[3];
+  double t[3];
+  for (int a = 0; a < 3; a++) {
+    double u = (p[a] - g[a] * (double)d->h->block) / (double)(1 << k);
+    u = fmin(fmax(u, 0.5), n - 0.5) - 0.5;
+    i0[a] = n > 1 ? clampi((int)floor(u), 0, n - 2) : 0;
+    t[a] = n > 1 ? u - i0[a] : 0;
+  }
+  double v = 0;
+  for (int c = 0; c < 8; c++) {
+    int x = i0[0] + (n > 1 && (c & 1)), y = i0[1] + (n > 1 && (c & 2)), z = i0[2] + (n > 1 && (c & 4));
+    double w = (c & 1 ? t[0] : 1 - t[0]) * (c & 2 ? t[1] : 1 - t[1]) * (c & 4 ? t[2] : 1 - t[2]);
+    v += w * d->data[i][((size_t)z * n + y) * n + x];
+  }
+  return v;
+}
+
+static double edge(double rho, double di, double dj) { return fmin(fmax((rho + di) / (di + dj), 0), 1); }
+
+/* II, Maximum Distance (eq. 3.11-3.25), always the full 8-block formula. */
+static double cpu_ii(const Decoded *d, const double p[3])
+{
+  const double B = d->h->block;
+  int corner[3];
+  double rho[3], psi[8], delta[8];
+  for (int a = 0; a < 3; a++) {
+    corner[a] = (int)floor(p[a] / B + 0.5);
+    rho[a] = (p[a] - corner[a] * B) / B;
+  }
+  for (int m = 0; m < 8; m++) {
+    int g[3];
+    for (int a = 0; a < 3; a++) g[a] = clampi(corner[a] - 1 + ((m >> a) & 1), 0, (int)d->h->grid[a] - 1);
+    uint32_t i = (uint32_t)g[0] + d->h->grid[0] * ((uint32_t)g[1] + d->h->grid[1] * (uint32_t)g[2]);
+    delta[m] = 0.5 / (double)(d->h->block >> d->levels[i]);
+    psi[m] = cpu_nb(d, g, p);
+  }
+  /* thesis numbering: block m+1 here is index m */
+  double e12 = edge(rho[0], delta[0], delta[1]), e34 = edge(rho[0], delta[2], delta[3]);
+  double e56 = edge(rho[0], delta[4], delta[5]), e78 = edge(rho[0], delta[6], delta[7]);
+  double e13 = edge(rho[1], delta[0], delta[2]), e24 = edge(rho[1], delta[1], delta[3]);
+  double e57 = edge(rho[1], delta[4], delta[6]), e68 = edge(rho[1], delta[5], delta[7]);
+  double e15 = edge(rho[2], delta[0], delta[4]), e26 = edge(rho[2], delta[1], delta[5]);
+  double e37 = edge(rho[2], delta[2], delta[6]), e48 = edge(rho[2], delta[3], delta[7]);
+  double w[8] = {(1 - e12) * (1 - e13) * (1 - e15), e12 * (1 - e24) * (1 - e26), (1 - e34) * e13 * (1 - e37),
+                 e34 * e24 * (1 - e48), (1 - e56) * (1 - e57) * e15, e56 * (1 - e68) * e26,
+                 (1 - e78) * e57 * e37, e78 * e68 * e48};
+  double sum = 0, wsum = 0;
+  for (int m = 0; m < 8; m++) sum += w[m] * psi[m], wsum += w[m];
+  return sum / wsum;
+}
+
+/* Trilinear on one uniform level of the whole volume (cell centres, clamp to edge). */
+static double cpu_level_trilinear(const Decoded *d, int k, const double p[3])
+{
+  const lc_BrickHeader *h = d->h;
+  double s = (double)(1 << k);
+  int n[3], i0[3];
+  double t[3];
+  for (int a = 0; a < 3; a++) {
+    n[a] = (int)((h->dims[a] + (1u << k) - 1) >> k);
+    double u = fmin(fmax(p[a] / s - 0.5, 0), n[a] - 1);
+    i0[a] = n[a] > 1 ? clampi((int)floor(u), 0, n[a] - 2) : 0;
+    t[a] = n[a] > 1 ? u - i0[a] : 0;
+  }
+  double v = 0;
+  uint32_t bn = h->block >> k;
+  for (int c = 0; c < 8; c++) {
+    int q[3] = {i0[0] + (n[0] > 1 && (c & 1)), i0[1] + (n[1] > 1 && (c & 2)), i0[2] + (n[2] > 1 && (c & 4))};
+    uint32_t g[3], l[3];
+    for (int a = 0; a < 3; a++) g[a] = (uint32_t)q[a] / bn, l[a] = (uint32_t)q[a] % bn;
+    uint32_t i = g[0] + h->grid[0] * (g[1] + h->grid[1] * g[2]);
+    double w = (c & 1 ? t[0] : 1 - t[0]) * (c & 2 ? t[1] : 1 - t[1]) * (c & 4 ? t[2] : 1 - t[2]);
+    v += w * d->data[i][((size_t)l[2] * bn + l[1]) * bn + l[0]];
+  }
+  return v;
+}
+
+typedef enum Predict { PREDICT_NB, PREDICT_II, PREDICT_TRILINEAR_L1 } Predict;
+
+/* Renders the slice view and counts pixels further than 1/255 from the prediction. */
+static void check_slice_values(lc_Brick *b, const uint8_t *levels, lc_Sampling sampling, Predict predict,
+                               const char *what)
+{
+  const lc_BrickHeader *h = &b->h;
+  lc_TF grey;
+  const double ramp[2][5] = {{0, 0, 0, 0, 1}, {1, 1, 1, 1, 1}};
+  lc_Err err = {0};
+  lc_tf_init(&grey, ramp, 2, 0, &err);
+  const double dir[3] = {0.6, -0.64, 0.48};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 150;
+  opt.tf = &grey;
+  opt.sampling = sampling;
+  opt.levels = levels;
+  opt.camera = view(h, dir, 0.0001, 1); /* the view plane through the centre */
+  opt.camera.ortho_height = 0.9 * h->dims[2] * h->spacing[2];
+  lc_Image *img = NULL;
+  if (lc_render(renderer, b, &opt, &img, NULL, &err) != LC_OK) {
+    CHECK(0, "%s: render: %s", what, err.msg);
+    return;
+  }
+  Decoded d = decode_selection(b, levels);
+  lc_CameraBasis cam;
+  lc_camera_basis(&opt.camera, &cam, &err);
+  double step_world = lc_render_step_world(&opt, h), range = (double)h->stored_max - h->stored_min;
+  int checked = 0, wrong = 0, worst = 0;
+  for (uint32_t y = 0; y < opt.height; y++)
+    for (uint32_t x = 0; x < opt.width; x++) {
+      double o[3], dr[3], p[3];
+      lc_camera_ray(&cam, opt.width, opt.height, x, y, o, dr);
+      int inside = 1;
+      for (int a = 0; a < 3; a++) {
+        p[a] = (o[a] + 0.5 * step_world * dr[a]) / h->spacing[a];
+        inside &= o[a] > 0.5 * h->spacing[a] && o[a] < (h->dims[a] - 0.5) * h->spacing[a];
+      }
+      if (!inside) continue;
+      int g[3];
+      for (int a = 0; a < 3; a++) g[a] = clampi((int)floor(p[a] / h->block), 0, (int)h->grid[a] - 1);
+      double v = predict == PREDICT_NB ? cpu_nb(&d, g, p)
+                 : predict == PREDICT_II ? cpu_ii(&d, p) : cpu_level_trilinear(&d, 1, p);
+      int expect = (int)lround(255.0 * (v - h->stored_min) / range);
+      int got = img->rgba[4 * ((size_t)y * opt.width + x)];
+      int off = abs(got - expect);
+      checked++;
+      wrong += off > 1;
+      worst = off > worst ? off : worst;
+    }
+  CHECK(checked > 1000 && wrong == 0, "%s: %d of %d slice pixels differ by more than 1/255 (worst %d)", what,
+        wrong, checked, worst);
+  free_decoded(&d);
+  lc_image_free(img);
+}
+
+static void test_sample_values(lc_Brick *b)
+{
+  uint8_t *mixed = malloc(b->h.nblocks), *uniform = malloc(b->h.nblocks);
+  for (uint32_t z = 0, i = 0; z < b->h.grid[2]; z++)
+    for (uint32_t y = 0; y < b->h.grid[1]; y++)
+      for (uint32_t x = 0; x < b->h.grid[0]; x++, i++) {
+        mixed[i] = (uint8_t)((x * 7 + y * 3 + z * 5) % b->h.levels); /* every mix of levels occurs */
+        uniform[i] = 1;
+      }
+  check_slice_values(b, mixed, LC_NB, PREDICT_NB, "NB, mixed levels");
+  check_slice_values(b, mixed, LC_II, PREDICT_II, "II, mixed levels");
+  check_slice_values(b, uniform, LC_II, PREDICT_TRILINEAR_L1, "II at uniform L1 = trilinear on L1");
+  free(mixed);
+  free(uniform);
+}
+
+static void test_determinism(lc_Brick *b, const lc_TF *tf)
+{
+  const double dir[3] = {0.3, -0.9, 0.3};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 96;
+  opt.tf = tf;
+  opt.camera = view(&b->h, dir, 2.0, 0);
+  uint8_t *levels = checkerboard(&b->h, 1);
+  opt.levels = levels;
+  lc_Err err = {0};
+  lc_Image *a = NULL, *c = NULL;
+  lc_RenderStats s1, s2;
+  int rc = lc_render(renderer, b, &opt, &a, &s1, &err);
+  if (rc == LC_OK) rc = lc_render(renderer, b, &opt, &c, &s2, &err);
+  CHECK(rc == LC_OK, "render: %s", err.msg);
+  if (rc == LC_OK) {
+    CHECK(memcmp(a->rgba, c->rgba, (size_t)96 * 96 * 4) == 0, "two renders of one frame are bit-identical");
+    CHECK(!s1.atlas_reused && s2.atlas_reused, "the second frame reuses the atlas");
+    uint32_t sum = 0;
+    for (int k = 0; k < LC_MAX_LEVELS; k++) sum += s1.blocks_per_level[k];
+    CHECK(sum == b->h.nblocks && s1.blocks_per_level[1] > 0, "blocks per level add up");
+  }
+  lc_image_free(a);
+  lc_image_free(c);
+  free(levels);
+}
+
+static void test_bad_options(lc_Brick *b, const lc_TF *tf)
+{
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.tf = tf;
+  const double dir[3] = {0, -1, 0};
+  opt.camera = view(&b->h, dir, 2, 0);
+  lc_Err err = {0};
+  lc_Image *img = NULL;
+  opt.level = 9;
+  CHECK(lc_render(renderer, b, &opt, &img, NULL, &err) == LC_E_RANGE && !img && strstr(err.msg, "level 9"),
+        "level out of range: %s", err.msg);
+  opt.level = 0;
+  opt.width = 9000;
+  CHECK(lc_render(renderer, b, &opt, &img, NULL, &err) == LC_E_USAGE && strstr(err.msg, "9000"), "size: %s", err.msg);
+  opt.width = 64;
+  opt.camera.target[0] = opt.camera.eye[0], opt.camera.target[1] = opt.camera.eye[1], opt.camera.target[2] = opt.camera.eye[2];
+  CHECK(lc_render(renderer, b, &opt, &img, NULL, &err) == LC_E_USAGE && strstr(err.msg, "coincide"), "camera: %s", err.msg);
+}
+
+int main(void)
+{
+  const char *base = getenv("LODCAST_TMP");
+  snprintf(tmpdir, sizeof tmpdir, "%s/render-XXXXXX", base && *base ? base : "/tmp");
+  if (!mkdtemp(tmpdir)) return 1;
+  lc_Err err = {0};
+  renderer = lc_renderer_new(NULL, 0, &err);
+  CHECK(renderer != NULL, "OpenCL renderer: %s", err.msg);
+  if (!renderer) return check_summary();
+  lc_TF bone, skin_bone, vessels;
+  lc_tf_preset(&bone, "ct-bone", &err);
+  lc_tf_preset(&skin_bone, "ct-skin-bone", &err);
+  const double vessel_points[3][5] = {{0.0, 0, 0, 0, 0}, {0.25, 1, 0.3, 0.2, 0}, {0.5, 1, 0.9, 0.8, 0.9}};
+  lc_tf_init(&vessels, vessel_points, 3, 0, &err);
+
+  lc_Brick *head = prep_data("ct-head-64x64x93-i16/quarter.nhdr", "head", 16);
+  lc_Brick *chest = prep_data("ct-chest-256x256x133-u8/LIDC2.mha", "chest", 16);
+  lc_Brick *aneurism = prep_data("aneurism-256-u8/aneurism.nhdr", "aneurism", 16);
+  if (head) test_l0_against_reference(head, "CT head (u16)", &bone);
+  if (chest) test_l0_against_reference(chest, "CT chest (u8)", &skin_bone);
+  const double oblique[3] = {0.6, -0.64, 0.48};
+  if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
+  if (head) test_sample_values(head);
+  if (chest) test_sample_values(chest);
+  if (chest) test_determinism(chest, &skin_bone);
+  if (head) test_bad_options(head, &bone);
+  lc_brick_close(head);
+  lc_brick_close(chest);
+  lc_brick_close(aneurism);
+  lc_renderer_free(renderer);
+  char cmd[1200];
+  snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
+  if (system(cmd) != 0) return 1;
+  return check_summary();
+}
