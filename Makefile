@@ -26,7 +26,7 @@ LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all deps test demo install bench-prep asan ubsan tsan clean
+.PHONY: all deps test demo install bench-prep bench-render asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -59,6 +59,10 @@ demo: deps
 bench-prep: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@bash scripts/bench_prep.sh $(BUILD)/lodcast
+
+bench-render: deps
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
+	@$(BUILD)/lodcast scripts/bench_render.lua
 
 install: $(BUILD)/lodcast
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/lodcast/kernels $(DESTDIR)$(PREFIX)/share/lodcast/lua

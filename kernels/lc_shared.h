@@ -51,7 +51,8 @@ typedef struct lc_BrickRef {
   lc_u32 level;           /* LOD level: (B >> level)^3 voxels, x fastest */
   lc_u32 coarsest_near;   /* smallest brick edge among this block and its 26 neighbours:
                              II needs all 8 blocks only within 1/(2 * that) of a face */
-  lc_u32 pad;
+  lc_u32 finest_near;     /* largest brick edge among them: equal to coarsest_near when the
+                             neighbourhood shares one level, where II is plain trilinear */
 } lc_BrickRef;
 
 #endif

@@ -43,22 +43,67 @@ static float edge_weight(float rho, float delta_i, float delta_j)
   return clamp((rho + delta_i) / (delta_i + delta_j), 0.0f, 1.0f);
 }
 
+/* The block a ray is in, with what sampling it needs. */
+typedef struct BlockView {
+  float3 origin;      /* the block's first L0 voxel corner */
+  float inv_scale;    /* L0 voxels -> brick voxels: 1 / 2^level */
+  float margin;       /* II: inside [margin, 1 - margin] its own NB sample is exact */
+  uint offset;
+  int n;              /* brick edge */
+  int uniform;        /* the 26 neighbours share this block's level */
+  uint level;
+} BlockView;
+
+static BlockView block_view(constant lc_FrameParams *fp, lc_BrickRef ref, int3 own)
+{
+  BlockView v;
+  v.origin = convert_float3(own) * (float)fp->block;
+  v.inv_scale = 1.0f / (float)(1u << ref.level);
+  v.margin = 0.5f / (float)ref.coarsest_near;
+  v.offset = ref.offset;
+  v.n = (int)(fp->block >> ref.level);
+  v.uniform = ref.coarsest_near == ref.finest_near;
+  v.level = ref.level;
+  return v;
+}
+
+/* Trilinear on one level across block faces (what II reduces to where all
+   blocks around share that level): the 8 voxels may lie in different bricks.
+   Positions clamp to the grid's cells; edge bricks repeat their last real cell. */
+static float cross_block_trilinear(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                                   constant lc_FrameParams *fp, uint level, float3 p)
+{
+  int n = (int)(fp->block >> level);
+  int3 cells = (int3)((int)fp->grid[0], (int)fp->grid[1], (int)fp->grid[2]) * n;
+  float3 q = clamp(p * (1.0f / (float)(1u << level)) - 0.5f, (float3)(0.0f), convert_float3(cells - 1));
+  int3 i0 = min(convert_int3(q), max(cells - 2, (int3)(0)));
+  float3 t = q - convert_float3(i0);
+  float c[8];
+  for (int k = 0; k < 8; k++) {
+    int3 v = min(i0 + (int3)(k & 1, (k >> 1) & 1, k >> 2), cells - 1);
+    int3 b = v / n, l = v - b * n;
+    uint offset = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)].offset;
+    c[k] = atlas[offset + (uint)(l.x + n * (l.y + n * l.z))];
+  }
+  float c00 = mix(c[0], c[1], t.x), c10 = mix(c[2], c[3], t.x);
+  float c01 = mix(c[4], c[5], t.x), c11 = mix(c[6], c[7], t.x);
+  return mix(mix(c00, c10, t.y), mix(c01, c11, t.y), t.z);
+}
+
 /* II sampling: Maximum Distance weights over the 2x2x2 blocks sharing the block
-   corner nearest to p; missing neighbours outside the volume are clamped. */
+   corner nearest to p; missing neighbours outside the volume are clamped.
+   Every e is 0 or 1 when the sample is farther from the faces than the
+   largest delta around, and then the block's own NB sample is the answer. */
 static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                       constant lc_FrameParams *fp, float3 p)
+                       constant lc_FrameParams *fp, const BlockView *v, float3 p)
 {
   float B = (float)fp->block;
-  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
-  int3 own = clamp(convert_int3(floor(p / B)), (int3)(0), gmax);
-  uint own_index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
-  float3 in_own = (p - convert_float3(own) * B) / B; /* block-normalised */
-  /* Every e is 0 or 1 when the sample is farther from the faces than the
-     largest delta around: then the block's own NB sample is the whole answer. */
-  float margin = 0.5f / (float)bricks[own_index].coarsest_near;
-  if (all(in_own >= (float3)(margin)) && all(in_own <= (float3)(1.0f - margin)))
-    return block_sample(atlas, bricks, fp, own, p);
+  float3 in_own = (p - v->origin) * (1.0f / B); /* block-normalised */
+  if (all(in_own >= (float3)(v->margin)) && all(in_own <= (float3)(1.0f - v->margin)))
+    return brick_sample(atlas, v->offset, v->n, (p - v->origin) * v->inv_scale);
+  if (v->uniform) return cross_block_trilinear(atlas, bricks, fp, v->level, p);
 
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   int3 corner = convert_int3(floor(p / B + 0.5f));
   float3 rho = (p - convert_float3(corner) * B) / B;
   float psi[8], delta[8];
@@ -91,13 +136,15 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   return wsum > 0.0f ? sum / wsum : psi[0];
 }
 
-/* NB sampling: the block containing p, clamped to its own samples. */
-static float nb_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                       constant lc_FrameParams *fp, float3 p)
+/* Ray parameter where the ray po + t pd (voxel space) leaves block b. */
+static float block_exit(float3 po, float3 pd, int3 b, float B)
 {
-  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
-  int3 b = clamp(convert_int3(floor(p / (float)fp->block)), (int3)(0), gmax);
-  return block_sample(atlas, bricks, fp, b, p);
+  float3 lo = convert_float3(b) * B, hi = lo + B;
+  float3 face = select(lo, hi, isgreater(pd, (float3)(0.0f)));
+  float tx = pd.x != 0.0f ? (face.x - po.x) / pd.x : INFINITY;
+  float ty = pd.y != 0.0f ? (face.y - po.y) / pd.y : INFINITY;
+  float tz = pd.z != 0.0f ? (face.z - po.z) / pd.z : INFINITY;
+  return fmin(tx, fmin(ty, tz));
 }
 
 /* Entry and exit of the ray o + t d with the box [0, box]; 0 when it misses.
@@ -128,9 +175,12 @@ static float4 tf_lookup(global const float4 *tf, uint size, float v)
   return mix(tf[i], tf[i + 1], x - (float)i);
 }
 
+/* transparent[i]: block i and its neighbours hold only values the TF makes fully
+   transparent, so its samples would add nothing: the ray jumps to the first
+   sample past it (the same sample positions as without the jump). */
 kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                    global const lc_BrickRef *bricks, global const float4 *tf,
-                    global uchar4 *image, global uint *row_samples)
+                    global const lc_BrickRef *bricks, global const uchar *transparent,
+                    global const float4 *tf, global uchar4 *image, global uint *row_samples)
 {
   uint x = get_global_id(0), y = get_global_id(1);
   if (x >= fp->width || y >= fp->height) return;
@@ -145,22 +195,43 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     d = normalize(f + sx * fp->tan_half_fov * fp->aspect * r + sy * fp->tan_half_fov * u);
   }
   float3 inv_spacing = vload3(0, fp->inv_spacing);
+  float3 po = o * inv_spacing, pd = d * inv_spacing; /* the ray in voxel units */
+  float B = (float)fp->block;
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   float3 color = (float3)(0.0f);
   float alpha = 0.0f;
   uint samples = 0;
   float t0, t1;
   if (ray_box(o, d, vload3(0, fp->box), &t0, &t1)) {
-    float step = fp->step_world;
-    for (uint k = 0;; k++) {
+    const float step = fp->step_world;
+    uint k = 0;
+    int opaque = 0;
+    /* One pass of the outer loop per block the ray crosses. */
+    while (!opaque) {
       float t = t0 + ((float)k + 0.5f) * step;
       if (t >= t1) break;
-      float3 p = (o + t * d) * inv_spacing;
-      float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, p) : nb_sample(atlas, bricks, fp, p);
-      float4 c = tf_lookup(tf, fp->tf_size, raw * fp->value_scale + fp->value_bias);
-      samples++;
-      color += (1.0f - alpha) * c.w * c.xyz;
-      alpha += (1.0f - alpha) * c.w;
-      if (alpha >= fp->ert) break;
+      float3 p = po + t * pd;
+      int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
+      uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
+      float exit = fmin(block_exit(po, pd, own, B), t1);
+      if (transparent[index]) {
+        float next = ceil((exit - t0) / step - 0.5f);
+        k = max(k + 1, (uint)fmax(next, 0.0f));
+        continue;
+      }
+      BlockView v = block_view(fp, bricks[index], own);
+      do { /* at least one sample, so rounding at a face cannot stall the ray */
+        float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, &v, p)
+                                                   : brick_sample(atlas, v.offset, v.n, (p - v.origin) * v.inv_scale);
+        float4 c = tf_lookup(tf, fp->tf_size, raw * fp->value_scale + fp->value_bias);
+        samples++;
+        color += (1.0f - alpha) * c.w * c.xyz;
+        alpha += (1.0f - alpha) * c.w;
+        opaque = alpha >= fp->ert;
+        k++;
+        t = t0 + ((float)k + 0.5f) * step;
+        p = po + t * pd;
+      } while (!opaque && t < exit);
     }
   }
   float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);

@@ -132,9 +132,13 @@ static lc_Brick *checkbrick(lua_State *L, int i)
 
 static int volume_index(lua_State *L)
 {
+  const char *key = luaL_checkstring(L, 2);
+  if (strcmp(key, "close") == 0) { /* idempotent, so reachable on a closed volume too */
+    lua_pushcfunction(L, volume_close);
+    return 1;
+  }
   lc_Brick *b = checkbrick(L, 1);
   const lc_BrickHeader *h = &b->h;
-  const char *key = luaL_checkstring(L, 2);
   if (strcmp(key, "dims") == 0 || strcmp(key, "grid") == 0) {
     const uint32_t *d = key[0] == 'd' ? h->dims : h->grid;
     lua_createtable(L, 3, 0);
@@ -153,7 +157,6 @@ static int volume_index(lua_State *L)
   else if (strcmp(key, "levels") == 0) lua_pushinteger(L, h->levels);
   else if (strcmp(key, "blocks") == 0) lua_pushinteger(L, h->nblocks);
   else if (strcmp(key, "path") == 0) lua_pushstring(L, b->path);
-  else if (strcmp(key, "close") == 0) lua_pushcfunction(L, volume_close);
   else lua_pushnil(L);
   return 1;
 }

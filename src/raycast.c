@@ -132,14 +132,14 @@ static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, lc_Err *err)
 
 static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
 
-/* For each block, the smallest brick edge among itself and its 26 neighbours. */
-static void set_coarsest_near(const lc_BrickHeader *h, const uint8_t *levels, lc_BrickRef *refs)
+/* For each block, the smallest and largest brick edge among itself and its 26 neighbours. */
+static void set_neighbourhood_edges(const lc_BrickHeader *h, const uint8_t *levels, lc_BrickRef *refs)
 {
   const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
   for (int z = 0, i = 0; z < g[2]; z++)
     for (int y = 0; y < g[1]; y++)
       for (int x = 0; x < g[0]; x++, i++) {
-        int coarsest = 0;
+        int coarsest = 0, finest = LC_MAX_LEVELS;
         for (int dz = -1; dz <= 1; dz++)
           for (int dy = -1; dy <= 1; dy++)
             for (int dx = -1; dx <= 1; dx++) {
@@ -147,8 +147,10 @@ static void set_coarsest_near(const lc_BrickHeader *h, const uint8_t *levels, lc
               if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
               int l = levels[nx + g[0] * (ny + g[1] * nz)];
               coarsest = l > coarsest ? l : coarsest;
+              finest = l < finest ? l : finest;
             }
         refs[i].coarsest_near = h->block >> coarsest;
+        refs[i].finest_near = h->block >> finest;
       }
 }
 
@@ -184,11 +186,11 @@ static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, 
         rc = lc_fail(err, LC_E_NOMEM, "atlas allocation failed at block %u", i);
         break;
       }
-      refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k, .pad = 0};
+      refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k};
       rc = lc_brick_read_level(b, b->index_of[i], k, staging + (size_t)offset * elem, err);
     }
   if (rc != LC_OK) goto done;
-  set_coarsest_near(h, levels, refs);
+  set_neighbourhood_edges(h, levels, refs);
   cl_int status;
   ra->atlas = clCreateBuffer(r->cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes ? (size_t)bytes : elem,
                              staging, &status);
@@ -239,25 +241,60 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->tf_size = opt->tf_size;
 }
 
+/* transparent[i] = 1 when every baked TF entry that a value of block i or of its
+   26 neighbours can reach (reconstruction only mixes those) has zero opacity;
+   one entry of slack on each side covers the table's interpolation. */
+static void classify_transparent(const lc_Brick *b, const float *table, uint32_t size, uint8_t *transparent)
+{
+  const lc_BrickHeader *h = &b->h;
+  const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
+  const double range = (double)h->stored_max - h->stored_min;
+  for (int z = 0, i = 0; z < g[2]; z++)
+    for (int y = 0; y < g[1]; y++)
+      for (int x = 0; x < g[0]; x++, i++) {
+        uint32_t lo = UINT32_MAX, hi = 0;
+        for (int dz = -1; dz <= 1; dz++)
+          for (int dy = -1; dy <= 1; dy++)
+            for (int dx = -1; dx <= 1; dx++) {
+              int nx = x + dx, ny = y + dy, nz = z + dz;
+              if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
+              const lc_BlockMeta *m = &b->blocks[b->index_of[nx + g[0] * (ny + g[1] * nz)]];
+              lo = m->min < lo ? m->min : lo;
+              hi = m->max > hi ? m->max : hi;
+            }
+        double vlo = range > 0 ? (lo - (double)h->stored_min) / range : 0;
+        double vhi = range > 0 ? (hi - (double)h->stored_min) / range : 0;
+        int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
+        first = first < 0 ? 0 : first;
+        last = last > (int)size - 1 ? (int)size - 1 : last;
+        int clear = 1;
+        for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
+        transparent[i] = (uint8_t)clear;
+      }
+}
+
 /* Sets the kernel's arguments and runs it; the image and per-row sample counts
    come back in out and row_samples. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
-                      lc_Image *out, uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
+                      const uint8_t *transparent, uint32_t nblocks, lc_Image *out, uint32_t *row_samples,
+                      double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
   cl_context ctx = r->cl.context;
-  cl_mem all[4] = {NULL, NULL, NULL, NULL};
+  cl_mem all[5] = {NULL, NULL, NULL, NULL, NULL};
   cl_mem params = clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *fp, (void *)fp, &st);
   cl_mem tf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
                                                sizeof(float) * 4 * fp->tf_size, (void *)tf_table, &st) : NULL;
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
                                                  sizeof(uint32_t) * fp->height, row_samples, &st) : NULL;
-  all[0] = params, all[1] = tf, all[2] = image, all[3] = rows;
+  cl_mem skip = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, nblocks,
+                                                 (void *)transparent, &st) : NULL;
+  all[0] = params, all[1] = tf, all[2] = image, all[3] = rows, all[4] = skip;
   int rc = lc_cl_check(st, "frame buffers", err);
   if (rc != LC_OK) goto done;
-  cl_mem args[6] = {params, r->resident.atlas, r->resident.bricks, tf, image, rows};
-  for (cl_uint i = 0; i < 6 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
+  cl_mem args[7] = {params, r->resident.atlas, r->resident.bricks, skip, tf, image, rows};
+  for (cl_uint i = 0; i < 7 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
   if ((rc = lc_cl_check(st, "clSetKernelArg", err)) != LC_OK) goto done;
   size_t global[2] = {fp->width, fp->height};
   double t = lc_now();
@@ -272,7 +309,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   rc = lc_cl_check(st, "reading the image back", err);
   *ms_readback = ms_since(t);
 done:
-  for (int i = 0; i < 4; i++)
+  for (int i = 0; i < 5; i++)
     if (all[i]) clReleaseMemObject(all[i]);
   return rc;
 }
@@ -283,7 +320,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   const lc_BrickHeader *h = &b->h;
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
-  uint8_t *levels = NULL;
+  uint8_t *levels = NULL, *transparent = NULL;
   float *tf_table = NULL;
   uint32_t *row_samples = NULL;
   lc_Image *img = NULL;
@@ -296,10 +333,11 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   if (!k) return err ? err->code : LC_E_IO;
 
   levels = malloc(h->nblocks);
+  transparent = malloc(h->nblocks);
   tf_table = malloc(sizeof(float) * 4 * opt->tf_size);
   row_samples = calloc(opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
-  if (!levels || !tf_table || !row_samples || !img) {
+  if (!levels || !transparent || !tf_table || !row_samples || !img) {
     rc = img ? lc_fail(err, LC_E_NOMEM, "out of memory") : (err ? err->code : LC_E_NOMEM);
     goto done;
   }
@@ -317,15 +355,18 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   if (!st.atlas_reused && (rc = upload_selection(r, b, levels, st.blocks_per_level, err)) != LC_OK) goto done;
   st.atlas_bytes = ra->bytes;
   lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size, tf_table);
+  classify_transparent(b, tf_table, opt->tf_size, transparent);
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
-  rc = run_kernel(r, k, &fp, tf_table, img, row_samples, &st.ms_render, &st.ms_readback, err);
+  rc = run_kernel(r, k, &fp, tf_table, transparent, h->nblocks, img, row_samples, &st.ms_render, &st.ms_readback,
+                  err);
   for (uint32_t y = 0; y < opt->height; y++) st.samples += row_samples[y];
   st.ms_total = ms_since(t_start);
 done:
   free(levels);
+  free(transparent);
   free(tf_table);
   free(row_samples);
   if (rc != LC_OK) {

@@ -8,7 +8,8 @@ export LODCAST="$PWD/$build/lodcast"
 export LODCAST_DATA="$PWD"
 export LODCAST_TEST_DATA="$PWD/tests/data"
 export LODCAST_TMP=$(mktemp -d)
-trap 'rm -rf "$LODCAST_TMP"' EXIT
+# The scratch folder is kept when a test fails, for the images it wrote.
+trap '[ "$failed" -eq 0 ] && rm -rf "$LODCAST_TMP" || echo "test files kept in $LODCAST_TMP"' EXIT
 
 passed=0
 failed=0

@@ -2,7 +2,7 @@
 --
 --   sheet{images = {img, ...},        -- lodcast images, any sizes
 --         labels = {"...", ...},      -- optional; labels[i] goes with images[i]
---         columns = N,                -- default ceil(sqrt(#images))
+--         columns = N,                -- default ceil(sqrt(#images)), at most #images
 --         gap = 8,                    -- pixels between cells and around the sheet
 --         background = {0.1, 0.1, 0.1},
 --         label_scale = 2,            -- font scale (the font is 5x7 pixels)
@@ -14,6 +14,10 @@
 -- out row by row. A label is split at "\n" and word-wrapped to the cell width;
 -- every cell gets as many label lines as the longest label, so the grid stays
 -- regular. Misuse raises an error that names the option or the entry.
+--
+-- Sizes: width = columns * cell_w + (columns + 1) * gap; height = rows * (cell_h
+-- + strip) + (rows + 1) * gap (+ the title's lines and a gap), where strip is
+-- max(gap // 2, scale) + the label lines' height when labels are below.
 
 local lodcast = require "lodcast"
 

@@ -105,8 +105,8 @@ static void test_l0_against_reference(lc_Brick *b, const char *name, const lc_TF
     if (compare(b, ref, &opt, NULL, &c) != LC_OK) continue;
     CHECK(c.d.de76_mean < 0.5 && c.d.de76_max < 3, "%s, %s: kernel vs reference mean dE76 %.3f max %.3f", name,
           views[i].what, c.d.de76_mean, c.d.de76_max);
-    CHECK(c.samples_kernel > 0 && llabs((long long)c.samples_kernel - (long long)c.samples_reference) <
-                                      (long long)(c.samples_reference / 100 + 10),
+    /* The kernel skips transparent blocks; the reference samples everything. */
+    CHECK(c.samples_kernel > 0 && c.samples_kernel <= c.samples_reference + c.samples_reference / 100,
           "%s, %s: samples %llu vs %llu", name, views[i].what, (unsigned long long)c.samples_kernel,
           (unsigned long long)c.samples_reference);
   }
