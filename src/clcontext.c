@@ -140,6 +140,7 @@ int lc_cl_build(lc_CLContext *c, const char *source, const char *options, cl_pro
     char log[16384] = "";
     clGetProgramBuildInfo(prog, c->device, CL_PROGRAM_BUILD_LOG, sizeof log - 1, log, NULL);
     clReleaseProgram(prog);
+    fprintf(stderr, "lodcast: OpenCL build log:\n%s\n", log); /* err holds only its start */
     return lc_fail(err, LC_E_IO, "OpenCL: kernel build failed (%s) with options '%s':\n%s",
                    lc_cl_status_name(status), options, log);
   }

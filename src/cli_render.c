@@ -7,6 +7,7 @@
 
 #include "brickfile.h"
 #include "image.h"
+#include "lua_run.h"
 #include "raycast.h"
 #include "reference.h"
 #include "render.h"
@@ -43,7 +44,8 @@ static int parse_number(const char *s, double lo, double hi, double *out)
   return 0;
 }
 
-/* The default view: from the front (-y), z up, the whole volume in a 30 degree view. */
+/* The default view when none is given: from -y with z up, the whole volume in
+   a 30 degree view (index space: orientation matrices in headers are not applied). */
 static void default_camera(const lc_BrickHeader *h, RenderArgs *a)
 {
   lc_Camera *c = &a->opt.camera;
@@ -115,7 +117,14 @@ int lc_cmd_render(int argc, char **argv)
   if (status != 0) return status;
   lc_Err err = {0};
   lc_TF tf;
-  if (lc_tf_preset(&tf, a.tf ? a.tf : "ct-skin-bone", &err) != LC_OK) {
+  const char *tf_name = a.tf ? a.tf : "ct-skin-bone";
+  size_t len = strlen(tf_name);
+  if (len > 4 && strcmp(tf_name + len - 4, ".lua") == 0) {
+    if (lc_tf_load_lua(tf_name, &tf, &err) != LC_OK) {
+      fprintf(stderr, "lodcast: render: %s\n", err.msg);
+      return 1;
+    }
+  } else if (lc_tf_preset(&tf, tf_name, &err) != LC_OK) {
     fprintf(stderr, "lodcast: render: %s\n", err.msg);
     return 2;
   }

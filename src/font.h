@@ -8,7 +8,7 @@
 /* A glyph's ink is 5 x 7 pixels; each character advances 6 (one blank column) and a
    line of text is 7 pixels tall, all times the scale. */
 #define LC_FONT_GLYPH_W 5
-#define LC_FONT_GLYPH_H 7
+#define LC_FONT_GLYPH_H 9
 #define LC_FONT_ADVANCE 6
 
 /* Draws text with its top-left corner at (x, y), each font pixel a scale x scale

@@ -5,6 +5,7 @@
 #include <stdio.h>
 
 #include "lua_api.h"
+#include "tf.h"
 #include "paths.h"
 
 /* Adds a traceback to error messages (lua.c's msghandler). */
@@ -112,4 +113,53 @@ int lc_run_script(int argc, char **argv)
   }
   lua_close(L);
   return status == LUA_OK ? 0 : 1;
+}
+
+/* Reads the points table on top of the stack into a TF (in protected mode). */
+static int read_tf_points(lua_State *L)
+{
+  lc_TF *tf = lua_touserdata(L, 1);
+  lc_Err *err = lua_touserdata(L, 2);
+  const char *path = lua_tostring(L, 3);
+  if (!lua_istable(L, 4)) return luaL_error(L, "%s: must return a table of points, got %s", path, luaL_typename(L, 4));
+  int n = (int)luaL_len(L, 4);
+  if (n < 1 || n > LC_TF_MAX_POINTS) return luaL_error(L, "%s: needs 1..%d points, got %d", path, LC_TF_MAX_POINTS, n);
+  double (*points)[5] = lua_newuserdatauv(L, sizeof(double[5]) * (size_t)n, 0);
+  for (int i = 0; i < n; i++) {
+    if (lua_geti(L, 4, i + 1) != LUA_TTABLE || luaL_len(L, -1) != 5)
+      return luaL_error(L, "%s: point %d must be {value, r, g, b, a}", path, i + 1);
+    for (int c = 0; c < 5; c++) {
+      lua_geti(L, -1, c + 1);
+      if (!lua_isnumber(L, -1)) return luaL_error(L, "%s: point %d component %d is not a number", path, i + 1, c + 1);
+      points[i][c] = lua_tonumber(L, -1);
+      lua_pop(L, 1);
+    }
+    lua_pop(L, 1);
+  }
+  lua_getfield(L, 4, "raw");
+  if (lc_tf_init(tf, (const double(*)[5])points, n, lua_toboolean(L, -1), err) != LC_OK)
+    return luaL_error(L, "%s: %s", path, err->msg);
+  return 0;
+}
+
+int lc_tf_load_lua(const char *path, lc_TF *tf, lc_Err *err)
+{
+  lua_State *L = luaL_newstate();
+  if (!L) return lc_fail(err, LC_E_NOMEM, "cannot create a Lua state for %s", path);
+  luaL_requiref(L, LUA_GNAME, luaopen_base, 1);
+  lua_pop(L, 1);
+  int rc = LC_OK;
+  if (luaL_loadfile(L, path) != LUA_OK || lua_pcall(L, 0, 1, 0) != LUA_OK) {
+    rc = lc_fail(err, LC_E_FORMAT, "%s", lua_tostring(L, -1));
+    goto done;
+  }
+  lua_pushcfunction(L, read_tf_points);
+  lua_pushlightuserdata(L, tf);
+  lua_pushlightuserdata(L, err);
+  lua_pushstring(L, path);
+  lua_pushvalue(L, -5);
+  if (lua_pcall(L, 4, 0, 0) != LUA_OK) rc = lc_fail(err, LC_E_FORMAT, "%s", lua_tostring(L, -1));
+done:
+  lua_close(L);
+  return rc;
 }

@@ -7,4 +7,12 @@
    Returns the process exit status: 0, or 1 when the script failed. */
 int lc_run_script(int argc, char **argv);
 
+#include "error.h"
+#include "tf.h"
+
+/* Loads a TF file: a Lua chunk returning a list of points {value, r, g, b, a}
+   (with `raw = true` in the list for raw input units). Runs in a fresh state
+   with the base library only. On failure err names the file and the problem. */
+int lc_tf_load_lua(const char *path, lc_TF *tf, lc_Err *err);
+
 #endif

@@ -27,7 +27,7 @@ static const char usage[] =
   "       gen:upscale:FACTOR:FILE\n"
   "  info FILE.lcv [--json] [--block I]\n"
   "  export FILE.lcv --level L -o OUT.nrrd\n"
-  "  render FILE.lcv -o OUT.png [--size WxH] [--tf PRESET] [--eye x,y,z] [--target x,y,z]\n"
+  "  render FILE.lcv -o OUT.png [--size WxH] [--tf PRESET|FILE.lua] [--eye x,y,z] [--target x,y,z]\n"
   "       [--up x,y,z] [--fov DEG | --ortho H] [--step S] [--sampling nb|ii] [--level L]\n"
   "       [--background r,g,b] [--ert A] [--device SEL] [--reference] [--verbose]\n"
   "  SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...])\n"

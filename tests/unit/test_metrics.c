@@ -335,7 +335,7 @@ static void test_font(void)
   CHECK(lc_text_width("abc", 2) == 34, "scale 2");
   CHECK(lc_text_width("", 3) == 0 && lc_text_width(NULL, 1) == 0 && lc_text_width("a", 0) == 0,
         "empty");
-  CHECK(lc_text_height(2) == 14, "height");
+  CHECK(lc_text_height(2) == 18, "height");
   lc_Image *img = lc_image_new(40, 20, NULL);
   const uint8_t ink[4] = {255, 255, 255, 255};
   CHECK(lc_image_draw_text(img, 1, 1, "I", 2, ink) == 10, "draw returns the width");

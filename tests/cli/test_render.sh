@@ -1,0 +1,60 @@
+#!/usr/bin/env bash
+# lodcast render from the command line: presets and TF files, perspective and
+# orthographic, the reference, --verbose, determinism, and one-line errors.
+set -u
+: "${LODCAST:?}" "${LODCAST_TEST_DATA:?}" "${LODCAST_TMP:?}"
+work=$(mktemp -d "$LODCAST_TMP/render.XXXXXX")
+passed=0
+failed=0
+ok() { echo "ok $1"; passed=$((passed + 1)); }
+fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
+check() { local name=$1; shift; if "$@"; then ok "$name"; else fail "$name" "$*"; fi; }
+is_png() { [ "$(head -c 8 "$1" | od -An -tx1 | tr -d ' \n')" = "89504e470d0a1a0a" ]; }
+# one line on stderr starting with "lodcast: " and containing $2; non-zero exit, no output file
+expect_error() {
+  local name=$1 word=$2 out=$3
+  shift 3
+  "$@" >/dev/null 2>"$work/err"
+  local rc=$?
+  if [ "$rc" -ne 0 ] && [ "$rc" -lt 128 ] && [ "$(wc -l <"$work/err")" -eq 1 ] &&
+     grep -q "^lodcast: .*$word" "$work/err" && [ ! -e "$out" ]; then ok "$name"
+  else fail "$name" "exit $rc, stderr: $(cat "$work/err")"; fi
+}
+
+"$LODCAST" prep "$LODCAST_TEST_DATA/ct-head-64x64x93-i16/quarter.nhdr" -o "$work/head.lcv" --quiet >/dev/null
+L="$LODCAST render $work/head.lcv --size 96x80"
+
+$L -o "$work/a.png" >/dev/null
+check "render-preset-writes-png" is_png "$work/a.png"
+$L -o "$work/b.png" >/dev/null
+check "render-is-deterministic" cmp -s "$work/a.png" "$work/b.png"
+$L -o "$work/ortho.png" --ortho 250 --eye 100,-400,70 --target 100,100,70 --up 0,0,-1 --sampling nb --level 1 >/dev/null
+check "render-ortho-nb-level1" is_png "$work/ortho.png"
+$L -o "$work/ref.png" --reference --step 0.25 >/dev/null
+check "render-reference" is_png "$work/ref.png"
+check "kernel-close-to-reference" bash -c "'$LODCAST' diff '$work/a.png' '$work/ref.png' --json | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+assert d[\"de76\"][\"mean\"] < 0.5, d'"
+"$LODCAST" render "$work/head.lcv" -o "$work/v.png" --size 32x32 --verbose 2>"$work/verbose" >/dev/null
+check "verbose-names-device" grep -q "OpenCL device: " "$work/verbose"
+
+printf 'return {\n  {0.0, 0, 0, 0, 0},\n  {0.4, 1, 0.5, 0.3, 0},\n  {0.7, 1, 1, 1, 0.8},\n}\n' >"$work/tf.lua"
+$L -o "$work/tf.png" --tf "$work/tf.lua" >/dev/null
+check "render-tf-file" is_png "$work/tf.png"
+check "tf-file-changes-image" bash -c "! cmp -s '$work/a.png' '$work/tf.png'"
+
+printf 'return {{0, 0, 0, 0, 2}}\n' >"$work/bad_tf.lua"
+expect_error "tf-file-bad-point" "bad_tf.lua.*outside" "$work/x1.png" $L -o "$work/x1.png" --tf "$work/bad_tf.lua"
+printf 'return 42\n' >"$work/num_tf.lua"
+expect_error "tf-file-not-a-table" "num_tf.lua.*table" "$work/x2.png" $L -o "$work/x2.png" --tf "$work/num_tf.lua"
+expect_error "tf-preset-unknown" "unknown transfer function preset" "$work/x3.png" $L -o "$work/x3.png" --tf nope
+expect_error "missing-input" "absent.lcv" "$work/x4.png" "$LODCAST" render "$work/absent.lcv" -o "$work/x4.png"
+expect_error "bad-sampling" "sampling" "$work/x5.png" $L -o "$work/x5.png" --sampling trilinear
+expect_error "level-out-of-range" "level 6" "$work/x6.png" $L -o "$work/x6.png" --level 6
+expect_error "eye-equals-target" "coincide" "$work/x7.png" $L -o "$work/x7.png" --eye 1,2,3 --target 1,2,3
+expect_error "bad-size" "size" "$work/x8.png" $L -o "$work/x8.png" --size 0x10
+
+rm -rf "$work"
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
