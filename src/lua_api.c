@@ -11,6 +11,7 @@
 #include "raycast.h"
 #include "reference.h"
 #include "font.h"
+#include "lua_lod.h"
 
 #define VOLUME "lodcast.Volume"
 #define RENDERER "lodcast.Renderer"
@@ -366,6 +367,39 @@ static void read_render_options(lua_State *L, int t, const lc_Brick *b, lc_Rende
     lua_pushnil(L);
   }
   /* stack: levels table (or nil), levels buffer (or nil) — kept until return */
+  if (lua_getfield(L, t, "selection") != LUA_TNIL) {
+    if (!lua_istable(L, -1)) luaL_error(L, "option 'selection' must be what lodcast.select returned");
+    int st = lua_gettop(L);
+    uint8_t *levels = lua_newuserdatauv(L, b->h.nblocks, 0);
+    for (uint32_t i = 0; i < b->h.nblocks; i++) {
+      int isnum;
+      lua_geti(L, st, (lua_Integer)i + 1);
+      lua_Integer l = lua_tointegerx(L, -1, &isnum);
+      if (lua_isnil(L, -1)) levels[i] = LC_LEVEL_CULLED;
+      else if (isnum && l >= 0 && l < (lua_Integer)b->h.levels) levels[i] = (uint8_t)l;
+      else luaL_error(L, "option 'selection': block %d has level %s", (int)i + 1, luaL_tolstring(L, -1, NULL));
+      lua_pop(L, 1);
+    }
+    opt->levels = levels;
+  }
+}
+
+/* Runs the selection that opts.lod (at index t) asks for, if any, and points
+   opt->levels at it; returns 1 and leaves the selection's stats on the stack. */
+static int apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
+{
+  if (lua_getfield(L, t, "lod") == LUA_TNIL) {
+    lua_pop(L, 1);
+    return 0;
+  }
+  int lt = lua_gettop(L);
+  lc_LodOptions lo = {.tf = opt->tf, .camera = opt->camera, .width = opt->width, .height = opt->height};
+  lc_lua_lod_options(L, lt, b, &lo);
+  lc_Selection sel;
+  lc_lua_lod_select(L, b, &lo, &sel);
+  opt->levels = sel.levels; /* kept alive by the userdata on the stack */
+  lc_lua_push_lod_stats(L, &sel, (int)b->h.levels);
+  return 1;
 }
 
 /* ---- images ---- */
@@ -416,6 +450,8 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   lua_setfield(L, -2, "atlas_bytes");
   lua_pushboolean(L, st->atlas_reused);
   lua_setfield(L, -2, "atlas_reused");
+  lua_pushinteger(L, st->culled);
+  lua_setfield(L, -2, "culled");
   lua_newtable(L);
   for (uint32_t k = 0; k < b->h.levels; k++) {
     lua_pushinteger(L, st->blocks_per_level[k]);
@@ -574,6 +610,8 @@ static int renderer_render(lua_State *L)
   opt.width = r->width;
   opt.height = r->height;
   read_render_options(L, 3, b, &opt);
+  int has_lod = apply_lod(L, 3, b, &opt);
+  int lod_stats = lua_gettop(L);
   lc_Err err = {0};
   lc_RenderStats st;
   LImage *im = push_image(L);
@@ -581,6 +619,12 @@ static int renderer_render(lua_State *L)
   if (rc == LC_E_USAGE || rc == LC_E_RANGE) return luaL_error(L, "render: %s", err.msg);
   if (rc != LC_OK) return fail_result(L, &err);
   attach_stats(L, &st, b);
+  if (has_lod) {
+    lua_getiuservalue(L, -1, 1);
+    lua_pushvalue(L, lod_stats);
+    lua_setfield(L, -2, "lod");
+    lua_pop(L, 1);
+  }
   return 1;
 }
 
@@ -616,6 +660,32 @@ static int l_reference(lua_State *L)
   return 1;
 }
 
+/* lodcast.select(vol, {camera=, tf=, width=, height=, policy=, threshold=, level=,
+   budget_mb=}): the level of each block (nil when culled) as the array part,
+   with the selection's stats as fields. */
+static int l_select(lua_State *L)
+{
+  lc_Brick *b = checkbrick(L, 1);
+  luaL_checktype(L, 2, LUA_TTABLE);
+  lc_RenderOptions ro = lc_render_defaults();
+  ro.width = (uint32_t)opt_integer(L, 2, "width", 512, 1, LC_MAX_IMAGE_SIDE);
+  ro.height = (uint32_t)opt_integer(L, 2, "height", 512, 1, LC_MAX_IMAGE_SIDE);
+  read_render_options(L, 2, b, &ro);
+  lc_LodOptions lo = {.tf = ro.tf, .camera = ro.camera, .width = ro.width, .height = ro.height};
+  lc_lua_lod_options(L, 2, b, &lo);
+  lc_Selection sel;
+  lc_lua_lod_select(L, b, &lo, &sel);
+  lc_lua_push_lod_stats(L, &sel, (int)b->h.levels);
+  lua_pushinteger(L, (lua_Integer)sel.nblocks);
+  lua_setfield(L, -2, "blocks");
+  for (uint32_t i = 0; i < sel.nblocks; i++) {
+    if (sel.levels[i] == LC_LEVEL_CULLED) continue;
+    lua_pushinteger(L, sel.levels[i]);
+    lua_rawseti(L, -2, (lua_Integer)i + 1);
+  }
+  return 1;
+}
+
 /* ---- module ---- */
 
 static void new_type(lua_State *L, const char *name, const luaL_Reg *meta)
@@ -638,6 +708,7 @@ int luaopen_lodcast(lua_State *L)
   static const luaL_Reg camera_meta[] = {{"__index", camera_index}, {NULL, NULL}};
   static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess}, {"camera", l_camera},
                                        {"renderer", l_renderer}, {"reference", l_reference}, {"diff", l_diff},
+                                       {"select", l_select},
                                        {NULL, NULL}};
   new_type(L, VOLUME, volume_meta);
   new_type(L, RENDERER, renderer_meta);

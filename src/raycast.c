@@ -320,7 +320,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   const lc_BrickHeader *h = &b->h;
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
-  uint8_t *levels = NULL, *transparent = NULL;
+  uint8_t *levels = NULL, *transparent = NULL, *culled = NULL;
   float *tf_table = NULL;
   uint32_t *row_samples = NULL;
   lc_Image *img = NULL;
@@ -333,29 +333,40 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   if (!k) return err ? err->code : LC_E_IO;
 
   levels = malloc(h->nblocks);
+  culled = malloc(h->nblocks);
   transparent = malloc(h->nblocks);
   tf_table = malloc(sizeof(float) * 4 * opt->tf_size);
   row_samples = calloc(opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
-  if (!levels || !transparent || !tf_table || !row_samples || !img) {
+  if (!levels || !culled || !transparent || !tf_table || !row_samples || !img) {
     rc = img ? lc_fail(err, LC_E_NOMEM, "out of memory") : (err ? err->code : LC_E_NOMEM);
     goto done;
   }
+  /* Culled blocks keep their coarsest level (one voxel) in the atlas, so II next
+     to them reads a real value, and are skipped like transparent ones. */
   for (uint32_t i = 0; i < h->nblocks; i++) {
     int level;
     if ((rc = lc_render_block_level(opt, b, i, &level, err)) != LC_OK) goto done;
-    levels[i] = (uint8_t)level;
-    st.blocks_per_level[level]++;
+    if (level < 0) st.culled++;
+    else st.blocks_per_level[level]++;
+    levels[i] = (uint8_t)(level < 0 ? (int)h->levels - 1 : level);
+    culled[i] = level < 0;
   }
   st.ms_select = ms_since(t);
 
   t = lc_now();
   ResidentAtlas *ra = &r->resident;
   st.atlas_reused = ra->brick_id == b->id && ra->nblocks == h->nblocks && memcmp(ra->levels, levels, h->nblocks) == 0;
-  if (!st.atlas_reused && (rc = upload_selection(r, b, levels, st.blocks_per_level, err)) != LC_OK) goto done;
+  if (!st.atlas_reused) {
+    uint32_t resident[LC_MAX_LEVELS];
+    memcpy(resident, st.blocks_per_level, sizeof resident);
+    resident[h->levels - 1] += st.culled;
+    if ((rc = upload_selection(r, b, levels, resident, err)) != LC_OK) goto done;
+  }
   st.atlas_bytes = ra->bytes;
   lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size, tf_table);
   classify_transparent(b, tf_table, opt->tf_size, transparent);
+  for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;
@@ -366,6 +377,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   st.ms_total = ms_since(t_start);
 done:
   free(levels);
+  free(culled);
   free(transparent);
   free(tf_table);
   free(row_samples);

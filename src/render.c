@@ -1,5 +1,7 @@
 #include "render.h"
 
+#include "lod.h"
+
 #include <math.h>
 
 lc_RenderOptions lc_render_defaults(void)
@@ -31,6 +33,10 @@ int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32
                           lc_Err *err)
 {
   int l = opt->levels ? opt->levels[index] : opt->level;
+  if (opt->levels && opt->levels[index] == LC_LEVEL_CULLED) {
+    *level = -1;
+    return LC_OK;
+  }
   if (l < 0 || (uint32_t)l >= b->h.levels)
     return lc_fail(err, LC_E_RANGE, "block %u: level %d is outside 0..%u", index, l, b->h.levels - 1);
   *level = l;

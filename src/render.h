@@ -23,7 +23,8 @@ typedef struct lc_RenderOptions {
   double step;              /* voxels: world length over the smallest spacing */
   lc_Sampling sampling;
   int level;                /* uniform level when levels is NULL */
-  const uint8_t *levels;    /* per block, row-major grid order; may be NULL */
+  const uint8_t *levels;    /* per block, row-major grid order, a level or LC_LEVEL_CULLED
+                               (255: not drawn); may be NULL */
   double background[3];
   double ert;               /* early termination at this opacity; 1 turns it off */
 } lc_RenderOptions;
@@ -32,6 +33,7 @@ typedef struct lc_RenderStats {
   double ms_select, ms_upload, ms_render, ms_readback, ms_total;
   uint64_t samples;
   uint32_t blocks_per_level[LC_MAX_LEVELS];
+  uint32_t culled;
   uint64_t atlas_bytes;
   int atlas_reused;         /* the atlas from the previous frame was kept */
 } lc_RenderStats;
@@ -43,7 +45,8 @@ lc_RenderOptions lc_render_defaults(void);
 /* Checks the options that do not depend on a volume (sizes, step, ERT, TF). */
 int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err);
 
-/* The level of block `index` (row-major) under opt, checked against b. */
+/* The level of block `index` (row-major) under opt, checked against b; -1 when
+   the block is culled. */
 int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32_t index, int *level,
                           lc_Err *err);
 

@@ -99,3 +99,17 @@ int lc_tf_transparent_over(const lc_TF *tf, double vmin, double vmax, double lo,
   }
   return 1;
 }
+
+int lc_tf_constant_over(const lc_TF *tf, double vmin, double vmax, double lo, double hi)
+{
+  double a[4], b[4];
+  lc_tf_eval(tf, lo, vmin, vmax, a);
+  lc_tf_eval(tf, hi, vmin, vmax, b);
+  if (memcmp(a, b, sizeof a) != 0) return 0;
+  /* piecewise linear: constant when every control point inside agrees too */
+  for (int i = 0; i < tf->npoints; i++) {
+    double x = normalised(tf, i, vmin, vmax);
+    if (x > lo && x < hi && memcmp(tf->rgba[i], a, sizeof a) != 0) return 0;
+  }
+  return 1;
+}

@@ -37,6 +37,9 @@ void lc_tf_eval(const lc_TF *tf, double v, double vmin, double vmax, double rgba
    with the opacity corrected for a step of `step` voxels: a' = 1 - (1 - a)^step. */
 void lc_tf_bake(const lc_TF *tf, double vmin, double vmax, double step, uint32_t size, float *table);
 
+/* 1 when the TF's RGBA is the same everywhere on the normalised interval [lo, hi]. */
+int lc_tf_constant_over(const lc_TF *tf, double vmin, double vmax, double lo, double hi);
+
 /* 1 when the TF's opacity is zero over the normalised interval [lo, hi]. */
 int lc_tf_transparent_over(const lc_TF *tf, double vmin, double vmax, double lo, double hi);
 

@@ -1,0 +1,23 @@
+/* The Lua side of level-of-detail selection: reading `lod` options (a policy
+   name or a Lua function per block), running a selection, and its stats. */
+#ifndef LC_LUA_LOD_H
+#define LC_LUA_LOD_H
+
+#include <lua.h>
+
+#include "lod.h"
+
+/* Reads policy=, threshold=, level=, budget_mb= from the table at index t into o
+   (camera, TF and size are the caller's). A function policy is called per block
+   with (block, ctx); it and its reused argument tables are pushed on the stack,
+   where they must stay until the selection has run. Misuse raises a Lua error. */
+void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o);
+
+/* Runs lc_lod_select; raises a Lua error when it fails. sel->levels then points
+   into a userdata pushed on the stack (do not free it). */
+void lc_lua_lod_select(lua_State *L, const lc_Brick *b, const lc_LodOptions *o, lc_Selection *sel);
+
+/* Pushes {levels = {[0] = blocks at L0, ...}, bytes, culled, data_reduction, ms}. */
+void lc_lua_push_lod_stats(lua_State *L, const lc_Selection *sel, int levels);
+
+#endif
