@@ -26,7 +26,7 @@ LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all deps test demo install bench-prep bench-render asan ubsan tsan clean
+.PHONY: all deps test demo install bench-prep bench-render tradeoff asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -63,6 +63,20 @@ bench-prep: deps
 bench-render: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@$(BUILD)/lodcast scripts/bench_render.lua
+
+# LOD selection speed and histogram-bin deviation; BENCH_LOD_DIR keeps the brick files for reuse.
+$(BUILD)/bench/bench_lod: scripts/bench_lod.c $(BUILD)/liblodcast.a
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) -Isrc $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
+bench-lod: deps
+	@$(MAKE) -s --no-print-directory $(BUILD)/bench/bench_lod
+	@$(BUILD)/bench/bench_lod $(BENCH_LOD_DIR)
+
+# Delta E against data reduction per LOD policy, both datasets (docs/TRADEOFF.md).
+tradeoff: deps
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
+	@$(BUILD)/lodcast scripts/tradeoff.lua --lodcast=$(BUILD)/lodcast
 
 install: $(BUILD)/lodcast
 	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/lodcast/kernels $(DESTDIR)$(PREFIX)/share/lodcast/lua

@@ -1,6 +1,7 @@
 #include "image.h"
 
 #include <errno.h>
+#include <math.h>
 #include <png.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -335,5 +336,51 @@ void lc_image_fill_rect(lc_Image *img, int x, int y, int w, int h, const uint8_t
   for (int64_t r = 0; r < nh; r++) {
     uint8_t *p = img->rgba + ((size_t)(y0 + r) * img->width + (size_t)x0) * 4;
     for (int64_t c = 0; c < nw; c++, p += 4) memcpy(p, rgba, 4);
+  }
+}
+
+/* Liang-Barsky: clips the segment to [lo, hi] on both axes (t along p0->p1). */
+static int clip_segment(double *x0, double *y0, double *x1, double *y1, double xlo, double xhi, double ylo, double yhi)
+{
+  double t0 = 0, t1 = 1, dx = *x1 - *x0, dy = *y1 - *y0;
+  const double p[4] = {-dx, dx, -dy, dy}, q[4] = {*x0 - xlo, xhi - *x0, *y0 - ylo, yhi - *y0};
+  for (int i = 0; i < 4; i++) {
+    if (p[i] == 0) {
+      if (q[i] < 0) return 0;
+    } else {
+      double t = q[i] / p[i];
+      if (p[i] < 0 && t > t0) t0 = t;
+      if (p[i] > 0 && t < t1) t1 = t;
+    }
+  }
+  if (t0 > t1) return 0;
+  double ax = *x0 + t0 * dx, ay = *y0 + t0 * dy, bx = *x0 + t1 * dx, by = *y0 + t1 * dy;
+  *x0 = ax, *y0 = ay, *x1 = bx, *y1 = by;
+  return 1;
+}
+
+void lc_image_draw_line(lc_Image *img, int x0, int y0, int x1, int y1, const uint8_t rgba[4])
+{
+  /* Clip to a one-pixel margin first, so the work is bounded by the image size
+     whatever the endpoints; Bresenham then runs on the clipped endpoints and
+     skips the margin's pixels. */
+  double ax = x0, ay = y0, bx = x1, by = y1;
+  if (!clip_segment(&ax, &ay, &bx, &by, -1, img->width, -1, img->height)) return;
+  int64_t px = (int64_t)lround(ax), py = (int64_t)lround(ay), qx = (int64_t)lround(bx), qy = (int64_t)lround(by);
+  int64_t dx = qx > px ? qx - px : px - qx, dy = qy > py ? py - qy : qy - py;
+  int64_t sx = px < qx ? 1 : -1, sy = py < qy ? 1 : -1, e = dx + dy;
+  for (;;) {
+    if (px >= 0 && py >= 0 && px < (int64_t)img->width && py < (int64_t)img->height)
+      memcpy(img->rgba + ((size_t)py * img->width + (size_t)px) * 4, rgba, 4);
+    if (px == qx && py == qy) break;
+    int64_t e2 = 2 * e;
+    if (e2 >= dy) {
+      e += dy;
+      px += sx;
+    }
+    if (e2 <= dx) {
+      e += dx;
+      py += sy;
+    }
   }
 }

@@ -52,4 +52,9 @@ void lc_image_blit(lc_Image *dst, const lc_Image *src, int x, int y);
    an empty or fully outside rectangle does nothing. */
 void lc_image_fill_rect(lc_Image *img, int x, int y, int w, int h, const uint8_t rgba[4]);
 
+/* Sets the pixels of the line from (x0, y0) to (x1, y1), both ends included, to
+   rgba (Bresenham, one pixel wide, no blending), clipped to the image; the work
+   is bounded by the image's size whatever the endpoints. */
+void lc_image_draw_line(lc_Image *img, int x0, int y0, int x1, int y1, const uint8_t rgba[4]);
+
 #endif

@@ -18,16 +18,23 @@ int lc_lod_policy_parse(const char *name, lc_LodPolicy *out)
   return -1;
 }
 
-double lc_lod_zeta(const uint32_t *hist, uint32_t bins, const double *bin_alpha, double mean_alpha)
+/* Eq. 3.7 summed over bins first..last of `bins`. Empty bins add exactly zero, so
+   when every voxel lies in first..last this is the sum over all bins, bit for bit. */
+static double zeta_over(const uint32_t *hist, uint32_t first, uint32_t last, uint32_t bins, const double *bin_alpha,
+                        double mean_alpha)
 {
   double total = 0, sum = 0;
-  for (uint32_t i = 0; i < bins; i++) total += hist[i];
-  if (total <= 0) return 0;
-  for (uint32_t i = 0; i < bins; i++) {
+  for (uint32_t i = first; i <= last; i++) {
     double d = bin_alpha[i] - mean_alpha;
-    sum += d * d * (hist[i] / total);
+    total += hist[i];
+    sum += d * d * hist[i];
   }
-  return sqrt(sum / bins);
+  return total > 0 ? sqrt(sum / total / bins) : 0;
+}
+
+double lc_lod_zeta(const uint32_t *hist, uint32_t bins, const double *bin_alpha, double mean_alpha)
+{
+  return bins ? zeta_over(hist, 0, bins - 1, bins, bin_alpha, mean_alpha) : 0;
 }
 
 void lc_selection_free(lc_Selection *s)
@@ -47,6 +54,7 @@ typedef struct Context {
   double range;             /* stored units of the volume's value range */
   double bin_alpha[LC_MAX_BINS];
   size_t elem;
+  int needs_view, needs_data; /* what the policy's choice and error read of a block */
 } Context;
 
 static void set_plane(double p[4], const double n[3], const double eye[3], double offset)
@@ -89,17 +97,14 @@ static double normalised(const Context *c, double stored)
   return c->range > 0 ? (stored - c->b->h.stored_min) / c->range : 0.0;
 }
 
-static void describe_block(const Context *c, uint32_t index, lc_BlockInfo *info)
+/* Where the block is and how large its voxels look: centre, distance, in_view, screen_size. */
+static void describe_view(const Context *c, const lc_BlockMeta *m, lc_BlockInfo *info)
 {
   const lc_BrickHeader *h = &c->b->h;
-  const uint32_t t = c->b->index_of[index];
-  const lc_BlockMeta *m = &c->b->blocks[t];
   uint32_t ext[3];
   double lo[3], hi[3], d2 = 0;
   lc_brick_block_extent(h, m->pos, ext);
-  info->index = index;
   for (int a = 0; a < 3; a++) {
-    info->pos[a] = m->pos[a];
     lo[a] = (double)m->pos[a] * h->block * h->spacing[a];
     hi[a] = lo[a] + ext[a] * h->spacing[a];
     info->centre[a] = 0.5 * (lo[a] + hi[a]);
@@ -109,26 +114,50 @@ static void describe_block(const Context *c, uint32_t index, lc_BlockInfo *info)
   info->in_view = box_in_frustum(c, lo, hi);
   info->screen_size = c->cam.ortho ? c->voxel_diameter * c->pixels_per_radian
                                    : c->voxel_diameter / fmax(info->distance, c->voxel_diameter) * c->pixels_per_radian;
+}
+
+/* What the block holds under the TF: min, max, mean, rms, tf_class, zeta. */
+static void describe_data(const Context *c, const lc_BlockMeta *m, lc_BlockInfo *info)
+{
+  const lc_BrickHeader *h = &c->b->h;
   info->min = normalised(c, m->min);
   info->max = normalised(c, m->max);
   info->mean = normalised(c, m->mean);
-  info->hist = c->b->hist + (size_t)t * h->bins;
-  info->bins = h->bins;
-  info->levels = (int)h->levels;
   for (int k = 0; k < LC_MAX_LEVELS; k++) info->rms[k] = k < info->levels && c->range > 0 ? m->rms[k] / c->range : 0;
   const lc_TF *tf = c->opt->tf;
   if (lc_tf_transparent_over(tf, h->value_min, h->value_max, info->min, info->max)) {
     info->tf_class = LC_TF_TRANSPARENT;
-    info->zeta = 0;
   } else if (lc_tf_constant_over(tf, h->value_min, h->value_max, info->min, info->max)) {
     info->tf_class = LC_TF_HOMOGENEOUS;
-    info->zeta = 0;
   } else {
     double rgba[4];
     lc_tf_eval(tf, info->mean, h->value_min, h->value_max, rgba);
     info->tf_class = LC_TF_VARYING;
-    info->zeta = lc_lod_zeta(info->hist, h->bins, c->bin_alpha, rgba[3]);
+    /* a block's voxels, so its histogram, lie between the bins of its min and max */
+    uint32_t first = lc_hist_bin(m->min, h->stored_min, h->stored_max, h->bins);
+    uint32_t last = lc_hist_bin(m->max, h->stored_min, h->stored_max, h->bins);
+    info->zeta = zeta_over(info->hist, first, last, h->bins, c->bin_alpha, rgba[3]);
   }
+}
+
+/* Block `index` (row-major) is table entry t. Only the halves the policy uses are
+   filled (a callback gets both); the rest stay zero, in view and varying. This is
+   what keeps a selection near 0.0001 ms per block (make bench-lod). */
+static void describe_block(const Context *c, uint32_t index, uint32_t t, lc_BlockInfo *info)
+{
+  const lc_BrickHeader *h = &c->b->h;
+  const lc_BlockMeta *m = &c->b->blocks[t];
+  memset(info, 0, sizeof *info);
+  info->index = index;
+  for (int a = 0; a < 3; a++) info->pos[a] = m->pos[a];
+  info->hist = c->b->hist + (size_t)t * h->bins;
+  info->bins = h->bins;
+  info->levels = (int)h->levels;
+  info->in_view = 1;
+  info->tf_class = LC_TF_VARYING;
+  if (c->needs_view) describe_view(c, m, info);
+  /* hybrid culls a block out of view whatever its data */
+  if (c->needs_data && (info->in_view || c->opt->policy != LC_LOD_HYBRID)) describe_data(c, m, info);
 }
 
 /* The error a policy attaches to showing the block at level k. */
@@ -208,40 +237,69 @@ static Move heap_pop(Heap *h)
 
 static uint64_t level_bytes(const Context *c, int k) { return lc_level_cells(c->b->h.block, k) * c->elem; }
 
-static double move_score(const Context *c, const lc_BlockInfo *info, int from, int to)
+/* The budget fit sees each block only through its error at every level,
+   errors[i * levels + k], as level_error gives it. */
+
+/* Error added per byte saved by coarsening from level k to k + 1. */
+static double coarsen_score(const Context *c, const double *e, int k)
 {
-  double de = level_error(c, info, to) - level_error(c, info, from);
-  double db = (double)level_bytes(c, from) - (double)level_bytes(c, to);
-  return to > from ? de / db : de / (-db); /* refining: de < 0, db < 0: -(gain per byte) */
+  return (e[k + 1] - e[k]) / ((double)level_bytes(c, k) - (double)level_bytes(c, k + 1));
 }
 
-static int fit_budget(const Context *c, const lc_BlockInfo *infos, uint8_t *levels, uint64_t *bytes,
-                      uint64_t budget, lc_Err *err)
+/* The level a refinement of level k goes to: the nearest finer one whose error is
+   lower (an equal error buys nothing, but a finer level past it may); -1 when
+   no finer level lowers the error, so no byte is spent on the block. */
+static int refine_target(const double *e, int k)
+{
+  for (int j = k - 1; j >= 0; j--)
+    if (e[j] < e[k]) return j;
+  return -1;
+}
+
+/* Error removed per byte spent refining from k to `to`, negated so that the
+   heap's smallest score is the best gain. */
+static double refine_score(const Context *c, const double *e, int k, int to)
+{
+  return -(e[k] - e[to]) / ((double)level_bytes(c, to) - (double)level_bytes(c, k));
+}
+
+/* Pushes block i's next move from level k, if it has one. */
+static void push_move(const Context *c, Heap *heap, const double *errors, uint32_t i, int k, int coarsen)
+{
+  const int levels = (int)c->b->h.levels;
+  const double *e = errors + (size_t)i * levels;
+  if (coarsen) {
+    if (k < levels - 1) heap_push(heap, (Move){coarsen_score(c, e, k), i});
+    return;
+  }
+  int to = refine_target(e, k);
+  if (to >= 0) heap_push(heap, (Move){refine_score(c, e, k, to), i});
+}
+
+static int fit_budget(const Context *c, const double *errors, uint8_t *levels, uint64_t *bytes, uint64_t budget,
+                      lc_Err *err)
 {
   const lc_BrickHeader *h = &c->b->h;
-  const int coarsest = (int)h->levels - 1;
   Heap heap = {malloc(sizeof(Move) * (h->nblocks + 1)), 0};
   if (!heap.items) return lc_fail(err, LC_E_NOMEM, "out of memory fitting the budget");
   int coarsen = *bytes > budget;
-  for (uint32_t i = 0; i < h->nblocks; i++) {
-    int k = levels[i];
-    if (k == (int)LC_LEVEL_CULLED || (coarsen ? k == coarsest : k == 0)) continue;
-    heap_push(&heap, (Move){move_score(c, &infos[i], k, coarsen ? k + 1 : k - 1), i});
-  }
+  for (uint32_t i = 0; i < h->nblocks; i++)
+    if (levels[i] != LC_LEVEL_CULLED) push_move(c, &heap, errors, i, levels[i], coarsen);
   while (heap.count > 0 && (coarsen ? *bytes > budget : 1)) {
     Move m = heap_pop(&heap);
-    int k = levels[m.block], to = coarsen ? k + 1 : k - 1;
+    int k = levels[m.block], to = coarsen ? k + 1 : refine_target(errors + (size_t)m.block * h->levels, k);
     uint64_t before = level_bytes(c, k), after = level_bytes(c, to);
     if (!coarsen && *bytes - before + after > budget) continue; /* does not fit: try smaller gains */
     levels[m.block] = (uint8_t)to;
     *bytes = *bytes - before + after;
-    if (coarsen ? to < coarsest : to > 0)
-      heap_push(&heap, (Move){move_score(c, &infos[m.block], to, coarsen ? to + 1 : to - 1), m.block});
+    push_move(c, &heap, errors, m.block, to, coarsen);
   }
   free(heap.items);
   if (*bytes > budget)
-    return lc_fail(err, LC_E_RANGE, "budget %.3f MB is below the coarsest selection, %.3f MB",
-                   budget / 1048576.0, *bytes / 1048576.0);
+    return lc_fail(err, LC_E_RANGE,
+                   "budget %.3f MB (%llu bytes) is below the coarsest selection, %.3f MB (%llu bytes)",
+                   budget / 1048576.0, (unsigned long long)budget, *bytes / 1048576.0,
+                   (unsigned long long)*bytes);
   return LC_OK;
 }
 
@@ -259,7 +317,12 @@ static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt
     return lc_fail(err, LC_E_RANGE, "fixed level %d is outside 0..%u", opt->level, h->levels - 1);
   if (!(opt->threshold >= 0) || !isfinite(opt->threshold))
     return lc_fail(err, LC_E_USAGE, "threshold must be a finite number >= 0, got %g", opt->threshold);
+  if (!isfinite(opt->budget_mb))
+    return lc_fail(err, LC_E_USAGE, "budget_mb must be a finite number (<= 0 for none), got %g", opt->budget_mb);
   if (opt->policy == LC_LOD_CALLBACK && !opt->callback) return lc_fail(err, LC_E_USAGE, "no policy function");
+  c->needs_view = opt->policy == LC_LOD_VIEW || opt->policy == LC_LOD_HYBRID || opt->policy == LC_LOD_CALLBACK;
+  /* a fixed level needs nothing, unless a budget fit weighs it by the data error */
+  c->needs_data = opt->policy != LC_LOD_VIEW && (opt->policy != LC_LOD_FIXED || opt->budget_mb > 0);
   int rc = lc_camera_basis(&opt->camera, &c->cam, err);
   if (rc != LC_OK) return rc;
   frustum_planes(c);
@@ -283,26 +346,40 @@ int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out
   Context c;
   int rc = setup_context(&c, b, opt, err);
   if (rc != LC_OK) return rc;
+  const int budgeted = opt->budget_mb > 0;
   uint8_t *levels = malloc(h->nblocks);
-  lc_BlockInfo *infos = malloc(sizeof *infos * h->nblocks);
-  if (!levels || !infos) {
+  double *errors = budgeted ? malloc(sizeof *errors * h->nblocks * h->levels) : NULL;
+  if (!levels || (budgeted && !errors)) {
     rc = lc_fail(err, LC_E_NOMEM, "out of memory selecting %u blocks", h->nblocks);
     goto done;
   }
+  /* A callback sees the blocks in row-major order; built-in policies walk the
+     table in file (Z-) order, so the metadata is read sequentially. */
+  const int row_major = opt->policy == LC_LOD_CALLBACK;
   uint64_t bytes = 0;
-  for (uint32_t i = 0; i < h->nblocks && rc == LC_OK; i++) {
+  for (uint32_t n = 0; n < h->nblocks; n++) {
+    uint32_t t = row_major ? b->index_of[n] : n, i = n;
+    if (!row_major) {
+      const uint32_t *p = b->blocks[t].pos;
+      i = p[0] + h->grid[0] * (p[1] + h->grid[1] * p[2]);
+    }
+    lc_BlockInfo info;
     int level;
-    describe_block(&c, i, &infos[i]);
-    if ((rc = choose_level(&c, &infos[i], &level, err)) != LC_OK) break;
+    describe_block(&c, i, t, &info);
+    if ((rc = choose_level(&c, &info, &level, err)) != LC_OK) break;
     if (level < -1 || level >= (int)h->levels) {
       rc = lc_fail(err, LC_E_RANGE, "block %u: level %d is outside 0..%u (or -1 to cull)", i, level, h->levels - 1);
       break;
     }
     levels[i] = level < 0 ? (uint8_t)LC_LEVEL_CULLED : (uint8_t)level;
     if (level >= 0) bytes += level_bytes(&c, level);
+    if (budgeted)
+      for (int k = 0; k < (int)h->levels; k++) errors[(size_t)i * h->levels + k] = level_error(&c, &info, k);
   }
-  if (rc == LC_OK && opt->budget_mb > 0)
-    rc = fit_budget(&c, infos, levels, &bytes, (uint64_t)(opt->budget_mb * 1048576.0), err);
+  if (rc == LC_OK && budgeted) {
+    double budget = opt->budget_mb * 1048576.0; /* a budget past 2^64 bytes is no limit */
+    rc = fit_budget(&c, errors, levels, &bytes, budget < 18446744073709551616.0 ? (uint64_t)budget : UINT64_MAX, err);
+  }
   if (rc != LC_OK) goto done;
   out->levels = levels;
   levels = NULL;
@@ -317,6 +394,6 @@ int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out
   out->ms = 1000.0 * (lc_now() - t0);
 done:
   free(levels);
-  free(infos);
+  free(errors);
   return rc;
 }

@@ -515,6 +515,40 @@ static int image_text(lua_State *L)
   return 1;
 }
 
+/* img:fill(x, y, w, h, {r,g,b}): a filled rectangle, clipped to the image. */
+static int image_fill(lua_State *L)
+{
+  lc_Image *img = checkimage(L, 1);
+  lua_Integer x = luaL_checkinteger(L, 2), y = luaL_checkinteger(L, 3);
+  lua_Integer w = luaL_checkinteger(L, 4), h = luaL_checkinteger(L, 5);
+  luaL_argcheck(L, x >= INT32_MIN && x <= INT32_MAX, 2, "x out of range");
+  luaL_argcheck(L, y >= INT32_MIN && y <= INT32_MAX, 3, "y out of range");
+  luaL_argcheck(L, w >= 0 && w <= INT32_MAX, 4, "width must be 0..2^31-1");
+  luaL_argcheck(L, h >= 0 && h <= INT32_MAX, 5, "height must be 0..2^31-1");
+  luaL_checktype(L, 6, LUA_TTABLE);
+  uint8_t rgba[4];
+  read_color(L, 6, rgba);
+  lc_image_fill_rect(img, (int)x, (int)y, (int)w, (int)h, rgba);
+  return 0;
+}
+
+/* img:line(x0, y0, x1, y1, {r,g,b}): a one-pixel line, both ends included, clipped. */
+static int image_line(lua_State *L)
+{
+  lc_Image *img = checkimage(L, 1);
+  int c[4];
+  for (int i = 0; i < 4; i++) {
+    lua_Integer v = luaL_checkinteger(L, i + 2);
+    luaL_argcheck(L, v >= INT32_MIN && v <= INT32_MAX, i + 2, "coordinate out of range");
+    c[i] = (int)v;
+  }
+  luaL_checktype(L, 6, LUA_TTABLE);
+  uint8_t rgba[4];
+  read_color(L, 6, rgba);
+  lc_image_draw_line(img, c[0], c[1], c[2], c[3], rgba);
+  return 0;
+}
+
 static int image_pixel(lua_State *L)
 {
   lc_Image *img = checkimage(L, 1);
@@ -703,7 +737,8 @@ int luaopen_lodcast(lua_State *L)
                                            {"__close", renderer_gc}, {NULL, NULL}};
   static const luaL_Reg image_meta[] = {{"__index", image_index}, {"__gc", image_gc}, {"__close", image_gc}, {NULL, NULL}};
   static const luaL_Reg image_methods[] = {{"save", image_save}, {"blit", image_blit}, {"text", image_text},
-                                           {"pixel", image_pixel}, {NULL, NULL}};
+                                           {"pixel", image_pixel}, {"fill", image_fill},
+                                           {"line", image_line}, {NULL, NULL}};
   static const luaL_Reg tf_meta[] = {{"__index", tf_index}, {NULL, NULL}};
   static const luaL_Reg camera_meta[] = {{"__index", camera_index}, {NULL, NULL}};
   static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess}, {"camera", l_camera},

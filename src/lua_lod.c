@@ -2,19 +2,49 @@
 
 #include <lauxlib.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
-/* A Lua function policy; the stack indices stay valid during the selection. */
+/* A Lua function policy; the stack indices stay valid during the selection.
+   The argument tables are reused from block to block (the policy reads them, it
+   does not keep or change them); `shown` mirrors the histogram table's counts. */
 typedef struct LuaPolicy {
   lua_State *L;
   int fn, block, ctx, hist, rms, grid, centre;
   int levels;
+  uint32_t shown[LC_MAX_BINS];
 } LuaPolicy;
 
+/* Raw sets: a metatable the policy put on its argument cannot raise an error
+   here, where a longjmp would leak the selection's buffers. */
 static void set_num(lua_State *L, int t, const char *key, double v)
 {
+  lua_pushstring(L, key);
   lua_pushnumber(L, v);
-  lua_setfield(L, t, key);
+  lua_rawset(L, t);
+}
+
+static void set_int(lua_State *L, int t, const char *key, lua_Integer v)
+{
+  lua_pushstring(L, key);
+  lua_pushinteger(L, v);
+  lua_rawset(L, t);
+}
+
+/* The value at index i in words, without calling any metamethod (__tostring
+   could raise an error). */
+static const char *describe(lua_State *L, int i, char *buf, size_t size)
+{
+  switch (lua_type(L, i)) {
+  case LUA_TNUMBER:
+    if (lua_isinteger(L, i)) snprintf(buf, size, "%lld", (long long)lua_tointeger(L, i));
+    else snprintf(buf, size, "%.14g", lua_tonumber(L, i));
+    break;
+  case LUA_TSTRING: snprintf(buf, size, "the string \"%.60s\"", lua_tostring(L, i)); break;
+  case LUA_TBOOLEAN: snprintf(buf, size, "%s", lua_toboolean(L, i) ? "true" : "false"); break;
+  default: snprintf(buf, size, "a %s", luaL_typename(L, i)); break;
+  }
+  return buf;
 }
 
 static void fill_triple(lua_State *L, int t, const double v[3])
@@ -31,14 +61,12 @@ static const char *class_name(lc_TfClass c)
 }
 
 /* Fills the reused block table (cheaper than a new table per block). */
-static void fill_block(const LuaPolicy *p, const lc_BlockInfo *bi)
+static void fill_block(LuaPolicy *p, const lc_BlockInfo *bi)
 {
   lua_State *L = p->L;
-  lua_pushinteger(L, (lua_Integer)bi->index + 1);
-  lua_setfield(L, p->block, "index");
-  double pos[3] = {bi->pos[0], bi->pos[1], bi->pos[2]};
+  set_int(L, p->block, "index", (lua_Integer)bi->index + 1);
   for (int k = 0; k < 3; k++) {
-    lua_pushinteger(L, (lua_Integer)pos[k]);
+    lua_pushinteger(L, (lua_Integer)bi->pos[k]);
     lua_rawseti(L, p->grid, k + 1);
   }
   fill_triple(L, p->centre, bi->centre);
@@ -48,11 +76,17 @@ static void fill_block(const LuaPolicy *p, const lc_BlockInfo *bi)
   set_num(L, p->block, "distance", bi->distance);
   set_num(L, p->block, "screen_size", bi->screen_size);
   set_num(L, p->block, "zeta", bi->zeta);
+  lua_pushstring(L, "in_view");
   lua_pushboolean(L, bi->in_view);
-  lua_setfield(L, p->block, "in_view");
+  lua_rawset(L, p->block);
+  lua_pushstring(L, "class");
   lua_pushstring(L, class_name(bi->tf_class));
-  lua_setfield(L, p->block, "class");
+  lua_rawset(L, p->block);
+  /* only the counts that differ from the last block's: most bins of a block are
+     empty, and at 256 bins rewriting them all costs more than the call itself */
   for (uint32_t i = 0; i < bi->bins; i++) {
+    if (bi->hist[i] == p->shown[i]) continue;
+    p->shown[i] = bi->hist[i];
     lua_pushinteger(L, bi->hist[i]);
     lua_rawseti(L, p->hist, (lua_Integer)i + 1);
   }
@@ -71,18 +105,24 @@ static int call_policy(void *ctx, const lc_BlockInfo *bi, int *level, lc_Err *er
   lua_pushvalue(L, p->block);
   lua_pushvalue(L, p->ctx);
   if (lua_pcall(L, 2, 1, 0) != LUA_OK) {
-    lc_fail(err, LC_E_USAGE, "policy function failed at block %u: %s", bi->index + 1, lua_tostring(L, -1));
-    lua_pop(L, 1);
+    char what[96];
+    const char *msg = lua_type(L, -1) == LUA_TSTRING ? lua_tostring(L, -1) : describe(L, -1, what, sizeof what);
+    lc_fail(err, LC_E_USAGE, "policy function failed at block %u: %s", bi->index + 1, msg);
+    lua_settop(L, p->centre);
     return LC_E_USAGE;
   }
+  /* A level is a number with an integral value (2.0 is level 2); a string is
+     not a level, even one that reads as a number. */
   int isint = 0;
-  lua_Integer l = lua_tointegerx(L, -1, &isint);
+  lua_Integer l = lua_type(L, -1) == LUA_TNUMBER ? lua_tointegerx(L, -1, &isint) : 0;
   int rc = LC_OK;
   if (lua_isnil(L, -1)) *level = -1;
   else if (isint && l >= 0 && l < p->levels) *level = (int)l;
-  else
+  else {
+    char what[96];
     rc = lc_fail(err, LC_E_USAGE, "policy function returned %s for block %u (levels are 0..%d, or nil to cull)",
-                 luaL_tolstring(L, -1, NULL), bi->index + 1, p->levels - 1);
+                 describe(L, -1, what, sizeof what), bi->index + 1, p->levels - 1);
+  }
   lua_settop(L, p->centre);
   return rc;
 }
@@ -125,20 +165,26 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
   lua_pop(L, 1);
   if (!fn) return;
 
+  /* the userdata, ctx and the five argument tables, plus a call's function,
+     arguments and result */
+  luaL_checkstack(L, 16, "lod: policy function");
   LuaPolicy *p = lua_newuserdatauv(L, sizeof *p, 0);
   p->L = L;
   p->fn = fn;
   p->levels = (int)b->h.levels;
   lua_newtable(L);
   p->ctx = lua_gettop(L);
-  lua_pushinteger(L, (lua_Integer)b->h.levels);
-  lua_setfield(L, p->ctx, "levels");
-  lua_pushinteger(L, (lua_Integer)b->h.nblocks);
-  lua_setfield(L, p->ctx, "blocks");
+  set_int(L, p->ctx, "levels", (lua_Integer)b->h.levels);
+  set_int(L, p->ctx, "blocks", (lua_Integer)b->h.nblocks);
   set_num(L, p->ctx, "threshold", o->threshold);
   lua_newtable(L);
   p->block = lua_gettop(L);
   p->hist = new_table_at_top(L, "histogram", p->block);
+  memset(p->shown, 0, sizeof p->shown);
+  for (uint32_t i = 0; i < b->h.bins; i++) {
+    lua_pushinteger(L, 0);
+    lua_rawseti(L, p->hist, (lua_Integer)i + 1);
+  }
   p->rms = new_table_at_top(L, "rms", p->block);
   p->grid = new_table_at_top(L, "grid", p->block);
   p->centre = new_table_at_top(L, "centre", p->block);
