@@ -356,7 +356,7 @@ static void read_render_options(lua_State *L, int t, const lc_Brick *b, lc_Rende
       lua_geti(L, lt, (lua_Integer)i + 1);
       int isnum;
       lua_Integer l = lua_tointegerx(L, -1, &isnum);
-      if (!isnum || l < 0 || l >= (lua_Integer)b->h.levels)
+      if (!isnum || lua_type(L, -1) != LUA_TNUMBER || l < 0 || l >= (lua_Integer)b->h.levels)
         luaL_error(L, "option 'levels': block %d has level %s (levels are 0..%d)", (int)i + 1,
                    luaL_tolstring(L, -1, NULL), (int)b->h.levels - 1);
       levels[i] = (uint8_t)l;
@@ -370,13 +370,19 @@ static void read_render_options(lua_State *L, int t, const lc_Brick *b, lc_Rende
   if (lua_getfield(L, t, "selection") != LUA_TNIL) {
     if (!lua_istable(L, -1)) luaL_error(L, "option 'selection' must be what lodcast.select returned");
     int st = lua_gettop(L);
+    /* nil entries mean culled, so a selection made for another volume would
+       silently cull the rest: its block count, when it has one, must match. */
+    if (lua_getfield(L, st, "blocks") != LUA_TNIL && lua_tointeger(L, -1) != (lua_Integer)b->h.nblocks)
+      luaL_error(L, "option 'selection' is for %d blocks; this volume has %d", (int)lua_tointeger(L, -1),
+                 (int)b->h.nblocks);
+    lua_pop(L, 1);
     uint8_t *levels = lua_newuserdatauv(L, b->h.nblocks, 0);
     for (uint32_t i = 0; i < b->h.nblocks; i++) {
       int isnum;
       lua_geti(L, st, (lua_Integer)i + 1);
       lua_Integer l = lua_tointegerx(L, -1, &isnum);
       if (lua_isnil(L, -1)) levels[i] = LC_LEVEL_CULLED;
-      else if (isnum && l >= 0 && l < (lua_Integer)b->h.levels) levels[i] = (uint8_t)l;
+      else if (isnum && lua_type(L, -1) == LUA_TNUMBER && l >= 0 && l < (lua_Integer)b->h.levels) levels[i] = (uint8_t)l;
       else luaL_error(L, "option 'selection': block %d has level %s", (int)i + 1, luaL_tolstring(L, -1, NULL));
       lua_pop(L, 1);
     }

@@ -135,6 +135,18 @@ static int new_table_at_top(lua_State *L, const char *field, int parent)
   return lua_gettop(L);
 }
 
+/* Thresholds mean different things per policy; these give a few-to-one data
+   reduction on the bundled CT (docs/TRADEOFF.md). */
+static double default_threshold(lc_LodPolicy policy)
+{
+  switch (policy) {
+  case LC_LOD_TF: return 1e-4;
+  case LC_LOD_VIEW: return 1.0;
+  case LC_LOD_HYBRID: return 1e-3;
+  default: return 0.0;
+  }
+}
+
 void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o)
 {
   luaL_checktype(L, t, LUA_TTABLE);
@@ -150,7 +162,7 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
   if (!fn) lua_pop(L, 1);
   lua_getfield(L, t, "threshold");
   if (!lua_isnil(L, -1) && !lua_isnumber(L, -1)) luaL_error(L, "lod: threshold must be a number");
-  o->threshold = luaL_optnumber(L, -1, 0.01);
+  o->threshold = luaL_optnumber(L, -1, default_threshold(o->policy));
   lua_pop(L, 1);
   lua_getfield(L, t, "budget_mb");
   if (!lua_isnil(L, -1) && !lua_isnumber(L, -1)) luaL_error(L, "lod: budget_mb must be a number");
