@@ -14,28 +14,13 @@ local out = arg[1] or "out/levels.png"
 local SIZE = 192
 local TF = "ct-skin-bone"
 
-local script_dir = arg[0]:match("^(.*)/[^/]*$") or "."
+local files = lodcast.files
+local script_dir = files.dirname(arg[0])
 local INPUT = script_dir .. "/data/ct-chest-256x256x133-u8/LIDC2.mha"
-local out_dir = out:match("^(.*)/[^/]*$") or "."
+local out_dir = files.dirname(out)
 
-local function shell_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
-
-local function exists(file)
-  local f = io.open(file, "rb")
-  if f then f:close() end
-  return f ~= nil
-end
-
-local function ensure_brick(file)
-  if not exists(file) then
-    print(string.format("preprocessing %s -> %s", INPUT, file))
-    assert(lodcast.preprocess{input = INPUT, output = file, quiet = true})
-  end
-  return assert(lodcast.open(file))
-end
-
-if not os.execute("mkdir -p " .. shell_quote(out_dir)) then error("cannot create " .. out_dir, 0) end
-local vol = ensure_brick(out_dir .. "/ct-chest.lcv")
+files.mkdir(out_dir)
+local vol = files.prepped(INPUT, out_dir .. "/ct-chest.lcv")
 
 -- From the front (+y here; the file's direction matrix is not applied, so -z
 -- is the head), a little to the side and above.

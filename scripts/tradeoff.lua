@@ -60,16 +60,10 @@ for _, a in ipairs(arg) do
 end
 if #wanted == 0 then wanted = {"ct-chest", "bonsai"} end
 
-local script_dir = arg[0]:match("^(.*)/[^/]*$") or "."
+local files = lodcast.files
+local shell_quote, exists = files.shell_quote, files.exists
+local script_dir = files.dirname(arg[0])
 local repo = script_dir == "scripts" and "." or script_dir:match("^(.*)/scripts$") or script_dir .. "/.."
-
-local function shell_quote(s) return "'" .. tostring(s):gsub("'", "'\\''") .. "'" end
-
-local function exists(file)
-  local f = io.open(file, "rb")
-  if f then f:close() end
-  return f ~= nil
-end
 
 -- The lodcast binary for `lodcast diff`: --lodcast=, $LODCAST, the running
 -- executable (Linux), else build/lodcast.

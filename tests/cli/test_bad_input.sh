@@ -22,10 +22,8 @@ PY=$(python3 -c 'import sys; print(sys.executable)') || PY=python3
 rm -rf "$T"
 mkdir -p "$T/out" "$T/log"
 
-passed=0
-failed=0
-ok() { echo "ok $1"; passed=$((passed + 1)); }
-fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
+# shellcheck source=lib.sh
+. "$(dirname "$0")/lib.sh"
 
 # expect_error NAME OUTPUT_FILE WORD_REGEX -- command...
 #   NAMED (given in the call's environment: NAMED=x expect_error ...) is the
@@ -387,5 +385,4 @@ NAMED=absent.lcv expect_error lcv-missing - 'cannot open|missing' -- "$LC" info 
 NAMED=x.lcv expect_error lcv-export-level-out-of-range "$T/out/level.nrrd" 'levels' -- \
   "$LC" export "$X" --level 6 -o "$T/out/level.nrrd"
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish

@@ -12,10 +12,8 @@ set -u
 LC=$LODCAST
 T=$(mktemp -d "$LODCAST_TMP/diff.XXXXXX")
 PY=$(python3 -c 'import sys; print(sys.executable)') || PY=python3
-passed=0
-failed=0
-ok() { echo "ok $1"; passed=$((passed + 1)); }
-fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
+# shellcheck source=lib.sh
+. "$(dirname "$0")/lib.sh"
 
 # make_png PATH W H KIND: an 8-bit RGB PNG; KIND gradient, noisy (gradient plus
 # deterministic noise) or alpha (RGBA gradient, half transparent).
@@ -155,5 +153,4 @@ expect_error max-needs-value 2 "--max" -- "$LC" diff "$T/a.png" "$T/b.png" --max
 expect_error three-images 2 "a2.png" -- "$LC" diff "$T/a.png" "$T/b.png" "$T/a2.png"
 
 rm -rf "$T"
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish

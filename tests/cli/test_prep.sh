@@ -4,11 +4,8 @@
 set -u
 : "${LODCAST:?}" "${LODCAST_TEST_DATA:?}" "${LODCAST_TMP:?}"
 work=$(mktemp -d "$LODCAST_TMP/prep.XXXXXX")
-passed=0
-failed=0
-ok() { echo "ok $1"; passed=$((passed + 1)); }
-fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
-check() { local name=$1; shift; if "$@"; then ok "$name"; else fail "$name" "$*"; fi; }
+# shellcheck source=lib.sh
+. "$(dirname "$0")/lib.sh"
 
 head_nhdr=$LODCAST_TEST_DATA/ct-head-64x64x93-i16/quarter.nhdr
 
@@ -105,5 +102,4 @@ else
 fi
 
 rm -rf "$work"
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish

@@ -4,11 +4,8 @@
 set -u
 : "${LODCAST:?}" "${LODCAST_TEST_DATA:?}" "${LODCAST_TMP:?}"
 work=$(mktemp -d "$LODCAST_TMP/render.XXXXXX")
-passed=0
-failed=0
-ok() { echo "ok $1"; passed=$((passed + 1)); }
-fail() { echo "FAIL $1: $2"; failed=$((failed + 1)); }
-check() { local name=$1; shift; if "$@"; then ok "$name"; else fail "$name" "$*"; fi; }
+# shellcheck source=lib.sh
+. "$(dirname "$0")/lib.sh"
 is_png() { [ "$(head -c 8 "$1" | od -An -tx1 | tr -d ' \n')" = "89504e470d0a1a0a" ]; }
 # one line on stderr starting with "lodcast: " and containing $2; non-zero exit, no output file
 expect_error() {
@@ -56,5 +53,4 @@ expect_error "eye-equals-target" "coincide" "$work/x7.png" $L -o "$work/x7.png" 
 expect_error "bad-size" "size" "$work/x8.png" $L -o "$work/x8.png" --size 0x10
 
 rm -rf "$work"
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish

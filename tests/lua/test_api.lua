@@ -8,33 +8,9 @@
 
 local format = string.format
 
-local passed, failed = 0, 0
-
-local function test(name, fn)
-  local ok, err = pcall(fn)
-  if ok then
-    passed = passed + 1
-    print("ok " .. name)
-  else
-    failed = failed + 1
-    print(format("FAIL %s: %s", name, tostring(err)))
-  end
-end
-
-local function expect(cond, fmt, ...)
-  if not cond then error(format(fmt, ...), 2) end
-end
-
--- fn must raise an error whose message contains every string in `wants`.
-local function expect_error(fn, wants, what)
-  local ok, err = pcall(fn)
-  expect(not ok, "%s: no error raised", what)
-  err = tostring(err)
-  for _, want in ipairs(type(wants) == "table" and wants or {wants}) do
-    expect(err:find(want, 1, true), "%s: message %q lacks %q", what, err, want)
-  end
-  return err
-end
+package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
+local harness = require "harness"
+local test, expect, expect_error = harness.test, harness.expect, harness.expect_error
 
 -- fn must return nil and a message containing `want` (a failure of the world).
 local function expect_fail(want, what, ...)
@@ -467,5 +443,4 @@ test("sheet misuse names the entry", function()
   expect_error(sheet{images = {big, big, big}, columns = 3}, "over the 8192x8192 limit", "too wide")
 end)
 
-print(format("%d passed, %d failed", passed, failed))
-os.exit(failed == 0)
+harness.finish()

@@ -30,22 +30,9 @@ local MEAN_TOLERANCE, MAX_TOLERANCE = 0.5, 10
 local update = arg[1] == "--update"
 if arg[1] ~= nil and not update then error("usage: lodcast test_golden.lua [--update]", 0) end
 
-local passed, failed = 0, 0
-
-local function test(name, fn)
-  local ok, err = pcall(fn)
-  if ok then
-    passed = passed + 1
-    print("ok " .. name)
-  else
-    failed = failed + 1
-    print(format("FAIL %s: %s", name, tostring(err)))
-  end
-end
-
-local function expect(cond, fmt, ...)
-  if not cond then error(format(fmt, ...), 2) end
-end
+package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
+local harness = require "harness"
+local test, expect = harness.test, harness.expect
 
 local function shell_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
 
@@ -206,5 +193,4 @@ if not update then
   end)
 end
 
-print(format("%d passed, %d failed", passed, failed))
-os.exit(failed == 0)
+harness.finish()

@@ -8,33 +8,9 @@
 
 local format = string.format
 
-local passed, failed = 0, 0
-
-local function test(name, fn)
-  local ok, err = pcall(fn)
-  if ok then
-    passed = passed + 1
-    print("ok " .. name)
-  else
-    failed = failed + 1
-    print(format("FAIL %s: %s", name, tostring(err)))
-  end
-end
-
-local function expect(cond, fmt, ...)
-  if not cond then error(format(fmt, ...), 2) end
-end
-
--- fn must raise an error whose message contains every string in `wants`.
-local function expect_error(fn, wants, what)
-  local ok, err = pcall(fn)
-  expect(not ok, "%s: no error raised", what)
-  err = tostring(err)
-  for _, want in ipairs(type(wants) == "table" and wants or {wants}) do
-    expect(err:find(want, 1, true), "%s: message %q lacks %q", what, err, want)
-  end
-  return err
-end
+package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
+local harness = require "harness"
+local test, expect, expect_error = harness.test, harness.expect, harness.expect_error
 
 local function shell_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
 
@@ -377,5 +353,4 @@ test("bad policy names and option types are errors", function()
 end)
 
 if vol then vol:close() end
-print(format("%d passed, %d failed", passed, failed))
-os.exit(failed == 0)
+harness.finish()

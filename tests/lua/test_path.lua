@@ -6,22 +6,9 @@ local path = require "lodcast.path"
 local format = string.format
 local sqrt, abs, deg, rad = math.sqrt, math.abs, math.deg, math.rad
 
-local passed, failed = 0, 0
-
-local function test(name, fn)
-  local ok, err = pcall(fn)
-  if ok then
-    passed = passed + 1
-    print("ok " .. name)
-  else
-    failed = failed + 1
-    print(format("FAIL %s: %s", name, tostring(err)))
-  end
-end
-
-local function expect(cond, fmt, ...)
-  if not cond then error(format(fmt, ...), 2) end
-end
+package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
+local harness = require "harness"
+local test, expect = harness.test, harness.expect
 
 local function near(a, b, tol, what)
   expect(abs(a - b) <= tol, "%s: %.17g, expected %.17g (tol %g)", what, a, b, tol)
@@ -379,5 +366,4 @@ test("keyframes misuse of the list", function()
   expect_error(function() path.keyframes("keys") end, "expected a table", "not a table")
 end)
 
-print(format("%d passed, %d failed", passed, failed))
-os.exit(failed == 0)
+harness.finish()
