@@ -1,6 +1,8 @@
+#define _GNU_SOURCE /* sync_file_range, where there is one */
 #include "prep.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <stdatomic.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -15,37 +17,69 @@
 #include "pyramid.h"
 #include "zorder.h"
 
-/* The compressed pyramid of one block of the slab being processed. */
+enum {
+  COPY_GROUP_BYTES = 256 << 10, /* frames one assembly job gathers for one write */
+  TABLE_RUN = 2048,             /* table entries read, re-pointed and written back at once */
+  ENTRY_RUN = 64                /* at most this many entries of a slab written at once */
+};
+
+/* What one block of a slab contributes: metadata, and where its frames are. */
 typedef struct BlockOutput {
-  uint8_t *frames;               /* levels' zstd frames back to back */
-  size_t csize[LC_MAX_LEVELS];
+  size_t at;                     /* its frames' offset in the slab's frames */
+  uint32_t csize[LC_MAX_LEVELS];
   lc_BlockStats stats;
-  uint32_t hist[LC_MAX_BINS];
 } BlockOutput;
+
+/* The compressed pyramids of one slab. Frames are packed in the order blocks
+   finish (each block's levels together), so the slab is one write and only
+   the memory they fill is touched. */
+typedef struct SlabOutput {
+  uint8_t *frames;               /* capacity: blocks * frames_capacity */
+  atomic_size_t used;
+  BlockOutput *blocks;           /* grid[0] * grid[1], row-major */
+  uint32_t *hists;               /* the blocks' histograms, bins each */
+} SlabOutput;
 
 typedef struct WorkerScratch {
   lc_PyramidScratch *pyramid;
-  ZSTD_CCtx *cctx;
+  /* One context per level: each sees one frame size, so it keeps its
+     parameters and tables from block to block instead of rebuilding them. */
+  ZSTD_CCtx *cctx[LC_MAX_LEVELS];
   void *levels[LC_MAX_LEVELS];
+  uint8_t *frames;               /* the block being compressed: frames_capacity */
+  /* The frames of the last block of one value (such as the air around a
+     scan): blocks of the same value have the same frames, so they skip zstd. */
+  int has_constant;
+  uint32_t constant_value;
+  uint8_t *constant_frames;
+  uint32_t constant_csize[LC_MAX_LEVELS];
+  uint8_t *copy_buffer;          /* assembly: COPY_GROUP_BYTES, or one block's frames if more */
 } WorkerScratch;
 
 typedef struct Prep {
   const lc_PrepOptions *opt;
   lc_Source *src;
+  const lc_Quant *q;
+  const char *tmp_path, *data_path;
   lc_BrickHeader h;
   int bytes;                     /* stored voxel width */
+  int identity;                  /* stored voxels are the input's own: no conversion pass */
   size_t frames_capacity;        /* per block: sum of compressBound over levels */
-  void *native[2];               /* slabs as read, double-buffered */
-  void *stored;                  /* the slab being processed, in the stored type */
-  uint32_t slab_z, slab_nz;      /* its first slice and slice count */
-  BlockOutput *outputs;          /* grid[0] * grid[1] */
+  void *native[2];               /* slab s as read goes to native[s % 2] */
+  size_t slab_bytes;             /* of each */
+  void *converted;               /* unless identity: the slab in the stored type, each block by its worker */
+  const void *slab;              /* the slab being compressed, as read */
+  uint32_t slab_z;               /* its first slice */
+  SlabOutput outputs[2];         /* slab s fills outputs[s % 2] while slab s - 1's are written */
+  SlabOutput *filling;
   WorkerScratch *scratch;
   int nworkers;
   atomic_int compress_failed;
   uint32_t *zindex;              /* row-major block index -> its place in Z-order */
-  uint8_t *entry;                /* one encoded table entry */
-  FILE *out;                     /* the brick file under its temporary name */
-  FILE *data;                    /* frames in slab order, before they are put in Z-order */
+  uint32_t *slab_order;          /* one slab's row-major block indices in Z-order */
+  uint8_t *entries;              /* ENTRY_RUN encoded table entries */
+  int out;                       /* the brick file under its temporary name; -1 when closed */
+  FILE *data;                    /* frames slab after slab, before they are put in Z-order */
   uint64_t data_bytes;
 } Prep;
 
@@ -67,79 +101,176 @@ int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err)
   return LC_OK;
 }
 
+/* Bytes of a block's frames, all levels together. */
+static size_t frames_bytes(const lc_BrickHeader *h, const uint32_t csize[])
+{
+  size_t total = 0;
+  for (uint32_t k = 0; k < h->levels; k++) total += csize[k];
+  return total;
+}
+
+/* Compresses every level of the block the worker just built into its frames,
+   their sizes into out->csize; -1 when zstd fails. */
+static int compress_levels(Prep *p, WorkerScratch *w, BlockOutput *out)
+{
+  const lc_BrickHeader *h = &p->h;
+  size_t at = 0;
+  for (uint32_t k = 0; k < h->levels; k++) {
+    size_t n = (size_t)lc_brick_level_bytes(h, (int)k);
+    if (p->bytes == 2 && lc_host_big_endian()) lc_swap_bytes(w->levels[k], 2, n / 2);
+    size_t c = ZSTD_compress2(w->cctx[k], w->frames + at, p->frames_capacity - at, w->levels[k], n);
+    if (ZSTD_isError(c)) return -1;
+    out->csize[k] = (uint32_t)c;
+    at += c;
+  }
+  return 0;
+}
+
+/* Compresses the block just built into the worker's frames, or for a block of
+   one value seen last time takes the cached frames; returns the frames, NULL
+   when zstd fails. */
+static const uint8_t *block_frames(Prep *p, WorkerScratch *w, BlockOutput *out)
+{
+  const int constant = out->stats.min == out->stats.max;
+  if (constant && w->has_constant && w->constant_value == out->stats.min) {
+    memcpy(out->csize, w->constant_csize, sizeof out->csize);
+    return w->constant_frames;
+  }
+  if (compress_levels(p, w, out) != 0) return NULL;
+  if (constant) {
+    memcpy(w->constant_frames, w->frames, frames_bytes(&p->h, out->csize));
+    memcpy(w->constant_csize, out->csize, sizeof out->csize);
+    w->has_constant = 1;
+    w->constant_value = out->stats.min;
+  }
+  return w->frames;
+}
+
+/* The real voxels of the block whose first voxel is `first` in the slab, in
+   the stored type: the slab itself, or the block converted into the
+   converted slab (by its worker, so conversion runs in parallel too). */
+static const uint8_t *stored_block(Prep *p, size_t first, const uint32_t ext[3])
+{
+  const lc_SourceInfo *in = &p->src->info;
+  if (p->identity) return (const uint8_t *)p->slab + first * (size_t)p->bytes;
+  const size_t pitch = in->dims[0], slice_pitch = (size_t)in->dims[0] * in->dims[1];
+  const size_t in_bytes = lc_voxel_size(in->type);
+  for (uint32_t z = 0; z < ext[2]; z++)
+    for (uint32_t y = 0; y < ext[1]; y++) {
+      size_t at = first + z * slice_pitch + y * pitch;
+      lc_quant_apply(p->q, in, (const uint8_t *)p->slab + at * in_bytes, ext[0],
+                     (uint8_t *)p->converted + at * (size_t)p->bytes);
+    }
+  return (const uint8_t *)p->converted + first * (size_t)p->bytes;
+}
+
+/* Job: builds and compresses block `index` of the slab and packs its frames
+   into the slab's. */
 static void compress_block(void *ctx, int worker, size_t index)
 {
   Prep *p = ctx;
   const lc_BrickHeader *h = &p->h;
   WorkerScratch *w = &p->scratch[worker];
-  BlockOutput *out = &p->outputs[index];
+  BlockOutput *out = &p->filling->blocks[index];
   uint32_t bx = (uint32_t)(index % h->grid[0]), by = (uint32_t)(index / h->grid[0]);
   uint32_t pos[3] = {bx, by, p->slab_z / h->block}, ext[3];
   lc_brick_block_extent(h, pos, ext);
   const size_t pitch = h->dims[0], slice_pitch = (size_t)h->dims[0] * h->dims[1];
-  const uint8_t *l0 = (const uint8_t *)p->stored + ((size_t)by * h->block * pitch + (size_t)bx * h->block) * p->bytes;
+  const uint8_t *l0 = stored_block(p, (size_t)by * h->block * pitch + (size_t)bx * h->block, ext);
   lc_pyramid_build(w->pyramid, l0, pitch, slice_pitch, ext, p->bytes, h->stored_min, h->stored_max,
-                   h->bins, w->levels, &out->stats, out->hist);
-  size_t at = 0;
-  for (uint32_t k = 0; k < h->levels; k++) {
-    size_t n = (size_t)lc_brick_level_bytes(h, (int)k);
-    if (p->bytes == 2 && lc_host_big_endian()) lc_swap_bytes(w->levels[k], 2, n / 2);
-    size_t c = ZSTD_compress2(w->cctx, out->frames + at, p->frames_capacity - at, w->levels[k], n);
-    if (ZSTD_isError(c)) {
-      atomic_store(&p->compress_failed, 1);
-      return;
-    }
-    out->csize[k] = c;
-    at += c;
+                   h->bins, w->levels, &out->stats, p->filling->hists + index * h->bins);
+  const uint8_t *frames = block_frames(p, w, out);
+  if (!frames) {
+    atomic_store(&p->compress_failed, 1);
+    return;
   }
+  const size_t total = frames_bytes(h, out->csize);
+  out->at = atomic_fetch_add(&p->filling->used, total);
+  memcpy(p->filling->frames + out->at, frames, total);
 }
 
-/* Appends the slab's frames to the data file and writes each block's table
-   entry at its Z-order place, with offsets into the data file for now. */
-static int write_slab_outputs(Prep *p, lc_Err *err, const char *tmp_path, const char *data_path)
+/* Encodes the table entry of block i of a slab, with frame offsets into the
+   data file for now. */
+static void encode_slab_entry(const Prep *p, const SlabOutput *slab, size_t i, uint32_t slab_z, uint8_t *buf)
 {
   const lc_BrickHeader *h = &p->h;
-  const uint64_t entry_bytes = lc_brick_entry_bytes(h->levels, h->bins);
-  size_t row = (size_t)h->grid[0] * h->grid[1];
-  size_t first = (size_t)(p->slab_z / h->block) * row;
-  for (size_t i = 0; i < row; i++) {
-    const BlockOutput *out = &p->outputs[i];
-    lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), p->slab_z / h->block},
-                      .min = out->stats.min, .max = out->stats.max, .mean = (float)out->stats.mean};
-    size_t total = 0;
-    for (uint32_t k = 0; k < h->levels; k++) {
-      m.rms[k] = (float)out->stats.rms[k];
-      m.offset[k] = p->data_bytes + total;
-      m.csize[k] = (uint32_t)out->csize[k];
-      total += out->csize[k];
-    }
-    if (fwrite(out->frames, 1, total, p->data) != total)
-      return lc_fail(err, LC_E_IO, "%s: write failed: %s", data_path, strerror(errno));
-    p->data_bytes += total;
-    lc_brick_encode_entry(h, &m, out->hist, p->entry);
-    off_t at = (off_t)(LC_BRICK_HEADER_BYTES + entry_bytes * p->zindex[first + i]);
-    if (pwrite(fileno(p->out), p->entry, (size_t)entry_bytes, at) != (ssize_t)entry_bytes)
-      return lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
+  const BlockOutput *out = &slab->blocks[i];
+  lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), slab_z / h->block},
+                    .min = out->stats.min, .max = out->stats.max, .mean = (float)out->stats.mean};
+  uint64_t at = p->data_bytes + out->at;
+  for (uint32_t k = 0; k < h->levels; k++) {
+    m.rms[k] = (float)out->stats.rms[k];
+    m.offset[k] = at;
+    m.csize[k] = out->csize[k];
+    at += out->csize[k];
   }
+  lc_brick_encode_entry(h, &m, slab->hists + i * h->bins, buf);
+}
+
+/* Writes n encoded entries at table places place.. */
+static int write_entries(const Prep *p, uint32_t place, size_t n, lc_Err *err)
+{
+  const uint64_t entry_bytes = lc_brick_entry_bytes(p->h.levels, p->h.bins);
+  const size_t bytes = (size_t)entry_bytes * n;
+  const off_t at = (off_t)(LC_BRICK_HEADER_BYTES + entry_bytes * place);
+  if (pwrite(p->out, p->entries, bytes, at) != (ssize_t)bytes)
+    return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(errno));
   return LC_OK;
 }
 
-/* zindex[row-major index] = place in Z-order. */
-static int zorder_index(const lc_BrickHeader *h, uint32_t *zindex)
+/* Appends a slab's frames to the data file and writes each block's table
+   entry at its Z-order place, entries that are neighbours there in one piece. */
+static int write_slab_outputs(Prep *p, SlabOutput *slab, uint32_t slab_z, lc_Err *err)
 {
+  const lc_BrickHeader *h = &p->h;
+  const size_t entry_bytes = (size_t)lc_brick_entry_bytes(h->levels, h->bins);
+  const size_t row = (size_t)h->grid[0] * h->grid[1], first = (size_t)(slab_z / h->block) * row;
+  const size_t used = atomic_load(&slab->used);
+  if (fwrite(slab->frames, 1, used, p->data) != used)
+    return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->data_path, strerror(errno));
+  uint32_t place = 0;
+  size_t pending = 0; /* entries encoded for places place.. */
+  int rc = LC_OK;
+  for (size_t j = 0; j < row && rc == LC_OK; j++) {
+    const size_t i = p->slab_order[j];
+    const uint32_t at = p->zindex[first + i];
+    if (pending > 0 && (at != place + pending || pending == ENTRY_RUN)) {
+      rc = write_entries(p, place, pending, err);
+      pending = 0;
+    }
+    if (pending == 0) place = at;
+    encode_slab_entry(p, slab, i, slab_z, p->entries + pending++ * entry_bytes);
+  }
+  if (rc == LC_OK) rc = write_entries(p, place, pending, err);
+  p->data_bytes += used;
+  atomic_store(&slab->used, 0);
+  return rc;
+}
+
+/* zindex[row-major index] = place in Z-order; slab_order = the blocks of one
+   slab in Z-order (the same for every slab, since Morton codes of one z
+   differ only in their x and y bits). */
+static int zorder_index(const lc_BrickHeader *h, uint32_t *zindex, uint32_t *slab_order)
+{
+  const uint32_t row = h->grid[0] * h->grid[1];
   uint32_t *order = malloc(sizeof *order * h->nblocks);
   if (!order || lc_zorder(h->grid, order) != 0) {
     free(order);
     return -1;
   }
-  for (uint32_t i = 0; i < h->nblocks; i++) zindex[order[i]] = i;
+  uint32_t n = 0;
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    zindex[order[i]] = i;
+    if (order[i] < row) slab_order[n++] = order[i];
+  }
   free(order);
   return 0;
 }
 
-static int setup(Prep *p, const lc_Quant *q, lc_Err *err)
+static void fill_header(Prep *p)
 {
   const lc_SourceInfo *in = &p->src->info;
+  const lc_Quant *q = p->q;
   lc_BrickHeader *h = &p->h;
   const uint32_t B = p->opt->block;
   for (int a = 0; a < 3; a++) {
@@ -158,197 +289,337 @@ static int setup(Prep *p, const lc_Quant *q, lc_Err *err)
   h->block = B;
   h->levels = (uint32_t)lc_levels_for_block(B);
   h->bins = p->opt->bins;
-  uint64_t nblocks;
-  if (lc_mul3_checked(h->grid[0], h->grid[1], h->grid[2], UINT32_MAX, &nblocks) != 0)
-    return lc_fail(err, LC_E_RANGE, "%s: too many blocks for block size %u", in->name, B);
-  h->nblocks = (uint32_t)nblocks;
   h->input_bytes = (uint64_t)lc_source_slice_bytes(in) * in->dims[2];
-  p->bytes = (int)lc_voxel_size(q->stored);
-  for (uint32_t k = 0; k < h->levels; k++)
-    p->frames_capacity += ZSTD_compressBound((size_t)lc_brick_level_bytes(h, (int)k));
+}
 
-  size_t row = (size_t)h->grid[0] * h->grid[1];
-  size_t slab_voxels = (size_t)in->dims[0] * in->dims[1] * B;
-  p->native[0] = malloc(slab_voxels * lc_voxel_size(in->type));
-  p->native[1] = malloc(slab_voxels * lc_voxel_size(in->type));
-  p->stored = malloc(slab_voxels * (size_t)p->bytes);
-  p->outputs = calloc(row, sizeof *p->outputs);
-  p->zindex = malloc(sizeof *p->zindex * h->nblocks);
-  p->entry = malloc((size_t)lc_brick_entry_bytes(h->levels, h->bins));
-  p->nworkers = p->opt->threads > 0 ? p->opt->threads : lc_cpu_count();
+static int setup_workers(Prep *p, lc_Err *err)
+{
+  const lc_BrickHeader *h = &p->h;
   p->scratch = calloc((size_t)p->nworkers, sizeof *p->scratch);
-  if (!p->native[0] || !p->native[1] || !p->stored || !p->outputs || !p->zindex || !p->entry ||
-      !p->scratch || zorder_index(h, p->zindex) != 0)
-    return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
-  for (size_t i = 0; i < row; i++)
-    if (!(p->outputs[i].frames = malloc(p->frames_capacity)))
-      return lc_fail(err, LC_E_NOMEM, "%s: out of memory for compressed blocks", in->name);
+  if (!p->scratch) return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
   for (int w = 0; w < p->nworkers; w++) {
     WorkerScratch *s = &p->scratch[w];
-    s->pyramid = lc_pyramid_scratch_new(B);
-    s->cctx = ZSTD_createCCtx();
-    if (!s->pyramid || !s->cctx) return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
-    ZSTD_CCtx_setParameter(s->cctx, ZSTD_c_compressionLevel, p->opt->zstd_level);
-    ZSTD_CCtx_setParameter(s->cctx, ZSTD_c_checksumFlag, 1);
-    for (uint32_t k = 0; k < h->levels; k++)
-      if (!(s->levels[k] = malloc((size_t)lc_brick_level_bytes(h, (int)k))))
-        return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
+    s->pyramid = lc_pyramid_scratch_new(h->block);
+    s->frames = malloc(p->frames_capacity);
+    s->constant_frames = malloc(p->frames_capacity);
+    s->copy_buffer = malloc(p->frames_capacity > COPY_GROUP_BYTES ? p->frames_capacity : COPY_GROUP_BYTES);
+    if (!s->pyramid || !s->frames || !s->constant_frames || !s->copy_buffer)
+      return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
+    for (uint32_t k = 0; k < h->levels; k++) {
+      s->cctx[k] = ZSTD_createCCtx();
+      s->levels[k] = malloc((size_t)lc_brick_level_bytes(h, (int)k));
+      if (!s->cctx[k] || !s->levels[k]) return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
+      ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_compressionLevel, p->opt->zstd_level);
+      ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_checksumFlag, 1);
+    }
   }
   return LC_OK;
 }
 
+/* The buffers slabs are read into, which the scan does not need: the workers
+   map their pages while it runs (job touch_slab_buffer). */
+static int setup_slab_buffers(Prep *p, lc_Err *err)
+{
+  const lc_SourceInfo *in = &p->src->info;
+  p->slab_bytes = (size_t)in->dims[0] * in->dims[1] * p->opt->block * lc_voxel_size(in->type);
+  p->native[0] = malloc(p->slab_bytes);
+  p->native[1] = malloc(p->slab_bytes);
+  if (!p->native[0] || !p->native[1])
+    return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
+  p->nworkers = p->opt->threads > 0 ? p->opt->threads : lc_cpu_count();
+  return LC_OK;
+}
+
+/* Job: touches slab buffer `index`, since first touches of memory are slow
+   (very slow on some virtual machines) and the workers are idle during the scan. */
+static void touch_slab_buffer(void *ctx, int worker, size_t index)
+{
+  Prep *p = ctx;
+  (void)worker;
+  memset(p->native[index], 0, p->slab_bytes);
+}
+
+static int setup(Prep *p, lc_Err *err)
+{
+  const lc_SourceInfo *in = &p->src->info;
+  lc_BrickHeader *h = &p->h;
+  fill_header(p);
+  uint64_t nblocks;
+  if (lc_mul3_checked(h->grid[0], h->grid[1], h->grid[2], UINT32_MAX, &nblocks) != 0)
+    return lc_fail(err, LC_E_RANGE, "%s: too many blocks for block size %u", in->name, h->block);
+  h->nblocks = (uint32_t)nblocks;
+  p->bytes = (int)lc_voxel_size(p->q->stored);
+  p->identity = lc_quant_is_identity(p->q, in);
+  for (uint32_t k = 0; k < h->levels; k++)
+    p->frames_capacity += ZSTD_compressBound((size_t)lc_brick_level_bytes(h, (int)k));
+
+  size_t row = (size_t)h->grid[0] * h->grid[1];
+  size_t slab_voxels = (size_t)in->dims[0] * in->dims[1] * h->block;
+  p->converted = p->identity ? NULL : malloc(slab_voxels * (size_t)p->bytes);
+  int have_outputs = 1;
+  for (int b = 0; b < 2; b++) {
+    p->outputs[b].blocks = calloc(row, sizeof *p->outputs[b].blocks);
+    p->outputs[b].frames = malloc(row * p->frames_capacity);
+    p->outputs[b].hists = malloc(row * h->bins * sizeof *p->outputs[b].hists);
+    have_outputs &= p->outputs[b].blocks && p->outputs[b].frames && p->outputs[b].hists;
+  }
+  p->zindex = malloc(sizeof *p->zindex * h->nblocks);
+  p->slab_order = malloc(sizeof *p->slab_order * row);
+  p->entries = malloc((size_t)lc_brick_entry_bytes(h->levels, h->bins) * ENTRY_RUN);
+  if ((!p->identity && !p->converted) || !have_outputs || !p->zindex ||
+      !p->slab_order || !p->entries || zorder_index(h, p->zindex, p->slab_order) != 0)
+    return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
+  return setup_workers(p, err);
+}
+
 static void teardown(Prep *p)
 {
-  if (p->outputs)
-    for (size_t i = 0; i < (size_t)p->h.grid[0] * p->h.grid[1]; i++) free(p->outputs[i].frames);
+  for (int b = 0; b < 2; b++) {
+    free(p->outputs[b].blocks);
+    free(p->outputs[b].frames);
+    free(p->outputs[b].hists);
+  }
   if (p->scratch)
     for (int w = 0; w < p->nworkers; w++) {
       lc_pyramid_scratch_free(p->scratch[w].pyramid);
-      ZSTD_freeCCtx(p->scratch[w].cctx);
-      for (int k = 0; k < LC_MAX_LEVELS; k++) free(p->scratch[w].levels[k]);
+      free(p->scratch[w].frames);
+      free(p->scratch[w].constant_frames);
+      free(p->scratch[w].copy_buffer);
+      for (int k = 0; k < LC_MAX_LEVELS; k++) {
+        ZSTD_freeCCtx(p->scratch[w].cctx[k]);
+        free(p->scratch[w].levels[k]);
+      }
     }
   free(p->scratch);
-  free(p->outputs);
   free(p->native[0]);
   free(p->native[1]);
-  free(p->stored);
+  free(p->converted);
   free(p->zindex);
-  free(p->entry);
+  free(p->slab_order);
+  free(p->entries);
   if (p->data) fclose(p->data);
-  if (p->out) fclose(p->out);
+  if (p->out >= 0) close(p->out);
 }
 
-/* The slab pass: slab s+1 is read while the workers compress slab s. */
-static int process_slabs(Prep *p, lc_Pool *pool, const lc_Quant *q, const char *tmp_path,
-                         const char *data_path, lc_Err *err)
+/* The slab pass: while the workers compress slab s, this thread writes out
+   slab s - 1 and reads slab s + 1. */
+static int process_slabs(Prep *p, lc_Pool *pool, lc_Err *err)
 {
   const lc_SourceInfo *in = &p->src->info;
   const uint32_t B = p->h.block, nz = in->dims[2];
   const size_t row = (size_t)p->h.grid[0] * p->h.grid[1];
-  const size_t slice_voxels = (size_t)in->dims[0] * in->dims[1];
   lc_Progress bar;
   lc_progress_begin(&bar, "prep", p->opt->progress);
-  int cur = 0, rc = lc_source_read(p->src, p->native[0], nz < B ? nz : B, err);
-  for (uint32_t z = 0; rc == LC_OK && z < nz; z += B, cur ^= 1) {
+  int rc = lc_source_read(p->src, p->native[0], nz < B ? nz : B, err);
+  uint32_t s = 0;
+  for (; rc == LC_OK && s * B < nz; s++) {
+    const uint32_t z = s * B, slab_nz = nz - z < B ? nz - z : B, next = z + B;
     p->slab_z = z;
-    p->slab_nz = nz - z < B ? nz - z : B;
-    lc_quant_apply(q, in, p->native[cur], slice_voxels * p->slab_nz, p->stored);
+    p->slab = p->native[s % 2];
+    p->filling = &p->outputs[s % 2];
     lc_pool_start(pool, compress_block, p, row);
-    uint32_t next = z + B;
-    if (next < nz) rc = lc_source_read(p->src, p->native[cur ^ 1], nz - next < B ? nz - next : B, err);
+    if (s > 0) rc = write_slab_outputs(p, &p->outputs[(s - 1) % 2], z - B, err);
+    if (rc == LC_OK && next < nz)
+      rc = lc_source_read(p->src, p->native[(s + 1) % 2], nz - next < B ? nz - next : B, err);
     lc_pool_wait(pool);
     if (rc == LC_OK && atomic_load(&p->compress_failed))
       rc = lc_fail(err, LC_E_NOMEM, "%s: zstd compression failed", in->name);
-    if (rc == LC_OK) rc = write_slab_outputs(p, err, tmp_path, data_path);
-    lc_progress_update(&bar, (uint64_t)(z + p->slab_nz) * lc_source_slice_bytes(in), p->h.input_bytes);
+    lc_progress_update(&bar, (uint64_t)(z + slab_nz) * lc_source_slice_bytes(in), p->h.input_bytes);
   }
+  if (rc == LC_OK) rc = write_slab_outputs(p, &p->outputs[(s - 1) % 2], (s - 1) * B, err);
   lc_progress_end(&bar, p->h.input_bytes);
   if (rc == LC_OK && fflush(p->data) != 0)
-    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", data_path, strerror(errno));
+    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", p->data_path, strerror(errno));
   return rc;
 }
 
-/* Copies size bytes at offset of the data file to the end of the output. */
-static int copy_frames(Prep *p, uint64_t offset, size_t size, uint8_t *buf, lc_Err *err,
-                       const char *tmp_path, const char *data_path)
+/* Assembly copies the frames of a run of table entries in groups of about
+   COPY_GROUP_BYTES, one group per job, so both the reads and the writes run
+   on every worker. */
+typedef struct FrameMove {
+  uint64_t from;                 /* the block's frames in the data file */
+  uint32_t size;
+} FrameMove;
+
+typedef struct CopyGroup {
+  uint32_t first, count;         /* blocks of the run */
+  uint64_t to;                   /* where the first one goes in the brick file */
+} CopyGroup;
+
+typedef struct Assembly {
+  Prep *p;
+  FrameMove moves[TABLE_RUN];
+  CopyGroup groups[TABLE_RUN];
+  atomic_int failed_errno;       /* the first copy failure's errno, 0 if none */
+  uint64_t next_offset;          /* offset from the data offset of the next block's frames */
+  uint32_t crc;                  /* of the table so far */
+} Assembly;
+
+/* 0 when a pread or pwrite moved all `want` bytes, else an errno value. */
+static int io_status(ssize_t done, size_t want)
 {
-  if (fseeko(p->data, (off_t)offset, SEEK_SET) != 0 || fread(buf, 1, size, p->data) != size)
-    return lc_fail(err, LC_E_IO, "%s: read back failed", data_path);
-  if (fwrite(buf, 1, size, p->out) != size)
-    return lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
+  return done == (ssize_t)want ? 0 : done < 0 ? errno : EIO;
+}
+
+/* Job: copies one group, reading blocks that lie back to back in the data
+   file in one piece. */
+static void copy_group(void *ctx, int worker, size_t index)
+{
+  Assembly *a = ctx;
+  const CopyGroup *g = &a->groups[index];
+  const int data = fileno(a->p->data);
+  uint8_t *buf = a->p->scratch[worker].copy_buffer;
+  uint64_t from = a->moves[g->first].from;
+  size_t used = 0, pending = 0;
+  int e = 0;
+  for (uint32_t i = g->first; i < g->first + g->count && !e; i++) {
+    const FrameMove *m = &a->moves[i];
+    if (m->from != from + pending) {
+      e = io_status(pread(data, buf + used, pending, (off_t)from), pending);
+      used += pending;
+      from = m->from;
+      pending = 0;
+    }
+    pending += m->size;
+  }
+  if (!e) e = io_status(pread(data, buf + used, pending, (off_t)from), pending);
+  used += pending;
+  if (!e) e = io_status(pwrite(a->p->out, buf, used, (off_t)g->to), used);
+  int none = 0;
+  if (e) atomic_compare_exchange_strong(&a->failed_errno, &none, e);
+}
+
+/* Points one encoded table entry (the run's index-th) at its frames' final
+   place and records their move, in a new copy group when the last one is full. */
+static void relocate_entry(Assembly *a, uint8_t *entry, uint32_t index, uint32_t *ngroups, size_t *group_bytes)
+{
+  const lc_BrickHeader *h = &a->p->h;
+  lc_BlockMeta m;
+  uint32_t hist[LC_MAX_BINS];
+  lc_brick_decode_entry(h, entry, &m, hist);
+  const uint32_t size = (uint32_t)frames_bytes(h, m.csize);
+  a->moves[index] = (FrameMove){.from = m.offset[0], .size = size};
+  if (*ngroups == 0 || *group_bytes + size > COPY_GROUP_BYTES) {
+    a->groups[(*ngroups)++] = (CopyGroup){.first = index, .to = h->data_offset + a->next_offset};
+    *group_bytes = 0;
+  }
+  a->groups[*ngroups - 1].count++;
+  *group_bytes += size;
+  for (uint32_t k = 0; k < h->levels; k++) {
+    m.offset[k] = a->next_offset;
+    a->next_offset += m.csize[k];
+  }
+  lc_brick_encode_entry(h, &m, hist, entry);
+}
+
+/* Relocates table entries first..first+n-1: reads them, re-points them,
+   writes them back and copies their frames on the workers. */
+static int relocate_run(Assembly *a, lc_Pool *pool, uint32_t first, uint32_t n, uint8_t *run, lc_Err *err)
+{
+  Prep *p = a->p;
+  const size_t entry_bytes = (size_t)lc_brick_entry_bytes(p->h.levels, p->h.bins), bytes = n * entry_bytes;
+  const off_t at = (off_t)(p->h.table_offset + (uint64_t)first * entry_bytes);
+  if (pread(p->out, run, bytes, at) != (ssize_t)bytes)
+    return lc_fail(err, LC_E_IO, "%s: read back failed", p->tmp_path);
+  uint32_t ngroups = 0;
+  size_t group_bytes = 0;
+  for (uint32_t i = 0; i < n; i++) relocate_entry(a, run + i * entry_bytes, i, &ngroups, &group_bytes);
+  a->crc = (uint32_t)crc32(a->crc, run, (uInt)bytes);
+  const uint64_t frames_at = a->groups[0].to, frames_end = p->h.data_offset + a->next_offset;
+  lc_pool_start(pool, copy_group, a, ngroups);
+  int e = io_status(pwrite(p->out, run, bytes, at), bytes);
+  lc_pool_wait(pool);
+#ifdef SYNC_FILE_RANGE_WRITE
+  /* Start writing the run's frames to disk, so that the final fsync waits less. */
+  sync_file_range(p->out, (off_t)frames_at, (off_t)(frames_end - frames_at), SYNC_FILE_RANGE_WRITE);
+#endif
+  if (e) return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(e));
+  int failed = atomic_load(&a->failed_errno);
+  if (failed) return lc_fail(err, LC_E_IO, "%s: copying frames from %s failed: %s", p->tmp_path, p->data_path,
+                             strerror(failed));
   return LC_OK;
 }
 
 /* Walks the table in Z-order: appends each block's frames after the table,
    points its entry at them, and finally writes the header (until then the file
    has no magic and does not open). */
-static int assemble(Prep *p, const char *tmp_path, const char *data_path, lc_Err *err)
+static int assemble(Prep *p, lc_Pool *pool, lc_Err *err)
 {
   lc_BrickHeader *h = &p->h;
-  const uint64_t entry_bytes = lc_brick_entry_bytes(h->levels, h->bins);
-  uint8_t *frames = malloc(p->frames_capacity);
-  uint32_t hist[LC_MAX_BINS];
-  uint8_t head[LC_BRICK_HEADER_BYTES] = {0};
-  const int fd = fileno(p->out);
-  int rc = LC_OK;
-  if (!frames) return lc_fail(err, LC_E_NOMEM, "out of memory writing %s", tmp_path);
+  const size_t entry_bytes = (size_t)lc_brick_entry_bytes(h->levels, h->bins);
   h->table_offset = LC_BRICK_HEADER_BYTES;
   h->table_bytes = entry_bytes * h->nblocks;
   h->data_offset = h->table_offset + h->table_bytes;
   h->data_bytes = p->data_bytes;
-  if (fseeko(p->out, (off_t)h->data_offset, SEEK_SET) != 0) goto write_error;
-  uint64_t at = 0;
-  uint32_t crc = (uint32_t)crc32(0, NULL, 0);
-  for (uint32_t i = 0; i < h->nblocks && rc == LC_OK; i++) {
-    off_t entry_at = (off_t)(h->table_offset + entry_bytes * i);
-    lc_BlockMeta m;
-    if (pread(fd, p->entry, (size_t)entry_bytes, entry_at) != (ssize_t)entry_bytes) goto write_error;
-    lc_brick_decode_entry(h, p->entry, &m, hist);
-    uint64_t from = m.offset[0];
-    size_t size = 0;
-    for (uint32_t k = 0; k < h->levels; k++) {
-      m.offset[k] = at + size;
-      size += m.csize[k];
-    }
-    rc = copy_frames(p, from, size, frames, err, tmp_path, data_path);
-    at += size;
-    lc_brick_encode_entry(h, &m, hist, p->entry);
-    crc = (uint32_t)crc32(crc, p->entry, (uInt)entry_bytes);
-    if (rc == LC_OK && (fflush(p->out) != 0 ||
-                        pwrite(fd, p->entry, (size_t)entry_bytes, entry_at) != (ssize_t)entry_bytes))
-      goto write_error;
+  Assembly *a = calloc(1, sizeof *a);
+  uint8_t *run = malloc(entry_bytes * TABLE_RUN);
+  uint8_t head[LC_BRICK_HEADER_BYTES];
+  int rc = LC_OK;
+  if (!a || !run) {
+    rc = lc_fail(err, LC_E_NOMEM, "out of memory writing %s", p->tmp_path);
+    goto done;
+  }
+  a->p = p;
+  a->crc = (uint32_t)crc32(0, NULL, 0);
+  for (uint32_t first = 0; first < h->nblocks && rc == LC_OK; first += TABLE_RUN) {
+    const uint32_t n = h->nblocks - first < TABLE_RUN ? h->nblocks - first : TABLE_RUN;
+    rc = relocate_run(a, pool, first, n, run, err);
   }
   if (rc != LC_OK) goto done;
-  lc_brick_encode_header(h, crc, head);
-  if (fflush(p->out) != 0 || pwrite(fd, head, sizeof head, 0) != (ssize_t)sizeof head || fsync(fd) != 0)
-    goto write_error;
-  goto done;
-write_error:
-  rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
+  lc_brick_encode_header(h, a->crc, head);
+  if (pwrite(p->out, head, sizeof head, 0) != (ssize_t)sizeof head || fsync(p->out) != 0)
+    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(errno));
 done:
-  free(frames);
+  free(a);
+  free(run);
   return rc;
+}
+
+static int open_outputs(Prep *p, lc_Err *err)
+{
+  p->out = open(p->tmp_path, O_RDWR | O_CREAT | O_TRUNC, 0666);
+  if (p->out < 0) return lc_fail(err, LC_E_IO, "%s: cannot create: %s", p->tmp_path, strerror(errno));
+  p->data = fopen(p->data_path, "w+b");
+  if (!p->data) return lc_fail(err, LC_E_IO, "%s: cannot create: %s", p->data_path, strerror(errno));
+  return LC_OK;
 }
 
 int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_PrepStats *stats,
             lc_Err *err)
 {
   char tmp_path[1100], data_path[1100];
-  Prep p = {.opt = opt, .src = src};
-  lc_Pool *pool = NULL;
   lc_Quant q;
+  Prep p = {.opt = opt, .src = src, .q = &q, .tmp_path = tmp_path, .data_path = data_path, .out = -1};
+  lc_Pool *pool = NULL;
   int rc = lc_prep_check_options(opt, err);
   if (rc != LC_OK) return rc;
   snprintf(tmp_path, sizeof tmp_path, "%s.tmp", out_path);
   snprintf(data_path, sizeof data_path, "%s.tmp.data", out_path);
-  double t0 = lc_now();
-
-  lc_Progress bar;
-  lc_progress_begin(&bar, "scan", opt->progress);
-  rc = lc_quant_scan(src, &q, lc_progress_callback, &bar, err);
-  lc_progress_end(&bar, (uint64_t)lc_source_slice_bytes(&src->info) * src->info.dims[2]);
-  if (rc != LC_OK) return rc;
-  double t_scan = lc_now() - t0;
-
-  if ((rc = setup(&p, &q, err)) != LC_OK) goto done;
+  double t0 = lc_now(), t_scan = 0;
+  if ((rc = setup_slab_buffers(&p, err)) != LC_OK) goto done;
   if (!(pool = lc_pool_new(p.nworkers))) {
     rc = lc_fail(err, LC_E_NOMEM, "cannot start %d worker threads", p.nworkers);
     goto done;
   }
-  p.out = fopen(tmp_path, "w+b");
-  p.data = fopen(data_path, "w+b");
-  if (!p.out || !p.data) {
-    rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", p.out ? data_path : tmp_path, strerror(errno));
-    goto done;
-  }
-  if ((rc = process_slabs(&p, pool, &q, tmp_path, data_path, err)) != LC_OK) goto done;
-  if ((rc = assemble(&p, tmp_path, data_path, err)) != LC_OK) goto done;
-  if (fclose(p.out) != 0) {
-    p.out = NULL;
+  lc_pool_start(pool, touch_slab_buffer, &p, 2);
+  lc_Progress bar;
+  lc_progress_begin(&bar, "scan", opt->progress);
+  rc = lc_quant_scan(src, &q, lc_progress_callback, &bar, err);
+  lc_progress_end(&bar, (uint64_t)lc_source_slice_bytes(&src->info) * src->info.dims[2]);
+  t_scan = lc_now() - t0;
+  lc_pool_wait(pool);
+  if (rc != LC_OK) goto done;
+
+  if ((rc = setup(&p, err)) != LC_OK) goto done;
+  if ((rc = open_outputs(&p, err)) != LC_OK) goto done;
+  if ((rc = process_slabs(&p, pool, err)) != LC_OK) goto done;
+  if ((rc = assemble(&p, pool, err)) != LC_OK) goto done;
+  int closed = close(p.out);
+  p.out = -1;
+  if (closed != 0) {
     rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
     goto done;
   }
-  p.out = NULL;
   if (rename(tmp_path, out_path) != 0) {
     rc = lc_fail(err, LC_E_IO, "%s: cannot rename into place: %s", out_path, strerror(errno));
     goto done;

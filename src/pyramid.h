@@ -19,7 +19,9 @@ typedef struct lc_BlockStats {
   double rms[LC_MAX_LEVELS]; /* RMS error of level k against L0 over the real voxels (eq. 3.2) */
 } lc_BlockStats;
 
-/* Reusable scratch for one block size; one per thread. */
+/* Reusable scratch for one block size; one per thread. It keeps a table of
+   the histogram bin of every stored value for the last range built with
+   (64 KiB, filled from lc_hist_bin when the range changes). */
 typedef struct lc_PyramidScratch lc_PyramidScratch;
 
 /* Number of levels for block edge B (log2(B) + 1). */

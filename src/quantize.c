@@ -30,13 +30,108 @@ void lc_quant_choose(const lc_SourceInfo *info, double min, double max, lc_Quant
   q->stored_max = (uint32_t)lrint((max - q->offset) / q->scale);
 }
 
+/* Smallest and largest of n voxels (n >= 1) of type T, by loops without
+   conversions. Each of RANGE_LANES lanes keeps its own extremes, a loop that
+   compilers vectorise at -O2, so the scan runs at the speed of reading. */
+enum { RANGE_LANES = 32 };
+#define RANGE_LOOP(T)                                              \
+  do {                                                             \
+    const T *v = data;                                             \
+    T a[RANGE_LANES], b[RANGE_LANES];                              \
+    for (int j = 0; j < RANGE_LANES; j++) a[j] = b[j] = v[0];      \
+    size_t i = 0;                                                  \
+    for (; i + RANGE_LANES <= n; i += RANGE_LANES)                 \
+      for (int j = 0; j < RANGE_LANES; j++) {                      \
+        a[j] = v[i + j] < a[j] ? v[i + j] : a[j];                  \
+        b[j] = v[i + j] > b[j] ? v[i + j] : b[j];                  \
+      }                                                            \
+    for (; i < n; i++) {                                           \
+      a[0] = v[i] < a[0] ? v[i] : a[0];                            \
+      b[0] = v[i] > b[0] ? v[i] : b[0];                            \
+    }                                                              \
+    for (int j = 1; j < RANGE_LANES; j++) {                        \
+      a[0] = a[j] < a[0] ? a[j] : a[0];                            \
+      b[0] = b[j] > b[0] ? b[j] : b[0];                            \
+    }                                                              \
+    *lo = a[0];                                                    \
+    *hi = b[0];                                                    \
+  } while (0)
+
+/* The range of n voxels as read (before value_scale and value_offset); f32
+   voxels must all be finite. */
+static void raw_range(const void *data, lc_VoxelType type, size_t n, double *lo, double *hi)
+{
+  switch (type) {
+  case LC_U8: RANGE_LOOP(uint8_t); break;
+  case LC_I8: RANGE_LOOP(int8_t); break;
+  case LC_U16: RANGE_LOOP(uint16_t); break;
+  case LC_I16: RANGE_LOOP(int16_t); break;
+  case LC_U32: RANGE_LOOP(uint32_t); break;
+  case LC_I32: RANGE_LOOP(int32_t); break;
+  case LC_F32: RANGE_LOOP(float); break;
+  }
+}
+
+static int all_finite(const float *v, size_t n)
+{
+  int finite = 1;
+  for (size_t i = 0; i < n; i++) finite &= v[i] - v[i] == 0.0f; /* false for NaN and +-Inf */
+  return finite;
+}
+
+/* The exact per-voxel pass: widens the range by the input values of n voxels
+   whose first is at slice z, or fails with LC_E_RANGE naming the first voxel
+   that is not finite. */
+static int range_per_voxel(const lc_SourceInfo *info, const void *buf, size_t n, uint32_t z,
+                           double *min, double *max, lc_Err *err)
+{
+  const size_t nx = info->dims[0], slice = nx * info->dims[1];
+  for (size_t i = 0; i < n; i++) {
+    double v = info->value_scale * lc_voxel_get(buf, info->type, i) + info->value_offset;
+    if (!isfinite(v))
+      return lc_fail(err, LC_E_RANGE, "%s: voxel (%zu, %zu, %zu) is %s; lodcast needs finite values",
+                     info->name, i % nx, (i / nx) % info->dims[1], z + i / slice,
+                     isnan(v) ? "NaN" : "infinite");
+    if (v < *min) *min = v;
+    if (v > *max) *max = v;
+  }
+  return LC_OK;
+}
+
+/* Widens the range by n voxels whose first is at slice z. The input value is
+   monotonic in the voxel (value_scale * v + value_offset, rounded), so the
+   extremes of the voxels give the extremes of the values and, when those are
+   finite, every value between is finite too; otherwise the per-voxel pass
+   names the culprit. */
+static int widen_range(const lc_SourceInfo *info, const void *buf, size_t n, uint32_t z, double *min,
+                       double *max, lc_Err *err)
+{
+  if (info->type == LC_F32 && !all_finite(buf, n)) return range_per_voxel(info, buf, n, z, min, max, err);
+  double lo = 0.0, hi = 0.0; /* set by raw_range for every known type */
+  raw_range(buf, info->type, n, &lo, &hi);
+  lo = info->value_scale * lo + info->value_offset;
+  hi = info->value_scale * hi + info->value_offset;
+  if (!isfinite(lo) || !isfinite(hi)) return range_per_voxel(info, buf, n, z, min, max, err);
+  if (lo > hi) { /* a negative value_scale */
+    double t = lo;
+    lo = hi;
+    hi = t;
+  }
+  if (lo < *min) *min = lo;
+  if (hi > *max) *max = hi;
+  return LC_OK;
+}
+
 int lc_quant_scan(lc_Source *src, lc_Quant *q, lc_ProgressFn progress, void *progress_ctx,
                   lc_Err *err)
 {
   const lc_SourceInfo *info = &src->info;
-  const uint32_t nx = info->dims[0], ny = info->dims[1], nz = info->dims[2];
-  const size_t slice = (size_t)nx * ny;
-  const uint32_t chunk = 16;
+  const uint32_t nz = info->dims[2];
+  const size_t slice = (size_t)info->dims[0] * info->dims[1];
+  /* About 256 KiB at a time, so the range loop reads what was just read from
+     cache and the buffer is quick to map. */
+  const size_t fit = ((size_t)256 << 10) / lc_source_slice_bytes(info);
+  const uint32_t chunk = fit < 1 ? 1 : fit > nz ? nz : (uint32_t)fit;
   const uint64_t total = (uint64_t)lc_source_slice_bytes(info) * nz;
   void *buf = malloc(lc_source_slice_bytes(info) * chunk);
   if (!buf) return lc_fail(err, LC_E_NOMEM, "%s: out of memory for %u slices", info->name, chunk);
@@ -45,18 +140,8 @@ int lc_quant_scan(lc_Source *src, lc_Quant *q, lc_ProgressFn progress, void *pro
   for (uint32_t z = 0; z < nz; z += chunk) {
     uint32_t n = nz - z < chunk ? nz - z : chunk;
     rc = lc_source_read(src, buf, n, err);
+    if (rc == LC_OK) rc = widen_range(info, buf, slice * n, z, &min, &max, err);
     if (rc != LC_OK) goto done;
-    for (size_t i = 0; i < slice * n; i++) {
-      double v = info->value_scale * lc_voxel_get(buf, info->type, i) + info->value_offset;
-      if (!isfinite(v)) {
-        size_t x = i % nx, y = (i / nx) % ny, zz = z + i / slice;
-        rc = lc_fail(err, LC_E_RANGE, "%s: voxel (%zu, %zu, %zu) is %s; lodcast needs finite values",
-                     info->name, x, y, zz, isnan(v) ? "NaN" : "infinite");
-        goto done;
-      }
-      if (v < min) min = v;
-      if (v > max) max = v;
-    }
     if (progress) progress(progress_ctx, (uint64_t)(z + n) * lc_source_slice_bytes(info), total);
   }
   lc_quant_choose(info, min, max, q);
@@ -66,19 +151,48 @@ done:
   return rc;
 }
 
-/* Unsigned input of the stored type's width, not shifted or scaled: a copy. */
-static int stored_as_is(const lc_Quant *q, const lc_SourceInfo *info)
+int lc_quant_is_identity(const lc_Quant *q, const lc_SourceInfo *info)
 {
-  lc_VoxelType same = q->stored;
-  return info->type == same && integer_valued(info) && q->offset == 0.0 && q->scale == 1.0;
+  return info->type == q->stored && integer_valued(info) && q->offset == 0.0 && q->scale == 1.0;
+}
+
+/* Integer input stored with step 1: stored = v - offset, clamped as the
+   general path would, by a loop per input type. */
+#define SHIFT_LOOP(T)                               \
+  do {                                              \
+    const T *v = in;                                \
+    for (size_t i = 0; i < n; i++) {                \
+      int64_t s = (int64_t)v[i] - offset;           \
+      s = s < 0 ? 0 : s > maxcode ? maxcode : s;    \
+      if (wide) ((uint16_t *)out)[i] = (uint16_t)s; \
+      else ((uint8_t *)out)[i] = (uint8_t)s;        \
+    }                                               \
+  } while (0)
+
+static void shift_integers(const void *in, lc_VoxelType type, size_t n, int64_t offset, int wide, void *out)
+{
+  const int64_t maxcode = wide ? 65535 : 255;
+  switch (type) {
+  case LC_U8: SHIFT_LOOP(uint8_t); break;
+  case LC_I8: SHIFT_LOOP(int8_t); break;
+  case LC_U16: SHIFT_LOOP(uint16_t); break;
+  case LC_I16: SHIFT_LOOP(int16_t); break;
+  case LC_U32: SHIFT_LOOP(uint32_t); break;
+  case LC_I32: SHIFT_LOOP(int32_t); break;
+  case LC_F32: break; /* not integer-valued: lc_quant_apply maps it in doubles */
+  }
 }
 
 void lc_quant_apply(const lc_Quant *q, const lc_SourceInfo *info, const void *in, size_t n,
                     void *out)
 {
   const double maxcode = q->stored == LC_U8 ? 255.0 : 65535.0;
-  if (stored_as_is(q, info)) {
+  if (lc_quant_is_identity(q, info)) {
     memcpy(out, in, n * lc_voxel_size(q->stored));
+    return;
+  }
+  if (integer_valued(info) && q->scale == 1.0) { /* offset is then an integer (0 or the minimum) */
+    shift_integers(in, info->type, n, (int64_t)q->offset, q->stored == LC_U16, out);
     return;
   }
   const double inv = 1.0 / q->scale;

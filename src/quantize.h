@@ -31,6 +31,10 @@ int lc_quant_scan(lc_Source *src, lc_Quant *q, lc_ProgressFn progress, void *pro
 /* The mapping for a known range (what lc_quant_scan chooses after its pass). */
 void lc_quant_choose(const lc_SourceInfo *info, double min, double max, lc_Quant *q);
 
+/* 1 when the stored voxels are the input's own (u8 or u16 input, not shifted
+   or scaled): lc_quant_apply is then a copy, which callers may skip. */
+int lc_quant_is_identity(const lc_Quant *q, const lc_SourceInfo *info);
+
 /* Converts n voxels of src's type (host order) to the stored type. */
 void lc_quant_apply(const lc_Quant *q, const lc_SourceInfo *info, const void *in, size_t n,
                     void *out);
