@@ -79,9 +79,10 @@ static float cross_block_trilinear(global const LC_ATLAS_T *atlas, global const 
   int3 i0 = min(convert_int3(q), max(cells - 2, (int3)(0)));
   float3 t = q - convert_float3(i0);
   float c[8];
+  int shift = 31 - clz(n); /* n is a power of two: shifts, not divisions */
   for (int k = 0; k < 8; k++) {
     int3 v = min(i0 + (int3)(k & 1, (k >> 1) & 1, k >> 2), cells - 1);
-    int3 b = v / n, l = v - b * n;
+    int3 b = v >> shift, l = v & (n - 1);
     uint offset = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)].offset;
     c[k] = atlas[offset + (uint)(l.x + n * (l.y + n * l.z))];
   }
