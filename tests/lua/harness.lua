@@ -33,6 +33,21 @@ function harness.expect_error(fn, wants, what)
   return err
 end
 
+-- The test volumes: $LODCAST_TEST_DATA, else tests/data.
+harness.data = os.getenv("LODCAST_TEST_DATA") or "tests/data"
+
+-- A scratch folder NAME under $LODCAST_TMP (else a new temporary one), created.
+function harness.scratch(name)
+  local base = os.getenv("LODCAST_TMP")
+  if not base then
+    base = os.tmpname()
+    os.remove(base)
+  end
+  local dir = base .. "/" .. name
+  lodcast.files.mkdir(dir)
+  return dir
+end
+
 function harness.finish()
   print(format("%d passed, %d failed", harness.passed, harness.failed))
   os.exit(harness.failed == 0)

@@ -19,7 +19,7 @@ local function expect_fail(want, what, ...)
   expect(type(msg) == "string" and msg:find(want, 1, true), "%s: message %q lacks %q", what, tostring(msg), want)
 end
 
-local function shell_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
+local shell_quote = lodcast.files.shell_quote
 
 local function read_file(file)
   local f = assert(io.open(file, "rb"))
@@ -35,14 +35,8 @@ local function write_file(file, data)
 end
 
 local LODCAST = os.getenv("LODCAST") or "build/lodcast"
-local DATA = os.getenv("LODCAST_TEST_DATA") or "tests/data"
-local TMP = os.getenv("LODCAST_TMP")
-if not TMP then
-  TMP = os.tmpname()
-  os.remove(TMP)
-end
-TMP = TMP .. "/lua_api"
-assert(os.execute("mkdir -p " .. shell_quote(TMP)))
+local DATA = harness.data
+local TMP = harness.scratch("lua_api")
 
 local HEAD = DATA .. "/ct-head-64x64x93-i16/quarter.nhdr"
 local HEAD_LCV = TMP .. "/head.lcv"

@@ -34,7 +34,6 @@ package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
 local harness = require "harness"
 local test, expect = harness.test, harness.expect
 
-local function shell_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
 
 local function exists(file)
   local f = io.open(file, "rb")
@@ -43,13 +42,8 @@ local function exists(file)
 end
 
 local GOLDEN = (arg[0]:match("^(.*)/[^/]*$") or ".") .. "/golden"
-local DATA = os.getenv("LODCAST_TEST_DATA") or "tests/data"
-local TMP = os.getenv("LODCAST_TMP")
-if not TMP then
-  TMP = os.tmpname()
-  os.remove(TMP)
-end
-assert(os.execute("mkdir -p " .. shell_quote(TMP .. "/golden")))
+local DATA = harness.data
+local TMP = harness.scratch("golden"):match("^(.*)/golden$")
 
 local function brick(input, name)
   local file = TMP .. "/golden/" .. name .. ".lcv"
@@ -141,7 +135,7 @@ for _, view in ipairs(VIEWS) do
   test(view.name, function()
     local img = render(view)
     if update then
-      assert(os.execute("mkdir -p " .. shell_quote(GOLDEN)))
+      lodcast.files.mkdir(GOLDEN)
       assert(img:save(golden_file))
       print("wrote " .. golden_file)
       return

@@ -12,16 +12,9 @@ package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
 local harness = require "harness"
 local test, expect, expect_error = harness.test, harness.expect, harness.expect_error
 
-local function shell_quote(s) return "'" .. s:gsub("'", "'\\''") .. "'" end
 
-local DATA = os.getenv("LODCAST_TEST_DATA") or "tests/data"
-local TMP = os.getenv("LODCAST_TMP")
-if not TMP then
-  TMP = os.tmpname()
-  os.remove(TMP)
-end
-TMP = TMP .. "/lua_lod"
-assert(os.execute("mkdir -p " .. shell_quote(TMP)))
+local DATA = harness.data
+local TMP = harness.scratch("lua_lod")
 
 local HEAD = DATA .. "/ct-head-64x64x93-i16/quarter.nhdr"
 local SIZE = 64

@@ -5,6 +5,7 @@
 #define LC_CHECK_H
 
 #include <math.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
 
@@ -31,6 +32,16 @@ static inline int check_summary(void)
 {
   printf("%d passed, %d failed\n", check_passed, check_failed);
   return check_failed ? 1 : 0;
+}
+
+/* Deterministic test data: a 64-bit linear congruential step, the high bits out.
+   Each test file seeds its own state with CHECK_RNG_SEED(n). */
+static uint64_t check_rng_state;
+#define CHECK_RNG_SEED(n) (check_rng_state = (n))
+static inline uint32_t rng(void)
+{
+  check_rng_state = check_rng_state * 6364136223846793005ull + 1442695040888963407ull;
+  return (uint32_t)(check_rng_state >> 33);
 }
 
 /* Where the test volumes are: $LODCAST_TEST_DATA or tests/data. */

@@ -11,12 +11,6 @@
 #include "prep.h"
 #include "zorder.h"
 
-static uint64_t rng_state = 987654321;
-static uint32_t rng(void)
-{
-  rng_state = rng_state * 6364136223846793005ull + 1442695040888963407ull;
-  return (uint32_t)(rng_state >> 33);
-}
 
 static char tmpdir[1024];
 
@@ -206,6 +200,7 @@ static void check_quantisation(void)
 
 int main(void)
 {
+  CHECK_RNG_SEED(987654321ull);
   const char *base = getenv("LODCAST_TMP");
   snprintf(tmpdir, sizeof tmpdir, "%s/brickfile-XXXXXX", base && *base ? base : "/tmp");
   if (!mkdtemp(tmpdir)) return 1;

@@ -13,12 +13,6 @@
 
 static char tmpdir[1024];
 
-static uint64_t rng_state = 1234567;
-static uint32_t rng(void)
-{
-  rng_state = rng_state * 6364136223846793005ull + 1442695040888963407ull;
-  return (uint32_t)(rng_state >> 33);
-}
 
 /* Value of voxel (x, y, z) of a constructed volume. */
 typedef uint32_t (*VoxelFn)(uint32_t x, uint32_t y, uint32_t z);
@@ -847,6 +841,7 @@ static void test_callback_and_options(void)
 
 int main(void)
 {
+  CHECK_RNG_SEED(1234567ull);
   const char *base = getenv("LODCAST_TMP");
   snprintf(tmpdir, sizeof tmpdir, "%s/lod-XXXXXX", base && *base ? base : "/tmp");
   if (!mkdtemp(tmpdir)) return 1;

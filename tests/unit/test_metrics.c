@@ -12,12 +12,6 @@
 #include "image.h"
 #include "metrics.h"
 
-static uint64_t rng_state = 1234567;
-static uint32_t rng(void)
-{
-  rng_state = rng_state * 6364136223846793005ull + 1442695040888963407ull;
-  return (uint32_t)(rng_state >> 33);
-}
 
 static char tmpdir[1024];
 
@@ -592,6 +586,7 @@ static void test_png_errors(void)
 
 int main(void)
 {
+  CHECK_RNG_SEED(1234567ull);
   const char *base = getenv("LODCAST_TMP");
   snprintf(tmpdir, sizeof tmpdir, "%s/metrics-XXXXXX", base && *base ? base : "/tmp");
   if (!mkdtemp(tmpdir)) return 1;

@@ -5,12 +5,6 @@
 #include "check.h"
 #include "pyramid.h"
 
-static uint64_t rng_state = 12345;
-static uint32_t rng(void)
-{
-  rng_state = rng_state * 6364136223846793005ull + 1442695040888963407ull;
-  return (uint32_t)(rng_state >> 33);
-}
 
 /* Brute-force level-k value of cell (cx, cy, cz): the rounded mean of the real
    voxels it covers, or of the nearest real cell when it covers none. */
@@ -127,6 +121,7 @@ static void test_rounding(void)
 
 int main(void)
 {
+  CHECK_RNG_SEED(12345ull);
   CHECK(lc_levels_for_block(8) == 4 && lc_levels_for_block(16) == 5 && lc_levels_for_block(64) == 7,
         "levels = log2(B) + 1");
   test_constant_block();
