@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Runs every test suite (the C unit-test binaries in BUILD/tests and the shell
-# suites in tests/cli) and adds up their "N passed, N failed" lines. A suite that
+# Runs every test suite (the C unit-test binaries in BUILD/tests, the shell
+# suites in tests/cli and the Lua suites in tests/lua) and adds up their "N passed, N failed" lines. A suite that
 # crashes or prints no such line counts as one failure.
 set -u
 build=${1:-build}
@@ -8,11 +8,11 @@ export LODCAST="$PWD/$build/lodcast"
 export LODCAST_DATA="$PWD"
 export LODCAST_TEST_DATA="$PWD/tests/data"
 export LODCAST_TMP=$(mktemp -d)
+passed=0
+failed=0
 # The scratch folder is kept when a test fails, for the images it wrote.
 trap '[ "$failed" -eq 0 ] && rm -rf "$LODCAST_TMP" || echo "test files kept in $LODCAST_TMP"' EXIT
 
-passed=0
-failed=0
 for suite in "$build"/tests/test_* tests/cli/test_*.sh tests/lua/test_*.lua; do
   [ -e "$suite" ] || continue
   name=$(basename "$suite")
