@@ -15,7 +15,6 @@ typedef float lc_f32;
 
 #define LC_SAMPLING_NB 0u
 #define LC_SAMPLING_II 1u
-#define LC_BRICK_ABSENT 0xffffffffu
 
 /* Everything one frame's kernel needs besides the buffers. World units are
    voxel units times spacing; positions inside the volume are in L0 voxels. */
@@ -47,7 +46,7 @@ typedef struct lc_FrameParams {
 
 /* Where one block's selected level lives in the atlas. */
 typedef struct lc_BrickRef {
-  lc_u32 offset;          /* first voxel in the atlas, or LC_BRICK_ABSENT */
+  lc_u32 offset;          /* first voxel in the atlas (culled blocks keep their coarsest level) */
   lc_u32 level;           /* LOD level: (B >> level)^3 voxels, x fastest */
   lc_u32 coarsest_near;   /* smallest brick edge among this block and its 26 neighbours:
                              II needs all 8 blocks only within 1/(2 * that) of a face */
