@@ -458,11 +458,7 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   lua_setfield(L, -2, "atlas_reused");
   lua_pushinteger(L, st->culled);
   lua_setfield(L, -2, "culled");
-  lua_newtable(L);
-  for (uint32_t k = 0; k < b->h.levels; k++) {
-    lua_pushinteger(L, st->blocks_per_level[k]);
-    lua_rawseti(L, -2, k);
-  }
+  lc_lua_push_level_counts(L, st->blocks_per_level, (int)b->h.levels);
   lua_setfield(L, -2, "blocks_per_level");
   lua_setiuservalue(L, -2, 1);
 }

@@ -219,14 +219,19 @@ void lc_lua_lod_select(lua_State *L, const lc_Brick *b, const lc_LodOptions *o, 
   sel->levels = levels;
 }
 
+void lc_lua_push_level_counts(lua_State *L, const uint32_t *counts, int levels)
+{
+  lua_createtable(L, 0, levels);
+  for (int k = 0; k < levels; k++) {
+    lua_pushinteger(L, counts[k]);
+    lua_rawseti(L, -2, k);
+  }
+}
+
 void lc_lua_push_lod_stats(lua_State *L, const lc_Selection *sel, int levels)
 {
   lua_newtable(L);
-  lua_newtable(L);
-  for (int k = 0; k < levels; k++) {
-    lua_pushinteger(L, sel->blocks_per_level[k]);
-    lua_rawseti(L, -2, k);
-  }
+  lc_lua_push_level_counts(L, sel->blocks_per_level, levels);
   lua_setfield(L, -2, "levels");
   lua_pushinteger(L, (lua_Integer)sel->bytes);
   lua_setfield(L, -2, "bytes");

@@ -17,6 +17,9 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
    into a userdata pushed on the stack (do not free it). */
 void lc_lua_lod_select(lua_State *L, const lc_Brick *b, const lc_LodOptions *o, lc_Selection *sel);
 
+/* Pushes a table of block counts keyed by level from 0: {[0] = counts[0], ...}. */
+void lc_lua_push_level_counts(lua_State *L, const uint32_t *counts, int levels);
+
 /* Pushes {levels = {[0] = blocks at L0, ...}, bytes, culled, data_reduction, ms}. */
 void lc_lua_push_lod_stats(lua_State *L, const lc_Selection *sel, int levels);
 
