@@ -15,18 +15,14 @@ local frames = math.tointeger(tonumber(arg[2] or "24"))
 if not frames or frames < 1 then error("FRAMES must be a positive integer, got " .. tostring(arg[2]), 0) end
 local SIZE = 256
 
--- The sample data lives beside this script, wherever it is run from.
-local files = lodcast.files
-local script_dir = files.dirname(arg[0])
-local INPUT = script_dir .. "/data/ct-chest-256x256x133-u8/LIDC2.mha"
+package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
+local chest = require "chest"
 
-files.mkdir(out_dir)
-local vol = files.prepped(INPUT, out_dir .. "/ct-chest.lcv")
+local vol = chest.open(out_dir)
 
 -- World units are mm over voxel indices (the file's direction matrix is not
 -- applied): in this scan +y points to the patient's front and -z to the head.
-local centre = {}
-for i = 1, 3 do centre[i] = vol.dims[i] * vol.spacing[i] / 2 end
+local centre = chest.centre(vol)
 local FRONT, SIDE, HEAD = {0, 1, 0}, {1, 0, 0}, {0, 0, -1}
 
 -- The point `front`, `side`, `head` mm from the centre along the body's axes.

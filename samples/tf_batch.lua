@@ -13,13 +13,11 @@ local sheet = lodcast.sheet
 local out = arg[1] or "out/tf_batch.png"
 local SIZE = 192
 
-local files = lodcast.files
-local script_dir = files.dirname(arg[0])
-local INPUT = script_dir .. "/data/ct-chest-256x256x133-u8/LIDC2.mha"
-local out_dir = files.dirname(out)
+package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
+local chest = require "chest"
+local out_dir = lodcast.files.dirname(out)
 
-files.mkdir(out_dir)
-local vol = files.prepped(INPUT, out_dir .. "/ct-chest.lcv")
+local vol = chest.open(out_dir)
 
 ---------------------------------------------------------------------------
 -- Variations of a TF's points {value, r, g, b, a}, each a new list.
@@ -75,12 +73,8 @@ local variations = {
 
 -- From the front (+y here; the file's direction matrix is not applied, so -z
 -- is the head), a little to the side and above.
-local centre = {}
-for i = 1, 3 do centre[i] = vol.dims[i] * vol.spacing[i] / 2 end
-local camera = lodcast.camera{
-  eye = {centre[1] + 300, centre[2] + 820, centre[3] - 160},
-  target = centre, up = {0, 0, -1}, fov = 28,
-}
+local eye, centre = chest.front_view(vol)
+local camera = lodcast.camera{eye = eye, target = centre, up = {0, 0, -1}, fov = 28}
 
 local renderer = lodcast.renderer{width = SIZE, height = SIZE}
 local images, labels = {}, {}
