@@ -33,23 +33,32 @@ all: $(BUILD)/lodcast
 deps:
 	@bash scripts/deps.sh
 
-$(BUILD)/obj/%.o: src/%.c $(wildcard src/*.h)
+# -MMD -MP: each object depends on exactly the headers it includes (kernels/lc_shared.h too).
+DEPFLAGS = -MMD -MP
+# Programs built in one step keep their dependency files apart (tests/run.sh runs
+# everything in $(BUILD)/tests).
+LINKDEPS = -MMD -MP -MF $(BUILD)/deps/$(notdir $@).d -MT $@
+
+$(BUILD)/obj/%.o: src/%.c
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -c $< -o $@
+	$(CC) $(CFLAGS) $(DEPFLAGS) -c $< -o $@
 
 $(BUILD)/liblodcast.a: $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
 $(BUILD)/lodcast: $(BUILD)/obj/main.o $(BUILD)/liblodcast.a
-	$(CC) $(CFLAGS) $^ -o $@ $(LDLIBS)
+	$(CC) $(CFLAGS) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
-$(BUILD)/tests/%: tests/unit/%.c tests/unit/check.h $(BUILD)/liblodcast.a
+$(BUILD)/tests/%: tests/unit/%.c $(BUILD)/liblodcast.a
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -Isrc -Itests/unit $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc -Itests/unit $(LDFLAGS) $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
+JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 test: deps
-	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast $(TEST_BIN)
+	@$(MAKE) -s --no-print-directory -j$(JOBS) $(BUILD)/lodcast $(TEST_BIN)
 	@bash tests/run.sh $(BUILD)
 
 demo: deps
@@ -67,7 +76,8 @@ bench-render: deps
 # LOD selection speed and histogram-bin deviation; BENCH_LOD_DIR keeps the brick files for reuse.
 $(BUILD)/bench/bench_lod: scripts/bench_lod.c $(BUILD)/liblodcast.a
 	@mkdir -p $(dir $@)
-	$(CC) $(CFLAGS) -Isrc $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc $(LDFLAGS) $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
 
 bench-lod: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/bench/bench_lod
@@ -94,3 +104,5 @@ tsan:
 
 clean:
 	rm -rf build build-asan build-ubsan build-tsan
+
+-include $(wildcard $(BUILD)/obj/*.d $(BUILD)/deps/*.d)

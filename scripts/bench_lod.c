@@ -321,8 +321,8 @@ int main(int argc, char **argv)
     ensure_brick(paths[i], bn.n, bin_counts[i]);
     if (!(bricks[i] = lc_brick_open(paths[i], &err))) die("open", &err);
   }
-  const uint32_t nblocks = bricks[0]->h.nblocks;
-  const int levels = (int)bricks[0]->h.levels;
+  const uint32_t nblocks = lc_brick_header(bricks[0])->nblocks;
+  const int levels = (int)lc_brick_header(bricks[0])->levels;
 
   printf("LOD selection benchmark: gen:noise:%u,%u,%u, 8^3 blocks, %u blocks, L0..L%d; %ux%u view; median of %d runs\n",
          bn.n, bn.n, bn.n, nblocks, levels - 1, bn.width, bn.height, bn.runs);

@@ -1,16 +1,35 @@
 #include "brickfile.h"
 
 #include <errno.h>
-#include <stdatomic.h>
+#include <fcntl.h>
 #include <math.h>
+#include <stdatomic.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 #include <zlib.h>
 #include <zstd.h>
 
 #include "bytestream.h"
 #include "source.h"
 #include "zorder.h"
+
+struct lc_Brick {
+  lc_BrickHeader h;
+  lc_BlockMeta *blocks;             /* nblocks, in file (Z-) order */
+  uint32_t *hist;                   /* nblocks * bins counts */
+  uint32_t *entry_of;               /* row-major grid index -> table entry */
+  uint64_t id;
+  char *path;
+  int fd;                           /* read only with pread, so threads share it */
+};
+
+struct lc_BrickReader {
+  ZSTD_DCtx *dctx;
+  uint8_t *frame;
+  size_t capacity;
+};
 
 /* ---- little-endian fields ---- */
 
@@ -222,7 +241,7 @@ static int check_table(lc_Brick *b, const uint32_t *order, lc_Err *err)
           m->csize[k] > h->data_bytes - m->offset[k])
         return lc_fail(err, LC_E_FORMAT, "%s: block %u level %u frame lies outside the data", b->path, i, k);
     }
-    b->index_of[expect] = i;
+    b->entry_of[expect] = i;
   }
   return LC_OK;
 }
@@ -230,24 +249,37 @@ static int check_table(lc_Brick *b, const uint32_t *order, lc_Err *err)
 /* Process-wide source of lc_Brick ids (a counter, not configuration). */
 static atomic_uint_fast64_t next_brick_id = 1;
 
+/* Reads exactly n bytes at offset; 0 on success, -1 on an error or a short file. */
+static int pread_all(int fd, void *dst, size_t n, uint64_t offset)
+{
+  uint8_t *p = dst;
+  while (n > 0) {
+    ssize_t got = pread(fd, p, n, (off_t)offset);
+    if (got < 0 && errno == EINTR) continue;
+    if (got <= 0) return -1;
+    p += got, n -= (size_t)got, offset += (uint64_t)got;
+  }
+  return 0;
+}
+
 lc_Brick *lc_brick_open(const char *path, lc_Err *err)
 {
   uint8_t head[LC_BRICK_HEADER_BYTES];
   uint8_t *table = NULL;
   uint32_t *order = NULL, table_crc;
   lc_Brick *b = calloc(1, sizeof *b);
-  if (!b) {
+  if (b) b->fd = -1;
+  if (!b || !(b->path = strdup(path))) {
     lc_fail(err, LC_E_NOMEM, "%s: out of memory", path);
-    return NULL;
+    goto fail;
   }
-  snprintf(b->path, sizeof b->path, "%s", path);
   int64_t size = lc_file_size(path);
-  b->file = fopen(path, "rb");
-  if (size < 0 || !b->file) {
+  b->fd = open(path, O_RDONLY | O_CLOEXEC);
+  if (size < 0 || b->fd < 0) {
     lc_fail(err, LC_E_IO, "%s: cannot open: %s", path, strerror(errno));
     goto fail;
   }
-  if (fread(head, 1, sizeof head, b->file) != sizeof head) {
+  if (pread_all(b->fd, head, sizeof head, 0) != 0) {
     lc_fail(err, LC_E_TRUNCATED, "%s: shorter than a brick file header", path);
     goto fail;
   }
@@ -272,15 +304,13 @@ lc_Brick *lc_brick_open(const char *path, lc_Err *err)
   table = malloc((size_t)h->table_bytes);
   b->blocks = malloc(sizeof *b->blocks * h->nblocks);
   b->hist = malloc(sizeof *b->hist * (size_t)h->nblocks * h->bins);
-  b->index_of = malloc(sizeof *b->index_of * h->nblocks);
+  b->entry_of = malloc(sizeof *b->entry_of * h->nblocks);
   order = malloc(sizeof *order * h->nblocks);
-  b->dctx = ZSTD_createDCtx();
-  if (!table || !b->blocks || !b->hist || !b->index_of || !order || !b->dctx ||
-      lc_zorder(h->grid, order) != 0) {
+  if (!table || !b->blocks || !b->hist || !b->entry_of || !order || lc_zorder(h->grid, order) != 0) {
     lc_fail(err, LC_E_NOMEM, "%s: out of memory for a table of %u blocks", path, h->nblocks);
     goto fail;
   }
-  if (fread(table, 1, (size_t)h->table_bytes, b->file) != h->table_bytes) {
+  if (pread_all(b->fd, table, (size_t)h->table_bytes, h->table_offset) != 0) {
     lc_fail(err, LC_E_TRUNCATED, "%s: block table is truncated", path);
     goto fail;
   }
@@ -305,12 +335,37 @@ fail:
 void lc_brick_close(lc_Brick *b)
 {
   if (!b) return;
-  if (b->file) fclose(b->file);
-  ZSTD_freeDCtx(b->dctx);
+  if (b->fd >= 0) close(b->fd);
   free(b->blocks);
   free(b->hist);
-  free(b->index_of);
+  free(b->entry_of);
+  free(b->path);
   free(b);
+}
+
+const lc_BrickHeader *lc_brick_header(const lc_Brick *b) { return &b->h; }
+const char *lc_brick_path(const lc_Brick *b) { return b->path; }
+uint64_t lc_brick_id(const lc_Brick *b) { return b->id; }
+const lc_BlockMeta *lc_brick_block(const lc_Brick *b, uint32_t entry) { return &b->blocks[entry]; }
+const uint32_t *lc_brick_histogram(const lc_Brick *b, uint32_t entry) { return b->hist + (size_t)entry * b->h.bins; }
+uint32_t lc_brick_entry_of(const lc_Brick *b, uint32_t index) { return b->entry_of[index]; }
+
+lc_BrickReader *lc_brick_reader_new(void)
+{
+  lc_BrickReader *rd = calloc(1, sizeof *rd);
+  if (rd && !(rd->dctx = ZSTD_createDCtx())) {
+    free(rd);
+    return NULL;
+  }
+  return rd;
+}
+
+void lc_brick_reader_free(lc_BrickReader *rd)
+{
+  if (!rd) return;
+  ZSTD_freeDCtx(rd->dctx);
+  free(rd->frame);
+  free(rd);
 }
 
 /* Every frame prep writes carries a content checksum: the frame header
@@ -320,31 +375,43 @@ static int frame_has_checksum(const uint8_t *frame, size_t size)
   return size > 5 && get_u32(frame) == ZSTD_MAGICNUMBER && (frame[4] & 4) != 0;
 }
 
-int lc_brick_read_level(lc_Brick *b, uint32_t block, int level, void *dst, lc_Err *err)
+static int reader_reserve(lc_BrickReader *rd, size_t n)
 {
-  if (block >= b->h.nblocks || level < 0 || (uint32_t)level >= b->h.levels)
-    return lc_fail(err, LC_E_RANGE, "%s: no block %u level %d", b->path, block, level);
-  const lc_BlockMeta *m = &b->blocks[block];
+  if (n <= rd->capacity) return 0;
+  uint8_t *grown = realloc(rd->frame, n);
+  if (!grown) return -1;
+  rd->frame = grown;
+  rd->capacity = n;
+  return 0;
+}
+
+static int decode_level(const lc_Brick *b, lc_BrickReader *rd, uint32_t entry, int level, void *dst,
+                        lc_Err *err)
+{
+  const lc_BlockMeta *m = &b->blocks[entry];
   size_t csize = m->csize[level], want = (size_t)lc_brick_level_bytes(&b->h, level);
-  void *frame = malloc(csize);
-  int rc = LC_OK;
-  if (!frame) return lc_fail(err, LC_E_NOMEM, "%s: out of memory", b->path);
-  if (fseeko(b->file, (off_t)(b->h.data_offset + m->offset[level]), SEEK_SET) != 0 ||
-      fread(frame, 1, csize, b->file) != csize) {
-    rc = lc_fail(err, LC_E_TRUNCATED, "%s: block %u level %d frame cannot be read", b->path, block, level);
-    goto done;
-  }
-  if (!frame_has_checksum(frame, csize) || ZSTD_getFrameContentSize(frame, csize) != want) {
-    rc = lc_fail(err, LC_E_CORRUPT, "%s: block %u level %d: bad zstd frame header", b->path, block, level);
-    goto done;
-  }
-  size_t got = ZSTD_decompressDCtx(b->dctx, dst, want, frame, csize);
+  if (reader_reserve(rd, csize) != 0) return lc_fail(err, LC_E_NOMEM, "%s: out of memory", b->path);
+  if (pread_all(b->fd, rd->frame, csize, b->h.data_offset + m->offset[level]) != 0)
+    return lc_fail(err, LC_E_TRUNCATED, "%s: block %u level %d frame cannot be read", b->path, entry, level);
+  if (!frame_has_checksum(rd->frame, csize) || ZSTD_getFrameContentSize(rd->frame, csize) != want)
+    return lc_fail(err, LC_E_CORRUPT, "%s: block %u level %d: bad zstd frame header", b->path, entry, level);
+  size_t got = ZSTD_decompressDCtx(rd->dctx, dst, want, rd->frame, csize);
   if (ZSTD_isError(got) || got != want)
-    rc = lc_fail(err, LC_E_CORRUPT, "%s: block %u level %d: %s", b->path, block, level,
-                 ZSTD_isError(got) ? ZSTD_getErrorName(got) : "wrong decoded size");
-  else if (b->h.stored_type == LC_U16 && lc_host_big_endian())
-    lc_swap_bytes(dst, 2, want / 2);
-done:
-  free(frame);
+    return lc_fail(err, LC_E_CORRUPT, "%s: block %u level %d: %s", b->path, entry, level,
+                   ZSTD_isError(got) ? ZSTD_getErrorName(got) : "wrong decoded size");
+  if (b->h.stored_type == LC_U16 && lc_host_big_endian()) lc_swap_bytes(dst, 2, want / 2);
+  return LC_OK;
+}
+
+int lc_brick_read_level(const lc_Brick *b, lc_BrickReader *rd, uint32_t entry, int level, void *dst,
+                        lc_Err *err)
+{
+  if (entry >= b->h.nblocks || level < 0 || (uint32_t)level >= b->h.levels)
+    return lc_fail(err, LC_E_RANGE, "%s: no block %u level %d", b->path, entry, level);
+  if (rd) return decode_level(b, rd, entry, level, dst, err);
+  lc_BrickReader *own = lc_brick_reader_new();
+  if (!own) return lc_fail(err, LC_E_NOMEM, "%s: out of memory", b->path);
+  int rc = decode_level(b, own, entry, level, dst, err);
+  lc_brick_reader_free(own);
   return rc;
 }

@@ -7,7 +7,6 @@
 #define LC_BRICKFILE_H
 
 #include <stdint.h>
-#include <stdio.h>
 
 #include "error.h"
 #include "pyramid.h"
@@ -40,16 +39,14 @@ typedef struct lc_BlockMeta {
   uint32_t csize[LC_MAX_LEVELS];    /* frame bytes */
 } lc_BlockMeta;
 
-typedef struct lc_Brick {
-  lc_BrickHeader h;
-  lc_BlockMeta *blocks;             /* nblocks, in file (Z-) order */
-  uint32_t *hist;                   /* nblocks * bins counts */
-  uint32_t *index_of;               /* row-major grid index -> table index */
-  uint64_t id;                      /* unique per open file in this process: renderers key caches on it */
-  char path[1024];
-  FILE *file;
-  void *dctx;                       /* ZSTD_DCtx */
-} lc_Brick;
+/* An open brick file: its header, block table and histograms in memory, and a
+   descriptor for the frames. Read-only once open, so any number of threads may
+   read levels from one handle at once (each with its own lc_BrickReader). */
+typedef struct lc_Brick lc_Brick;
+
+/* Per-thread state for decoding frames: a zstd decoder and a frame buffer that
+   grows to the largest frame read. Not shared between threads at once. */
+typedef struct lc_BrickReader lc_BrickReader;
 
 /* Bytes of one block-table entry for the given level and bin counts. */
 uint64_t lc_brick_entry_bytes(uint32_t levels, uint32_t bins);
@@ -69,16 +66,45 @@ void lc_brick_decode_entry(const lc_BrickHeader *h, const uint8_t *buf, lc_Block
    frame bounds. Returns NULL with err naming the file and the problem. */
 lc_Brick *lc_brick_open(const char *path, lc_Err *err);
 
-/* Closes b; NULL is fine. */
+/* Closes b; NULL is fine. Readers stay usable with other files. */
 void lc_brick_close(lc_Brick *b);
+
+/* The validated header; valid while b is open. */
+const lc_BrickHeader *lc_brick_header(const lc_Brick *b);
+
+/* The path b was opened with. */
+const char *lc_brick_path(const lc_Brick *b);
+
+/* A number unique to this open file within the process (never 0): renderers key
+   what they keep across frames on it. */
+uint64_t lc_brick_id(const lc_Brick *b);
+
+/* Metadata of table entry `entry` (Z-order, 0..nblocks-1; not checked). */
+const lc_BlockMeta *lc_brick_block(const lc_Brick *b, uint32_t entry);
+
+/* The `bins` histogram counts of table entry `entry` (not checked). */
+const uint32_t *lc_brick_histogram(const lc_Brick *b, uint32_t entry);
+
+/* Table entry of the block at row-major grid index `index` (not checked). */
+uint32_t lc_brick_entry_of(const lc_Brick *b, uint32_t index);
+
+/* A reader for one thread at a time; NULL when out of memory. */
+lc_BrickReader *lc_brick_reader_new(void);
+
+/* Frees rd; NULL is fine. */
+void lc_brick_reader_free(lc_BrickReader *rd);
 
 /* Bytes of one decoded level of a block: (B >> level)^3 stored voxels. */
 uint64_t lc_brick_level_bytes(const lc_BrickHeader *h, int level);
 
-/* Decodes level `level` of table entry `block` into dst (lc_brick_level_bytes),
-   verifying the frame's checksum and size; voxels in host byte order. On error dst
-   is undefined. */
-int lc_brick_read_level(lc_Brick *b, uint32_t block, int level, void *dst, lc_Err *err);
+/* Decodes level `level` of table entry `entry` into the caller's dst
+   (lc_brick_level_bytes), verifying the frame's checksum and size; voxels in host
+   byte order. Thread-safe on one b: the frame is read with pread and decoded with
+   rd, which must not be in use by another thread (NULL: a reader is made for this
+   call alone, which costs a decoder's set-up). On error dst is undefined and err
+   names the file, block and level. */
+int lc_brick_read_level(const lc_Brick *b, lc_BrickReader *rd, uint32_t entry, int level, void *dst,
+                        lc_Err *err);
 
 /* Real voxel extent of block at grid position pos (B, or less at the far edges). */
 void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint32_t ext[3]);

@@ -136,7 +136,7 @@ int lc_cmd_render(int argc, char **argv)
   lc_RenderStats st;
   int rc = b ? LC_OK : LC_E_IO;
   if (b) {
-    default_camera(&b->h, &a);
+    default_camera(lc_brick_header(b), &a);
     if (a.reference) {
       ref = lc_reference_new(b, &err);
       rc = ref ? lc_reference_render(ref, &a.opt, &img, &st, &err) : LC_E_NOMEM;

@@ -12,7 +12,7 @@ void lc_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3])
 
 static int write_header(FILE *f, const lc_Brick *b, int level, const uint32_t d[3])
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   double s = (double)(1u << level);
   return fprintf(f,
                  "NRRD0004\n"
@@ -27,22 +27,22 @@ static int write_header(FILE *f, const lc_Brick *b, int level, const uint32_t d[
                  "lodcast_value_scale:=%.17g\n"
                  "lodcast_input_type:=%s\n"
                  "\n",
-                 b->path, level, h->stored_type == LC_U8 ? "unsigned char" : "unsigned short", d[0],
+                 lc_brick_path(b), level, h->stored_type == LC_U8 ? "unsigned char" : "unsigned short", d[0],
                  d[1], d[2], h->spacing[0] * s, h->spacing[1] * s, h->spacing[2] * s,
                  h->quant_offset, h->quant_scale, lc_voxel_name(h->input_type)) < 0 ? -1 : 0;
 }
 
 /* Decodes the row of blocks at grid z = bz into slab (d[0] x d[1] x n voxels). */
-static int decode_row(lc_Brick *b, int level, uint32_t bz, const uint32_t d[3], uint8_t *slab,
-                      uint8_t *block, lc_Err *err)
+static int decode_row(const lc_Brick *b, lc_BrickReader *rd, int level, uint32_t bz, const uint32_t d[3],
+                      uint8_t *slab, uint8_t *block, lc_Err *err)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   const size_t bytes = lc_voxel_size(h->stored_type);
   const uint32_t n = h->block >> level;
   for (uint32_t by = 0; by < h->grid[1]; by++)
     for (uint32_t bx = 0; bx < h->grid[0]; bx++) {
-      uint32_t index = b->index_of[bx + h->grid[0] * (by + h->grid[1] * bz)];
-      int rc = lc_brick_read_level(b, index, level, block, err);
+      uint32_t index = lc_brick_entry_of(b, bx + h->grid[0] * (by + h->grid[1] * bz));
+      int rc = lc_brick_read_level(b, rd, index, level, block, err);
       if (rc != LC_OK) return rc;
       uint32_t x0 = bx * n, y0 = by * n;
       uint32_t ex = d[0] - x0 < n ? d[0] - x0 : n, ey = d[1] - y0 < n ? d[1] - y0 : n;
@@ -56,9 +56,9 @@ static int decode_row(lc_Brick *b, int level, uint32_t bz, const uint32_t d[3], 
 
 int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   if (level < 0 || (uint32_t)level >= h->levels)
-    return lc_fail(err, LC_E_USAGE, "--level %d: %s has levels 0..%u", level, b->path, h->levels - 1);
+    return lc_fail(err, LC_E_USAGE, "--level %d: %s has levels 0..%u", level, lc_brick_path(b), h->levels - 1);
   char tmp_path[1100];
   snprintf(tmp_path, sizeof tmp_path, "%s.tmp", out_path);
   uint32_t d[3];
@@ -68,19 +68,20 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
   const size_t slice_bytes = (size_t)d[0] * d[1] * bytes;
   uint8_t *slab = malloc(slice_bytes * n);
   uint8_t *block = malloc((size_t)lc_brick_level_bytes(h, level));
+  lc_BrickReader *rd = lc_brick_reader_new();
   FILE *f = fopen(tmp_path, "wb");
   int rc = LC_OK;
   if (!f) {
     rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", tmp_path, strerror(errno));
     goto done;
   }
-  if (!slab || !block) {
-    rc = lc_fail(err, LC_E_NOMEM, "out of memory exporting %s", b->path);
+  if (!slab || !block || !rd) {
+    rc = lc_fail(err, LC_E_NOMEM, "out of memory exporting %s", lc_brick_path(b));
     goto done;
   }
   if (write_header(f, b, level, d) != 0) goto write_error;
   for (uint32_t bz = 0; bz < h->grid[2]; bz++) {
-    if ((rc = decode_row(b, level, bz, d, slab, block, err)) != LC_OK) goto done;
+    if ((rc = decode_row(b, rd, level, bz, d, slab, block, err)) != LC_OK) goto done;
     uint32_t z0 = bz * n, nz = d[2] - z0 < n ? d[2] - z0 : n;
     if (bytes == 2 && lc_host_big_endian()) lc_swap_bytes(slab, 2, slice_bytes * nz / 2);
     if (fwrite(slab, 1, slice_bytes * nz, f) != slice_bytes * nz) goto write_error;
@@ -96,5 +97,6 @@ done:
   if (rc != LC_OK) remove(tmp_path);
   free(slab);
   free(block);
+  lc_brick_reader_free(rd);
   return rc;
 }

@@ -11,9 +11,9 @@ typedef struct LevelTotals {
 static void level_totals(const lc_Brick *b, LevelTotals *t)
 {
   memset(t, 0, sizeof *t);
-  for (uint32_t k = 0; k < b->h.levels; k++) {
-    t->raw[k] = lc_brick_level_bytes(&b->h, (int)k) * b->h.nblocks;
-    for (uint32_t i = 0; i < b->h.nblocks; i++) t->compressed[k] += b->blocks[i].csize[k];
+  for (uint32_t k = 0; k < lc_brick_header(b)->levels; k++) {
+    t->raw[k] = lc_brick_level_bytes(lc_brick_header(b), (int)k) * lc_brick_header(b)->nblocks;
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) t->compressed[k] += lc_brick_block(b, i)->csize[k];
     t->raw_all += t->raw[k];
     t->compressed_all += t->compressed[k];
   }
@@ -21,9 +21,9 @@ static void level_totals(const lc_Brick *b, LevelTotals *t)
 
 static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   uint64_t file_bytes = h->data_offset + h->data_bytes;
-  fprintf(out, "file:         %s (%llu bytes)\n", b->path, (unsigned long long)file_bytes);
+  fprintf(out, "file:         %s (%llu bytes)\n", lc_brick_path(b), (unsigned long long)file_bytes);
   fprintf(out, "dims:         %u x %u x %u\n", h->dims[0], h->dims[1], h->dims[2]);
   fprintf(out, "spacing:      %g x %g x %g mm\n", h->spacing[0], h->spacing[1], h->spacing[2]);
   fprintf(out, "input type:   %s\n", lc_voxel_name(h->input_type));
@@ -60,9 +60,9 @@ static void print_json_string(FILE *out, const char *s)
 
 static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   fprintf(out, "{\"file\": ");
-  print_json_string(out, b->path);
+  print_json_string(out, lc_brick_path(b));
   fprintf(out, ", \"file_bytes\": %llu, \"dims\": [%u, %u, %u], \"spacing\": [%.17g, %.17g, %.17g], ",
           (unsigned long long)(h->data_offset + h->data_bytes), h->dims[0], h->dims[1], h->dims[2],
           h->spacing[0], h->spacing[1], h->spacing[2]);
@@ -89,11 +89,11 @@ void lc_info_print(FILE *out, const lc_Brick *b, int json)
 
 int lc_info_print_block(FILE *out, const lc_Brick *b, uint32_t block, int json, lc_Err *err)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   if (block >= h->nblocks)
-    return lc_fail(err, LC_E_RANGE, "--block %u: %s has blocks 0..%u", block, b->path, h->nblocks - 1);
-  const lc_BlockMeta *m = &b->blocks[block];
-  const uint32_t *hist = b->hist + (size_t)block * h->bins;
+    return lc_fail(err, LC_E_RANGE, "--block %u: %s has blocks 0..%u", block, lc_brick_path(b), h->nblocks - 1);
+  const lc_BlockMeta *m = lc_brick_block(b, block);
+  const uint32_t *hist = lc_brick_histogram(b, block);
   uint32_t ext[3];
   lc_brick_block_extent(h, m->pos, ext);
   if (json) {

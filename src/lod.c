@@ -94,13 +94,13 @@ static int box_in_frustum(const Context *c, const double lo[3], const double hi[
 
 static double normalised(const Context *c, double stored)
 {
-  return c->range > 0 ? (stored - c->b->h.stored_min) / c->range : 0.0;
+  return c->range > 0 ? (stored - lc_brick_header(c->b)->stored_min) / c->range : 0.0;
 }
 
 /* Where the block is and how large its voxels look: centre, distance, in_view, screen_size. */
 static void describe_view(const Context *c, const lc_BlockMeta *m, lc_BlockInfo *info)
 {
-  const lc_BrickHeader *h = &c->b->h;
+  const lc_BrickHeader *h = lc_brick_header(c->b);
   uint32_t ext[3];
   double lo[3], hi[3], d2 = 0;
   lc_brick_block_extent(h, m->pos, ext);
@@ -119,7 +119,7 @@ static void describe_view(const Context *c, const lc_BlockMeta *m, lc_BlockInfo 
 /* What the block holds under the TF: min, max, mean, rms, tf_class, zeta. */
 static void describe_data(const Context *c, const lc_BlockMeta *m, lc_BlockInfo *info)
 {
-  const lc_BrickHeader *h = &c->b->h;
+  const lc_BrickHeader *h = lc_brick_header(c->b);
   info->min = normalised(c, m->min);
   info->max = normalised(c, m->max);
   info->mean = normalised(c, m->mean);
@@ -145,12 +145,12 @@ static void describe_data(const Context *c, const lc_BlockMeta *m, lc_BlockInfo 
    what keeps a selection near 0.0001 ms per block (make bench-lod). */
 static void describe_block(const Context *c, uint32_t index, uint32_t t, lc_BlockInfo *info)
 {
-  const lc_BrickHeader *h = &c->b->h;
-  const lc_BlockMeta *m = &c->b->blocks[t];
+  const lc_BrickHeader *h = lc_brick_header(c->b);
+  const lc_BlockMeta *m = lc_brick_block(c->b, t);
   memset(info, 0, sizeof *info);
   info->index = index;
   for (int a = 0; a < 3; a++) info->pos[a] = m->pos[a];
-  info->hist = c->b->hist + (size_t)t * h->bins;
+  info->hist = lc_brick_histogram(c->b, t);
   info->bins = h->bins;
   info->levels = (int)h->levels;
   info->in_view = 1;
@@ -235,7 +235,7 @@ static Move heap_pop(Heap *h)
   return top;
 }
 
-static uint64_t level_bytes(const Context *c, int k) { return lc_level_cells(c->b->h.block, k) * c->elem; }
+static uint64_t level_bytes(const Context *c, int k) { return lc_level_cells(lc_brick_header(c->b)->block, k) * c->elem; }
 
 /* The budget fit sees each block only through its error at every level,
    errors[i * levels + k], as level_error gives it. */
@@ -266,7 +266,7 @@ static double refine_score(const Context *c, const double *e, int k, int to)
 /* Pushes block i's next move from level k, if it has one. */
 static void push_move(const Context *c, Heap *heap, const double *errors, uint32_t i, int k, int coarsen)
 {
-  const int levels = (int)c->b->h.levels;
+  const int levels = (int)lc_brick_header(c->b)->levels;
   const double *e = errors + (size_t)i * levels;
   if (coarsen) {
     if (k < levels - 1) heap_push(heap, (Move){coarsen_score(c, e, k), i});
@@ -279,7 +279,7 @@ static void push_move(const Context *c, Heap *heap, const double *errors, uint32
 static int fit_budget(const Context *c, const double *errors, uint8_t *levels, uint64_t *bytes, uint64_t budget,
                       lc_Err *err)
 {
-  const lc_BrickHeader *h = &c->b->h;
+  const lc_BrickHeader *h = lc_brick_header(c->b);
   Heap heap = {malloc(sizeof(Move) * (h->nblocks + 1)), 0};
   if (!heap.items) return lc_fail(err, LC_E_NOMEM, "out of memory fitting the budget");
   int coarsen = *bytes > budget;
@@ -305,7 +305,7 @@ static int fit_budget(const Context *c, const double *errors, uint8_t *levels, u
 
 static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt, lc_Err *err)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   memset(c, 0, sizeof *c);
   c->b = b;
   c->opt = opt;
@@ -341,7 +341,7 @@ static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt
 int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out, lc_Err *err)
 {
   double t0 = lc_now();
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   memset(out, 0, sizeof *out);
   Context c;
   int rc = setup_context(&c, b, opt, err);
@@ -358,9 +358,9 @@ int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out
   const int row_major = opt->policy == LC_LOD_CALLBACK;
   uint64_t bytes = 0;
   for (uint32_t n = 0; n < h->nblocks; n++) {
-    uint32_t t = row_major ? b->index_of[n] : n, i = n;
+    uint32_t t = row_major ? lc_brick_entry_of(b, n) : n, i = n;
     if (!row_major) {
-      const uint32_t *p = b->blocks[t].pos;
+      const uint32_t *p = lc_brick_block(b, t)->pos;
       i = p[0] + h->grid[0] * (p[1] + h->grid[1] * p[2]);
     }
     lc_BlockInfo info;

@@ -139,7 +139,7 @@ static int volume_index(lua_State *L)
     return 1;
   }
   lc_Brick *b = checkbrick(L, 1);
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   if (strcmp(key, "dims") == 0 || strcmp(key, "grid") == 0) {
     const uint32_t *d = key[0] == 'd' ? h->dims : h->grid;
     lua_createtable(L, 3, 0);
@@ -157,7 +157,7 @@ static int volume_index(lua_State *L)
   } else if (strcmp(key, "block") == 0) lua_pushinteger(L, h->block);
   else if (strcmp(key, "levels") == 0) lua_pushinteger(L, h->levels);
   else if (strcmp(key, "blocks") == 0) lua_pushinteger(L, h->nblocks);
-  else if (strcmp(key, "path") == 0) lua_pushstring(L, b->path);
+  else if (strcmp(key, "path") == 0) lua_pushstring(L, lc_brick_path(b));
   else lua_pushnil(L);
   return 1;
 }
@@ -166,8 +166,8 @@ static int volume_tostring(lua_State *L)
 {
   LVolume *v = tovolume(L, 1);
   if (!v->brick) lua_pushliteral(L, "lodcast.Volume (closed)");
-  else lua_pushfstring(L, "lodcast.Volume (%s, %dx%dx%d)", v->brick->path, (int)v->brick->h.dims[0],
-                       (int)v->brick->h.dims[1], (int)v->brick->h.dims[2]);
+  else lua_pushfstring(L, "lodcast.Volume (%s, %dx%dx%d)", lc_brick_path(v->brick), (int)lc_brick_header(v->brick)->dims[0],
+                       (int)lc_brick_header(v->brick)->dims[1], (int)lc_brick_header(v->brick)->dims[2]);
   return 1;
 }
 
@@ -342,23 +342,23 @@ static void read_render_options(lua_State *L, int t, const lc_Brick *b, lc_Rende
   if (strcmp(sampling, "ii") != 0 && strcmp(sampling, "nb") != 0)
     luaL_error(L, "option 'sampling' must be \"nb\" or \"ii\", got \"%s\"", sampling);
   opt->sampling = sampling[0] == 'i' ? LC_II : LC_NB;
-  opt->level = (int)opt_integer(L, t, "level", 0, 0, (lua_Integer)b->h.levels - 1);
+  opt->level = (int)opt_integer(L, t, "level", 0, 0, (lua_Integer)lc_brick_header(b)->levels - 1);
   opt_vec3(L, t, "background", opt->background);
   if (lua_getfield(L, t, "levels") != LUA_TNIL) {
     if (!lua_istable(L, -1)) luaL_error(L, "option 'levels' must be a table of levels, one per block");
     int lt = lua_gettop(L);
     lua_Integer n = luaL_len(L, lt);
-    if (n != (lua_Integer)b->h.nblocks)
+    if (n != (lua_Integer)lc_brick_header(b)->nblocks)
       luaL_error(L, "option 'levels' must have one level per block: the volume has %d blocks, the table %I entries",
-                 (int)b->h.nblocks, n);
-    uint8_t *levels = lua_newuserdatauv(L, b->h.nblocks, 0);
-    for (uint32_t i = 0; i < b->h.nblocks; i++) {
+                 (int)lc_brick_header(b)->nblocks, n);
+    uint8_t *levels = lua_newuserdatauv(L, lc_brick_header(b)->nblocks, 0);
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
       lua_geti(L, lt, (lua_Integer)i + 1);
       int isnum;
       lua_Integer l = lua_tointegerx(L, -1, &isnum);
-      if (!isnum || lua_type(L, -1) != LUA_TNUMBER || l < 0 || l >= (lua_Integer)b->h.levels)
+      if (!isnum || lua_type(L, -1) != LUA_TNUMBER || l < 0 || l >= (lua_Integer)lc_brick_header(b)->levels)
         luaL_error(L, "option 'levels': block %d has level %s (levels are 0..%d)", (int)i + 1,
-                   luaL_tolstring(L, -1, NULL), (int)b->h.levels - 1);
+                   luaL_tolstring(L, -1, NULL), (int)lc_brick_header(b)->levels - 1);
       levels[i] = (uint8_t)l;
       lua_pop(L, 1);
     }
@@ -372,17 +372,17 @@ static void read_render_options(lua_State *L, int t, const lc_Brick *b, lc_Rende
     int st = lua_gettop(L);
     /* nil entries mean culled, so a selection made for another volume would
        silently cull the rest: its block count, when it has one, must match. */
-    if (lua_getfield(L, st, "blocks") != LUA_TNIL && lua_tointeger(L, -1) != (lua_Integer)b->h.nblocks)
+    if (lua_getfield(L, st, "blocks") != LUA_TNIL && lua_tointeger(L, -1) != (lua_Integer)lc_brick_header(b)->nblocks)
       luaL_error(L, "option 'selection' is for %d blocks; this volume has %d", (int)lua_tointeger(L, -1),
-                 (int)b->h.nblocks);
+                 (int)lc_brick_header(b)->nblocks);
     lua_pop(L, 1);
-    uint8_t *levels = lua_newuserdatauv(L, b->h.nblocks, 0);
-    for (uint32_t i = 0; i < b->h.nblocks; i++) {
+    uint8_t *levels = lua_newuserdatauv(L, lc_brick_header(b)->nblocks, 0);
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
       int isnum;
       lua_geti(L, st, (lua_Integer)i + 1);
       lua_Integer l = lua_tointegerx(L, -1, &isnum);
       if (lua_isnil(L, -1)) levels[i] = LC_LEVEL_CULLED;
-      else if (isnum && lua_type(L, -1) == LUA_TNUMBER && l >= 0 && l < (lua_Integer)b->h.levels) levels[i] = (uint8_t)l;
+      else if (isnum && lua_type(L, -1) == LUA_TNUMBER && l >= 0 && l < (lua_Integer)lc_brick_header(b)->levels) levels[i] = (uint8_t)l;
       else luaL_error(L, "option 'selection': block %d has level %s", (int)i + 1, luaL_tolstring(L, -1, NULL));
       lua_pop(L, 1);
     }
@@ -404,7 +404,7 @@ static int apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *o
   lc_Selection sel;
   lc_lua_lod_select(L, b, &lo, &sel);
   opt->levels = sel.levels; /* kept alive by the userdata on the stack */
-  lc_lua_push_lod_stats(L, &sel, (int)b->h.levels);
+  lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
   return 1;
 }
 
@@ -458,7 +458,7 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   lua_setfield(L, -2, "atlas_reused");
   lua_pushinteger(L, st->culled);
   lua_setfield(L, -2, "culled");
-  lc_lua_push_level_counts(L, st->blocks_per_level, (int)b->h.levels);
+  lc_lua_push_level_counts(L, st->blocks_per_level, (int)lc_brick_header(b)->levels);
   lua_setfield(L, -2, "blocks_per_level");
   lua_setiuservalue(L, -2, 1);
 }
@@ -711,7 +711,7 @@ static int l_select(lua_State *L)
   lc_lua_lod_options(L, 2, b, &lo);
   lc_Selection sel;
   lc_lua_lod_select(L, b, &lo, &sel);
-  lc_lua_push_lod_stats(L, &sel, (int)b->h.levels);
+  lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
   lua_pushinteger(L, (lua_Integer)sel.nblocks);
   lua_setfield(L, -2, "blocks");
   for (uint32_t i = 0; i < sel.nblocks; i++) {

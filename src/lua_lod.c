@@ -171,8 +171,8 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
   lua_getfield(L, t, "level");
   int isint = 1;
   lua_Integer level = lua_isnil(L, -1) ? 0 : lua_tointegerx(L, -1, &isint);
-  if (!isint || level < 0 || level >= (lua_Integer)b->h.levels)
-    luaL_error(L, "lod: level must be an integer in 0..%d", (int)b->h.levels - 1);
+  if (!isint || level < 0 || level >= (lua_Integer)lc_brick_header(b)->levels)
+    luaL_error(L, "lod: level must be an integer in 0..%d", (int)lc_brick_header(b)->levels - 1);
   o->level = (int)level;
   lua_pop(L, 1);
   if (!fn) return;
@@ -183,17 +183,17 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
   LuaPolicy *p = lua_newuserdatauv(L, sizeof *p, 0);
   p->L = L;
   p->fn = fn;
-  p->levels = (int)b->h.levels;
+  p->levels = (int)lc_brick_header(b)->levels;
   lua_newtable(L);
   p->ctx = lua_gettop(L);
-  set_int(L, p->ctx, "levels", (lua_Integer)b->h.levels);
-  set_int(L, p->ctx, "blocks", (lua_Integer)b->h.nblocks);
+  set_int(L, p->ctx, "levels", (lua_Integer)lc_brick_header(b)->levels);
+  set_int(L, p->ctx, "blocks", (lua_Integer)lc_brick_header(b)->nblocks);
   set_num(L, p->ctx, "threshold", o->threshold);
   lua_newtable(L);
   p->block = lua_gettop(L);
   p->hist = new_table_at_top(L, "histogram", p->block);
   memset(p->shown, 0, sizeof p->shown);
-  for (uint32_t i = 0; i < b->h.bins; i++) {
+  for (uint32_t i = 0; i < lc_brick_header(b)->bins; i++) {
     lua_pushinteger(L, 0);
     lua_rawseti(L, p->hist, (lua_Integer)i + 1);
   }

@@ -159,7 +159,7 @@ static void set_neighbourhood_edges(const lc_BrickHeader *h, const uint8_t *leve
 static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, const uint32_t *count,
                             lc_Err *err)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   ResidentAtlas *ra = &r->resident;
   const size_t elem = lc_voxel_size(h->stored_type);
   uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
@@ -187,7 +187,7 @@ static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, 
         break;
       }
       refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k};
-      rc = lc_brick_read_level(b, b->index_of[i], k, staging + (size_t)offset * elem, err);
+      rc = lc_brick_read_level(b, NULL, lc_brick_entry_of(b, i), k, staging + (size_t)offset * elem, err);
     }
   if (rc != LC_OK) goto done;
   set_neighbourhood_edges(h, levels, refs);
@@ -200,7 +200,7 @@ static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, 
   if ((rc = lc_cl_check(status, "brick table buffer", err)) != LC_OK) goto done;
   memcpy(ra->levels, levels, h->nblocks);
   ra->nblocks = h->nblocks;
-  ra->brick_id = b->id;
+  ra->brick_id = lc_brick_id(b);
   ra->bytes = bytes;
 done:
   if (rc != LC_OK) release_resident(ra);
@@ -246,7 +246,7 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
    one entry of slack on each side covers the table's interpolation. */
 static void classify_transparent(const lc_Brick *b, const float *table, uint32_t size, uint8_t *transparent)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
   const double range = (double)h->stored_max - h->stored_min;
   for (int z = 0, i = 0; z < g[2]; z++)
@@ -258,7 +258,7 @@ static void classify_transparent(const lc_Brick *b, const float *table, uint32_t
             for (int dx = -1; dx <= 1; dx++) {
               int nx = x + dx, ny = y + dy, nz = z + dz;
               if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
-              const lc_BlockMeta *m = &b->blocks[b->index_of[nx + g[0] * (ny + g[1] * nz)]];
+              const lc_BlockMeta *m = lc_brick_block(b, lc_brick_entry_of(b, nx + g[0] * (ny + g[1] * nz)));
               lo = m->min < lo ? m->min : lo;
               hi = m->max > hi ? m->max : hi;
             }
@@ -317,7 +317,7 @@ done:
 int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image **out,
               lc_RenderStats *stats, lc_Err *err)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
   uint8_t *levels = NULL, *transparent = NULL, *culled = NULL;
@@ -356,7 +356,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
 
   t = lc_now();
   ResidentAtlas *ra = &r->resident;
-  st.atlas_reused = ra->brick_id == b->id && ra->nblocks == h->nblocks && memcmp(ra->levels, levels, h->nblocks) == 0;
+  st.atlas_reused = ra->brick_id == lc_brick_id(b) && ra->nblocks == h->nblocks && memcmp(ra->levels, levels, h->nblocks) == 0;
   if (!st.atlas_reused) {
     uint32_t resident[LC_MAX_LEVELS];
     memcpy(resident, st.blocks_per_level, sizeof resident);

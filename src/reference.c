@@ -16,20 +16,21 @@ struct lc_Reference {
 
 lc_Reference *lc_reference_new(lc_Brick *b, lc_Err *err)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   const size_t elem = lc_voxel_size(h->stored_type), B = h->block;
   lc_Reference *ref = calloc(1, sizeof *ref);
   uint8_t *block = malloc((size_t)lc_brick_level_bytes(h, 0));
+  lc_BrickReader *rd = lc_brick_reader_new();
   if (ref) ref->voxels = malloc((size_t)h->dims[0] * h->dims[1] * h->dims[2] * elem);
-  if (!ref || !block || !ref->voxels) {
-    lc_fail(err, LC_E_NOMEM, "%s: out of memory for the reference volume", b->path);
+  if (!ref || !block || !rd || !ref->voxels) {
+    lc_fail(err, LC_E_NOMEM, "%s: out of memory for the reference volume", lc_brick_path(b));
     goto fail;
   }
   ref->h = *h;
   for (uint32_t i = 0; i < h->nblocks; i++) {
-    const lc_BlockMeta *m = &b->blocks[i];
+    const lc_BlockMeta *m = lc_brick_block(b, i);
     uint32_t ext[3];
-    if (lc_brick_read_level(b, i, 0, block, err) != LC_OK) goto fail;
+    if (lc_brick_read_level(b, rd, i, 0, block, err) != LC_OK) goto fail;
     lc_brick_block_extent(h, m->pos, ext);
     for (uint32_t z = 0; z < ext[2]; z++)
       for (uint32_t y = 0; y < ext[1]; y++) {
@@ -38,9 +39,11 @@ lc_Reference *lc_reference_new(lc_Brick *b, lc_Err *err)
       }
   }
   free(block);
+  lc_brick_reader_free(rd);
   return ref;
 fail:
   free(block);
+  lc_brick_reader_free(rd);
   lc_reference_free(ref);
   return NULL;
 }

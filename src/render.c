@@ -37,8 +37,8 @@ int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32
     *level = -1;
     return LC_OK;
   }
-  if (l < 0 || (uint32_t)l >= b->h.levels)
-    return lc_fail(err, LC_E_RANGE, "block %u: level %d is outside 0..%u", index, l, b->h.levels - 1);
+  if (l < 0 || (uint32_t)l >= lc_brick_header(b)->levels)
+    return lc_fail(err, LC_E_RANGE, "block %u: level %d is outside 0..%u", index, l, lc_brick_header(b)->levels - 1);
   *level = l;
   return LC_OK;
 }

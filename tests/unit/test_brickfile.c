@@ -1,6 +1,7 @@
 /* The file round trip: prep real raw files of odd dims, then every level of
    every block decodes to what brute force computes from the input, the
    metadata matches, and export reproduces L0 bit for bit. */
+#include <pthread.h>
 #include <stdint.h>
 #include <string.h>
 #include <unistd.h>
@@ -78,7 +79,7 @@ static void check_u16_roundtrip(const uint32_t d[3], uint32_t B, uint32_t bins, 
   for (size_t i = 0; i < n; i++) v[i] = (uint16_t)(i % 97 < 60 ? 1000 + rng() % 3000 : 200 + (i % 13));
   lc_Brick *b = prep_raw("u16.raw", v, n * 2, d, LC_U16, B, bins, threads);
   if (!b) return;
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   CHECK(h->block == B && h->levels == (uint32_t)lc_levels_for_block(B) && h->bins == bins, "header B/levels/bins");
   CHECK(h->stored_type == LC_U16 && h->quant_scale == 1.0 && h->quant_offset == 0.0, "u16 stored as is");
   CHECK(h->spacing[0] == 0.5 && h->spacing[2] == 2.0, "spacing kept");
@@ -88,12 +89,12 @@ static void check_u16_roundtrip(const uint32_t d[3], uint32_t B, uint32_t bins, 
   uint16_t *level = malloc((size_t)lc_brick_level_bytes(h, 0));
   lc_Err err = {0};
   for (uint32_t i = 0; i < h->nblocks; i++) {
-    const lc_BlockMeta *m = &b->blocks[i];
+    const lc_BlockMeta *m = lc_brick_block(b, i);
     bad_order += m->pos[0] + h->grid[0] * (m->pos[1] + h->grid[1] * m->pos[2]) != order[i];
     uint32_t ext[3];
     lc_brick_block_extent(h, m->pos, ext);
     for (uint32_t k = 0; k < h->levels; k++) {
-      int rc = lc_brick_read_level(b, i, (int)k, level, &err);
+      int rc = lc_brick_read_level(b, NULL, i, (int)k, level, &err);
       CHECK(rc == LC_OK, "read block %u level %u: %s", i, k, err.msg);
       uint32_t nk = B >> k;
       for (uint32_t z = 0; z < nk; z++)
@@ -119,7 +120,7 @@ static void check_u16_roundtrip(const uint32_t d[3], uint32_t B, uint32_t bins, 
           sq1 += dd * dd;
         }
     bad_meta += m->min != vmin || m->max != vmax || fabs(m->mean - sum / cnt) > 1e-3 * (1 + sum / cnt) ||
-                memcmp(hist, b->hist + (size_t)i * bins, bins * 4) != 0 ||
+                memcmp(hist, lc_brick_histogram(b, i), bins * 4) != 0 ||
                 fabs(m->rms[1] - sqrt(sq1 / cnt)) > 1e-3 * (1 + sqrt(sq1 / cnt)) || m->rms[0] != 0;
   }
   CHECK(bad_order == 0, "%d blocks out of Z-order", bad_order);
@@ -153,17 +154,17 @@ static void check_quantisation(void)
   for (int i = 0; i < 315; i++) vi[i] = -1207 + (i * 37) % 4590;
   lc_Brick *b = prep_raw("i32.raw", vi, sizeof vi, d, LC_I32, 8, 32, 1);
   if (b) {
-    CHECK(b->h.quant_offset == -1207 && b->h.quant_scale == 1.0, "i32 offset %g scale %g", b->h.quant_offset, b->h.quant_scale);
+    CHECK(lc_brick_header(b)->quant_offset == -1207 && lc_brick_header(b)->quant_scale == 1.0, "i32 offset %g scale %g", lc_brick_header(b)->quant_offset, lc_brick_header(b)->quant_scale);
     int32_t lo = INT32_MAX, hi = INT32_MIN;
     for (int i = 0; i < 315; i++) lo = vi[i] < lo ? vi[i] : lo, hi = vi[i] > hi ? vi[i] : hi;
-    CHECK(b->h.value_min == lo && b->h.value_max == hi, "i32 range %g..%g", b->h.value_min, b->h.value_max);
+    CHECK(lc_brick_header(b)->value_min == lo && lc_brick_header(b)->value_max == hi, "i32 range %g..%g", lc_brick_header(b)->value_min, lc_brick_header(b)->value_max);
     uint16_t level[512];
     lc_Err err;
-    lc_brick_read_level(b, 0, 0, level, &err);
+    lc_brick_read_level(b, NULL, 0, 0, level, &err);
     int exact = 1;
     for (int z = 0; z < 5; z++)
       for (int y = 0; y < 7; y++)
-        for (int x = 0; x < 8; x++) exact &= level[(z * 8 + y) * 8 + x] + b->h.quant_offset == vi[x + 9 * (y + 7 * z)];
+        for (int x = 0; x < 8; x++) exact &= level[(z * 8 + y) * 8 + x] + lc_brick_header(b)->quant_offset == vi[x + 9 * (y + 7 * z)];
     CHECK(exact, "stored = value - min for every voxel of block 0");
     lc_brick_close(b);
   }
@@ -174,16 +175,16 @@ static void check_quantisation(void)
   if (b) {
     double lo = 1e9, hi = -1e9;
     for (int i = 0; i < 315; i++) lo = fmin(lo, vf[i]), hi = fmax(hi, vf[i]);
-    CHECK(b->h.value_min == lo && b->h.value_max == hi, "f32 range %g..%g", b->h.value_min, b->h.value_max);
-    CHECK_NEAR(b->h.quant_scale, (hi - lo) / 65535, 1e-15, "f32 step");
-    CHECK(b->h.stored_min == 0 && b->h.stored_max == 65535, "f32 uses the whole u16 range");
+    CHECK(lc_brick_header(b)->value_min == lo && lc_brick_header(b)->value_max == hi, "f32 range %g..%g", lc_brick_header(b)->value_min, lc_brick_header(b)->value_max);
+    CHECK_NEAR(lc_brick_header(b)->quant_scale, (hi - lo) / 65535, 1e-15, "f32 step");
+    CHECK(lc_brick_header(b)->stored_min == 0 && lc_brick_header(b)->stored_max == 65535, "f32 uses the whole u16 range");
     uint16_t level[512];
     lc_Err err;
-    lc_brick_read_level(b, 0, 0, level, &err);
+    lc_brick_read_level(b, NULL, 0, 0, level, &err);
     int worst = 0;
     for (int i = 0; i < 8; i++) {
-      double back = b->h.quant_offset + b->h.quant_scale * level[i];
-      worst |= fabs(back - vf[i]) > 0.5 * b->h.quant_scale + 1e-7;
+      double back = lc_brick_header(b)->quant_offset + lc_brick_header(b)->quant_scale * level[i];
+      worst |= fabs(back - vf[i]) > 0.5 * lc_brick_header(b)->quant_scale + 1e-7;
     }
     CHECK(!worst, "f32 values within half a step after the mapping");
     lc_brick_close(b);
@@ -193,9 +194,79 @@ static void check_quantisation(void)
   for (int i = 0; i < 315; i++) v8[i] = (int8_t)(i % 200 - 100);
   b = prep_raw("i8.raw", v8, sizeof v8, d, LC_I8, 8, 8, 1);
   if (b) {
-    CHECK(b->h.stored_type == LC_U8 && b->h.quant_offset == -100 && b->h.quant_scale == 1, "i8 -> u8 shifted by min");
+    CHECK(lc_brick_header(b)->stored_type == LC_U8 && lc_brick_header(b)->quant_offset == -100 && lc_brick_header(b)->quant_scale == 1, "i8 -> u8 shifted by min");
     lc_brick_close(b);
   }
+}
+
+/* Bytes of every level of every block, laid out block after block. */
+static uint64_t all_levels_bytes(const lc_BrickHeader *h)
+{
+  uint64_t per_block = 0;
+  for (uint32_t k = 0; k < h->levels; k++) per_block += lc_brick_level_bytes(h, (int)k);
+  return per_block * h->nblocks;
+}
+
+typedef struct ReadJob {
+  const lc_Brick *b;
+  uint8_t *out;
+  int worker, workers, failures;
+} ReadJob;
+
+/* Decodes the entries worker, worker + workers, ... into their slices of out. */
+static void *read_share(void *arg)
+{
+  ReadJob *j = arg;
+  const lc_BrickHeader *h = lc_brick_header(j->b);
+  lc_BrickReader *rd = lc_brick_reader_new();
+  uint64_t per_block = all_levels_bytes(h) / h->nblocks;
+  for (uint32_t i = (uint32_t)j->worker; rd && i < h->nblocks; i += (uint32_t)j->workers) {
+    uint8_t *dst = j->out + per_block * i;
+    for (uint32_t k = 0; k < h->levels; k++) {
+      lc_Err err = {0};
+      j->failures += lc_brick_read_level(j->b, rd, i, (int)k, dst, &err) != LC_OK;
+      dst += lc_brick_level_bytes(h, (int)k);
+    }
+  }
+  if (!rd) j->failures++;
+  lc_brick_reader_free(rd);
+  return NULL;
+}
+
+/* Four threads reading every block of one handle at once decode exactly what one
+   thread reading them in turn does. */
+static void check_concurrent_reads(void)
+{
+  const uint32_t d[3] = {61, 47, 35};
+  size_t n = (size_t)d[0] * d[1] * d[2];
+  uint16_t *v = malloc(n * 2);
+  for (size_t i = 0; i < n; i++) v[i] = (uint16_t)(rng() % 4000);
+  lc_Brick *b = prep_raw("threads.raw", v, n * 2, d, LC_U16, 8, 32, 2);
+  free(v);
+  if (!b) return;
+  const lc_BrickHeader *h = lc_brick_header(b);
+  uint64_t bytes = all_levels_bytes(h);
+  uint8_t *serial = calloc(1, bytes), *parallel = calloc(1, bytes);
+  ReadJob one = {.b = b, .out = serial, .worker = 0, .workers = 1};
+  read_share(&one);
+  enum { THREADS = 4 };
+  ReadJob jobs[THREADS];
+  pthread_t tid[THREADS];
+  for (int t = 0; t < THREADS; t++) {
+    jobs[t] = (ReadJob){.b = b, .out = parallel, .worker = t, .workers = THREADS};
+    CHECK(pthread_create(&tid[t], NULL, read_share, &jobs[t]) == 0, "start reader thread %d", t);
+  }
+  int failures = 0;
+  for (int t = 0; t < THREADS; t++) {
+    pthread_join(tid[t], NULL);
+    failures += jobs[t].failures;
+  }
+  CHECK(one.failures == 0 && failures == 0, "reads failed: serial %d, threaded %d", one.failures, failures);
+  CHECK(memcmp(serial, parallel, bytes) == 0, "4 threads decode the same %llu bytes as one",
+        (unsigned long long)bytes);
+  free(serial);
+  free(parallel);
+  lc_brick_close(b);
 }
 
 int main(void)
@@ -210,6 +281,7 @@ int main(void)
   check_u16_roundtrip(cube, 16, 256, 2);
   check_u16_roundtrip(thin, 32, 64, 2);
   check_quantisation();
+  check_concurrent_reads();
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd) != 0) return 1;

@@ -132,13 +132,13 @@ static lc_Selection run(const lc_Brick *b, const lc_LodOptions *o, const char *w
 
 static uint32_t grid_index(const lc_Brick *b, uint32_t gx, uint32_t gy, uint32_t gz)
 {
-  return gx + b->h.grid[0] * (gy + b->h.grid[1] * gz);
+  return gx + lc_brick_header(b)->grid[0] * (gy + lc_brick_header(b)->grid[1] * gz);
 }
 
 static uint64_t bytes_at(const lc_Brick *b, int level)
 {
-  uint64_t n = b->h.block >> level;
-  return n * n * n * lc_voxel_size(b->h.stored_type);
+  uint64_t n = lc_brick_header(b)->block >> level;
+  return n * n * n * lc_voxel_size(lc_brick_header(b)->stored_type);
 }
 
 /* Captures every block's metadata through a callback policy (that culls nothing). */
@@ -160,7 +160,7 @@ static int capture_policy(void *ctx, const lc_BlockInfo *block, int *level, lc_E
 
 static lc_BlockInfo *capture(const lc_Brick *b, const lc_TF *tf, lc_Camera cam, uint32_t w, uint32_t h, Capture *c)
 {
-  c->infos = calloc(b->h.nblocks, sizeof *c->infos);
+  c->infos = calloc(lc_brick_header(b)->nblocks, sizeof *c->infos);
   c->level = 0;
   lc_LodOptions o = options(LC_LOD_CALLBACK, 0, tf, cam);
   o.width = w;
@@ -186,7 +186,7 @@ static void test_transparent_culled(void)
   const uint32_t d[3] = {32, 16, 16};
   lc_Brick *b = prep_volume("half_zero", d, LC_U16, 8, 32, half_zero);
   if (!b) return;
-  CHECK(b->h.nblocks == 16 && b->h.stored_min == 0 && b->h.stored_max == 1000, "16 blocks, range 0..1000");
+  CHECK(lc_brick_header(b)->nblocks == 16 && lc_brick_header(b)->stored_min == 0 && lc_brick_header(b)->stored_max == 1000, "16 blocks, range 0..1000");
   lc_TF tf = tf_clear_below();
   const lc_LodPolicy policies[4] = {LC_LOD_TF, LC_LOD_HYBRID, LC_LOD_VIEW, LC_LOD_FIXED};
   const char *names[4] = {"tf", "hybrid", "view", "fixed"};
@@ -210,7 +210,7 @@ static void test_transparent_culled(void)
   Capture c;
   lc_BlockInfo *info = capture(b, &tf, overview(d), 64, 64, &c);
   int bad = 0;
-  for (uint32_t i = 0; i < b->h.nblocks; i++)
+  for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++)
     bad += info[i].tf_class != (info[i].pos[0] < 2 ? LC_TF_TRANSPARENT : LC_TF_VARYING) ||
            (info[i].pos[0] < 2 && (info[i].zeta != 0 || info[i].max != 0)) ||
            (info[i].pos[0] >= 2 && !(info[i].zeta > 0));
@@ -235,7 +235,7 @@ static void test_homogeneous_coarsest(void)
   const uint32_t d[3] = {32, 16, 16};
   lc_Brick *b = prep_volume("constant", d, LC_U16, 8, 32, constant_left);
   if (!b) return;
-  const int coarsest = (int)b->h.levels - 1;
+  const int coarsest = (int)lc_brick_header(b)->levels - 1;
   CHECK(coarsest == 3, "B = 8 has levels L0..L3, got %d", coarsest);
   lc_TF opaque = tf_opaque_ramp(), plateau = tf_plateau();
   /* threshold 0: anything the TF cannot prove homogeneous goes to L0 */
@@ -245,7 +245,7 @@ static void test_homogeneous_coarsest(void)
     lc_Selection s = run(b, &o, "opaque");
     if (s.levels) {
       int wrong = 0;
-      for (uint32_t i = 0; i < b->h.nblocks; i++) {
+      for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
         uint32_t gx = i % 4;
         wrong += s.levels[i] != (gx < 2 ? coarsest : 0);
       }
@@ -258,7 +258,7 @@ static void test_homogeneous_coarsest(void)
     s = run(b, &o, "plateau");
     if (s.levels) {
       int wrong = 0;
-      for (uint32_t i = 0; i < b->h.nblocks; i++) wrong += s.levels[i] != (i % 4 < 3 ? coarsest : 0);
+      for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) wrong += s.levels[i] != (i % 4 < 3 ? coarsest : 0);
       CHECK(wrong == 0, "policy %d, plateau TF: blocks under constant TF coarsest (%d wrong)", policy, wrong);
     }
     lc_selection_free(&s);
@@ -266,7 +266,7 @@ static void test_homogeneous_coarsest(void)
   /* the view policy knows nothing of the TF: at a tiny threshold everything is L0 */
   lc_LodOptions o = options(LC_LOD_VIEW, 1e-6, &opaque, overview(d));
   lc_Selection s = run(b, &o, "view");
-  if (s.levels) CHECK(s.blocks_per_level[0] == b->h.nblocks, "view at 1e-6 px: all L0, got %u", s.blocks_per_level[0]);
+  if (s.levels) CHECK(s.blocks_per_level[0] == lc_brick_header(b)->nblocks, "view at 1e-6 px: all L0, got %u", s.blocks_per_level[0]);
   lc_selection_free(&s);
   Capture c;
   lc_BlockInfo *info = capture(b, &plateau, overview(d), 64, 64, &c);
@@ -292,7 +292,7 @@ static void test_edge_refined(void)
   const uint32_t d[3] = {32, 16, 16};
   lc_Brick *b = prep_volume("edge", d, LC_U16, 8, 32, step_edge);
   if (!b) return;
-  const int coarsest = (int)b->h.levels - 1;
+  const int coarsest = (int)lc_brick_header(b)->levels - 1;
   lc_TF tf = tf_opaque_ramp();
   Capture c;
   lc_BlockInfo *info = capture(b, &tf, overview(d), 64, 64, &c);
@@ -327,7 +327,7 @@ static void test_edge_refined(void)
     lc_Selection s = run(b, &o, "tf edge");
     if (!s.levels) continue;
     int flat_wrong = 0;
-    for (uint32_t i = 0; i < b->h.nblocks; i++)
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++)
       if (i % 4 != 1) flat_wrong += s.levels[i] != coarsest;
     CHECK(s.levels[grid_index(b, 1, 1, 1)] == cases[k].level && s.levels[1] == cases[k].level,
           "tf threshold %g: edge block at L%d, want L%d", cases[k].threshold, s.levels[1], cases[k].level);
@@ -388,8 +388,8 @@ static void check_in_view(const lc_Brick *b, const lc_TF *tf, lc_Camera cam, uin
     lc_Selection s = run(b, &o, what);
     if (!s.levels) continue;
     int wrong = 0, view_driven = p < 2;
-    for (uint32_t i = 0; i < b->h.nblocks; i++) {
-      uint32_t gy = (i / b->h.grid[0]) % b->h.grid[1];
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
+      uint32_t gy = (i / lc_brick_header(b)->grid[0]) % lc_brick_header(b)->grid[1];
       int culled = s.levels[i] == LC_LEVEL_CULLED, outside = gy < gy_lo || gy > gy_hi;
       wrong += culled != (view_driven && outside);
     }
@@ -450,7 +450,7 @@ static void test_nearer_not_coarser(void)
   const uint32_t d[3] = {128, 16, 16};
   lc_Brick *b = prep_volume("repeated", d, LC_U16, 16, 32, repeated);
   if (!b) return;
-  const int coarsest = (int)b->h.levels - 1;
+  const int coarsest = (int)lc_brick_header(b)->levels - 1;
   lc_TF tf = tf_opaque_ramp();
   /* 8 identical blocks in a row along +x, the eye on the axis behind the first */
   lc_Camera cam = perspective(-30, 8, 8, 200, 8, 8, 40);
@@ -459,7 +459,7 @@ static void test_nearer_not_coarser(void)
   lc_BlockInfo *info = capture(b, &tf, cam, W, H, &c);
   int meta_same = 1, sizes_ok = 1;
   double px_per_tan = H / (2 * tan(20 * 3.14159265358979323846 / 180));
-  for (uint32_t i = 0; i < b->h.nblocks; i++) {
+  for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
     meta_same &= info[i].zeta == info[0].zeta && memcmp(info[i].rms, info[0].rms, sizeof info[0].rms) == 0;
     double dist = 16.0 * i + 8 + 30, size = sqrt(3.0) / dist * px_per_tan;
     sizes_ok &= fabs(info[i].distance - dist) < 1e-9 && fabs(info[i].screen_size - size) < 1e-9 * size;
@@ -480,10 +480,10 @@ static void test_nearer_not_coarser(void)
       lc_Selection s = run(b, &o, "distance");
       if (!s.levels) continue;
       int inverted = 0, formula = 0;
-      for (uint32_t i = 0; i + 1 < b->h.nblocks; i++) inverted += s.levels[i] > s.levels[i + 1];
-      distinct_levels += s.levels[0] != s.levels[b->h.nblocks - 1];
+      for (uint32_t i = 0; i + 1 < lc_brick_header(b)->nblocks; i++) inverted += s.levels[i] > s.levels[i + 1];
+      distinct_levels += s.levels[0] != s.levels[lc_brick_header(b)->nblocks - 1];
       if (policy == LC_LOD_VIEW)
-        for (uint32_t i = 0; i < b->h.nblocks; i++) {
+        for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
           /* the coarsest k whose voxel footprint size * 2^k is within the threshold */
           int want = coarsest;
           while (want > 0 && info[i].screen_size * (1 << want) > th[t]) want--;
@@ -507,13 +507,13 @@ static void test_nearer_not_coarser(void)
   if (s.levels) {
     /* 256 px over 40 mm: sqrt(3) * 6.4 = 11.09 px per voxel, so 12 px allows L0 only */
     int same = 1;
-    for (uint32_t i = 0; i < b->h.nblocks; i++) same &= s.levels[i] == 0;
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) same &= s.levels[i] == 0;
     CHECK(same, "ortho: every identical block at L0 (11.09 px per voxel, threshold 12)");
   }
   lc_selection_free(&s);
   o.threshold = 23;
   s = run(b, &o, "ortho distance 23");
-  if (s.levels) CHECK(s.blocks_per_level[1] == b->h.nblocks, "ortho threshold 23: every block at L1");
+  if (s.levels) CHECK(s.blocks_per_level[1] == lc_brick_header(b)->nblocks, "ortho threshold 23: every block at L1");
   lc_selection_free(&s);
   free(info);
   lc_brick_close(b);
@@ -541,8 +541,8 @@ static void check_stats(const lc_Brick *b, const lc_Selection *s, const char *wh
     if (s->levels[i] == LC_LEVEL_CULLED) culled++;
     else per_level[s->levels[i]]++, bytes += bytes_at(b, s->levels[i]);
   }
-  uint64_t full = (uint64_t)b->h.nblocks * bytes_at(b, 0);
-  CHECK(s->nblocks == b->h.nblocks, "%s: nblocks", what);
+  uint64_t full = (uint64_t)lc_brick_header(b)->nblocks * bytes_at(b, 0);
+  CHECK(s->nblocks == lc_brick_header(b)->nblocks, "%s: nblocks", what);
   CHECK(s->bytes == bytes, "%s: bytes %llu, recomputed %llu", what, (unsigned long long)s->bytes,
         (unsigned long long)bytes);
   CHECK(s->full_bytes == full, "%s: full bytes %llu, want %llu", what, (unsigned long long)s->full_bytes,
@@ -565,7 +565,7 @@ static void test_budget(void)
   const uint32_t d[3] = {64, 64, 64};
   lc_Brick *b = prep_volume("waves", d, LC_U16, 8, 32, waves);
   if (!b) return;
-  const int coarsest = (int)b->h.levels - 1;
+  const int coarsest = (int)lc_brick_header(b)->levels - 1;
   lc_TF tf = tf_clear_below();
   lc_Camera cam = perspective(32, -150, 40, 32, 32, 32, 30);
   Capture c;
@@ -579,7 +579,7 @@ static void test_budget(void)
     if (!free_choice.levels) continue;
     check_stats(b, &free_choice, "unbudgeted");
     const uint64_t U = free_choice.bytes, full = free_choice.full_bytes;
-    const uint64_t C = (uint64_t)(b->h.nblocks - free_choice.culled) * bytes_at(b, coarsest);
+    const uint64_t C = (uint64_t)(lc_brick_header(b)->nblocks - free_choice.culled) * bytes_at(b, coarsest);
     CHECK(C < U && U < full, "policy %d: the unbudgeted choice (%llu bytes) is strictly between coarsest %llu and full %llu",
           policies[p], (unsigned long long)U, (unsigned long long)C, (unsigned long long)full);
     const uint64_t budgets[] = {C, C + 13, C + 1000, U / 4, U / 2, U - 1, U, U + 1, U + 5000, (U + full) / 2,
@@ -596,7 +596,7 @@ static void test_budget(void)
       CHECK(s.culled == free_choice.culled, "%s: culling does not depend on the budget", what);
       int wrong_way = 0, room_left = 0;
       uint64_t room = budget - s.bytes;
-      for (uint32_t i = 0; i < b->h.nblocks; i++) {
+      for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
         int l = s.levels[i], f = free_choice.levels[i];
         if (f == (int)LC_LEVEL_CULLED) continue;
         /* over the unbudgeted choice: only coarsening; under it: only refining */
@@ -614,7 +614,7 @@ static void test_budget(void)
       CHECK(room_left == 0, "%s: %d blocks could still be refined within the %llu bytes left", what, room_left,
             (unsigned long long)room);
       if (budget >= U) CHECK(s.bytes >= U, "%s: refining never lowers the bytes", what);
-      if (budget == U) CHECK(memcmp(s.levels, free_choice.levels, b->h.nblocks) == 0, "%s: budget = choice: unchanged", what);
+      if (budget == U) CHECK(memcmp(s.levels, free_choice.levels, lc_brick_header(b)->nblocks) == 0, "%s: budget = choice: unchanged", what);
       if (budget < U) CHECK(budget - s.bytes < bytes_at(b, 0), "%s: coarsening stops as soon as the budget is met", what);
       lc_selection_free(&s);
     }
@@ -639,7 +639,7 @@ static void test_budget(void)
   lc_Selection s = run(b, &o, "huge budget");
   if (s.levels) {
     int wasted = 0, unrefined = 0;
-    for (uint32_t i = 0; i < b->h.nblocks; i++) {
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
       int l = s.levels[i];
       if (l == (int)LC_LEVEL_CULLED) continue;
       int gains = 0, finer_better = 0;
@@ -667,7 +667,7 @@ static void test_budget(void)
   o = options(LC_LOD_TF, 0.01, &none, cam);
   s = run(b, &o, "invisible");
   if (s.levels) {
-    CHECK(s.culled == b->h.nblocks && s.bytes == 0, "an invisible TF culls everything");
+    CHECK(s.culled == lc_brick_header(b)->nblocks && s.bytes == 0, "an invisible TF culls everything");
     check_stats(b, &s, "invisible");
   }
   lc_selection_free(&s);
@@ -693,15 +693,15 @@ static void test_budget_coarsens_cheap_losses(void)
   lc_LodOptions o = options(LC_LOD_TF, 0, &tf, overview(d));
   lc_Selection free_choice = run(b, &o, "edges and ramps");
   if (!free_choice.levels) return;
-  CHECK(free_choice.blocks_per_level[0] == b->h.nblocks, "threshold 0: every block at L0");
+  CHECK(free_choice.blocks_per_level[0] == lc_brick_header(b)->nblocks, "threshold 0: every block at L0");
   /* room for the edges at L0 and the ramps at L1, or coarser */
-  uint32_t ramps = b->h.nblocks / 2;
+  uint32_t ramps = lc_brick_header(b)->nblocks / 2;
   uint64_t budget = free_choice.bytes - ramps * (bytes_at(b, 0) - bytes_at(b, 1));
   o.budget_mb = (double)budget / 1048576.0;
   lc_Selection s = run(b, &o, "edges and ramps, budgeted");
   if (s.levels) {
     int edges_coarsened = 0, ramps_at_l0 = 0;
-    for (uint32_t i = 0; i < b->h.nblocks; i++) {
+    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
       int edge = i % 4 % 2 == 0;
       edges_coarsened += edge && s.levels[i] != 0;
       ramps_at_l0 += !edge && s.levels[i] == 0;
@@ -727,7 +727,7 @@ static void test_u8_stats(void)
   const uint32_t d[3] = {32, 32, 32};
   lc_Brick *b = prep_volume("u8", d, LC_U8, 16, 64, u8_blocks);
   if (!b) return;
-  CHECK(b->h.stored_type == LC_U8 && b->h.nblocks == 8, "u8 stored as u8, 8 blocks");
+  CHECK(lc_brick_header(b)->stored_type == LC_U8 && lc_brick_header(b)->nblocks == 8, "u8 stored as u8, 8 blocks");
   lc_TF tf = tf_clear_below();
   lc_LodOptions o = options(LC_LOD_TF, 0.001, &tf, overview(d));
   lc_Selection s = run(b, &o, "u8");
@@ -739,7 +739,7 @@ static void test_u8_stats(void)
   }
   lc_selection_free(&s);
   o = options(LC_LOD_FIXED, 0, &tf, overview(d));
-  for (int level = 0; level < (int)b->h.levels; level++) {
+  for (int level = 0; level < (int)lc_brick_header(b)->levels; level++) {
     o.level = level;
     s = run(b, &o, "fixed");
     if (s.levels) {
@@ -788,7 +788,7 @@ static void test_callback_and_options(void)
   if (s.levels) {
     CHECK(s.culled == 8 && s.blocks_per_level[0] == 8, "callback: odd blocks culled (-1), even at L0");
     CHECK(s.levels[3] == LC_LEVEL_CULLED && s.levels[4] == 0, "callback levels land on their blocks");
-    CHECK(bp.calls == b->h.nblocks && bp.out_of_order == 0, "callback called once per block in row-major order");
+    CHECK(bp.calls == lc_brick_header(b)->nblocks && bp.out_of_order == 0, "callback called once per block in row-major order");
   }
   lc_selection_free(&s);
   const int bad_levels[] = {4, 99, -2, -1000};

@@ -100,7 +100,7 @@ static void test_l0_against_reference(lc_Brick *b, const char *name, const lc_TF
     lc_RenderOptions opt = lc_render_defaults();
     opt.width = 128, opt.height = 112;
     opt.tf = tf;
-    opt.camera = view(&b->h, views[i].dir, views[i].dist, views[i].ortho);
+    opt.camera = view(lc_brick_header(b), views[i].dir, views[i].dist, views[i].ortho);
     Compare c;
     if (compare(b, ref, &opt, NULL, &c) != LC_OK) continue;
     CHECK(c.d.de76_mean < 0.5 && c.d.de76_max < 3, "%s, %s: kernel vs reference mean dE76 %.3f max %.3f", name,
@@ -114,7 +114,7 @@ static void test_l0_against_reference(lc_Brick *b, const char *name, const lc_TF
   lc_RenderOptions opt = lc_render_defaults();
   opt.width = 96, opt.height = 96;
   opt.tf = tf;
-  double ext_x = b->h.dims[0] * b->h.spacing[0], ext_z = b->h.dims[2] * b->h.spacing[2];
+  double ext_x = lc_brick_header(b)->dims[0] * lc_brick_header(b)->spacing[0], ext_z = lc_brick_header(b)->dims[2] * lc_brick_header(b)->spacing[2];
   opt.camera = (lc_Camera){.eye = {-10, 0, 0.5 * ext_z}, .target = {ext_x, 0, 0.5 * ext_z}, .up = {0, 0, 1},
                            .ortho = 1, .ortho_height = 2 * ext_z};
   Compare c;
@@ -138,11 +138,11 @@ static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, con
   lc_Err err = {0};
   lc_Reference *ref = lc_reference_new(b, &err);
   if (!ref) return;
-  uint8_t *levels = checkerboard(&b->h, 2);
+  uint8_t *levels = checkerboard(lc_brick_header(b), 2);
   lc_RenderOptions opt = lc_render_defaults();
   opt.width = opt.height = 160;
   opt.tf = tf;
-  opt.camera = view(&b->h, dir, dist, 0);
+  opt.camera = view(lc_brick_header(b), dir, dist, 0);
   opt.levels = levels;
   Compare nb, ii;
   opt.sampling = LC_NB;
@@ -174,16 +174,16 @@ typedef struct Decoded {
 
 static Decoded decode_selection(lc_Brick *b, const uint8_t *levels)
 {
-  Decoded d = {.h = &b->h, .levels = levels, .data = calloc(b->h.nblocks, sizeof(double *))};
-  uint16_t *buf = malloc((size_t)lc_brick_level_bytes(&b->h, 0));
+  Decoded d = {.h = lc_brick_header(b), .levels = levels, .data = calloc(lc_brick_header(b)->nblocks, sizeof(double *))};
+  uint16_t *buf = malloc((size_t)lc_brick_level_bytes(lc_brick_header(b), 0));
   lc_Err err;
-  for (uint32_t i = 0; i < b->h.nblocks; i++) {
+  for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
     int k = levels[i];
-    size_t n = lc_level_cells(b->h.block, k);
+    size_t n = lc_level_cells(lc_brick_header(b)->block, k);
     d.data[i] = malloc(n * sizeof(double));
-    lc_brick_read_level(b, b->index_of[i], k, buf, &err);
+    lc_brick_read_level(b, NULL, lc_brick_entry_of(b, i), k, buf, &err);
     for (size_t v = 0; v < n; v++)
-      d.data[i][v] = b->h.stored_type == LC_U8 ? ((uint8_t *)buf)[v] : buf[v];
+      d.data[i][v] = lc_brick_header(b)->stored_type == LC_U8 ? ((uint8_t *)buf)[v] : buf[v];
   }
   free(buf);
   return d;
@@ -285,7 +285,7 @@ typedef enum Predict { PREDICT_NB, PREDICT_II, PREDICT_TRILINEAR_L1 } Predict;
 static void check_slice_values(lc_Brick *b, const uint8_t *levels, lc_Sampling sampling, Predict predict,
                                const char *what)
 {
-  const lc_BrickHeader *h = &b->h;
+  const lc_BrickHeader *h = lc_brick_header(b);
   lc_TF grey;
   const double ramp[2][5] = {{0, 0, 0, 0, 1}, {1, 1, 1, 1, 1}};
   lc_Err err = {0};
@@ -337,11 +337,11 @@ static void check_slice_values(lc_Brick *b, const uint8_t *levels, lc_Sampling s
 
 static void test_sample_values(lc_Brick *b)
 {
-  uint8_t *mixed = malloc(b->h.nblocks), *uniform = malloc(b->h.nblocks);
-  for (uint32_t z = 0, i = 0; z < b->h.grid[2]; z++)
-    for (uint32_t y = 0; y < b->h.grid[1]; y++)
-      for (uint32_t x = 0; x < b->h.grid[0]; x++, i++) {
-        mixed[i] = (uint8_t)((x * 7 + y * 3 + z * 5) % b->h.levels); /* every mix of levels occurs */
+  uint8_t *mixed = malloc(lc_brick_header(b)->nblocks), *uniform = malloc(lc_brick_header(b)->nblocks);
+  for (uint32_t z = 0, i = 0; z < lc_brick_header(b)->grid[2]; z++)
+    for (uint32_t y = 0; y < lc_brick_header(b)->grid[1]; y++)
+      for (uint32_t x = 0; x < lc_brick_header(b)->grid[0]; x++, i++) {
+        mixed[i] = (uint8_t)((x * 7 + y * 3 + z * 5) % lc_brick_header(b)->levels); /* every mix of levels occurs */
         uniform[i] = 1;
       }
   check_slice_values(b, mixed, LC_NB, PREDICT_NB, "NB, mixed levels");
@@ -357,8 +357,8 @@ static void test_determinism(lc_Brick *b, const lc_TF *tf)
   lc_RenderOptions opt = lc_render_defaults();
   opt.width = opt.height = 96;
   opt.tf = tf;
-  opt.camera = view(&b->h, dir, 2.0, 0);
-  uint8_t *levels = checkerboard(&b->h, 1);
+  opt.camera = view(lc_brick_header(b), dir, 2.0, 0);
+  uint8_t *levels = checkerboard(lc_brick_header(b), 1);
   opt.levels = levels;
   lc_Err err = {0};
   lc_Image *a = NULL, *c = NULL;
@@ -371,7 +371,7 @@ static void test_determinism(lc_Brick *b, const lc_TF *tf)
     CHECK(!s1.atlas_reused && s2.atlas_reused, "the second frame reuses the atlas");
     uint32_t sum = 0;
     for (int k = 0; k < LC_MAX_LEVELS; k++) sum += s1.blocks_per_level[k];
-    CHECK(sum == b->h.nblocks && s1.blocks_per_level[1] > 0, "blocks per level add up");
+    CHECK(sum == lc_brick_header(b)->nblocks && s1.blocks_per_level[1] > 0, "blocks per level add up");
   }
   lc_image_free(a);
   lc_image_free(c);
@@ -383,7 +383,7 @@ static void test_bad_options(lc_Brick *b, const lc_TF *tf)
   lc_RenderOptions opt = lc_render_defaults();
   opt.tf = tf;
   const double dir[3] = {0, -1, 0};
-  opt.camera = view(&b->h, dir, 2, 0);
+  opt.camera = view(lc_brick_header(b), dir, 2, 0);
   lc_Err err = {0};
   lc_Image *img = NULL;
   opt.level = 9;
