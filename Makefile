@@ -21,7 +21,12 @@ OPT     ?= -O2 -g
 CFLAGS  += -std=c11 $(OPT) $(WARN) -D_DEFAULT_SOURCE -D_FILE_OFFSET_BITS=64 $(PKG_CFLAGS) $(NIFTI_CFLAGS)
 LDLIBS  += $(TEEM_LIBS) $(NIFTI_LIBS) $(PKG_LIBS) -lm -lpthread
 
-LIB_SRC  := $(filter-out src/main.c,$(wildcard src/*.c))
+# liblodcast.a is the engine, which reads no environment; the front ends (the
+# command line and the Lua layer, which read $LODCAST_DEVICE and $LODCAST_DATA)
+# are linked into the lodcast program only.
+FRONT_SRC := $(wildcard src/main.c src/cli_*.c src/lua_*.c src/paths.c)
+FRONT_OBJ := $(FRONT_SRC:src/%.c=$(BUILD)/obj/%.o)
+LIB_SRC  := $(filter-out $(FRONT_SRC),$(wildcard src/*.c))
 LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
@@ -47,7 +52,7 @@ $(BUILD)/liblodcast.a: $(LIB_OBJ)
 	@rm -f $@
 	ar rcs $@ $^
 
-$(BUILD)/lodcast: $(BUILD)/obj/main.o $(BUILD)/liblodcast.a
+$(BUILD)/lodcast: $(FRONT_OBJ) $(BUILD)/liblodcast.a
 	$(CC) $(CFLAGS) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
 $(BUILD)/tests/%: tests/unit/%.c $(BUILD)/liblodcast.a

@@ -95,7 +95,6 @@ int lc_cl_open(lc_CLContext *c, const char *selector, lc_Err *err)
   DeviceEntry list[MAX_DEVICES];
   int count = list_devices(list, MAX_DEVICES, err);
   if (count < 0) return count;
-  if (!selector || !*selector) selector = getenv("LODCAST_DEVICE");
   int pick = pick_device(list, count, selector);
   if (pick < 0) {
     char known[2048] = "";

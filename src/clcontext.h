@@ -17,10 +17,9 @@ typedef struct lc_CLContext {
   cl_ulong global_mem, max_alloc;
 } lc_CLContext;
 
-/* Opens a device. selector (NULL or "" for $LODCAST_DEVICE, and when that is
-   unset too the first device) is a device index counted over all platforms, or
-   a case-insensitive substring of "platform name / device name". On failure
-   nothing is left open and err lists the devices there are. */
+/* Opens a device. selector (NULL or "" for the first device) is a device index
+   counted over all platforms, or a case-insensitive substring of "platform name /
+   device name". On failure nothing is left open and err lists the devices there are. */
 int lc_cl_open(lc_CLContext *c, const char *selector, lc_Err *err);
 
 /* Releases everything lc_cl_open made; safe on a zeroed or closed context. */

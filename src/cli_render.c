@@ -8,6 +8,7 @@
 #include "brickfile.h"
 #include "image.h"
 #include "lua_run.h"
+#include "paths.h"
 #include "raycast.h"
 #include "reference.h"
 #include "render.h"
@@ -141,7 +142,12 @@ int lc_cmd_render(int argc, char **argv)
       ref = lc_reference_new(b, &err);
       rc = ref ? lc_reference_render(ref, &a.opt, &img, &st, &err) : LC_E_NOMEM;
     } else {
-      r = lc_renderer_new(a.device, a.verbose, &err);
+      lc_RendererConfig cfg;
+      char kernels[4200];
+      if (lc_frontend_renderer_config(a.device, a.verbose, kernels, sizeof kernels, &cfg) != 0)
+        lc_fail(&err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
+      else
+        r = lc_renderer_new(&cfg, &err);
       rc = r ? lc_render(r, b, &a.opt, &img, &st, &err) : LC_E_IO;
     }
   }

@@ -7,6 +7,7 @@
 
 #include "brickfile.h"
 #include "metrics.h"
+#include "paths.h"
 #include "prep.h"
 #include "raycast.h"
 #include "reference.h"
@@ -633,7 +634,13 @@ static int l_renderer(lua_State *L)
   r->height = (uint32_t)h;
   luaL_setmetatable(L, RENDERER);
   lc_Err err = {0};
-  if (!(r->renderer = lc_renderer_new(device, verbose, &err))) return fail_result(L, &err);
+  lc_RendererConfig cfg;
+  char kernels[4200];
+  if (lc_frontend_renderer_config(device, verbose, kernels, sizeof kernels, &cfg) != 0) {
+    lc_fail(&err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
+    return fail_result(L, &err);
+  }
+  if (!(r->renderer = lc_renderer_new(&cfg, &err))) return fail_result(L, &err);
   return 1;
 }
 

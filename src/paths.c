@@ -1,5 +1,7 @@
 #include "paths.h"
 
+#include "raycast.h"
+
 #include <libgen.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -38,4 +40,15 @@ int lc_data_dir(char *out, size_t size)
     }
   }
   return -1;
+}
+
+int lc_frontend_renderer_config(const char *device, int verbose, char *kernel_dir, size_t size,
+                                lc_RendererConfig *cfg)
+{
+  char dir[4096];
+  if (lc_data_dir(dir, sizeof dir) != 0) return -1;
+  snprintf(kernel_dir, size, "%s/kernels", dir);
+  const char *env = getenv("LODCAST_DEVICE");
+  *cfg = (lc_RendererConfig){.device = device && *device ? device : env, .kernel_dir = kernel_dir, .verbose = verbose};
+  return 0;
 }

@@ -9,7 +9,6 @@
 #include "../kernels/lc_shared.h"
 #include "atlas.h"
 #include "clcontext.h"
-#include "paths.h"
 #include "progress.h"
 
 _Static_assert(sizeof(lc_FrameParams) == 7 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
@@ -59,16 +58,16 @@ static char *read_text(const char *path, lc_Err *err)
 
 /* The kernel source: the shared header, then the kernel (whose #line keeps
    compiler messages pointing into raycast.cl). */
-static char *load_kernel_source(lc_Err *err)
+static char *load_kernel_source(const char *dir, lc_Err *err)
 {
-  char dir[4096], path[4200];
-  if (lc_data_dir(dir, sizeof dir) != 0) {
-    lc_fail(err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
+  char path[4200];
+  if (!dir || !*dir) {
+    lc_fail(err, LC_E_USAGE, "no kernels folder given");
     return NULL;
   }
-  snprintf(path, sizeof path, "%s/kernels/lc_shared.h", dir);
+  snprintf(path, sizeof path, "%s/lc_shared.h", dir);
   char *shared = read_text(path, err);
-  snprintf(path, sizeof path, "%s/kernels/raycast.cl", dir);
+  snprintf(path, sizeof path, "%s/raycast.cl", dir);
   char *kernel = shared ? read_text(path, err) : NULL;
   char *all = kernel ? malloc(strlen(shared) + strlen(kernel) + 2) : NULL;
   if (all) sprintf(all, "%s\n%s", shared, kernel);
@@ -78,17 +77,17 @@ static char *load_kernel_source(lc_Err *err)
   return all;
 }
 
-lc_Renderer *lc_renderer_new(const char *device, int verbose, lc_Err *err)
+lc_Renderer *lc_renderer_new(const lc_RendererConfig *cfg, lc_Err *err)
 {
   lc_Renderer *r = calloc(1, sizeof *r);
   if (!r) {
     lc_fail(err, LC_E_NOMEM, "out of memory");
     return NULL;
   }
-  if (lc_cl_open(&r->cl, device, err) != LC_OK) goto fail;
+  if (!(r->source = load_kernel_source(cfg->kernel_dir, err))) goto fail;
+  if (lc_cl_open(&r->cl, cfg->device, err) != LC_OK) goto fail;
   snprintf(r->device, sizeof r->device, "%s / %s", r->cl.platform_name, r->cl.device_name);
-  if (verbose) fprintf(stderr, "lodcast: OpenCL device: %s\n", r->device);
-  if (!(r->source = load_kernel_source(err))) goto fail;
+  if (cfg->verbose) fprintf(stderr, "lodcast: OpenCL device: %s\n", r->device);
   return r;
 fail:
   lc_renderer_free(r);

@@ -11,10 +11,18 @@
 
 typedef struct lc_Renderer lc_Renderer;
 
-/* Opens the OpenCL device named by `device` (see lc_cl_open; NULL for
-   $LODCAST_DEVICE or the first). With verbose set, prints the device chosen on
-   stderr. NULL with err set on failure. */
-lc_Renderer *lc_renderer_new(const char *device, int verbose, lc_Err *err);
+/* Where a renderer's device and kernels come from; the library reads no
+   environment, so front ends fill this from theirs ($LODCAST_DEVICE). */
+typedef struct lc_RendererConfig {
+  const char *device;     /* lc_cl_open's selector: index or name substring; NULL or "" for the first */
+  const char *kernel_dir; /* folder holding lc_shared.h and raycast.cl */
+  int verbose;            /* print the device chosen on stderr */
+} lc_RendererConfig;
+
+/* Opens the device cfg names and loads the kernel source from cfg->kernel_dir
+   (kernels are built on first use). NULL with err set on failure; nothing is
+   left open then. */
+lc_Renderer *lc_renderer_new(const lc_RendererConfig *cfg, lc_Err *err);
 
 /* Releases the renderer and its device objects; NULL is fine. */
 void lc_renderer_free(lc_Renderer *r);

@@ -403,7 +403,11 @@ int main(void)
   snprintf(tmpdir, sizeof tmpdir, "%s/render-XXXXXX", base && *base ? base : "/tmp");
   if (!mkdtemp(tmpdir)) return 1;
   lc_Err err = {0};
-  renderer = lc_renderer_new(NULL, 0, &err);
+  char kernels[4200];
+  const char *data = getenv("LODCAST_DATA");
+  snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
+  const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels};
+  renderer = lc_renderer_new(&cfg, &err);
   CHECK(renderer != NULL, "OpenCL renderer: %s", err.msg);
   if (!renderer) return check_summary();
   lc_TF bone, skin_bone, vessels;
