@@ -7,23 +7,13 @@
 #include <string.h>
 
 #include "../kernels/lc_shared.h"
-#include "atlas.h"
 #include "clcontext.h"
 #include "progress.h"
+#include "resident.h"
 
 _Static_assert(sizeof(lc_FrameParams) == 7 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
 _Static_assert(offsetof(lc_FrameParams, dims) == 144, "lc_FrameParams.dims offset");
 _Static_assert(offsetof(lc_FrameParams, width) == 176, "lc_FrameParams.width offset");
-_Static_assert(sizeof(lc_BrickRef) == 16, "lc_BrickRef layout");
-
-/* The device copy of one volume at one selection. */
-typedef struct ResidentAtlas {
-  uint64_t brick_id;            /* 0 when empty */
-  uint8_t *levels;              /* the selection it holds, per block */
-  uint32_t nblocks;
-  cl_mem atlas, bricks;
-  uint64_t bytes;
-} ResidentAtlas;
 
 struct lc_Renderer {
   lc_CLContext cl;
@@ -31,7 +21,7 @@ struct lc_Renderer {
   char *source;                 /* lc_shared.h + raycast.cl */
   cl_program program[2];        /* per stored type: [0] uchar, [1] ushort; built on first use */
   cl_kernel kernel[2];
-  ResidentAtlas resident;
+  lc_Resident *resident;
 };
 
 static char *read_text(const char *path, lc_Err *err)
@@ -86,6 +76,10 @@ lc_Renderer *lc_renderer_new(const lc_RendererConfig *cfg, lc_Err *err)
   }
   if (!(r->source = load_kernel_source(cfg->kernel_dir, err))) goto fail;
   if (lc_cl_open(&r->cl, cfg->device, err) != LC_OK) goto fail;
+  if (!(r->resident = lc_resident_new(&r->cl))) {
+    lc_fail(err, LC_E_NOMEM, "out of memory");
+    goto fail;
+  }
   snprintf(r->device, sizeof r->device, "%s / %s", r->cl.platform_name, r->cl.device_name);
   if (cfg->verbose) fprintf(stderr, "lodcast: OpenCL device: %s\n", r->device);
   return r;
@@ -94,18 +88,10 @@ fail:
   return NULL;
 }
 
-static void release_resident(ResidentAtlas *ra)
-{
-  if (ra->atlas) clReleaseMemObject(ra->atlas);
-  if (ra->bricks) clReleaseMemObject(ra->bricks);
-  free(ra->levels);
-  memset(ra, 0, sizeof *ra);
-}
-
 void lc_renderer_free(lc_Renderer *r)
 {
   if (!r) return;
-  release_resident(&r->resident);
+  lc_resident_free(r->resident);
   for (int i = 0; i < 2; i++) {
     if (r->kernel[i]) clReleaseKernel(r->kernel[i]);
     if (r->program[i]) clReleaseProgram(r->program[i]);
@@ -130,84 +116,6 @@ static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, lc_Err *err)
 }
 
 static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
-
-/* For each block, the smallest and largest brick edge among itself and its 26 neighbours. */
-static void set_neighbourhood_edges(const lc_BrickHeader *h, const uint8_t *levels, lc_BrickRef *refs)
-{
-  const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
-  for (int z = 0, i = 0; z < g[2]; z++)
-    for (int y = 0; y < g[1]; y++)
-      for (int x = 0; x < g[0]; x++, i++) {
-        int coarsest = 0, finest = LC_MAX_LEVELS;
-        for (int dz = -1; dz <= 1; dz++)
-          for (int dy = -1; dy <= 1; dy++)
-            for (int dx = -1; dx <= 1; dx++) {
-              int nx = x + dx, ny = y + dy, nz = z + dz;
-              if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
-              int l = levels[nx + g[0] * (ny + g[1] * nz)];
-              coarsest = l > coarsest ? l : coarsest;
-              finest = l < finest ? l : finest;
-            }
-        refs[i].coarsest_near = h->block >> coarsest;
-        refs[i].finest_near = h->block >> finest;
-      }
-}
-
-/* Places every block's selected level in a new atlas (largest bricks first, so
-   they pack without gaps) and uploads it with the block table. */
-static int upload_selection(lc_Renderer *r, lc_Brick *b, const uint8_t *levels, const uint32_t *count,
-                            lc_Err *err)
-{
-  const lc_BrickHeader *h = lc_brick_header(b);
-  ResidentAtlas *ra = &r->resident;
-  const size_t elem = lc_voxel_size(h->stored_type);
-  uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
-  uint64_t bytes = (uint64_t)slots * lc_level_cells(h->block, 0) * elem;
-  if (bytes > r->cl.max_alloc || bytes > r->cl.global_mem)
-    return lc_fail(err, LC_E_NOMEM, "the selection needs an atlas of %llu bytes; the device %s allows %llu "
-                   "per buffer (%llu in all)", (unsigned long long)bytes, r->cl.device_name,
-                   (unsigned long long)r->cl.max_alloc, (unsigned long long)r->cl.global_mem);
-  release_resident(ra);
-  lc_Atlas *atlas = lc_atlas_new(slots ? slots : 1, h->block, (int)h->levels);
-  uint8_t *staging = malloc(bytes ? (size_t)bytes : 1);
-  lc_BrickRef *refs = malloc(sizeof *refs * h->nblocks);
-  ra->levels = malloc(h->nblocks);
-  int rc = LC_OK;
-  if (!atlas || !staging || !refs || !ra->levels) {
-    rc = lc_fail(err, LC_E_NOMEM, "out of memory for an atlas of %llu bytes", (unsigned long long)bytes);
-    goto done;
-  }
-  for (int k = 0; k < (int)h->levels && rc == LC_OK; k++)
-    for (uint32_t i = 0; i < h->nblocks && rc == LC_OK; i++) {
-      if (levels[i] != k) continue;
-      int64_t offset = lc_atlas_alloc(atlas, k);
-      if (offset < 0) {
-        rc = lc_fail(err, LC_E_NOMEM, "atlas allocation failed at block %u", i);
-        break;
-      }
-      refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k};
-      rc = lc_brick_read_level(b, NULL, lc_brick_entry_of(b, i), k, staging + (size_t)offset * elem, err);
-    }
-  if (rc != LC_OK) goto done;
-  set_neighbourhood_edges(h, levels, refs);
-  cl_int status;
-  ra->atlas = clCreateBuffer(r->cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes ? (size_t)bytes : elem,
-                             staging, &status);
-  if ((rc = lc_cl_check(status, "atlas buffer", err)) != LC_OK) goto done;
-  ra->bricks = clCreateBuffer(r->cl.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *refs * h->nblocks,
-                              refs, &status);
-  if ((rc = lc_cl_check(status, "brick table buffer", err)) != LC_OK) goto done;
-  memcpy(ra->levels, levels, h->nblocks);
-  ra->nblocks = h->nblocks;
-  ra->brick_id = lc_brick_id(b);
-  ra->bytes = bytes;
-done:
-  if (rc != LC_OK) release_resident(ra);
-  lc_atlas_free(atlas);
-  free(staging);
-  free(refs);
-  return rc;
-}
 
 static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_RenderOptions *opt,
                         const lc_CameraBasis *cam)
@@ -243,33 +151,22 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
 /* transparent[i] = 1 when every baked TF entry that a value of block i or of its
    26 neighbours can reach (reconstruction only mixes those) has zero opacity;
    one entry of slack on each side covers the table's interpolation. */
-static void classify_transparent(const lc_Brick *b, const float *table, uint32_t size, uint8_t *transparent)
+static void classify_transparent(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
+                                 uint8_t *transparent)
 {
-  const lc_BrickHeader *h = lc_brick_header(b);
-  const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
+  const uint32_t *lo, *hi;
+  lc_resident_value_ranges(res, &lo, &hi);
   const double range = (double)h->stored_max - h->stored_min;
-  for (int z = 0, i = 0; z < g[2]; z++)
-    for (int y = 0; y < g[1]; y++)
-      for (int x = 0; x < g[0]; x++, i++) {
-        uint32_t lo = UINT32_MAX, hi = 0;
-        for (int dz = -1; dz <= 1; dz++)
-          for (int dy = -1; dy <= 1; dy++)
-            for (int dx = -1; dx <= 1; dx++) {
-              int nx = x + dx, ny = y + dy, nz = z + dz;
-              if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
-              const lc_BlockMeta *m = lc_brick_block(b, lc_brick_entry_of(b, nx + g[0] * (ny + g[1] * nz)));
-              lo = m->min < lo ? m->min : lo;
-              hi = m->max > hi ? m->max : hi;
-            }
-        double vlo = range > 0 ? (lo - (double)h->stored_min) / range : 0;
-        double vhi = range > 0 ? (hi - (double)h->stored_min) / range : 0;
-        int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
-        first = first < 0 ? 0 : first;
-        last = last > (int)size - 1 ? (int)size - 1 : last;
-        int clear = 1;
-        for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
-        transparent[i] = (uint8_t)clear;
-      }
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    double vlo = range > 0 ? (lo[i] - (double)h->stored_min) / range : 0;
+    double vhi = range > 0 ? (hi[i] - (double)h->stored_min) / range : 0;
+    int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
+    first = first < 0 ? 0 : first;
+    last = last > (int)size - 1 ? (int)size - 1 : last;
+    int clear = 1;
+    for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
+    transparent[i] = (uint8_t)clear;
+  }
 }
 
 /* Sets the kernel's arguments and runs it; the image and per-row sample counts
@@ -292,7 +189,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   all[0] = params, all[1] = tf, all[2] = image, all[3] = rows, all[4] = skip;
   int rc = lc_cl_check(st, "frame buffers", err);
   if (rc != LC_OK) goto done;
-  cl_mem args[7] = {params, r->resident.atlas, r->resident.bricks, skip, tf, image, rows};
+  cl_mem args[7] = {params, lc_resident_atlas(r->resident), lc_resident_table(r->resident), skip, tf, image, rows};
   for (cl_uint i = 0; i < 7 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
   if ((rc = lc_cl_check(st, "clSetKernelArg", err)) != LC_OK) goto done;
   size_t global[2] = {fp->width, fp->height};
@@ -354,17 +251,16 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   st.ms_select = ms_since(t);
 
   t = lc_now();
-  ResidentAtlas *ra = &r->resident;
-  st.atlas_reused = ra->brick_id == lc_brick_id(b) && ra->nblocks == h->nblocks && memcmp(ra->levels, levels, h->nblocks) == 0;
-  if (!st.atlas_reused) {
-    uint32_t resident[LC_MAX_LEVELS];
-    memcpy(resident, st.blocks_per_level, sizeof resident);
-    resident[h->levels - 1] += st.culled;
-    if ((rc = upload_selection(r, b, levels, resident, err)) != LC_OK) goto done;
-  }
-  st.atlas_bytes = ra->bytes;
+  lc_ResidentStats rs;
+  if ((rc = lc_resident_update(r->resident, b, levels, &rs, err)) != LC_OK) goto done;
+  st.atlas_bytes = rs.atlas_bytes;
+  st.bricks_read = rs.bricks_read;
+  st.atlas_writes = rs.atlas_writes;
+  st.table_writes = rs.table_writes;
+  st.atlas_rebuilt = rs.rebuilt;
+  st.atlas_reused = !rs.rebuilt && rs.bricks_read == 0 && rs.table_writes == 0;
   lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size, tf_table);
-  classify_transparent(b, tf_table, opt->tf_size, transparent);
+  classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent);
   for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];
   st.ms_upload = ms_since(t);
 

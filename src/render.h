@@ -35,7 +35,11 @@ typedef struct lc_RenderStats {
   uint32_t blocks_per_level[LC_MAX_LEVELS];
   uint32_t culled;
   uint64_t atlas_bytes;
-  int atlas_reused;         /* the atlas from the previous frame was kept */
+  uint32_t bricks_read;     /* bricks decoded from the file for this frame */
+  uint32_t atlas_writes;    /* atlas ranges written to the device */
+  uint32_t table_writes;    /* block-table entries written to the device */
+  int atlas_rebuilt;        /* the atlas was made anew (new volume, or no room for the change) */
+  int atlas_reused;         /* the atlas from the previous frame was kept as it was */
 } lc_RenderStats;
 
 /* Defaults: 512 x 512, step 0.5, II, level 0, black, ERT 0.99, table 1024;

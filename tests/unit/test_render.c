@@ -378,6 +378,73 @@ static void test_determinism(lc_Brick *b, const lc_TF *tf)
   free(levels);
 }
 
+/* Renders opt with a renderer of its own, so its atlas is built from scratch. */
+static lc_Image *render_fresh(lc_Brick *b, const lc_RenderOptions *opt)
+{
+  char kernels[4200];
+  const char *data = getenv("LODCAST_DATA");
+  snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
+  const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels};
+  lc_Err err = {0};
+  lc_Renderer *fresh = lc_renderer_new(&cfg, &err);
+  lc_Image *img = NULL;
+  if (fresh) lc_render(fresh, b, opt, &img, NULL, &err);
+  CHECK(img != NULL, "fresh render: %s", err.msg);
+  lc_renderer_free(fresh);
+  return img;
+}
+
+/* Renders `levels` on the shared renderer (whose atlas holds the previous
+   selection) and checks the image against a fresh render of the same selection. */
+static void check_update(lc_Brick *b, lc_RenderOptions *opt, const uint8_t *levels, lc_RenderStats *st,
+                         const char *what)
+{
+  lc_Err err = {0};
+  lc_Image *updated = NULL, *fresh = NULL;
+  opt->levels = levels;
+  CHECK(lc_render(renderer, b, opt, &updated, st, &err) == LC_OK, "%s: %s", what, err.msg);
+  if (updated && (fresh = render_fresh(b, opt)))
+    CHECK(memcmp(updated->rgba, fresh->rgba, (size_t)opt->width * opt->height * 4) == 0,
+          "%s: the updated atlas renders bit for bit what a fresh one does", what);
+  lc_image_free(updated);
+  lc_image_free(fresh);
+}
+
+/* Incremental residency: a changed level moves one brick, a change with no room
+   left rebuilds, and either way the image is a fresh render's. */
+static void test_incremental_atlas(lc_Brick *b, const lc_TF *tf)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const double dir[3] = {0.3, -0.9, 0.3};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 96;
+  opt.tf = tf;
+  opt.camera = view(h, dir, 2.0, 0);
+  uint8_t *levels = checkerboard(h, 1);
+  lc_RenderStats st;
+  check_update(b, &opt, levels, &st, "checkerboard L0/L1");
+  /* A block in the middle, at L0: coarsening it fits in the slot it frees. */
+  uint32_t mid = h->grid[0] / 2 + h->grid[0] * (h->grid[1] / 2 + h->grid[1] * (h->grid[2] / 2));
+  mid -= levels[mid] != 0;
+  levels[mid] = 2;
+  check_update(b, &opt, levels, &st, "one block L0 -> L2");
+  CHECK(st.bricks_read == 1 && st.atlas_writes == 1 && !st.atlas_rebuilt,
+        "one block changed: %u bricks read, %u atlas ranges written, rebuilt %d", st.bricks_read, st.atlas_writes,
+        st.atlas_rebuilt);
+  CHECK(st.table_writes >= 1 && st.table_writes <= 27, "only the block and its neighbours' table entries: %u",
+        st.table_writes);
+  /* The atlas was packed exactly: a block refined to L0 has no free slot. */
+  uint32_t coarse = mid + 1;
+  levels[coarse] = 0;
+  check_update(b, &opt, levels, &st, "one block L1 -> L0 in a full atlas");
+  CHECK(st.atlas_rebuilt && st.bricks_read == h->nblocks, "a full atlas rebuilds: rebuilt %d, %u bricks read",
+        st.atlas_rebuilt, st.bricks_read);
+  /* Many blocks at once, coarser and finer. */
+  for (uint32_t i = 0; i < h->nblocks; i += 5) levels[i] = (uint8_t)((levels[i] + 1 + i % 3) % h->levels);
+  check_update(b, &opt, levels, &st, "every fifth block changed");
+  free(levels);
+}
+
 static void test_bad_options(lc_Brick *b, const lc_TF *tf)
 {
   lc_RenderOptions opt = lc_render_defaults();
@@ -426,6 +493,7 @@ int main(void)
   if (head) test_sample_values(head);
   if (chest) test_sample_values(chest);
   if (chest) test_determinism(chest, &skin_bone);
+  if (chest) test_incremental_atlas(chest, &skin_bone);
   if (head) test_bad_options(head, &bone);
   lc_brick_close(head);
   lc_brick_close(chest);
