@@ -18,6 +18,17 @@ int lc_lod_policy_parse(const char *name, lc_LodPolicy *out)
   return -1;
 }
 
+/* These give a few-to-one data reduction on the bundled CT (docs/TRADEOFF.md). */
+double lc_lod_default_threshold(lc_LodPolicy policy)
+{
+  switch (policy) {
+  case LC_LOD_TF: return 1e-4;
+  case LC_LOD_VIEW: return 1.0;
+  case LC_LOD_HYBRID: return 1e-3;
+  default: return 0.0;
+  }
+}
+
 /* Eq. 3.7 summed over bins first..last of `bins`. Empty bins add exactly zero, so
    when every voxel lies in first..last this is the sum over all bins, bit for bit. */
 static double zeta_over(const uint32_t *hist, uint32_t first, uint32_t last, uint32_t bins, const double *bin_alpha,

@@ -72,6 +72,10 @@ void lc_selection_free(lc_Selection *s);
 /* Parses "fixed", "tf", "view", "hybrid"; -1 for anything else. */
 int lc_lod_policy_parse(const char *name, lc_LodPolicy *out);
 
+/* The threshold a front end uses when none is given: per policy, because it
+   means different things to each (see lc_LodOptions); 0 for fixed and callbacks. */
+double lc_lod_default_threshold(lc_LodPolicy policy);
+
 /* The TF significance of a block (eq. 3.7): sqrt((1/N) sum_i (a(c_i) - a(mean))^2 h_i),
    from the TF opacity at each bin centre (bin_alpha) and at the block's mean. */
 double lc_lod_zeta(const uint32_t *hist, uint32_t bins, const double *bin_alpha, double mean_alpha);

@@ -836,6 +836,9 @@ static void test_callback_and_options(void)
   CHECK(lc_lod_policy_parse("tf", &p) == 0 && p == LC_LOD_TF, "parse tf");
   CHECK(lc_lod_policy_parse("fixed", &p) == 0 && p == LC_LOD_FIXED, "parse fixed");
   CHECK(lc_lod_policy_parse("Hybrid", &p) == -1 && lc_lod_policy_parse("", &p) == -1, "unknown names");
+  CHECK(lc_lod_default_threshold(LC_LOD_TF) == 1e-4 && lc_lod_default_threshold(LC_LOD_VIEW) == 1.0 &&
+            lc_lod_default_threshold(LC_LOD_HYBRID) == 1e-3 && lc_lod_default_threshold(LC_LOD_FIXED) == 0,
+        "default thresholds per policy");
   lc_brick_close(b);
 }
 
