@@ -6,16 +6,26 @@
 
 #include "progress.h"
 
+static const struct {
+  const char *name;
+  lc_LodPolicy policy;
+} policy_names[] = {{"fixed", LC_LOD_FIXED}, {"tf", LC_LOD_TF}, {"view", LC_LOD_VIEW}, {"hybrid", LC_LOD_HYBRID}};
+
 int lc_lod_policy_parse(const char *name, lc_LodPolicy *out)
 {
-  static const struct { const char *name; lc_LodPolicy policy; } names[] = {
-    {"fixed", LC_LOD_FIXED}, {"tf", LC_LOD_TF}, {"view", LC_LOD_VIEW}, {"hybrid", LC_LOD_HYBRID}};
-  for (size_t i = 0; i < sizeof names / sizeof names[0]; i++)
-    if (strcmp(name, names[i].name) == 0) {
-      *out = names[i].policy;
+  for (size_t i = 0; i < sizeof policy_names / sizeof policy_names[0]; i++)
+    if (strcmp(name, policy_names[i].name) == 0) {
+      *out = policy_names[i].policy;
       return 0;
     }
   return -1;
+}
+
+const char *lc_lod_policy_name(lc_LodPolicy policy)
+{
+  for (size_t i = 0; i < sizeof policy_names / sizeof policy_names[0]; i++)
+    if (policy_names[i].policy == policy) return policy_names[i].name;
+  return "function";
 }
 
 /* These give a few-to-one data reduction on the bundled CT (docs/TRADEOFF.md). */

@@ -72,6 +72,9 @@ void lc_selection_free(lc_Selection *s);
 /* Parses "fixed", "tf", "view", "hybrid"; -1 for anything else. */
 int lc_lod_policy_parse(const char *name, lc_LodPolicy *out);
 
+/* The name lc_lod_policy_parse reads for policy; "function" for callbacks. Never NULL. */
+const char *lc_lod_policy_name(lc_LodPolicy policy);
+
 /* The threshold a front end uses when none is given: per policy, because it
    means different things to each (see lc_LodOptions); 0 for fixed and callbacks. */
 double lc_lod_default_threshold(lc_LodPolicy policy);

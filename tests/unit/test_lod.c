@@ -839,6 +839,9 @@ static void test_callback_and_options(void)
   CHECK(lc_lod_default_threshold(LC_LOD_TF) == 1e-4 && lc_lod_default_threshold(LC_LOD_VIEW) == 1.0 &&
             lc_lod_default_threshold(LC_LOD_HYBRID) == 1e-3 && lc_lod_default_threshold(LC_LOD_FIXED) == 0,
         "default thresholds per policy");
+  for (lc_LodPolicy q = LC_LOD_FIXED; q <= LC_LOD_HYBRID; q++)
+    CHECK(lc_lod_policy_parse(lc_lod_policy_name(q), &p) == 0 && p == q, "name of policy %d reads back", (int)q);
+  CHECK(strcmp(lc_lod_policy_name(LC_LOD_CALLBACK), "function") == 0, "a callback policy is a function");
   lc_brick_close(b);
 }
 
