@@ -24,7 +24,7 @@ LDLIBS  += $(TEEM_LIBS) $(NIFTI_LIBS) $(PKG_LIBS) -lm -lpthread
 # liblodcast.a is the engine, which reads no environment; the front ends (the
 # command line and the Lua layer, which read $LODCAST_DEVICE and $LODCAST_DATA)
 # are linked into the lodcast program only.
-FRONT_SRC := $(wildcard src/main.c src/cli_*.c src/lua_*.c src/paths.c)
+FRONT_SRC := $(wildcard src/cli_*.c src/lua_*.c src/paths.c)
 FRONT_OBJ := $(FRONT_SRC:src/%.c=$(BUILD)/obj/%.o)
 LIB_SRC  := $(filter-out $(FRONT_SRC),$(wildcard src/*.c))
 LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
@@ -59,6 +59,12 @@ $(BUILD)/tests/%: tests/unit/%.c $(BUILD)/liblodcast.a
 	@mkdir -p $(dir $@)
 	@mkdir -p $(BUILD)/deps
 	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc -Itests/unit $(LDFLAGS) $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
+# The option parser belongs to the program, not the library: its test links it alone.
+$(BUILD)/tests/test_cli_options: tests/unit/test_cli_options.c $(BUILD)/obj/cli_options.o
+	@mkdir -p $(dir $@)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc -Itests/unit $(LDFLAGS) $< $(BUILD)/obj/cli_options.o -o $@ $(LDLIBS)
 
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 

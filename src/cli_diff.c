@@ -1,64 +1,30 @@
-#include "cli_diff.h"
-
+/* `lodcast diff`: the error of one rendering against another. */
 #include <math.h>
-#include <stdarg.h>
+#include <stddef.h>
 #include <stdio.h>
 #include <stdlib.h>
-#include <string.h>
 
+#include "cli_commands.h"
 #include "image.h"
 #include "metrics.h"
 
+static const char NAME[] = "diff";
+
 typedef struct DiffArgs {
-  const char *a, *b, *heatmap;
+  const char *heatmap;
   double scale_max;
   int json;
 } DiffArgs;
 
-/* Bad usage: one "lodcast: ..." line; returns the exit status 2. */
-__attribute__((format(printf, 1, 2))) static int usage_error(const char *fmt, ...)
-{
-  va_list ap;
-  va_start(ap, fmt);
-  fputs("lodcast: ", stderr);
-  vfprintf(stderr, fmt, ap);
-  fputs(" (see 'lodcast help')\n", stderr);
-  va_end(ap);
-  return 2;
-}
-
-/* Fills args from argv; returns 0, or the exit status 2 after a message. */
-static int parse_args(int argc, char **argv, DiffArgs *args)
-{
-  *args = (DiffArgs){.scale_max = 10.0};
-  for (int i = 0; i < argc; i++) {
-    const char *a = argv[i];
-    if (strcmp(a, "--json") == 0) {
-      args->json = 1;
-    } else if (strcmp(a, "--heatmap") == 0 || strcmp(a, "--max") == 0) {
-      if (i + 1 >= argc) return usage_error("%s needs a value", a);
-      const char *val = argv[++i];
-      if (strcmp(a, "--heatmap") == 0) {
-        args->heatmap = val;
-        continue;
-      }
-      char *end;
-      args->scale_max = strtod(val, &end);
-      if (end == val || *end || !(args->scale_max > 0) || !isfinite(args->scale_max))
-        return usage_error("bad value for --max: %s (a positive Delta E)", val);
-    } else if (a[0] == '-' && a[1] != '\0') {
-      return usage_error("unknown option %s", a);
-    } else if (!args->a) {
-      args->a = a;
-    } else if (!args->b) {
-      args->b = a;
-    } else {
-      return usage_error("diff takes two images; extra argument %s", a);
-    }
-  }
-  if (!args->b) return usage_error("diff needs two images: diff A.png B.png");
-  return 0;
-}
+static const lc_CliOption options[] = {
+  {.name = "--heatmap", .kind = LC_CLI_STRING, .offset = offsetof(DiffArgs, heatmap), .value = "OUT.png",
+   .help = "write a CIE76 Delta E heat map with a legend"},
+  {.name = "--max", .kind = LC_CLI_DOUBLE, .offset = offsetof(DiffArgs, scale_max), .value = "DE",
+   .help = "the heat map's top Delta E (default 10)", .lo = LC_CLI_POSITIVE, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--json", .kind = LC_CLI_FLAG, .offset = offsetof(DiffArgs, json),
+   .help = "one JSON object instead of text"},
+  {NULL},
+};
 
 /* A JSON number, or null for infinity (JSON has no inf). */
 static void print_json_number(double v)
@@ -89,45 +55,57 @@ static void print_stats(const lc_DiffStats *st, int json)
   else printf("psnr          %9s\n", "inf");
 }
 
-int lc_cmd_diff(int argc, char **argv)
+/* The CIE76 heat map of the per-pixel Delta E de (w x h) into *heat, written to
+   args->heatmap. LC_OK, or a status with err set (*heat may be set: the caller frees it). */
+static int write_heatmap(const float *de, uint32_t w, uint32_t h, const DiffArgs *args, lc_Image **heat, lc_Err *err)
 {
-  DiffArgs args;
-  int status = parse_args(argc, argv, &args);
-  if (status != 0) return status;
+  if (!(*heat = lc_heatmap(de, w, h, args->scale_max, err))) return err->code;
+  return lc_image_save_png(*heat, args->heatmap, err);
+}
+
+static int run_diff(int argc, char **argv)
+{
+  DiffArgs args = {.scale_max = 10.0};
+  lc_CliParsed p;
+  int status = lc_cli_parse(&lc_cli_diff, argc, argv, &args, &p);
+  if (status != LC_CLI_PROCEED) return status;
+  const char *pa = p.operands[0], *pb = p.operands[1];
   lc_Err err = {0};
   lc_Image *a = NULL, *b = NULL, *heat = NULL;
   float *de = NULL;
   lc_DiffStats st;
   status = 1;
-  if (!(a = lc_image_load_png(args.a, &err)) || !(b = lc_image_load_png(args.b, &err))) goto fail;
+  if (!(a = lc_image_load_png(pa, &err)) || !(b = lc_image_load_png(pb, &err))) goto fail;
   if (a->width != b->width || a->height != b->height) {
-    lc_fail(&err, LC_E_USAGE, "cannot compare %s (%ux%u) with %s (%ux%u): sizes differ", args.a,
-            a->width, a->height, args.b, b->width, b->height);
+    lc_fail(&err, LC_E_USAGE, "cannot compare %s (%ux%u) with %s (%ux%u): sizes differ", pa, a->width, a->height,
+            pb, b->width, b->height);
     goto fail;
   }
   if (args.heatmap && !(de = malloc((size_t)a->width * a->height * sizeof *de))) {
-    lc_fail(&err, LC_E_NOMEM, "out of memory for the heat map of %s", args.a);
+    lc_fail(&err, LC_E_NOMEM, "out of memory for the heat map of %s", pa);
     goto fail;
   }
   if (lc_image_diff(a, b, &st, de, &err) != LC_OK) goto fail;
-  if (args.heatmap) {
-    if (!(heat = lc_heatmap(de, a->width, a->height, args.scale_max, &err))) goto fail;
-    if (lc_image_save_png(heat, args.heatmap, &err) != LC_OK) goto fail;
-  }
+  if (args.heatmap && write_heatmap(de, a->width, a->height, &args, &heat, &err) != LC_OK) goto fail;
   print_stats(&st, args.json);
   if (args.heatmap && !args.json)
-    printf("heatmap  %s (%ux%u, dE76 0..%g)\n", args.heatmap, heat->width, heat->height,
-           args.scale_max);
-  if (fflush(stdout) != 0) {
-    lc_fail(&err, LC_E_IO, "cannot write the results to stdout");
-    goto fail;
-  }
+    printf("heatmap  %s (%ux%u, dE76 0..%g)\n", args.heatmap, heat->width, heat->height, args.scale_max);
   status = 0;
 fail:
-  if (status != 0) fprintf(stderr, "lodcast: %s\n", err.msg);
+  if (status != 0) lc_cli_failure(NAME, "%s", err.msg);
   lc_image_free(a);
   lc_image_free(b);
   lc_image_free(heat);
   free(de);
   return status;
 }
+
+const lc_CliCommand lc_cli_diff = {
+  .name = NAME,
+  .operands = "A.png B.png",
+  .min_operands = 2,
+  .max_operands = 2,
+  .summary = "Compares two images: CIE76 and CIEDE2000 Delta E (mean, p99, max), RMSE and PSNR; alpha is ignored.",
+  .options = options,
+  .run = run_diff,
+};

@@ -1,11 +1,11 @@
-#include "cli_render.h"
-
+/* `lodcast render`: one frame from the command line, without a script. */
 #include <math.h>
+#include <stddef.h>
 #include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "brickfile.h"
+#include "cli_commands.h"
 #include "image.h"
 #include "lua_run.h"
 #include "paths.h"
@@ -13,154 +13,191 @@
 #include "reference.h"
 #include "render.h"
 
+static const char NAME[] = "render";
+
 typedef struct RenderArgs {
-  const char *input, *output, *tf, *device;
-  int have_eye, have_target, have_up, reference, verbose;
+  const char *output, *tf, *device;
   lc_RenderOptions opt;
+  uint32_t size[2];
+  int sampling, reference, verbose;
 } RenderArgs;
 
-static int usage_error(const char *what, const char *value)
+static int parse_sampling(const char *word, int *out)
 {
-  fprintf(stderr, "lodcast: render: %s%s%s (see 'lodcast help')\n", what, value ? ": " : "", value ? value : "");
-  return 2;
-}
-
-static int parse_vec3(const char *s, double out[3])
-{
-  char *end;
-  for (int a = 0; a < 3; a++) {
-    out[a] = strtod(s, &end);
-    if (end == s || !isfinite(out[a]) || (a < 2 && *end != ',')) return -1;
-    s = end + (a < 2);
-  }
-  return *end ? -1 : 0;
-}
-
-static int parse_number(const char *s, double lo, double hi, double *out)
-{
-  char *end;
-  double v = s ? strtod(s, &end) : 0;
-  if (!s || end == s || *end || !(v >= lo && v <= hi)) return -1;
-  *out = v;
+  if (strcmp(word, "nb") != 0 && strcmp(word, "ii") != 0) return -1;
+  *out = strcmp(word, "ii") == 0 ? LC_II : LC_NB;
   return 0;
 }
 
-/* The default view when none is given: from -y with z up, the whole volume in
-   a 30 degree view (index space: orientation matrices in headers are not applied). */
-static void default_camera(const lc_BrickHeader *h, RenderArgs *a)
+/* Ranges the renderer checks again (lc_render_check_options) are given here
+   too, so a bad value is bad usage before any file is opened. */
+static const lc_CliOption options[] = {
+  {.name = "-o", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, output), .value = "OUT.png",
+   .help = "the image to write", .required = 1},
+  {.name = "--size", .kind = LC_CLI_SIZE, .offset = offsetof(RenderArgs, size), .value = "WxH",
+   .help = "image size in pixels (default 512x512)", .lo = 1, .hi = LC_MAX_IMAGE_SIDE},
+  {.name = "--tf", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, tf), .value = "PRESET|FILE.lua",
+   .help = "a preset (ct-skin-bone, the default, ct-skin, ct-bone, mri) or a Lua file returning {value, r, g, b, a} points"},
+  {.name = "--eye", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.eye), .value = "x,y,z",
+   .help = "camera position in mm (default: in front, on -y, the whole volume in view)", .lo = -LC_CLI_UNBOUNDED,
+   .hi = LC_CLI_UNBOUNDED},
+  {.name = "--target", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.target), .value = "x,y,z",
+   .help = "the point looked at (default: the volume's centre)", .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--up", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.up), .value = "x,y,z",
+   .help = "the up direction (default 0,0,1)", .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--fov", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.camera.fov), .value = "DEG",
+   .help = "perspective, vertical field of view in degrees (default 30)", .lo = 1e-3, .hi = 179.9},
+  {.name = "--ortho", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.camera.ortho_height), .value = "H",
+   .help = "orthographic, view height H mm (the later of --fov and --ortho wins)", .lo = 1e-9, .hi = 1e12},
+  {.name = "--step", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.step), .value = "S",
+   .help = "ray step in voxels of the smallest spacing (default 0.5)", .lo = 1e-3, .hi = 1e3},
+  {.name = "--sampling", .kind = LC_CLI_ENUM, .offset = offsetof(RenderArgs, sampling), .value = "nb|ii",
+   .help = "nearest block or interblock interpolation across blocks (default ii)", .parse = parse_sampling},
+  {.name = "--level", .kind = LC_CLI_INT, .offset = offsetof(RenderArgs, opt.level), .value = "L",
+   .help = "every block at level L (default 0)", .lo = 0,
+   .hi = LC_MAX_LEVELS - 1},
+  {.name = "--background", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.background), .value = "r,g,b",
+   .help = "background colour (default 0,0,0)", .lo = 0, .hi = 1},
+  {.name = "--ert", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.ert), .value = "A",
+   .help = "early ray termination at opacity A (default 0.99)", .lo = 1e-6, .hi = 1},
+  {.name = "--device", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, device), .value = "SEL",
+   .help = "OpenCL device: index or name substring (default $LODCAST_DEVICE, else the first)"},
+  {.name = "--reference", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, reference),
+   .help = "the CPU reference instead (double precision, L0, trilinear)"},
+  {.name = "--verbose", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, verbose),
+   .help = "name the OpenCL device on stderr"},
+  {NULL},
+};
+
+static int given(const lc_CliParsed *p, const char *name) { return lc_cli_given(&lc_cli_render, p, name); }
+
+/* A preset name or a TF file (FILE.lua). 0, 2 for an unknown preset, 1 for a bad file. */
+static int load_tf(const char *name, lc_TF *tf)
 {
-  lc_Camera *c = &a->opt.camera;
+  lc_Err err = {0};
+  size_t len = strlen(name);
+  if (len > 4 && strcmp(name + len - 4, ".lua") == 0)
+    return lc_tf_load_lua(name, tf, &err) == LC_OK ? 0 : lc_cli_failure(NAME, "%s", err.msg);
+  return lc_tf_preset(tf, name, &err) == LC_OK ? 0 : lc_cli_usage_error(NAME, "%s", err.msg);
+}
+
+/* Parses argv into a and loads the TF into tf (a->opt.tf points at it), checking
+   everything that needs no file. LC_CLI_PROCEED, or the exit status. */
+static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliParsed *p)
+{
+  int status = lc_cli_parse(&lc_cli_render, argc, argv, a, p);
+  if (status != LC_CLI_PROCEED) return status;
+  a->opt.width = a->size[0];
+  a->opt.height = a->size[1];
+  a->opt.sampling = (lc_Sampling)a->sampling;
+  a->opt.camera.ortho = given(p, "--ortho") > given(p, "--fov");
+  if ((status = load_tf(a->tf, tf)) != 0) return status;
+  a->opt.tf = tf;
+  lc_Err err = {0};
+  if (lc_render_check_options(&a->opt, &err) != LC_OK) return lc_cli_usage_error(NAME, "%s", err.msg);
+  return LC_CLI_PROCEED;
+}
+
+/* The default view, for what the options leave out: from -y with z up, the
+   whole volume in a 30 degree view (index space: orientation matrices in
+   headers are not applied). */
+static void default_camera(const lc_BrickHeader *h, const lc_CliParsed *p, lc_Camera *c)
+{
   double radius = 0;
   for (int i = 0; i < 3; i++) {
     double half = 0.5 * h->dims[i] * h->spacing[i];
-    if (!a->have_target) c->target[i] = half;
+    if (!given(p, "--target")) c->target[i] = half;
     radius += half * half;
   }
   radius = sqrt(radius);
   double fov = c->ortho ? 30.0 : c->fov;
   double dist = radius / sin(fov * 3.14159265358979323846 / 360.0);
-  if (!a->have_eye) {
+  if (!given(p, "--eye")) {
     c->eye[0] = c->target[0];
     c->eye[1] = c->target[1] - dist;
     c->eye[2] = c->target[2];
   }
-  if (!a->have_up) c->up[0] = 0, c->up[1] = 0, c->up[2] = 1;
-  if (c->ortho && c->ortho_height <= 0) c->ortho_height = 2 * radius;
-}
-
-static int parse_args(int argc, char **argv, RenderArgs *a)
-{
-  lc_RenderOptions *o = &a->opt;
-  o->camera.fov = 30;
-  for (int i = 0; i < argc; i++) {
-    const char *k = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
-    double num;
-    if (strcmp(k, "--reference") == 0) a->reference = 1;
-    else if (strcmp(k, "--verbose") == 0) a->verbose = 1;
-    else if (k[0] != '-') {
-      if (a->input) return usage_error("more than one input", k);
-      a->input = k;
-    } else if (!v) return usage_error("option needs a value", k);
-    else {
-      i++;
-      if (strcmp(k, "-o") == 0) a->output = v;
-      else if (strcmp(k, "--tf") == 0) a->tf = v;
-      else if (strcmp(k, "--device") == 0) a->device = v;
-      else if (strcmp(k, "--size") == 0) {
-        unsigned w, h;
-        char tail;
-        if (sscanf(v, "%ux%u%c", &w, &h, &tail) != 2) return usage_error("--size wants WxH", v);
-        o->width = w, o->height = h;
-      } else if (strcmp(k, "--eye") == 0 && parse_vec3(v, o->camera.eye) == 0) a->have_eye = 1;
-      else if (strcmp(k, "--target") == 0 && parse_vec3(v, o->camera.target) == 0) a->have_target = 1;
-      else if (strcmp(k, "--up") == 0 && parse_vec3(v, o->camera.up) == 0) a->have_up = 1;
-      else if (strcmp(k, "--fov") == 0 && parse_number(v, 1e-3, 179.9, &o->camera.fov) == 0) o->camera.ortho = 0;
-      else if (strcmp(k, "--ortho") == 0 && parse_number(v, 1e-9, 1e12, &o->camera.ortho_height) == 0)
-        o->camera.ortho = 1;
-      else if (strcmp(k, "--step") == 0 && parse_number(v, 1e-3, 1e3, &o->step) == 0) continue;
-      else if (strcmp(k, "--ert") == 0 && parse_number(v, 1e-6, 1, &o->ert) == 0) continue;
-      else if (strcmp(k, "--level") == 0 && parse_number(v, 0, LC_MAX_LEVELS - 1, &num) == 0 && num == floor(num))
-        o->level = (int)num;
-      else if (strcmp(k, "--sampling") == 0 && (strcmp(v, "nb") == 0 || strcmp(v, "ii") == 0))
-        o->sampling = strcmp(v, "ii") == 0 ? LC_II : LC_NB;
-      else if (strcmp(k, "--background") == 0 && parse_vec3(v, o->background) == 0) continue;
-      else return usage_error("unknown option or bad value", k);
-    }
+  if (!given(p, "--up")) {
+    c->up[0] = 0;
+    c->up[1] = 0;
+    c->up[2] = 1;
   }
-  if (!a->input || !a->output) return usage_error("needs FILE.lcv and -o OUT.png", NULL);
-  return 0;
 }
 
-int lc_cmd_render(int argc, char **argv)
+/* Draws a->opt of b with the CPU reference or the OpenCL renderer; *img is
+   new on success (the caller frees it), NULL on failure with err set. */
+static int draw(const RenderArgs *a, lc_Brick *b, lc_Image **img, lc_RenderStats *st, lc_Err *err)
 {
-  RenderArgs a = {.opt = lc_render_defaults()};
-  int status = parse_args(argc, argv, &a);
-  if (status != 0) return status;
-  lc_Err err = {0};
+  int rc;
+  if (a->reference) {
+    lc_Reference *ref = lc_reference_new(b, err);
+    rc = ref ? lc_reference_render(ref, &a->opt, img, st, err) : LC_E_NOMEM;
+    lc_reference_free(ref);
+    return rc;
+  }
+  lc_RendererConfig cfg;
+  char kernels[4200];
+  if (lc_frontend_renderer_config(a->device, a->verbose, kernels, sizeof kernels, &cfg) != 0)
+    return lc_fail(err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
+  lc_Renderer *r = lc_renderer_new(&cfg, err);
+  rc = r ? lc_render(r, b, &a->opt, img, st, err) : LC_E_IO;
+  lc_renderer_free(r);
+  return rc;
+}
+
+/* One line: sizes, times, the atlas and blocks per level. */
+static void print_summary(const RenderArgs *a, const char *input, const lc_BrickHeader *h, const lc_RenderStats *st)
+{
+  const char *how = a->reference ? "reference" : a->opt.sampling == LC_II ? "ii" : "nb";
+  printf("render: %s -> %s: %ux%u, %s, %.1f ms (render %.1f ms), %llu samples, atlas %llu bytes, blocks per level ",
+         input, a->output, a->opt.width, a->opt.height, how, st->ms_total, st->ms_render,
+         (unsigned long long)st->samples, (unsigned long long)st->atlas_bytes);
+  for (uint32_t k = 0; k < h->levels; k++) printf("%s%u", k ? "/" : "", st->blocks_per_level[k]);
+  printf(" (%u culled)\n", st->culled);
+}
+
+static int run_render(int argc, char **argv)
+{
+  RenderArgs a = {.opt = lc_render_defaults(), .tf = "ct-skin-bone"};
+  a.opt.camera.fov = 30;
+  a.size[0] = a.opt.width;
+  a.size[1] = a.opt.height;
+  a.sampling = a.opt.sampling;
   lc_TF tf;
-  const char *tf_name = a.tf ? a.tf : "ct-skin-bone";
-  size_t len = strlen(tf_name);
-  if (len > 4 && strcmp(tf_name + len - 4, ".lua") == 0) {
-    if (lc_tf_load_lua(tf_name, &tf, &err) != LC_OK) {
-      fprintf(stderr, "lodcast: render: %s\n", err.msg);
-      return 1;
-    }
-  } else if (lc_tf_preset(&tf, tf_name, &err) != LC_OK) {
-    fprintf(stderr, "lodcast: render: %s\n", err.msg);
-    return 2;
-  }
-  a.opt.tf = &tf;
-  lc_Brick *b = lc_brick_open(a.input, &err);
-  lc_Renderer *r = NULL;
-  lc_Reference *ref = NULL;
+  lc_CliParsed p;
+  int status = read_args(argc, argv, &a, &tf, &p);
+  if (status != LC_CLI_PROCEED) return status;
+  const char *input = p.operands[0];
+  lc_Err err = {0};
   lc_Image *img = NULL;
   lc_RenderStats st;
-  int rc = b ? LC_OK : LC_E_IO;
-  if (b) {
-    default_camera(lc_brick_header(b), &a);
-    if (a.reference) {
-      ref = lc_reference_new(b, &err);
-      rc = ref ? lc_reference_render(ref, &a.opt, &img, &st, &err) : LC_E_NOMEM;
-    } else {
-      lc_RendererConfig cfg;
-      char kernels[4200];
-      if (lc_frontend_renderer_config(a.device, a.verbose, kernels, sizeof kernels, &cfg) != 0)
-        lc_fail(&err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
-      else
-        r = lc_renderer_new(&cfg, &err);
-      rc = r ? lc_render(r, b, &a.opt, &img, &st, &err) : LC_E_IO;
-    }
+  lc_CameraBasis basis;
+  status = 1;
+  lc_Brick *b = lc_brick_open(input, &err);
+  if (!b) goto fail;
+  default_camera(lc_brick_header(b), &p, &a.opt.camera);
+  if (lc_camera_basis(&a.opt.camera, &basis, &err) != LC_OK) {
+    status = 2;
+    goto fail;
   }
-  if (rc == LC_OK) rc = lc_image_save_png(img, a.output, &err);
-  if (rc == LC_OK)
-    printf("render: %s -> %s: %ux%u, %s, %.1f ms (render %.1f ms), %llu samples, atlas %llu bytes\n", a.input,
-           a.output, a.opt.width, a.opt.height, a.reference ? "reference" : (a.opt.sampling == LC_II ? "ii" : "nb"),
-           st.ms_total, st.ms_render, (unsigned long long)st.samples, (unsigned long long)st.atlas_bytes);
-  else
-    fprintf(stderr, "lodcast: %s\n", err.msg);
+  if (draw(&a, b, &img, &st, &err) != LC_OK || lc_image_save_png(img, a.output, &err) != LC_OK) goto fail;
+  print_summary(&a, input, lc_brick_header(b), &st);
+  status = 0;
+fail:
+  if (status == 2) lc_cli_usage_error(NAME, "%s", err.msg);
+  else if (status == 1) lc_cli_failure(NAME, "%s", err.msg);
   lc_image_free(img);
-  lc_reference_free(ref);
-  lc_renderer_free(r);
   lc_brick_close(b);
-  return rc == LC_OK ? 0 : 1;
+  return status;
 }
+
+const lc_CliCommand lc_cli_render = {
+  .name = NAME,
+  .operands = "FILE.lcv",
+  .min_operands = 1,
+  .max_operands = 1,
+  .summary = "Draws one frame of a brick file with OpenCL (or the CPU reference) and writes it as a PNG.",
+  .options = options,
+  .notes = "Positions are world mm: the volume's box is [0, N * spacing].\n",
+  .run = run_render,
+};

@@ -385,4 +385,10 @@ NAMED=absent.lcv expect_error lcv-missing - 'cannot open|missing' -- "$LC" info 
 NAMED=x.lcv expect_error lcv-export-level-out-of-range "$T/out/level.nrrd" 'levels' -- \
   "$LC" export "$X" --level 6 -o "$T/out/level.nrrd"
 
+# The option parser of info and export: a bad value, a missing required option, an extra file.
+NAMED=--block expect_error cli-info-block-not-a-number - 'bad value' -- "$LC" info "$X" --block 1x
+NAMED=--level expect_error cli-export-needs-level "$T/out/nolevel.nrrd" 'needs' -- \
+  "$LC" export "$X" -o "$T/out/nolevel.nrrd"
+NAMED=extra.lcv expect_error cli-info-one-file - 'unexpected' -- "$LC" info "$X" "$T/extra.lcv"
+
 finish

@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # lodcast render from the command line: presets and TF files, perspective and
-# orthographic, the reference, --verbose, determinism, and one-line errors.
+# orthographic, the reference, --verbose, determinism, one-line errors with
+# exit 2 for bad usage, and usage from the option table.
 set -u
 : "${LODCAST:?}" "${LODCAST_TEST_DATA:?}" "${LODCAST_TMP:?}"
 work=$(mktemp -d "$LODCAST_TMP/render.XXXXXX")
@@ -51,6 +52,28 @@ expect_error "bad-sampling" "sampling" "$work/x5.png" $L -o "$work/x5.png" --sam
 expect_error "level-out-of-range" "level 6" "$work/x6.png" $L -o "$work/x6.png" --level 6
 expect_error "eye-equals-target" "coincide" "$work/x7.png" $L -o "$work/x7.png" --eye 1,2,3 --target 1,2,3
 expect_error "bad-size" "size" "$work/x8.png" $L -o "$work/x8.png" --size 0x10
+
+# expect_status NAME STATUS WORD OUT command...: exit STATUS, one stderr line
+# "lodcast: ..." containing WORD, nothing on stdout, no OUT left behind.
+expect_status() {
+  local name=$1 want=$2 word=$3 out=$4
+  shift 4
+  "$@" >"$work/out" 2>"$work/err"
+  local rc=$?
+  if [ "$rc" -eq "$want" ] && [ "$(wc -l <"$work/err")" -eq 1 ] && grep -q "^lodcast: .*$word" "$work/err" &&
+     [ ! -s "$work/out" ] && [ ! -e "$out" ]; then ok "$name"
+  else fail "$name" "exit $rc (want $want), stderr: $(cat "$work/err")"; fi
+}
+
+# One table-driven parser: bad usage is exit 2 with one line naming the option.
+expect_status "size-garbage" 2 "bad value for --size" "$work/p1.png" $L -o "$work/p1.png" --size 96x
+expect_status "eye-two-numbers" 2 "bad value for --eye" "$work/p2.png" $L -o "$work/p2.png" --eye 1,2
+expect_status "step-needs-value" 2 "--step needs a value" "$work/p3.png" $L -o "$work/p3.png" --step
+expect_status "unknown-option" 2 "unknown option --bogus" "$work/p4.png" $L -o "$work/p4.png" --bogus
+expect_status "needs-output" 2 "needs -o" - "$LODCAST" render "$work/head.lcv"
+check "render-help-lists-options" bash -c "'$LODCAST' render --help | grep -q -- '--sampling nb|ii'"
+check "help-render-lists-options" bash -c "'$LODCAST' help render | grep -q -- '--ert A'"
+check "help-lists-commands" bash -c "'$LODCAST' help | grep -q '^  render FILE.lcv -o OUT.png'"
 
 rm -rf "$work"
 finish

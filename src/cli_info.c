@@ -1,13 +1,20 @@
-#include "info.h"
-
+/* `lodcast info`: a brick file's header and sizes per level, or one block's
+   metadata, as text or JSON. */
+#include <stddef.h>
+#include <stdio.h>
 #include <string.h>
 
+#include "brickfile.h"
+#include "cli_commands.h"
 #include "export.h"
+
+static const char NAME[] = "info";
 
 typedef struct LevelTotals {
   uint64_t raw[LC_MAX_LEVELS], compressed[LC_MAX_LEVELS], raw_all, compressed_all;
 } LevelTotals;
 
+/* Raw and compressed bytes per level, over all blocks. */
 static void level_totals(const lc_Brick *b, LevelTotals *t)
 {
   memset(t, 0, sizeof *t);
@@ -79,7 +86,8 @@ static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, "], \"compression_ratio\": %.6g}\n", (double)t->raw_all / (double)t->compressed_all);
 }
 
-void lc_info_print(FILE *out, const lc_Brick *b, int json)
+/* The summary of b, as text or as one JSON object. */
+static void print_file(FILE *out, const lc_Brick *b, int json)
 {
   LevelTotals t;
   level_totals(b, &t);
@@ -87,11 +95,11 @@ void lc_info_print(FILE *out, const lc_Brick *b, int json)
   else print_text(out, b, &t);
 }
 
-int lc_info_print_block(FILE *out, const lc_Brick *b, uint32_t block, int json, lc_Err *err)
+/* Table entry `block` of b (its position, range, mean, RMS per level, frame
+   sizes, histogram), as text or as one JSON object. */
+static void print_block(FILE *out, const lc_Brick *b, uint32_t block, int json)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
-  if (block >= h->nblocks)
-    return lc_fail(err, LC_E_RANGE, "--block %u: %s has blocks 0..%u", block, lc_brick_path(b), h->nblocks - 1);
   const lc_BlockMeta *m = lc_brick_block(b, block);
   const uint32_t *hist = lc_brick_histogram(b, block);
   uint32_t ext[3];
@@ -106,7 +114,7 @@ int lc_info_print_block(FILE *out, const lc_Brick *b, uint32_t block, int json, 
     fprintf(out, "], \"histogram\": [");
     for (uint32_t i = 0; i < h->bins; i++) fprintf(out, "%s%u", i ? ", " : "", hist[i]);
     fprintf(out, "]}\n");
-    return LC_OK;
+    return;
   }
   fprintf(out, "block %u at grid (%u, %u, %u), %u x %u x %u real voxels\n", block, m->pos[0],
           m->pos[1], m->pos[2], ext[0], ext[1], ext[2]);
@@ -116,5 +124,45 @@ int lc_info_print_block(FILE *out, const lc_Brick *b, uint32_t block, int json, 
   fprintf(out, "histogram:");
   for (uint32_t i = 0; i < h->bins; i++) fprintf(out, " %u", hist[i]);
   fprintf(out, "\n");
-  return LC_OK;
 }
+
+typedef struct InfoArgs {
+  int json;
+  uint32_t block;
+} InfoArgs;
+
+static const lc_CliOption options[] = {
+  {.name = "--json", .kind = LC_CLI_FLAG, .offset = offsetof(InfoArgs, json),
+   .help = "one JSON object instead of text"},
+  {.name = "--block", .kind = LC_CLI_U32, .offset = offsetof(InfoArgs, block), .value = "I",
+   .help = "one block's metadata (table entry I, Z-order)", .lo = 0, .hi = UINT32_MAX},
+  {NULL},
+};
+
+static int run_info(int argc, char **argv)
+{
+  InfoArgs a = {0};
+  lc_CliParsed p;
+  int status = lc_cli_parse(&lc_cli_info, argc, argv, &a, &p);
+  if (status != LC_CLI_PROCEED) return status;
+  lc_Err err = {0};
+  lc_Brick *b = lc_brick_open(p.operands[0], &err);
+  if (!b) return lc_cli_failure(NAME, "%s", err.msg);
+  const lc_BrickHeader *h = lc_brick_header(b);
+  status = 0;
+  if (!lc_cli_given(&lc_cli_info, &p, "--block")) print_file(stdout, b, a.json);
+  else if (a.block < h->nblocks) print_block(stdout, b, a.block, a.json);
+  else status = lc_cli_failure(NAME, "--block %u: %s has blocks 0..%u", a.block, lc_brick_path(b), h->nblocks - 1);
+  lc_brick_close(b);
+  return status;
+}
+
+const lc_CliCommand lc_cli_info = {
+  .name = NAME,
+  .operands = "FILE.lcv",
+  .min_operands = 1,
+  .max_operands = 1,
+  .summary = "Prints a brick file's header, sizes per level and compression, or one block's metadata.",
+  .options = options,
+  .run = run_info,
+};
