@@ -1,4 +1,5 @@
-/* `lodcast render`: one frame from the command line, without a script. */
+/* `lodcast render`: one frame from the command line, without a script, at one
+   level or at the levels a LOD policy selects (what Lua's opts.lod reaches). */
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -7,6 +8,7 @@
 #include "brickfile.h"
 #include "cli_commands.h"
 #include "image.h"
+#include "lod.h"
 #include "lua_run.h"
 #include "paths.h"
 #include "raycast.h"
@@ -20,12 +22,22 @@ typedef struct RenderArgs {
   lc_RenderOptions opt;
   uint32_t size[2];
   int sampling, reference, verbose;
+  int lod, policy; /* lod: a selection picks the levels, with lc_LodPolicy policy */
+  double threshold, budget_mb;
 } RenderArgs;
 
 static int parse_sampling(const char *word, int *out)
 {
   if (strcmp(word, "nb") != 0 && strcmp(word, "ii") != 0) return -1;
   *out = strcmp(word, "ii") == 0 ? LC_II : LC_NB;
+  return 0;
+}
+
+static int parse_policy(const char *word, int *out)
+{
+  lc_LodPolicy policy;
+  if (lc_lod_policy_parse(word, &policy) != 0) return -1;
+  *out = (int)policy;
   return 0;
 }
 
@@ -54,8 +66,16 @@ static const lc_CliOption options[] = {
   {.name = "--sampling", .kind = LC_CLI_ENUM, .offset = offsetof(RenderArgs, sampling), .value = "nb|ii",
    .help = "nearest block or interblock interpolation across blocks (default ii)", .parse = parse_sampling},
   {.name = "--level", .kind = LC_CLI_INT, .offset = offsetof(RenderArgs, opt.level), .value = "L",
-   .help = "every block at level L (default 0)", .lo = 0,
+   .help = "every block at level L (default 0); with --lod fixed, the level it starts from", .lo = 0,
    .hi = LC_MAX_LEVELS - 1},
+  {.name = "--lod", .kind = LC_CLI_ENUM, .offset = offsetof(RenderArgs, policy), .value = "fixed|tf|view|hybrid",
+   .help = "select each block's level with this policy for this view, TF and size", .parse = parse_policy},
+  {.name = "--threshold", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, threshold), .value = "T",
+   .help = "the policy's threshold (default: the policy's own, shown in the summary)", .lo = 0,
+   .hi = LC_CLI_UNBOUNDED},
+  {.name = "--budget", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, budget_mb), .value = "MB",
+   .help = "fit the selection into MB (2^20 bytes) of voxels; without --lod, the hybrid policy",
+   .lo = LC_CLI_POSITIVE, .hi = LC_CLI_UNBOUNDED},
   {.name = "--background", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.background), .value = "r,g,b",
    .help = "background colour (default 0,0,0)", .lo = 0, .hi = 1},
   {.name = "--ert", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.ert), .value = "A",
@@ -70,6 +90,25 @@ static const lc_CliOption options[] = {
 };
 
 static int given(const lc_CliParsed *p, const char *name) { return lc_cli_given(&lc_cli_render, p, name); }
+
+/* What --lod, --threshold and --budget ask for: a selection (a->lod) with the
+   policy's default threshold unless one is given. LC_CLI_PROCEED, or 2 after a
+   message for options that contradict each other. */
+static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
+{
+  a->lod = given(p, "--lod") || given(p, "--threshold") || given(p, "--budget");
+  if (!a->lod) return LC_CLI_PROCEED;
+  if (!given(p, "--lod")) a->policy = LC_LOD_HYBRID; /* Lua's opts.lod default */
+  if (a->reference)
+    return lc_cli_usage_error(NAME, "--reference draws every block at L0: no --lod, --threshold or --budget");
+  if (given(p, "--level") && a->policy != LC_LOD_FIXED)
+    return lc_cli_usage_error(NAME, "--level goes with --lod fixed, not with --lod %s (it chooses the levels)",
+                              lc_lod_policy_name(a->policy));
+  if (given(p, "--threshold") && a->policy == LC_LOD_FIXED)
+    return lc_cli_usage_error(NAME, "--threshold does not apply to --lod fixed");
+  if (!given(p, "--threshold")) a->threshold = lc_lod_default_threshold(a->policy);
+  return LC_CLI_PROCEED;
+}
 
 /* A preset name or a TF file (FILE.lua). 0, 2 for an unknown preset, 1 for a bad file. */
 static int load_tf(const char *name, lc_TF *tf)
@@ -91,6 +130,7 @@ static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliPars
   a->opt.height = a->size[1];
   a->opt.sampling = (lc_Sampling)a->sampling;
   a->opt.camera.ortho = given(p, "--ortho") > given(p, "--fov");
+  if ((status = resolve_lod(a, p)) != LC_CLI_PROCEED) return status;
   if ((status = load_tf(a->tf, tf)) != 0) return status;
   a->opt.tf = tf;
   lc_Err err = {0};
@@ -124,6 +164,17 @@ static void default_camera(const lc_BrickHeader *h, const lc_CliParsed *p, lc_Ca
   }
 }
 
+/* Selects the levels a->opt is drawn with into sel. LC_OK, or a status with
+   err set and sel->levels NULL. */
+static int select_levels(const RenderArgs *a, const lc_Brick *b, lc_Selection *sel, lc_Err *err)
+{
+  const lc_RenderOptions *o = &a->opt;
+  lc_LodOptions lo = {.policy = (lc_LodPolicy)a->policy, .threshold = a->threshold, .level = o->level,
+                      .budget_mb = a->budget_mb, .tf = o->tf, .camera = o->camera, .width = o->width,
+                      .height = o->height};
+  return lc_lod_select(b, &lo, sel, err);
+}
+
 /* Draws a->opt of b with the CPU reference or the OpenCL renderer; *img is
    new on success (the caller frees it), NULL on failure with err set. */
 static int draw(const RenderArgs *a, lc_Brick *b, lc_Image **img, lc_RenderStats *st, lc_Err *err)
@@ -145,15 +196,25 @@ static int draw(const RenderArgs *a, lc_Brick *b, lc_Image **img, lc_RenderStats
   return rc;
 }
 
-/* One line: sizes, times, the atlas and blocks per level. */
-static void print_summary(const RenderArgs *a, const char *input, const lc_BrickHeader *h, const lc_RenderStats *st)
+/* One line: sizes, times, the atlas, blocks per level and, with --lod, the
+   selection's policy, threshold, bytes and data reduction. */
+static void print_summary(const RenderArgs *a, const char *input, const lc_BrickHeader *h, const lc_RenderStats *st,
+                          const lc_Selection *sel)
 {
   const char *how = a->reference ? "reference" : a->opt.sampling == LC_II ? "ii" : "nb";
   printf("render: %s -> %s: %ux%u, %s, %.1f ms (render %.1f ms), %llu samples, atlas %llu bytes, blocks per level ",
          input, a->output, a->opt.width, a->opt.height, how, st->ms_total, st->ms_render,
          (unsigned long long)st->samples, (unsigned long long)st->atlas_bytes);
   for (uint32_t k = 0; k < h->levels; k++) printf("%s%u", k ? "/" : "", st->blocks_per_level[k]);
-  printf(" (%u culled)\n", st->culled);
+  printf(" (%u culled)", st->culled);
+  if (a->lod) {
+    printf(", lod %s", lc_lod_policy_name((lc_LodPolicy)a->policy));
+    if (a->policy != LC_LOD_FIXED) printf(" threshold %g", a->threshold);
+    if (a->budget_mb > 0) printf(" budget %g MB", a->budget_mb);
+    printf(": %llu of %llu bytes, data reduction %.2f:1", (unsigned long long)sel->bytes,
+           (unsigned long long)sel->full_bytes, sel->data_reduction);
+  }
+  putchar('\n');
 }
 
 static int run_render(int argc, char **argv)
@@ -167,8 +228,9 @@ static int run_render(int argc, char **argv)
   lc_CliParsed p;
   int status = read_args(argc, argv, &a, &tf, &p);
   if (status != LC_CLI_PROCEED) return status;
-  const char *input = p.operands[0];
+  const char *input = p.operands[0], *about = NULL; /* about: a file the message must name */
   lc_Err err = {0};
+  lc_Selection sel = {0};
   lc_Image *img = NULL;
   lc_RenderStats st;
   lc_CameraBasis basis;
@@ -180,13 +242,19 @@ static int run_render(int argc, char **argv)
     status = 2;
     goto fail;
   }
+  if (a.lod && select_levels(&a, b, &sel, &err) != LC_OK) {
+    about = input; /* selection messages name no file */
+    goto fail;
+  }
+  a.opt.levels = sel.levels;
   if (draw(&a, b, &img, &st, &err) != LC_OK || lc_image_save_png(img, a.output, &err) != LC_OK) goto fail;
-  print_summary(&a, input, lc_brick_header(b), &st);
+  print_summary(&a, input, lc_brick_header(b), &st, &sel);
   status = 0;
 fail:
   if (status == 2) lc_cli_usage_error(NAME, "%s", err.msg);
-  else if (status == 1) lc_cli_failure(NAME, "%s", err.msg);
+  else if (status == 1) lc_cli_failure(NAME, "%s%s%s", about ? about : "", about ? ": " : "", err.msg);
   lc_image_free(img);
+  lc_selection_free(&sel);
   lc_brick_close(b);
   return status;
 }
@@ -198,6 +266,7 @@ const lc_CliCommand lc_cli_render = {
   .max_operands = 1,
   .summary = "Draws one frame of a brick file with OpenCL (or the CPU reference) and writes it as a PNG.",
   .options = options,
-  .notes = "Positions are world mm: the volume's box is [0, N * spacing].\n",
+  .notes = "Positions are world mm: the volume's box is [0, N * spacing]. --lod, --threshold and --budget pick\n"
+           "each block's level as Lua's opts.lod does; without them every block is at --level.\n",
   .run = run_render,
 };

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # lodcast render from the command line: presets and TF files, perspective and
 # orthographic, the reference, --verbose, determinism, one-line errors with
-# exit 2 for bad usage, and usage from the option table.
+# exit 2 for bad usage, usage from the option table, and --lod/--threshold/--budget.
 set -u
 : "${LODCAST:?}" "${LODCAST_TEST_DATA:?}" "${LODCAST_TMP:?}"
 work=$(mktemp -d "$LODCAST_TMP/render.XXXXXX")
@@ -64,6 +64,8 @@ expect_status() {
      [ ! -s "$work/out" ] && [ ! -e "$out" ]; then ok "$name"
   else fail "$name" "exit $rc (want $want), stderr: $(cat "$work/err")"; fi
 }
+# summary_field FILE REGEX: the first number after REGEX in a render summary line.
+summary_field() { sed -n "s/.*$2 \([0-9][0-9]*\).*/\1/p" "$1"; }
 
 # One table-driven parser: bad usage is exit 2 with one line naming the option.
 expect_status "size-garbage" 2 "bad value for --size" "$work/p1.png" $L -o "$work/p1.png" --size 96x
@@ -71,9 +73,46 @@ expect_status "eye-two-numbers" 2 "bad value for --eye" "$work/p2.png" $L -o "$w
 expect_status "step-needs-value" 2 "--step needs a value" "$work/p3.png" $L -o "$work/p3.png" --step
 expect_status "unknown-option" 2 "unknown option --bogus" "$work/p4.png" $L -o "$work/p4.png" --bogus
 expect_status "needs-output" 2 "needs -o" - "$LODCAST" render "$work/head.lcv"
-check "render-help-lists-options" bash -c "'$LODCAST' render --help | grep -q -- '--sampling nb|ii'"
-check "help-render-lists-options" bash -c "'$LODCAST' help render | grep -q -- '--ert A'"
+check "render-help-lists-lod" bash -c "'$LODCAST' render --help | grep -q -- '--lod fixed|tf|view|hybrid'"
+check "help-render-lists-budget" bash -c "'$LODCAST' help render | grep -q -- '--budget MB'"
 check "help-lists-commands" bash -c "'$LODCAST' help | grep -q '^  render FILE.lcv -o OUT.png'"
+
+# --lod: the selection's levels reach the renderer (Lua's opts.lod from the command line).
+$L -o "$work/l0.png" --level 0 >"$work/l0.out"
+$L -o "$work/tf.png" --lod tf >"$work/lodtf.out"
+atlas_l0=$(summary_field "$work/l0.out" atlas)
+atlas_tf=$(summary_field "$work/lodtf.out" atlas)
+check "lod-tf-atlas-differs-from-level0 ($atlas_tf vs $atlas_l0 bytes)" \
+  test -n "$atlas_tf" -a -n "$atlas_l0" -a "$atlas_tf" != "$atlas_l0"
+check "lod-summary-blocks-and-reduction" grep -qE \
+  'blocks per level [0-9/]+ \([0-9]+ culled\), lod tf threshold 0.0001: [0-9]+ of [0-9]+ bytes, data reduction [0-9.]+:1$' \
+  "$work/lodtf.out"
+$L -o "$work/tf-default.png" --lod tf --threshold 1e-4 >/dev/null
+check "lod-tf-default-threshold-is-1e-4" cmp -s "$work/tf.png" "$work/tf-default.png"
+$L -o "$work/tf-coarse.png" --lod tf --threshold 1 >"$work/lodtf-coarse.out"
+check "lod-higher-threshold-fewer-bytes" test "$(summary_field "$work/lodtf-coarse.out" atlas)" -lt "$atlas_tf"
+$L -o "$work/fixed2.png" --lod fixed --level 2 >/dev/null
+$L -o "$work/level2.png" --level 2 >/dev/null
+check "lod-fixed-equals-level" cmp -s "$work/fixed2.png" "$work/level2.png"
+
+# --budget: without --lod it is the hybrid policy, and the selection fits it.
+$L -o "$work/budget.png" --budget 0.05 >"$work/budget.out"
+$L -o "$work/budget-hybrid.png" --lod hybrid --budget 0.05 >/dev/null
+check "budget-without-lod-is-hybrid" cmp -s "$work/budget.png" "$work/budget-hybrid.png"
+check "budget-summary-says-hybrid" grep -q 'lod hybrid threshold 0.001 budget 0.05 MB: ' "$work/budget.out"
+selected=$(sed -n 's/.*: \([0-9]*\) of [0-9]* bytes.*/\1/p' "$work/budget.out")
+budget_bytes=52428 # 0.05 MB of 2^20 bytes, rounded down
+check "budget-fits (${selected:-?} bytes)" test -n "$selected" -a "${selected:-0}" -le $budget_bytes -a "${selected:-0}" -gt 0
+$L -o "$work/tf-budget.png" --lod tf --budget 0.1 >"$work/tf-budget.out"
+check "budget-with-lod-tf-changes-selection" bash -c "! cmp -s '$work/tf.png' '$work/tf-budget.png'"
+expect_status "budget-below-coarsest" 1 "head.lcv: budget .* below the coarsest selection" "$work/x9.png" \
+  $L -o "$work/x9.png" --lod tf --budget 0.00001
+expect_status "lod-unknown-policy" 2 "bad value for --lod: bogus" "$work/x10.png" $L -o "$work/x10.png" --lod bogus
+expect_status "level-with-lod-tf" 2 "--level goes with --lod fixed" "$work/x11.png" $L -o "$work/x11.png" --lod tf --level 1
+expect_status "threshold-with-lod-fixed" 2 "--threshold does not apply" "$work/x12.png" \
+  $L -o "$work/x12.png" --lod fixed --threshold 1
+expect_status "reference-with-lod" 2 "--reference" "$work/x13.png" $L -o "$work/x13.png" --reference --budget 1
+expect_status "budget-zero" 2 "bad value for --budget" "$work/x14.png" $L -o "$work/x14.png" --budget 0
 
 rm -rf "$work"
 finish
