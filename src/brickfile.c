@@ -186,11 +186,9 @@ void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint3
 
 /* ---- validation ---- */
 
-static int valid_block_size(uint32_t b) { return b == 8 || b == 16 || b == 32 || b == 64; }
-
 static int check_header(const char *path, const lc_BrickHeader *h, uint64_t file_size, lc_Err *err)
 {
-  if (!valid_block_size(h->block) || h->levels != (uint32_t)lc_levels_for_block(h->block))
+  if (!lc_block_size_valid(h->block) || h->levels != (uint32_t)lc_levels_for_block(h->block))
     return lc_fail(err, LC_E_FORMAT, "%s: block size %u with %u levels is invalid", path, h->block, h->levels);
   if (h->bins < LC_MIN_BINS || h->bins > LC_MAX_BINS)
     return lc_fail(err, LC_E_FORMAT, "%s: %u histogram bins is outside %d..%d", path, h->bins,

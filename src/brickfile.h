@@ -9,7 +9,7 @@
 #include <stdint.h>
 
 #include "error.h"
-#include "pyramid.h"
+#include "grid.h"
 #include "voxel.h"
 
 #define LC_BRICK_MAGIC "LCVBRICK"

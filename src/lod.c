@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "grid.h"
 #include "progress.h"
 
 int lc_lod_policy_parse(const char *name, lc_LodPolicy *out)

@@ -90,9 +90,8 @@ lc_PrepOptions lc_prep_defaults(void)
 
 int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err)
 {
-  uint32_t b = opt->block;
-  if (b != 8 && b != 16 && b != 32 && b != 64)
-    return lc_fail(err, LC_E_USAGE, "--block %u: must be 8, 16, 32 or 64", b);
+  if (!lc_block_size_valid(opt->block))
+    return lc_fail(err, LC_E_USAGE, "--block %u: must be 8, 16, 32 or 64", opt->block);
   if (opt->bins < LC_MIN_BINS || opt->bins > LC_MAX_BINS)
     return lc_fail(err, LC_E_USAGE, "--bins %u: must be in %d..%d", opt->bins, LC_MIN_BINS, LC_MAX_BINS);
   if (opt->zstd_level < 1 || opt->zstd_level > 19)

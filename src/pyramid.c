@@ -19,19 +19,6 @@ struct lc_PyramidScratch {
   uint32_t bin_lo, bin_hi, bin_count; /* bin_count 0: the table is not built yet */
 };
 
-int lc_levels_for_block(uint32_t block)
-{
-  int levels = 1;
-  while ((block >>= 1) > 0) levels++;
-  return levels;
-}
-
-size_t lc_level_cells(uint32_t block, int level)
-{
-  size_t n = block >> level;
-  return n * n * n;
-}
-
 lc_PyramidScratch *lc_pyramid_scratch_new(uint32_t block)
 {
   lc_PyramidScratch *s = calloc(1, sizeof *s);
@@ -59,13 +46,6 @@ void lc_pyramid_scratch_free(lc_PyramidScratch *s)
   free(s->sums);
   free(s->bin);
   free(s);
-}
-
-uint32_t lc_hist_bin(uint32_t v, uint32_t lo, uint32_t hi, uint32_t bins)
-{
-  if (v <= lo) return 0;
-  if (v >= hi) return bins - 1;
-  return (uint32_t)(((uint64_t)(v - lo) * bins) / ((uint64_t)hi - lo + 1));
 }
 
 /* The bin table for this range, built from lc_hist_bin when the range changes. */

@@ -8,9 +8,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define LC_MAX_LEVELS 7 /* B = 64: L0..L6 */
-#define LC_MIN_BINS 8
-#define LC_MAX_BINS 256
+#include "grid.h"
 
 /* Per-block statistics, all in stored units. */
 typedef struct lc_BlockStats {
@@ -24,12 +22,6 @@ typedef struct lc_BlockStats {
    (64 KiB, filled from lc_hist_bin when the range changes). */
 typedef struct lc_PyramidScratch lc_PyramidScratch;
 
-/* Number of levels for block edge B (log2(B) + 1). */
-int lc_levels_for_block(uint32_t block);
-
-/* Cells of level k of a block of edge B: (B >> k)^3. */
-size_t lc_level_cells(uint32_t block, int level);
-
 /* Scratch for blocks of edge `block`; NULL when out of memory. */
 lc_PyramidScratch *lc_pyramid_scratch_new(uint32_t block);
 void lc_pyramid_scratch_free(lc_PyramidScratch *s);
@@ -42,8 +34,5 @@ void lc_pyramid_scratch_free(lc_PyramidScratch *s);
 void lc_pyramid_build(lc_PyramidScratch *s, const void *l0, size_t pitch, size_t slice_pitch,
                       const uint32_t ext[3], int bytes, uint32_t stored_min, uint32_t stored_max,
                       uint32_t bins, void *const levels[], lc_BlockStats *stats, uint32_t *hist);
-
-/* Histogram bin of stored value v for `bins` bins over [lo, hi]. */
-uint32_t lc_hist_bin(uint32_t v, uint32_t lo, uint32_t hi, uint32_t bins);
 
 #endif

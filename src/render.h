@@ -8,7 +8,7 @@
 #include "brickfile.h"
 #include "camera.h"
 #include "error.h"
-#include "pyramid.h"
+#include "grid.h"
 #include "tf.h"
 
 #define LC_MAX_IMAGE_SIDE 8192u

@@ -5,7 +5,7 @@
 
 #include "atlas.h"
 #include "check.h"
-#include "pyramid.h"
+#include "grid.h"
 
 int main(void)
 {

@@ -3,6 +3,7 @@
 #include <string.h>
 
 #include "check.h"
+#include "grid.h"
 #include "pyramid.h"
 
 
@@ -124,6 +125,9 @@ int main(void)
   CHECK_RNG_SEED(12345ull);
   CHECK(lc_levels_for_block(8) == 4 && lc_levels_for_block(16) == 5 && lc_levels_for_block(64) == 7,
         "levels = log2(B) + 1");
+  CHECK(lc_block_size_valid(8) && lc_block_size_valid(64) && !lc_block_size_valid(4) && !lc_block_size_valid(24) &&
+            !lc_block_size_valid(128),
+        "block edges 8, 16, 32, 64 only");
   test_constant_block();
   test_rounding();
   const uint32_t Bs[] = {8, 16, 32};
