@@ -12,7 +12,6 @@
 #include <zstd.h>
 
 #include "bytestream.h"
-#include "source.h"
 #include "zorder.h"
 
 struct lc_Brick {

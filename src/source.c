@@ -11,20 +11,6 @@ size_t lc_source_slice_bytes(const lc_SourceInfo *info)
   return (size_t)info->dims[0] * info->dims[1] * lc_voxel_size(info->type);
 }
 
-int lc_check_dims(const char *path, const uint64_t dims[3], lc_Err *err)
-{
-  for (int a = 0; a < 3; a++)
-    if (dims[a] == 0 || dims[a] > LC_MAX_AXIS)
-      return lc_fail(err, LC_E_RANGE, "%s: dimension %c = %llu is outside 1..%u", path, "xyz"[a],
-                     (unsigned long long)dims[a], LC_MAX_AXIS);
-  uint64_t n;
-  if (lc_mul3_checked(dims[0], dims[1], dims[2], LC_MAX_VOXELS, &n) != 0)
-    return lc_fail(err, LC_E_RANGE, "%s: %llu x %llu x %llu voxels exceed the limit of %llu", path,
-                   (unsigned long long)dims[0], (unsigned long long)dims[1],
-                   (unsigned long long)dims[2], (unsigned long long)LC_MAX_VOXELS);
-  return LC_OK;
-}
-
 static int ends_with(const char *s, const char *suffix)
 {
   size_t n = strlen(s), m = strlen(suffix);

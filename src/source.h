@@ -10,11 +10,6 @@
 #include "error.h"
 #include "voxel.h"
 
-/* Largest volume accepted from any header: 2^40 voxels (a 10k^3 cube fits). */
-#define LC_MAX_VOXELS (UINT64_C(1) << 40)
-/* Largest single axis. */
-#define LC_MAX_AXIS (1u << 20)
-
 typedef struct lc_SourceInfo {
   uint32_t dims[3];
   double spacing[3];   /* mm per voxel along x, y, z */
@@ -68,10 +63,6 @@ void lc_source_close(lc_Source *s);
 
 /* Bytes of one z-slice. */
 size_t lc_source_slice_bytes(const lc_SourceInfo *info);
-
-/* Validates dims (each in 1..LC_MAX_AXIS, product within LC_MAX_VOXELS); on
-   failure err names path. */
-int lc_check_dims(const char *path, const uint64_t dims[3], lc_Err *err);
 
 /* ---- constructors used by lc_source_open, one per reader module ---- */
 

@@ -76,3 +76,17 @@ int lc_mul3_checked(uint64_t a, uint64_t b, uint64_t c, uint64_t limit, uint64_t
   *out = ab * c;
   return 0;
 }
+
+int lc_check_dims(const char *path, const uint64_t dims[3], lc_Err *err)
+{
+  for (int a = 0; a < 3; a++)
+    if (dims[a] == 0 || dims[a] > LC_MAX_AXIS)
+      return lc_fail(err, LC_E_RANGE, "%s: dimension %c = %llu is outside 1..%u", path, "xyz"[a],
+                     (unsigned long long)dims[a], LC_MAX_AXIS);
+  uint64_t n;
+  if (lc_mul3_checked(dims[0], dims[1], dims[2], LC_MAX_VOXELS, &n) != 0)
+    return lc_fail(err, LC_E_RANGE, "%s: %llu x %llu x %llu voxels exceed the limit of %llu", path,
+                   (unsigned long long)dims[0], (unsigned long long)dims[1],
+                   (unsigned long long)dims[2], (unsigned long long)LC_MAX_VOXELS);
+  return LC_OK;
+}

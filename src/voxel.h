@@ -1,9 +1,17 @@
-/* Voxel types of input volumes and of the brick file. */
+/* Voxel types of input volumes and of the brick file, and the limits on a
+   volume's size that every header (input or brick file) is checked against. */
 #ifndef LC_VOXEL_H
 #define LC_VOXEL_H
 
 #include <stddef.h>
 #include <stdint.h>
+
+#include "error.h"
+
+/* Largest volume accepted from any header: 2^40 voxels (a 10k^3 cube fits). */
+#define LC_MAX_VOXELS (UINT64_C(1) << 40)
+/* Largest single axis. */
+#define LC_MAX_AXIS (1u << 20)
 
 typedef enum lc_VoxelType {
   LC_U8 = 1, LC_I8, LC_U16, LC_I16, LC_U32, LC_I32, LC_F32
@@ -29,5 +37,9 @@ int lc_host_big_endian(void);
 
 /* a*b*c with overflow checking: 0 on success, -1 if the product exceeds limit. */
 int lc_mul3_checked(uint64_t a, uint64_t b, uint64_t c, uint64_t limit, uint64_t *out);
+
+/* Validates dims (each in 1..LC_MAX_AXIS, product within LC_MAX_VOXELS): LC_OK,
+   or LC_E_RANGE with err naming path, the axis or the product. */
+int lc_check_dims(const char *path, const uint64_t dims[3], lc_Err *err);
 
 #endif
