@@ -24,10 +24,10 @@
 #include <unistd.h>
 
 #include "brickfile.h"
+#include "clock.h"
 #include "lod.h"
 #include "lua_api.h"
 #include "prep.h"
-#include "progress.h"
 
 enum { NBINS = 5, MAX_RUNS = 99 };
 static const uint32_t bin_counts[NBINS] = {256, 128, 64, 32, 16};

@@ -4,8 +4,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "clock.h"
 #include "grid.h"
-#include "progress.h"
 
 int lc_lod_policy_parse(const char *name, lc_LodPolicy *out)
 {

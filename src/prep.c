@@ -12,6 +12,7 @@
 #include <zstd.h>
 
 #include "brickfile.h"
+#include "clock.h"
 #include "pool.h"
 #include "progress.h"
 #include "pyramid.h"

@@ -5,14 +5,13 @@
 
 #include <stdint.h>
 
+#include "clock.h"
+
 typedef struct lc_Progress {
   int enabled;
   const char *label;
-  double start, last_draw;
+  double start, last_draw; /* lc_now() seconds */
 } lc_Progress;
-
-/* Monotonic seconds. */
-double lc_now(void);
 
 /* Starts a bar labelled `label`; shown only when enabled and stderr is a tty. */
 void lc_progress_begin(lc_Progress *p, const char *label, int enabled);

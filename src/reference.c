@@ -6,8 +6,8 @@
 #include <string.h>
 
 #include "camera.h"
+#include "clock.h"
 #include "pool.h"
-#include "progress.h"
 
 struct lc_Reference {
   lc_BrickHeader h;
