@@ -183,6 +183,11 @@ void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint3
   }
 }
 
+void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3])
+{
+  for (int a = 0; a < 3; a++) out[a] = (h->dims[a] + (1u << level) - 1) >> level;
+}
+
 /* ---- validation ---- */
 
 static int check_header(const char *path, const lc_BrickHeader *h, uint64_t file_size, lc_Err *err)

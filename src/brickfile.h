@@ -109,4 +109,7 @@ int lc_brick_read_level(const lc_Brick *b, lc_BrickReader *rd, uint32_t entry, i
 /* Real voxel extent of block at grid position pos (B, or less at the far edges). */
 void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint32_t ext[3]);
 
+/* Voxels per axis of the whole volume at level `level`: ceil(dims / 2^level). */
+void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3]);
+
 #endif

@@ -5,11 +5,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-void lc_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3])
-{
-  for (int a = 0; a < 3; a++) out[a] = (h->dims[a] + (1u << level) - 1) >> level;
-}
-
 static int write_header(FILE *f, const lc_Brick *b, int level, const uint32_t d[3])
 {
   const lc_BrickHeader *h = lc_brick_header(b);
@@ -62,7 +57,7 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
   char tmp_path[1100];
   snprintf(tmp_path, sizeof tmp_path, "%s.tmp", out_path);
   uint32_t d[3];
-  lc_level_dims(h, level, d);
+  lc_brick_level_dims(h, level, d);
   const uint32_t n = h->block >> level;
   const size_t bytes = lc_voxel_size(h->stored_type);
   const size_t slice_bytes = (size_t)d[0] * d[1] * bytes;

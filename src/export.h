@@ -6,9 +6,6 @@
 #include "brickfile.h"
 #include "error.h"
 
-/* Voxels per axis of the volume at level `level`: ceil(dims / 2^level). */
-void lc_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3]);
-
 /* Writes level `level` of b to out_path (NRRD, raw, little-endian, the stored
    type; spacing scaled by 2^level; the quantisation as key/value pairs). The
    file is written under out_path.tmp and renamed; on failure nothing is left. */

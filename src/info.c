@@ -2,8 +2,6 @@
 
 #include <string.h>
 
-#include "export.h"
-
 typedef struct LevelTotals {
   uint64_t raw[LC_MAX_LEVELS], compressed[LC_MAX_LEVELS], raw_all, compressed_all;
 } LevelTotals;
@@ -37,7 +35,7 @@ static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, "level  dims              raw bytes      compressed     ratio\n");
   for (uint32_t k = 0; k < h->levels; k++) {
     uint32_t d[3];
-    lc_level_dims(h, (int)k, d);
+    lc_brick_level_dims(h, (int)k, d);
     fprintf(out, "L%-5u %-5u x %-5u x %-5u %-14llu %-14llu %.2f\n", k, d[0], d[1], d[2],
             (unsigned long long)t->raw[k], (unsigned long long)t->compressed[k],
             t->compressed[k] ? (double)t->raw[k] / (double)t->compressed[k] : 0.0);

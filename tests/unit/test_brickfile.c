@@ -83,6 +83,9 @@ static void check_u16_roundtrip(const uint32_t d[3], uint32_t B, uint32_t bins, 
   CHECK(h->block == B && h->levels == (uint32_t)lc_levels_for_block(B) && h->bins == bins, "header B/levels/bins");
   CHECK(h->stored_type == LC_U16 && h->quant_scale == 1.0 && h->quant_offset == 0.0, "u16 stored as is");
   CHECK(h->spacing[0] == 0.5 && h->spacing[2] == 2.0, "spacing kept");
+  uint32_t l1[3];
+  lc_brick_level_dims(h, 1, l1);
+  CHECK(l1[0] == (d[0] + 1) / 2 && l1[1] == (d[1] + 1) / 2 && l1[2] == (d[2] + 1) / 2, "level 1 dims round up");
   uint32_t *order = malloc(h->nblocks * sizeof *order);
   lc_zorder(h->grid, order);
   int bad_voxels = 0, bad_meta = 0, bad_order = 0;
