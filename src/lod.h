@@ -9,9 +9,8 @@
 #include "brickfile.h"
 #include "camera.h"
 #include "error.h"
+#include "render.h"
 #include "tf.h"
-
-#define LC_LEVEL_CULLED 255u
 
 typedef enum lc_LodPolicy { LC_LOD_FIXED, LC_LOD_TF, LC_LOD_VIEW, LC_LOD_HYBRID, LC_LOD_CALLBACK } lc_LodPolicy;
 

@@ -1,7 +1,5 @@
 #include "render.h"
 
-#include "lod.h"
-
 #include <math.h>
 
 lc_RenderOptions lc_render_defaults(void)

@@ -13,6 +13,10 @@
 
 #define LC_MAX_IMAGE_SIDE 8192u
 
+/* The level of a block that is not drawn, in lc_RenderOptions.levels (and in
+   the LOD selections made for it). */
+#define LC_LEVEL_CULLED 255u
+
 typedef enum lc_Sampling { LC_NB = 0, LC_II = 1 } lc_Sampling;
 
 typedef struct lc_RenderOptions {
