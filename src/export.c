@@ -5,6 +5,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "atomic_file.h"
+
 static int write_header(FILE *f, const lc_Brick *b, int level, const uint32_t d[3])
 {
   const lc_BrickHeader *h = lc_brick_header(b);
@@ -54,8 +56,6 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
   const lc_BrickHeader *h = lc_brick_header(b);
   if (level < 0 || (uint32_t)level >= h->levels)
     return lc_fail(err, LC_E_USAGE, "--level %d: %s has levels 0..%u", level, lc_brick_path(b), h->levels - 1);
-  char tmp_path[1100];
-  snprintf(tmp_path, sizeof tmp_path, "%s.tmp", out_path);
   uint32_t d[3];
   lc_brick_level_dims(h, level, d);
   const uint32_t n = h->block >> level;
@@ -64,12 +64,10 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
   uint8_t *slab = malloc(slice_bytes * n);
   uint8_t *block = malloc((size_t)lc_brick_level_bytes(h, level));
   lc_BrickReader *rd = lc_brick_reader_new();
-  FILE *f = fopen(tmp_path, "wb");
-  int rc = LC_OK;
-  if (!f) {
-    rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", tmp_path, strerror(errno));
-    goto done;
-  }
+  lc_AtomicFile *af = NULL;
+  int rc = lc_atomic_open(out_path, &af, err);
+  if (rc != LC_OK) goto done;
+  FILE *f = lc_atomic_stream(af);
   if (!slab || !block || !rd) {
     rc = lc_fail(err, LC_E_NOMEM, "out of memory exporting %s", lc_brick_path(b));
     goto done;
@@ -81,15 +79,13 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
     if (bytes == 2 && lc_host_big_endian()) lc_swap_bytes(slab, 2, slice_bytes * nz / 2);
     if (fwrite(slab, 1, slice_bytes * nz, f) != slice_bytes * nz) goto write_error;
   }
-  if (fflush(f) != 0) goto write_error;
+  rc = lc_atomic_commit(af, err);
+  af = NULL;
   goto done;
 write_error:
-  rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
+  rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", lc_atomic_temp_path(af), strerror(errno));
 done:
-  if (f && fclose(f) != 0 && rc == LC_OK) rc = lc_fail(err, LC_E_IO, "%s: write failed", tmp_path);
-  if (rc == LC_OK && rename(tmp_path, out_path) != 0)
-    rc = lc_fail(err, LC_E_IO, "%s: cannot rename into place: %s", out_path, strerror(errno));
-  if (rc != LC_OK) remove(tmp_path);
+  lc_atomic_abort(af);
   free(slab);
   free(block);
   lc_brick_reader_free(rd);

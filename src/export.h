@@ -8,7 +8,9 @@
 
 /* Writes level `level` of b to out_path (NRRD, raw, little-endian, the stored
    type; spacing scaled by 2^level; the quantisation as key/value pairs). The
-   file is written under out_path.tmp and renamed; on failure nothing is left. */
+   file is written under out_path.tmp and renamed (atomic_file.h); on failure
+   neither out_path.tmp nor a new out_path is left, and an older out_path is
+   untouched. */
 int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err);
 
 #endif

@@ -9,6 +9,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "atomic_file.h"
+
 /* Fixed so that output bytes depend on the pixels only. */
 enum { PNG_ZLIB_LEVEL = 6 };
 
@@ -193,44 +195,17 @@ int lc_image_save_png(const lc_Image *img, const char *path, lc_Err *err)
 {
   uint8_t *bytes = NULL;
   size_t len = 0;
-  char *tmp_path = NULL;
-  FILE *f = NULL;
+  lc_AtomicFile *af = NULL;
   int rc = encode(img, path, &bytes, &len, err);
-  if (rc != LC_OK) return rc;
-  tmp_path = malloc(strlen(path) + sizeof ".tmp");
-  if (!tmp_path) {
-    rc = lc_fail(err, LC_E_NOMEM, "%s: out of memory", path);
-    goto fail;
+  if (rc == LC_OK) rc = lc_atomic_open(path, &af, err);
+  if (rc != LC_OK) goto done;
+  if (fwrite(bytes, 1, len, lc_atomic_stream(af)) != len) {
+    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", lc_atomic_temp_path(af), strerror(errno));
+    lc_atomic_abort(af);
+    goto done;
   }
-  sprintf(tmp_path, "%s.tmp", path);
-  f = fopen(tmp_path, "wb");
-  if (!f) {
-    rc = lc_fail(err, LC_E_IO, "%s: cannot create: %s", tmp_path, strerror(errno));
-    free(tmp_path);
-    tmp_path = NULL; /* not ours to remove */
-    goto fail;
-  }
-  if (fwrite(bytes, 1, len, f) != len || fflush(f) != 0) {
-    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
-    goto fail;
-  }
-  int closed = fclose(f);
-  f = NULL;
-  if (closed != 0) {
-    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
-    goto fail;
-  }
-  if (rename(tmp_path, path) != 0) {
-    rc = lc_fail(err, LC_E_IO, "%s: cannot rename into place: %s", path, strerror(errno));
-    goto fail;
-  }
-  free(tmp_path);
-  free(bytes);
-  return LC_OK;
-fail:
-  if (f) fclose(f);
-  if (tmp_path) remove(tmp_path);
-  free(tmp_path);
+  rc = lc_atomic_commit(af, err);
+done:
   free(bytes);
   return rc;
 }

@@ -31,9 +31,9 @@ void lc_image_free(lc_Image *img);
    *len hold the file; on failure *out is NULL, *len 0 and err is set. */
 int lc_image_encode_png(const lc_Image *img, uint8_t **out, size_t *len, lc_Err *err);
 
-/* Writes the bytes lc_image_encode_png makes to PATH.tmp, then renames it to path.
-   On failure neither path nor PATH.tmp is left behind (an older file at path is
-   untouched) and err names the file. */
+/* Writes the bytes lc_image_encode_png makes to PATH.tmp, then renames it to path
+   (atomic_file.h). On failure neither path nor PATH.tmp is left behind (an older
+   file at path is untouched) and err names the file. */
 int lc_image_save_png(const lc_Image *img, const char *path, lc_Err *err);
 
 /* Loads a PNG of any colour type and bit depth as RGBA8: palettes and grey are

@@ -11,6 +11,7 @@
 #include <zlib.h>
 #include <zstd.h>
 
+#include "atomic_file.h"
 #include "brickfile.h"
 #include "clock.h"
 #include "pool.h"
@@ -61,7 +62,6 @@ typedef struct Prep {
   const lc_PrepOptions *opt;
   lc_Source *src;
   const lc_Quant *q;
-  const char *tmp_path, *data_path;
   lc_BrickHeader h;
   int bytes;                     /* stored voxel width */
   int identity;                  /* stored voxels are the input's own: no conversion pass */
@@ -79,7 +79,10 @@ typedef struct Prep {
   uint32_t *zindex;              /* row-major block index -> its place in Z-order */
   uint32_t *slab_order;          /* one slab's row-major block indices in Z-order */
   uint8_t *entries;              /* ENTRY_RUN encoded table entries */
-  int out;                       /* the brick file under its temporary name; -1 when closed */
+  lc_AtomicFile *file;           /* the brick file, under OUT.tmp until committed; then NULL */
+  const char *tmp_path;          /* OUT.tmp, for messages */
+  int out;                       /* file's descriptor: table and frames go by pwrite at their offsets */
+  char *data_path;               /* OUT.tmp.data */
   FILE *data;                    /* frames slab after slab, before they are put in Z-order */
   uint64_t data_bytes;
 } Prep;
@@ -397,8 +400,12 @@ static void teardown(Prep *p)
   free(p->zindex);
   free(p->slab_order);
   free(p->entries);
-  if (p->data) fclose(p->data);
-  if (p->out >= 0) close(p->out);
+  if (p->data) {
+    fclose(p->data);
+    remove(p->data_path);
+  }
+  free(p->data_path);
+  lc_atomic_abort(p->file);
 }
 
 /* The slab pass: while the workers compress slab s, this thread writes out
@@ -567,7 +574,7 @@ static int assemble(Prep *p, lc_Pool *pool, lc_Err *err)
   }
   if (rc != LC_OK) goto done;
   lc_brick_encode_header(h, a->crc, head);
-  if (pwrite(p->out, head, sizeof head, 0) != (ssize_t)sizeof head || fsync(p->out) != 0)
+  if (pwrite(p->out, head, sizeof head, 0) != (ssize_t)sizeof head)
     rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(errno));
 done:
   free(a);
@@ -575,10 +582,14 @@ done:
   return rc;
 }
 
-static int open_outputs(Prep *p, lc_Err *err)
+static int open_outputs(Prep *p, const char *out_path, lc_Err *err)
 {
-  p->out = open(p->tmp_path, O_RDWR | O_CREAT | O_TRUNC, 0666);
-  if (p->out < 0) return lc_fail(err, LC_E_IO, "%s: cannot create: %s", p->tmp_path, strerror(errno));
+  int rc = lc_atomic_open(out_path, &p->file, err);
+  if (rc != LC_OK) return rc;
+  p->tmp_path = lc_atomic_temp_path(p->file);
+  p->out = fileno(lc_atomic_stream(p->file));
+  if (!(p->data_path = lc_atomic_name(out_path, ".tmp.data")))
+    return lc_fail(err, LC_E_NOMEM, "%s: out of memory", out_path);
   p->data = fopen(p->data_path, "w+b");
   if (!p->data) return lc_fail(err, LC_E_IO, "%s: cannot create: %s", p->data_path, strerror(errno));
   return LC_OK;
@@ -587,14 +598,11 @@ static int open_outputs(Prep *p, lc_Err *err)
 int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_PrepStats *stats,
             lc_Err *err)
 {
-  char tmp_path[1100], data_path[1100];
   lc_Quant q;
-  Prep p = {.opt = opt, .src = src, .q = &q, .tmp_path = tmp_path, .data_path = data_path, .out = -1};
+  Prep p = {.opt = opt, .src = src, .q = &q};
   lc_Pool *pool = NULL;
   int rc = lc_prep_check_options(opt, err);
   if (rc != LC_OK) return rc;
-  snprintf(tmp_path, sizeof tmp_path, "%s.tmp", out_path);
-  snprintf(data_path, sizeof data_path, "%s.tmp.data", out_path);
   double t0 = lc_now(), t_scan = 0;
   if ((rc = setup_slab_buffers(&p, err)) != LC_OK) goto done;
   if (!(pool = lc_pool_new(p.nworkers))) {
@@ -611,19 +619,12 @@ int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_
   if (rc != LC_OK) goto done;
 
   if ((rc = setup(&p, err)) != LC_OK) goto done;
-  if ((rc = open_outputs(&p, err)) != LC_OK) goto done;
+  if ((rc = open_outputs(&p, out_path, err)) != LC_OK) goto done;
   if ((rc = process_slabs(&p, pool, err)) != LC_OK) goto done;
   if ((rc = assemble(&p, pool, err)) != LC_OK) goto done;
-  int closed = close(p.out);
-  p.out = -1;
-  if (closed != 0) {
-    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", tmp_path, strerror(errno));
-    goto done;
-  }
-  if (rename(tmp_path, out_path) != 0) {
-    rc = lc_fail(err, LC_E_IO, "%s: cannot rename into place: %s", out_path, strerror(errno));
-    goto done;
-  }
+  rc = lc_atomic_commit(p.file, err);
+  p.file = NULL;
+  if (rc != LC_OK) goto done;
   if (stats) {
     stats->seconds = lc_now() - t0;
     stats->scan_seconds = t_scan;
@@ -635,7 +636,5 @@ int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_
 done:
   lc_pool_free(pool);
   teardown(&p);
-  remove(data_path);
-  if (rc != LC_OK) remove(tmp_path);
   return rc;
 }

@@ -33,8 +33,9 @@ lc_PrepOptions lc_prep_defaults(void);
 /* Checks options; LC_E_USAGE with a message naming the bad one. */
 int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err);
 
-/* Preprocesses src into out_path. On failure no file at out_path is created
-   or changed and the temporary files are removed. stats may be NULL. */
+/* Preprocesses src into out_path, through OUT.tmp (atomic_file.h) and a scratch
+   OUT.tmp.data. On failure no file at out_path is created or changed and the
+   temporary files this call created are removed. stats may be NULL. */
 int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_PrepStats *stats,
             lc_Err *err);
 
