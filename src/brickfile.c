@@ -188,6 +188,26 @@ void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3])
   for (int a = 0; a < 3; a++) out[a] = (h->dims[a] + (1u << level) - 1) >> level;
 }
 
+static double stored_range(const lc_BrickHeader *h) { return (double)h->stored_max - h->stored_min; }
+
+double lc_brick_normalise_delta(const lc_BrickHeader *h, double delta)
+{
+  const double range = stored_range(h);
+  return range > 0 ? delta / range : 0.0;
+}
+
+double lc_brick_normalise(const lc_BrickHeader *h, double stored)
+{
+  return lc_brick_normalise_delta(h, stored - h->stored_min);
+}
+
+void lc_brick_normalise_coeffs(const lc_BrickHeader *h, double *scale, double *bias)
+{
+  const double range = stored_range(h);
+  *scale = range > 0 ? 1.0 / range : 0.0;
+  *bias = range > 0 ? -(double)h->stored_min / range : 0.0;
+}
+
 /* ---- validation ---- */
 
 static int check_header(const char *path, const lc_BrickHeader *h, uint64_t file_size, lc_Err *err)

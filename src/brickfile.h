@@ -112,4 +112,18 @@ void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint3
 /* Voxels per axis of the whole volume at level `level`: ceil(dims / 2^level). */
 void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3]);
 
+/* The normalised scale that TFs, LOD policies and the renderers work on: stored
+   value s maps to (s - stored_min) / (stored_max - stored_min), so the volume's
+   range becomes [0, 1]; a constant volume (stored_max == stored_min) maps every
+   value to 0. */
+double lc_brick_normalise(const lc_BrickHeader *h, double stored);
+
+/* A difference of stored values (an RMS error) on the normalised scale:
+   delta / (stored_max - stored_min), 0 for a constant volume. */
+double lc_brick_normalise_delta(const lc_BrickHeader *h, double delta);
+
+/* The same map as normalised = stored * scale + bias, for code that maps every
+   sample (the kernels, the CPU reference); both 0 for a constant volume. */
+void lc_brick_normalise_coeffs(const lc_BrickHeader *h, double *scale, double *bias);
+
 #endif

@@ -52,7 +52,6 @@ typedef struct Context {
   double planes[5][4];      /* frustum: inside when n . p + d >= 0 */
   double pixels_per_radian; /* perspective: H / (2 tan(fov / 2)); ortho: pixels per mm */
   double voxel_diameter;    /* world size of an L0 voxel's bounding sphere */
-  double range;             /* stored units of the volume's value range */
   double bin_alpha[LC_MAX_BINS];
   size_t elem;
   int needs_view, needs_data; /* what the policy's choice and error read of a block */
@@ -93,11 +92,6 @@ static int box_in_frustum(const Context *c, const double lo[3], const double hi[
   return 1;
 }
 
-static double normalised(const Context *c, double stored)
-{
-  return c->range > 0 ? (stored - lc_brick_header(c->b)->stored_min) / c->range : 0.0;
-}
-
 /* Where the block is and how large its voxels look: centre, distance, in_view, screen_size. */
 static void describe_view(const Context *c, const lc_BlockMeta *m, lc_BlockInfo *info)
 {
@@ -121,10 +115,10 @@ static void describe_view(const Context *c, const lc_BlockMeta *m, lc_BlockInfo 
 static void describe_data(const Context *c, const lc_BlockMeta *m, lc_BlockInfo *info)
 {
   const lc_BrickHeader *h = lc_brick_header(c->b);
-  info->min = normalised(c, m->min);
-  info->max = normalised(c, m->max);
-  info->mean = normalised(c, m->mean);
-  for (int k = 0; k < LC_MAX_LEVELS; k++) info->rms[k] = k < info->levels && c->range > 0 ? m->rms[k] / c->range : 0;
+  info->min = lc_brick_normalise(h, m->min);
+  info->max = lc_brick_normalise(h, m->max);
+  info->mean = lc_brick_normalise(h, m->mean);
+  for (int k = 0; k < LC_MAX_LEVELS; k++) info->rms[k] = k < info->levels ? lc_brick_normalise_delta(h, m->rms[k]) : 0;
   const lc_TF *tf = c->opt->tf;
   if (lc_tf_transparent_over(tf, h->value_min, h->value_max, info->min, info->max)) {
     info->tf_class = LC_TF_TRANSPARENT;
@@ -311,7 +305,6 @@ static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt
   c->b = b;
   c->opt = opt;
   c->elem = lc_voxel_size(h->stored_type);
-  c->range = (double)h->stored_max - h->stored_min;
   if (!opt->tf) return lc_fail(err, LC_E_USAGE, "level-of-detail selection needs a transfer function");
   if (opt->width < 1 || opt->height < 1) return lc_fail(err, LC_E_USAGE, "selection needs the image size");
   if (opt->policy == LC_LOD_FIXED && (opt->level < 0 || (uint32_t)opt->level >= h->levels))
@@ -333,7 +326,7 @@ static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt
   double width = ((double)h->stored_max - h->stored_min + 1) / h->bins;
   for (uint32_t i = 0; i < h->bins; i++) {
     double rgba[4], centre = h->stored_min + (i + 0.5) * width - 0.5;
-    lc_tf_eval(opt->tf, normalised(c, centre), h->value_min, h->value_max, rgba);
+    lc_tf_eval(opt->tf, lc_brick_normalise(h, centre), h->value_min, h->value_max, rgba);
     c->bin_alpha[i] = rgba[3];
   }
   return LC_OK;

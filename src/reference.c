@@ -155,9 +155,7 @@ int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &f.cam, err);
   if (rc != LC_OK) return rc;
   const lc_BrickHeader *h = &ref->h;
-  double range = (double)h->stored_max - h->stored_min;
-  f.value_scale = range > 0 ? 1.0 / range : 0.0;
-  f.value_bias = range > 0 ? -(double)h->stored_min / range : 0.0;
+  lc_brick_normalise_coeffs(h, &f.value_scale, &f.value_bias);
   f.step_world = lc_render_step_world(opt, h);
   for (int a = 0; a < 3; a++) f.box[a] = h->dims[a] * h->spacing[a];
   if (!(f.img = lc_image_new(opt->width, opt->height, err))) return err ? err->code : LC_E_NOMEM;

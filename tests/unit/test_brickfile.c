@@ -272,6 +272,25 @@ static void check_concurrent_reads(void)
   lc_brick_close(b);
 }
 
+/* The stored-to-normalised map: the range's ends go to 0 and 1, a constant
+   volume to 0, and the scale/bias form agrees with the direct one. */
+static void check_normalise(void)
+{
+  lc_BrickHeader h = {.stored_min = 10, .stored_max = 30};
+  double scale, bias;
+  lc_brick_normalise_coeffs(&h, &scale, &bias);
+  CHECK(lc_brick_normalise(&h, 10) == 0 && lc_brick_normalise(&h, 30) == 1 && lc_brick_normalise(&h, 15) == 0.25,
+        "range ends at 0 and 1");
+  CHECK(lc_brick_normalise_delta(&h, 5) == 0.25, "a difference of 5 is a quarter of the range");
+  CHECK(scale == 1.0 / 20 && bias == -0.5, "scale %g bias %g", scale, bias);
+  CHECK_NEAR(25 * scale + bias, lc_brick_normalise(&h, 25), 1e-15, "scale and bias give the same map");
+  h.stored_min = h.stored_max = 7;
+  lc_brick_normalise_coeffs(&h, &scale, &bias);
+  CHECK(lc_brick_normalise(&h, 7) == 0 && lc_brick_normalise(&h, 100) == 0 && lc_brick_normalise_delta(&h, 3) == 0,
+        "a constant volume normalises to 0");
+  CHECK(scale == 0 && bias == 0, "a constant volume's scale and bias are 0");
+}
+
 int main(void)
 {
   CHECK_RNG_SEED(987654321ull);
@@ -285,6 +304,7 @@ int main(void)
   check_u16_roundtrip(thin, 32, 64, 2);
   check_quantisation();
   check_concurrent_reads();
+  check_normalise();
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd) != 0) return 1;
