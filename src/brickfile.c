@@ -12,7 +12,6 @@
 #include <zstd.h>
 
 #include "bytestream.h"
-#include "source.h"
 #include "zorder.h"
 
 struct lc_Brick {
@@ -184,13 +183,36 @@ void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint3
   }
 }
 
-/* ---- validation ---- */
+void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3])
+{
+  for (int a = 0; a < 3; a++) out[a] = (h->dims[a] + (1u << level) - 1) >> level;
+}
 
-static int valid_block_size(uint32_t b) { return b == 8 || b == 16 || b == 32 || b == 64; }
+static double stored_range(const lc_BrickHeader *h) { return (double)h->stored_max - h->stored_min; }
+
+double lc_brick_normalise_delta(const lc_BrickHeader *h, double delta)
+{
+  const double range = stored_range(h);
+  return range > 0 ? delta / range : 0.0;
+}
+
+double lc_brick_normalise(const lc_BrickHeader *h, double stored)
+{
+  return lc_brick_normalise_delta(h, stored - h->stored_min);
+}
+
+void lc_brick_normalise_coeffs(const lc_BrickHeader *h, double *scale, double *bias)
+{
+  const double range = stored_range(h);
+  *scale = range > 0 ? 1.0 / range : 0.0;
+  *bias = range > 0 ? -(double)h->stored_min / range : 0.0;
+}
+
+/* ---- validation ---- */
 
 static int check_header(const char *path, const lc_BrickHeader *h, uint64_t file_size, lc_Err *err)
 {
-  if (!valid_block_size(h->block) || h->levels != (uint32_t)lc_levels_for_block(h->block))
+  if (!lc_block_size_valid(h->block) || h->levels != (uint32_t)lc_levels_for_block(h->block))
     return lc_fail(err, LC_E_FORMAT, "%s: block size %u with %u levels is invalid", path, h->block, h->levels);
   if (h->bins < LC_MIN_BINS || h->bins > LC_MAX_BINS)
     return lc_fail(err, LC_E_FORMAT, "%s: %u histogram bins is outside %d..%d", path, h->bins,
