@@ -99,11 +99,18 @@ tradeoff: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@$(BUILD)/lodcast scripts/tradeoff.lua --lodcast=$(BUILD)/lodcast
 
-install: $(BUILD)/lodcast
-	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/lodcast/kernels $(DESTDIR)$(PREFIX)/share/lodcast/lua
+# The program with its kernels and Lua library, and the engine for C programs:
+# include/lodcast.h, lib/liblodcast.a and lib/pkgconfig/lodcast.pc (whose
+# kerneldir variable is the folder to give lc_renderer_new).
+install: $(BUILD)/lodcast $(BUILD)/liblodcast.a
+	install -d $(DESTDIR)$(PREFIX)/bin $(DESTDIR)$(PREFIX)/share/lodcast/kernels $(DESTDIR)$(PREFIX)/share/lodcast/lua \
+	  $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib/pkgconfig
 	install -m 755 $(BUILD)/lodcast $(DESTDIR)$(PREFIX)/bin/lodcast
 	cp -R kernels/. $(DESTDIR)$(PREFIX)/share/lodcast/kernels/
 	cp -R lua/. $(DESTDIR)$(PREFIX)/share/lodcast/lua/
+	install -m 644 src/lodcast.h $(DESTDIR)$(PREFIX)/include/lodcast.h
+	install -m 644 $(BUILD)/liblodcast.a $(DESTDIR)$(PREFIX)/lib/liblodcast.a
+	sed 's|@PREFIX@|$(abspath $(PREFIX))|' src/lodcast.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/lodcast.pc
 
 # Sanitizer builds go to their own folders and run the same tests.
 asan:

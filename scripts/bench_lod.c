@@ -21,13 +21,19 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <time.h>
 #include <unistd.h>
 
-#include "brickfile.h"
-#include "clock.h"
-#include "lod.h"
+#include "lodcast.h"
 #include "lua_api.h"
-#include "prep.h"
+
+/* Monotonic seconds: only differences are used. */
+static double now_s(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (double)ts.tv_sec + 1e-9 * (double)ts.tv_nsec;
+}
 
 enum { NBINS = 5, MAX_RUNS = 99 };
 static const uint32_t bin_counts[NBINS] = {256, 128, 64, 32, 16};
@@ -95,10 +101,10 @@ static void ensure_brick(const char *path, uint32_t n, uint32_t bins)
   opt.bins = bins;
   opt.zstd_level = 1; /* the voxels are never read here: only the block table matters */
   opt.progress = 0;
-  double t0 = lc_now();
+  double t0 = now_s();
   if (lc_prep(src, path, &opt, NULL, &err) != LC_OK) die("prep", &err);
   lc_source_close(src);
-  fprintf(stderr, "prepped %s (%u bins) in %.1f s\n", spec, bins, lc_now() - t0);
+  fprintf(stderr, "prepped %s (%u bins) in %.1f s\n", spec, bins, now_s() - t0);
 }
 
 static lc_LodOptions options(const Bench *bn, lc_LodPolicy policy, double threshold)
@@ -124,9 +130,9 @@ static double time_select(const Bench *bn, const lc_Brick *b, lc_LodPolicy polic
   lc_Selection warm = select_or_die(b, &o);
   lc_selection_free(&warm);
   for (int r = 0; r < bn->runs; r++) {
-    double t0 = lc_now();
+    double t0 = now_s();
     lc_Selection s = select_or_die(b, &o);
-    t[r] = 1000.0 * (lc_now() - t0);
+    t[r] = 1000.0 * (now_s() - t0);
     lc_selection_free(&s);
   }
   return median(t, bn->runs);
@@ -136,7 +142,7 @@ static double time_select(const Bench *bn, const lc_Brick *b, lc_LodPolicy polic
 
 static int l_now(lua_State *L)
 {
-  lua_pushnumber(L, lc_now());
+  lua_pushnumber(L, now_s());
   return 1;
 }
 

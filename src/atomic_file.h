@@ -8,7 +8,7 @@
 
 #include <stdio.h>
 
-#include "error.h"
+#include "lodcast.h"
 
 /* A file being written under PATH.tmp; ended by lc_atomic_commit or
    lc_atomic_abort, which free it. */

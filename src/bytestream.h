@@ -7,7 +7,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "error.h"
+#include "lodcast.h"
 
 typedef enum lc_Encoding { LC_ENC_RAW, LC_ENC_DEFLATE /* zlib or gzip, detected */ } lc_Encoding;
 

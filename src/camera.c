@@ -62,3 +62,9 @@ void lc_camera_ray(const lc_CameraBasis *b, uint32_t w, uint32_t h, uint32_t x, 
   }
   normalize3(dir);
 }
+
+int lc_camera_check(const lc_Camera *cam, lc_Err *err)
+{
+  lc_CameraBasis unused;
+  return lc_camera_basis(cam, &unused, err);
+}

@@ -5,14 +5,8 @@
 
 #include <stdint.h>
 
-#include "error.h"
+#include "lodcast.h"
 
-typedef struct lc_Camera {
-  double eye[3], target[3], up[3];
-  double fov;          /* vertical field of view in degrees (perspective) */
-  double ortho_height; /* view height in world units (orthographic) */
-  int ortho;
-} lc_Camera;
 
 /* The orthonormal basis: f = normalize(target - eye), r = normalize(f x up), u = r x f. */
 typedef struct lc_CameraBasis {

@@ -6,7 +6,7 @@
 #define CL_TARGET_OPENCL_VERSION 120
 #include <CL/cl.h>
 
-#include "error.h"
+#include "lodcast.h"
 
 typedef struct lc_CLContext {
   cl_platform_id platform;

@@ -5,7 +5,7 @@
 #include <stdlib.h>
 
 #include "cli_commands.h"
-#include "image.h"
+#include "lodcast.h"
 #include "metrics.h"
 
 static const char NAME[] = "diff";

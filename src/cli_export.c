@@ -3,7 +3,7 @@
 
 #include "brickfile.h"
 #include "cli_commands.h"
-#include "export.h"
+#include "lodcast.h"
 
 static const char NAME[] = "export";
 

@@ -5,7 +5,7 @@
 #include <sys/resource.h>
 
 #include "cli_commands.h"
-#include "prep.h"
+#include "lodcast.h"
 #include "source.h"
 
 static const char NAME[] = "prep";

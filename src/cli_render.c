@@ -7,12 +7,10 @@
 
 #include "brickfile.h"
 #include "cli_commands.h"
-#include "image.h"
+#include "lodcast.h"
 #include "lod.h"
 #include "lua_run.h"
 #include "paths.h"
-#include "raycast.h"
-#include "reference.h"
 #include "render.h"
 
 static const char NAME[] = "render";
@@ -233,12 +231,11 @@ static int run_render(int argc, char **argv)
   lc_Selection sel = {0};
   lc_Image *img = NULL;
   lc_RenderStats st;
-  lc_CameraBasis basis;
   status = 1;
   lc_Brick *b = lc_brick_open(input, &err);
   if (!b) goto fail;
   default_camera(lc_brick_header(b), &p, &a.opt.camera);
-  if (lc_camera_basis(&a.opt.camera, &basis, &err) != LC_OK) {
+  if (lc_camera_check(&a.opt.camera, &err) != LC_OK) {
     status = 2;
     goto fail;
   }

@@ -1,4 +1,4 @@
-#include "error.h"
+#include "lodcast.h"
 
 #include <stdarg.h>
 #include <stdio.h>

@@ -1,4 +1,4 @@
-#include "export.h"
+#include "lodcast.h"
 
 #include <errno.h>
 #include <stdio.h>
@@ -6,6 +6,8 @@
 #include <string.h>
 
 #include "atomic_file.h"
+#include "brickfile.h"
+#include "voxel.h"
 
 static int write_header(FILE *f, const lc_Brick *b, int level, const uint32_t d[3])
 {

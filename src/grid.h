@@ -7,9 +7,8 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#define LC_MAX_LEVELS 7 /* B = 64: L0..L6 */
-#define LC_MIN_BINS 8
-#define LC_MAX_BINS 256
+#include "lodcast.h"
+
 
 /* 1 when B is a block edge a brick file may have (8, 16, 32 or 64), else 0. */
 int lc_block_size_valid(uint32_t block);

@@ -1,4 +1,4 @@
-#include "image.h"
+#include "lodcast.h"
 
 #include <errno.h>
 #include <math.h>
@@ -32,14 +32,14 @@ typedef struct PngJob {
 
 static int side_ok(uint32_t n)
 {
-  return n >= 1 && n <= LC_IMAGE_MAX_SIDE;
+  return n >= 1 && n <= LC_MAX_IMAGE_SIDE;
 }
 
 lc_Image *lc_image_new(uint32_t w, uint32_t h, lc_Err *err)
 {
   lc_Image *img = NULL;
   if (!side_ok(w) || !side_ok(h)) {
-    lc_fail(err, LC_E_RANGE, "image size %ux%u is outside 1..%u per side", w, h, LC_IMAGE_MAX_SIDE);
+    lc_fail(err, LC_E_RANGE, "image size %ux%u is outside 1..%u per side", w, h, LC_MAX_IMAGE_SIDE);
     return NULL;
   }
   img = calloc(1, sizeof *img);
@@ -229,7 +229,7 @@ static void decode_body(PngJob *job)
   const uint32_t w = png_get_image_width(png, job->info), h = png_get_image_height(png, job->info);
   if (!side_ok(w) || !side_ok(h))
     png_abort(job, LC_E_RANGE, "image is %ux%u pixels, more than the %u per side allowed", w, h,
-              LC_IMAGE_MAX_SIDE);
+              LC_MAX_IMAGE_SIDE);
   png_set_expand(png); /* palette -> RGB, grey below 8 bits -> 8, tRNS -> alpha */
   png_set_scale_16(png);
   png_set_gray_to_rgb(png);

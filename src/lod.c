@@ -4,8 +4,12 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "brickfile.h"
+#include "camera.h"
 #include "clock.h"
 #include "grid.h"
+#include "render.h"
+#include "tf.h"
 
 static const struct {
   const char *name;

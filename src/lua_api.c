@@ -8,9 +8,7 @@
 #include "brickfile.h"
 #include "metrics.h"
 #include "paths.h"
-#include "prep.h"
-#include "raycast.h"
-#include "reference.h"
+#include "lodcast.h"
 #include "font.h"
 #include "lua_lod.h"
 
@@ -285,9 +283,8 @@ static void camera_from_table(lua_State *L, int t, lc_Camera *cam)
   if (cam->ortho && has_fov) luaL_error(L, "camera: set fov or ortho_height, not both");
   cam->ortho_height = opt_number(L, t, "ortho_height", 0);
   cam->fov = opt_number(L, t, "fov", 30);
-  lc_CameraBasis basis;
   lc_Err err = {0};
-  if (lc_camera_basis(cam, &basis, &err) != LC_OK) luaL_error(L, "%s", err.msg);
+  if (lc_camera_check(cam, &err) != LC_OK) luaL_error(L, "%s", err.msg);
 }
 
 static int l_camera(lua_State *L)
@@ -566,8 +563,8 @@ static int image_pixel(lua_State *L)
 static int l_image_new(lua_State *L)
 {
   lua_Integer w = luaL_checkinteger(L, 1), h = luaL_checkinteger(L, 2);
-  luaL_argcheck(L, w >= 1 && w <= LC_IMAGE_MAX_SIDE, 1, "width must be 1..8192");
-  luaL_argcheck(L, h >= 1 && h <= LC_IMAGE_MAX_SIDE, 2, "height must be 1..8192");
+  luaL_argcheck(L, w >= 1 && w <= LC_MAX_IMAGE_SIDE, 1, "width must be 1..8192");
+  luaL_argcheck(L, h >= 1 && h <= LC_MAX_IMAGE_SIDE, 2, "height must be 1..8192");
   uint8_t rgba[4];
   read_color(L, 3, rgba);
   LImage *im = push_image(L);

@@ -7,7 +7,7 @@
    Returns the process exit status: 0, or 1 when the script failed. */
 int lc_run_script(int argc, char **argv);
 
-#include "error.h"
+#include "lodcast.h"
 #include "tf.h"
 
 /* Loads a TF file: a Lua chunk returning a list of points {value, r, g, b, a}

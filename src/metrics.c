@@ -311,17 +311,17 @@ lc_Image *lc_heatmap(const float *de, uint32_t w, uint32_t h, double scale_max, 
     lc_fail(err, LC_E_USAGE, "heat-map scale %g is not a positive number", scale_max);
     return NULL;
   }
-  if (w < 1 || h < 1 || w > LC_IMAGE_MAX_SIDE || h > LC_IMAGE_MAX_SIDE) {
+  if (w < 1 || h < 1 || w > LC_MAX_IMAGE_SIDE || h > LC_MAX_IMAGE_SIDE) {
     lc_fail(err, LC_E_RANGE, "heat-map size %ux%u is outside 1..%u per side", w, h,
-            LC_IMAGE_MAX_SIDE);
+            LC_MAX_IMAGE_SIDE);
     return NULL;
   }
   Legend lg;
   legend_layout(&lg, scale_max, h);
   const uint32_t out_h = h > (uint32_t)lg.min_height ? h : (uint32_t)lg.min_height;
-  if (w + (uint32_t)lg.width > LC_IMAGE_MAX_SIDE) {
+  if (w + (uint32_t)lg.width > LC_MAX_IMAGE_SIDE) {
     lc_fail(err, LC_E_RANGE, "heat map of a %ux%u image would be %u pixels wide, more than %u",
-            w, h, w + (uint32_t)lg.width, LC_IMAGE_MAX_SIDE);
+            w, h, w + (uint32_t)lg.width, LC_MAX_IMAGE_SIDE);
     return NULL;
   }
   lc_Image *img = lc_image_new(w + (uint32_t)lg.width, out_h, err);

@@ -1,6 +1,6 @@
 #include "paths.h"
 
-#include "raycast.h"
+#include "lodcast.h"
 
 #include <libgen.h>
 #include <stdio.h>

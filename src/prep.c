@@ -1,5 +1,5 @@
 #define _GNU_SOURCE /* sync_file_range, where there is one */
-#include "prep.h"
+#include "lodcast.h"
 
 #include <errno.h>
 #include <fcntl.h>
@@ -17,6 +17,8 @@
 #include "pool.h"
 #include "progress.h"
 #include "pyramid.h"
+#include "quantize.h"
+#include "source.h"
 #include "zorder.h"
 
 enum {

@@ -7,17 +7,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "error.h"
 #include "source.h"
 #include "voxel.h"
 
-typedef struct lc_Quant {
-  lc_VoxelType stored;      /* LC_U8 or LC_U16 */
-  double offset, scale;     /* input value = offset + scale * stored; scale is the step */
-  double min, max;          /* the input's value range, in input units */
-  uint32_t stored_min, stored_max;
-  int exact;                /* 1 when every input value is stored without loss */
-} lc_Quant;
 
 /* Called with bytes done so far of total during long passes; may be NULL. */
 typedef void (*lc_ProgressFn)(void *ctx, uint64_t done, uint64_t total);

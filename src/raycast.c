@@ -1,4 +1,4 @@
-#include "raycast.h"
+#include "lodcast.h"
 
 #include <math.h>
 #include <stddef.h>
@@ -7,9 +7,13 @@
 #include <string.h>
 
 #include "../kernels/lc_shared.h"
+#include "brickfile.h"
+#include "camera.h"
 #include "clcontext.h"
-#include "progress.h"
+#include "clock.h"
+#include "render.h"
 #include "resident.h"
+#include "tf.h"
 
 _Static_assert(sizeof(lc_FrameParams) == 7 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
 _Static_assert(offsetof(lc_FrameParams, dims) == 144, "lc_FrameParams.dims offset");

@@ -1,13 +1,16 @@
-#include "reference.h"
+#include "lodcast.h"
 
 #include <math.h>
 #include <stdatomic.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "brickfile.h"
 #include "camera.h"
 #include "clock.h"
 #include "pool.h"
+#include "render.h"
+#include "tf.h"
 
 struct lc_Reference {
   lc_BrickHeader h;

@@ -13,7 +13,7 @@
 
 #include "brickfile.h"
 #include "clcontext.h"
-#include "error.h"
+#include "lodcast.h"
 
 typedef struct lc_Resident lc_Resident;
 

@@ -46,6 +46,8 @@ int lc_source_rewind(lc_Source *s, lc_Err *err)
   return rc;
 }
 
+const lc_SourceInfo *lc_source_info(const lc_Source *s) { return &s->info; }
+
 void lc_source_close(lc_Source *s)
 {
   if (!s) return;

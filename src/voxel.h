@@ -6,25 +6,9 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "error.h"
+#include "lodcast.h"
 
-/* Largest volume accepted from any header: 2^40 voxels (a 10k^3 cube fits). */
-#define LC_MAX_VOXELS (UINT64_C(1) << 40)
-/* Largest single axis. */
-#define LC_MAX_AXIS (1u << 20)
 
-typedef enum lc_VoxelType {
-  LC_U8 = 1, LC_I8, LC_U16, LC_I16, LC_U32, LC_I32, LC_F32
-} lc_VoxelType;
-
-/* Bytes per voxel of t; 0 for an unknown type. */
-size_t lc_voxel_size(lc_VoxelType t);
-
-/* "u8", "i16", ...; "?" for an unknown type. */
-const char *lc_voxel_name(lc_VoxelType t);
-
-/* Parses "u8" ... "f32"; returns 0 and sets *t, or -1 for an unknown name. */
-int lc_voxel_parse(const char *name, lc_VoxelType *t);
 
 /* Value of voxel i of an array of type t in host byte order, as a double. */
 double lc_voxel_get(const void *data, lc_VoxelType t, size_t i);

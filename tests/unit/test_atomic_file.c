@@ -13,9 +13,8 @@
 #include "atomic_file.h"
 #include "brickfile.h"
 #include "check.h"
-#include "export.h"
-#include "image.h"
-#include "prep.h"
+#include "lodcast.h"
+#include "source.h"
 
 enum { LIMIT_BYTES = 1024 };
 

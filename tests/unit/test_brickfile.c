@@ -8,8 +8,7 @@
 
 #include "brickfile.h"
 #include "check.h"
-#include "export.h"
-#include "prep.h"
+#include "lodcast.h"
 #include "zorder.h"
 
 

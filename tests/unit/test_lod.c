@@ -9,7 +9,7 @@
 #include "brickfile.h"
 #include "check.h"
 #include "lod.h"
-#include "prep.h"
+#include "lodcast.h"
 
 static char tmpdir[1024];
 

@@ -9,7 +9,7 @@
 
 #include "check.h"
 #include "font.h"
-#include "image.h"
+#include "lodcast.h"
 #include "metrics.h"
 
 

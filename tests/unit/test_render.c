@@ -9,9 +9,9 @@
 #include "brickfile.h"
 #include "check.h"
 #include "metrics.h"
-#include "prep.h"
-#include "raycast.h"
-#include "reference.h"
+#include "camera.h"
+#include "lodcast.h"
+#include "render.h"
 
 static char tmpdir[1024];
 static lc_Renderer *renderer;

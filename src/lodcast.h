@@ -1,0 +1,560 @@
+/* lodcast: out-of-core, multi-resolution direct volume rendering.
+
+   The one public header of the engine library (liblodcast.a, `pkg-config
+   lodcast`). A volume is preprocessed once into a brick file (.lcv): B^3
+   blocks, each with a resolution pyramid L0 (B^3) .. Lmax (1^3), metadata and
+   one zstd frame per level. A frame is then rendered by choosing a level per
+   block (level-of-detail selection, under a memory budget), making those levels
+   resident in a packed device atlas, and ray casting it with OpenCL.
+
+       lc_Source --lc_prep--> FILE.lcv --lc_brick_open--> lc_Brick
+       lc_Brick + lc_LodOptions --lc_lod_select--> lc_Selection (a level per block)
+       lc_Brick + lc_RenderOptions (+ selection) --lc_render--> lc_Image --lc_image_save_png
+
+   Conventions of every function here:
+   - Fallible functions return an int status: LC_OK (0) or a negative LC_E_*
+     code, and fill the caller's lc_Err (which may be NULL) with one message
+     naming the file and the problem. Constructors return NULL on failure.
+   - Results come through out-parameters; whoever receives an object frees it
+     with the matching _free/_close function, each of which accepts NULL.
+   - After a failure, out-parameters hold nothing to free (NULL or zeroed) and
+     no file named by the call has been created or changed, unless a doc block
+     says otherwise.
+   - The library reads no environment variables and prints nothing on stdout;
+     front ends (the lodcast program, the Lua layer) map their environment to
+     these options.
+   - Positions are world units: voxel index times spacing (mm), the volume's
+     box is [0, dims * spacing); voxels are cell-centred. Steps are in voxels of
+     the smallest spacing. */
+#ifndef LODCAST_H
+#define LODCAST_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/* ==== Errors ==== */
+
+/* Status codes: stable numbers. */
+enum {
+  LC_OK = 0,
+  LC_E_IO = -1,          /* a file could not be opened, read or written */
+  LC_E_FORMAT = -2,      /* a header or data is malformed or inconsistent */
+  LC_E_TRUNCATED = -3,   /* a file ends before the data it announces */
+  LC_E_UNSUPPORTED = -4,
+  LC_E_NOMEM = -5,
+  LC_E_RANGE = -6,       /* a size, index or value out of its allowed range */
+  LC_E_CORRUPT = -7,     /* a checksum or compressed frame does not verify */
+  LC_E_USAGE = -8        /* bad arguments from the caller */
+};
+
+/* What a failed call says: its status and one human-readable message. */
+typedef struct lc_Err {
+  int code;
+  char msg[512];
+} lc_Err;
+
+/* Name of a status code ("I/O error", ...); never NULL, "unknown error" for
+   numbers that are not LC_* codes. */
+const char *lc_strerror(int code);
+
+/* Records code and a printf-style message in err (when err is non-NULL) and
+   returns code, so error paths stay one line; callbacks (lc_LodCallback) use it
+   to report their own failures. */
+int lc_fail(lc_Err *err, int code, const char *fmt, ...)
+#if defined(__GNUC__) || defined(__clang__)
+    __attribute__((format(printf, 3, 4)))
+#endif
+    ;
+
+/* An 8-bit RGBA image (defined under Images below). */
+typedef struct lc_Image lc_Image;
+
+/* ==== Voxels and limits ==== */
+
+typedef enum lc_VoxelType { LC_U8 = 1, LC_I8, LC_U16, LC_I16, LC_U32, LC_I32, LC_F32 } lc_VoxelType;
+
+#define LC_MAX_LEVELS 7            /* B = 64: L0..L6 */
+#define LC_MIN_BINS 8              /* histogram bins per block */
+#define LC_MAX_BINS 256
+#define LC_MAX_AXIS (1u << 20)     /* voxels along one axis of any input */
+#define LC_MAX_VOXELS (UINT64_C(1) << 40)
+#define LC_MAX_IMAGE_SIDE 8192u    /* width or height of any image */
+#define LC_LEVEL_CULLED 255u       /* a selection's mark for a block not drawn */
+
+/* Bytes per voxel of t; 0 for an unknown type. */
+size_t lc_voxel_size(lc_VoxelType t);
+
+/* "u8", "i16", ...; "?" for an unknown type. */
+const char *lc_voxel_name(lc_VoxelType t);
+
+/* Parses "u8" ... "f32": 0 and *t set, or -1 for an unknown name (*t untouched). */
+int lc_voxel_parse(const char *name, lc_VoxelType *t);
+
+/* ==== Volume sources ==== */
+
+/* An input volume opened for streaming z-slices in order (no reader ever holds
+   the whole volume). */
+typedef struct lc_Source lc_Source;
+
+typedef struct lc_SourceInfo {
+  uint32_t dims[3];
+  double spacing[3];    /* mm per voxel along x, y, z */
+  lc_VoxelType type;    /* type of the voxels the source yields */
+  double value_scale;   /* input value = value_scale * voxel + value_offset (NIfTI scl_*) */
+  double value_offset;
+  char name[1024];      /* the path or generator spec, for messages */
+  char format[16];      /* "nrrd", "nifti", "metaimage", "raw", "generator" */
+} lc_SourceInfo;
+
+/* Describes headerless raw input; used when has_dims is set. */
+typedef struct lc_RawOptions {
+  int has_dims;
+  uint32_t dims[3];
+  lc_VoxelType type;
+  int big_endian;
+  double spacing[3];
+  uint64_t offset;      /* bytes to skip at the start of the file */
+} lc_RawOptions;
+
+/* Opens spec: "gen:marschner-lobb:N", "gen:sphere-shells:X,Y,Z",
+   "gen:noise:X,Y,Z[:seed]" or "gen:upscale:F:FILE" for a generator; a raw file
+   when raw && raw->has_dims; otherwise by extension (.nrrd/.nhdr, .nii/.nii.gz,
+   .mha/.mhd). Every size is checked against overflow, LC_MAX_VOXELS and the
+   files' real sizes before anything is allocated. Returns the source (free with
+   lc_source_close), or NULL with err naming the file and the problem. */
+lc_Source *lc_source_open(const char *spec, const lc_RawOptions *raw, lc_Err *err);
+
+/* What the source holds; valid while s is open. */
+const lc_SourceInfo *lc_source_info(const lc_Source *s);
+
+/* Closes s; NULL is fine. */
+void lc_source_close(lc_Source *s);
+
+/* ==== Preprocessing ==== */
+
+/* The mapping from input values to the brick file's stored type (u8 for 8-bit
+   input, u16 for the rest): input value = offset + scale * stored. */
+typedef struct lc_Quant {
+  lc_VoxelType stored;      /* LC_U8 or LC_U16 */
+  double offset, scale;     /* scale is the quantisation step */
+  double min, max;          /* the input's value range, in input units */
+  uint32_t stored_min, stored_max;
+  int exact;                /* 1 when every input value is stored without loss */
+} lc_Quant;
+
+typedef struct lc_PrepOptions {
+  uint32_t block;  /* block edge B: 8, 16, 32 or 64 */
+  uint32_t bins;   /* histogram bins per block, LC_MIN_BINS..LC_MAX_BINS */
+  int zstd_level;  /* 1..19 */
+  int threads;     /* compression workers; <= 0 means one per CPU */
+  int progress;    /* draw progress bars on stderr when it is a terminal */
+} lc_PrepOptions;
+
+typedef struct lc_PrepStats {
+  double seconds, scan_seconds;
+  uint64_t input_bytes, file_bytes;
+  uint32_t nblocks;
+  lc_Quant quant;
+} lc_PrepStats;
+
+/* The defaults: B = 16, 32 bins, zstd level 3, one thread per CPU, progress on. */
+lc_PrepOptions lc_prep_defaults(void);
+
+/* LC_OK, or LC_E_USAGE with a message naming the bad option. */
+int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err);
+
+/* Preprocesses src into the brick file out_path, reading the source twice (its
+   value range first; NaN or Inf is LC_E_RANGE naming the voxel). Memory grows
+   with dims[0] * dims[1] * B, never with dims[2]. The file is written under a
+   temporary name and renamed when complete: on failure nothing at out_path is
+   created or changed and no temporary file remains. stats may be NULL. */
+int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_PrepStats *stats,
+            lc_Err *err);
+
+/* ==== Brick files ==== */
+
+/* The header of a brick file, validated on open. */
+typedef struct lc_BrickHeader {
+  uint32_t dims[3];
+  double spacing[3];
+  lc_VoxelType input_type, stored_type;
+  double value_min, value_max;      /* input units */
+  double quant_offset, quant_scale; /* input value = offset + scale * stored */
+  uint32_t stored_min, stored_max;  /* histogram range, stored units */
+  uint32_t block, levels, bins;     /* B, log2(B) + 1, histogram bins */
+  uint32_t grid[3];                 /* blocks per axis */
+  uint32_t nblocks;
+  uint64_t table_offset, table_bytes, data_offset, data_bytes;
+  uint64_t input_bytes;             /* dims product times the input voxel size */
+} lc_BrickHeader;
+
+/* One block's metadata (a block-table entry). */
+typedef struct lc_BlockMeta {
+  uint32_t pos[3];                  /* grid position */
+  uint32_t min, max;                /* stored units, over the block's real voxels */
+  float mean;
+  float rms[LC_MAX_LEVELS];         /* RMS error of each level against L0, stored units */
+  uint64_t offset[LC_MAX_LEVELS];   /* frame offset from data_offset */
+  uint32_t csize[LC_MAX_LEVELS];    /* frame bytes */
+} lc_BlockMeta;
+
+/* An open brick file: header, block table and histograms in memory, and a
+   descriptor for the frames. Read-only once open, so any number of threads may
+   read levels from one handle at once, each with its own lc_BrickReader. */
+typedef struct lc_Brick lc_Brick;
+
+/* Per-thread decoding state: a zstd decoder and a frame buffer that grows to the
+   largest frame read. One thread at a time. */
+typedef struct lc_BrickReader lc_BrickReader;
+
+/* Opens and validates a brick file: magic, version, header CRC, every size
+   against overflow and the file's real size, the table's CRC, Z-order and frame
+   bounds, all before allocating. Returns the handle (close with lc_brick_close)
+   or NULL with err naming the file and the problem. */
+lc_Brick *lc_brick_open(const char *path, lc_Err *err);
+
+/* Closes b; NULL is fine. */
+void lc_brick_close(lc_Brick *b);
+
+/* The header; valid while b is open. */
+const lc_BrickHeader *lc_brick_header(const lc_Brick *b);
+
+/* The path b was opened with; valid while b is open. */
+const char *lc_brick_path(const lc_Brick *b);
+
+/* A number unique to this open file within the process, never 0: what
+   renderers key the resident atlas on. */
+uint64_t lc_brick_id(const lc_Brick *b);
+
+/* Metadata of table entry `entry` (Z-order, 0..nblocks-1; not checked). */
+const lc_BlockMeta *lc_brick_block(const lc_Brick *b, uint32_t entry);
+
+/* The header's `bins` histogram counts of table entry `entry` (not checked). */
+const uint32_t *lc_brick_histogram(const lc_Brick *b, uint32_t entry);
+
+/* Table entry of the block at row-major grid index x + gx * (y + gy * z) (not checked). */
+uint32_t lc_brick_entry_of(const lc_Brick *b, uint32_t index);
+
+/* A reader (free with lc_brick_reader_free), or NULL when out of memory. */
+lc_BrickReader *lc_brick_reader_new(void);
+
+/* Frees rd; NULL is fine. */
+void lc_brick_reader_free(lc_BrickReader *rd);
+
+/* Bytes of one decoded level: (B >> level)^3 stored voxels. */
+uint64_t lc_brick_level_bytes(const lc_BrickHeader *h, int level);
+
+/* Decodes level `level` of table entry `entry` into the caller's dst
+   (lc_brick_level_bytes bytes, x fastest, host byte order), verifying the
+   frame's checksum and size. Thread-safe on one b: the frame is read with pread
+   and decoded with rd, which no other thread may be using (NULL: a reader is
+   made for this call alone, at the cost of a decoder's set-up). On failure dst
+   is undefined and err names the file, block and level. */
+int lc_brick_read_level(const lc_Brick *b, lc_BrickReader *rd, uint32_t entry, int level, void *dst,
+                        lc_Err *err);
+
+/* Real voxel extent of the block at grid position pos: B, or less at the far edges. */
+void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint32_t ext[3]);
+
+/* Voxels per axis of the whole volume at one level: ceil(dims / 2^level). */
+void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3]);
+
+/* Writes the volume at one uniform level to out_path as an attached-header raw
+   NRRD (little-endian, the stored type, spacing scaled by 2^level, the
+   quantisation as key/value pairs); at L0 these are the input's voxels after the
+   stored-type mapping. Streams one row of blocks at a time. Written under a
+   temporary name and renamed: on failure nothing is left at out_path. */
+int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err);
+
+/* ==== Transfer functions ==== */
+
+#define LC_TF_MAX_POINTS 256
+#define LC_TF_DEFAULT_SIZE 1024
+
+/* Piecewise-linear RGBA over the value normalised to [0, 1] between the data's
+   minimum and maximum (or over raw input units), held constant beyond the end
+   points; straight (not premultiplied) colour; opacity for a step of one voxel. */
+typedef struct lc_TF {
+  int npoints;
+  int raw_units;                       /* point values are input units, not [0, 1] */
+  double value[LC_TF_MAX_POINTS];      /* non-decreasing */
+  double rgba[LC_TF_MAX_POINTS][4];    /* each in [0, 1] */
+} lc_TF;
+
+/* Builds *tf from n points {value, r, g, b, a}: values finite and non-decreasing,
+   components in [0, 1], 1 <= n <= LC_TF_MAX_POINTS. On failure *tf is unspecified. */
+int lc_tf_init(lc_TF *tf, const double (*points)[5], int n, int raw_units, lc_Err *err);
+
+/* Fills *tf with a preset ("ct-skin", "ct-bone", "ct-skin-bone", "mri");
+   LC_E_USAGE naming the known presets when there is no such one. */
+int lc_tf_preset(lc_TF *tf, const char *name, lc_Err *err);
+
+/* The preset names, comma-separated (a static string). */
+const char *lc_tf_preset_names(void);
+
+/* RGBA at normalised value v, evaluated exactly, for a volume whose input range
+   is [vmin, vmax] (used when the TF is in raw units). */
+void lc_tf_eval(const lc_TF *tf, double v, double vmin, double vmax, double rgba[4]);
+
+/* ==== Cameras ==== */
+
+/* Look-at camera (OpenGL's convention): f = normalize(target - eye),
+   r = normalize(f x up), u = r x f; perspective with a vertical field of view,
+   or orthographic with a view height. */
+typedef struct lc_Camera {
+  double eye[3], target[3], up[3];
+  double fov;          /* vertical field of view in degrees (perspective) */
+  double ortho_height; /* view height in world units (orthographic) */
+  int ortho;
+} lc_Camera;
+
+/* LC_OK, or LC_E_USAGE saying what is wrong: not finite, eye == target, up
+   parallel to the view, fov outside (0, 180), ortho_height not positive. */
+int lc_camera_check(const lc_Camera *cam, lc_Err *err);
+
+/* ==== Level of detail ==== */
+
+typedef enum lc_LodPolicy { LC_LOD_FIXED, LC_LOD_TF, LC_LOD_VIEW, LC_LOD_HYBRID, LC_LOD_CALLBACK } lc_LodPolicy;
+
+/* A block's class under a TF: fully transparent over its value range, one
+   constant colour there, or anything else. */
+typedef enum lc_TfClass { LC_TF_TRANSPARENT, LC_TF_HOMOGENEOUS, LC_TF_VARYING } lc_TfClass;
+
+/* What a policy knows of one block (what callback policies are given). */
+typedef struct lc_BlockInfo {
+  uint32_t index;            /* row-major block index */
+  uint32_t pos[3];           /* grid position */
+  double centre[3];          /* world (mm) */
+  double min, max, mean;     /* normalised values, [0, 1] over the volume's range */
+  const uint32_t *hist;      /* bins counts of the block's L0 voxels */
+  uint32_t bins;
+  double rms[LC_MAX_LEVELS]; /* normalised RMS error of each level against L0 */
+  int levels;                /* levels the block has */
+  double distance;           /* eye to centre (mm) */
+  double screen_size;        /* pixels covered by one L0 voxel (its bounding sphere's diameter) */
+  int in_view;               /* 0 when the block is outside the view frustum */
+  lc_TfClass tf_class;
+  double zeta;               /* TF significance, thesis eq. 3.7 */
+} lc_BlockInfo;
+
+/* A policy written elsewhere (a Lua function, say): sets *level to a level of
+   the block or to -1 to cull it. Returns LC_OK, or a status with err set (the
+   selection then fails with that status and message). */
+typedef int (*lc_LodCallback)(void *ctx, const lc_BlockInfo *block, int *level, lc_Err *err);
+
+typedef struct lc_LodOptions {
+  lc_LodPolicy policy;
+  double threshold;          /* tf: zeta * rms; view: pixels; hybrid: zeta * rms * pixels */
+  int level;                 /* fixed */
+  double budget_mb;          /* selected bytes at the stored voxel size, 2^20 per MB; <= 0: none */
+  const lc_TF *tf;
+  lc_Camera camera;
+  uint32_t width, height;
+  lc_LodCallback callback;   /* LC_LOD_CALLBACK */
+  void *callback_ctx;
+} lc_LodOptions;
+
+typedef struct lc_Selection {
+  uint8_t *levels;           /* per row-major block: a level, or LC_LEVEL_CULLED; lc_selection_free frees it */
+  uint32_t nblocks;
+  uint32_t blocks_per_level[LC_MAX_LEVELS];
+  uint32_t culled;
+  uint64_t bytes;            /* of the selected levels; culled blocks count zero */
+  uint64_t full_bytes;       /* every block at L0 */
+  double data_reduction;     /* full_bytes / bytes (infinite when everything is culled) */
+  double ms;                 /* time the selection took */
+} lc_Selection;
+
+/* Selects a level per block of b under opt, reading only block metadata. A
+   budget below the coarsest possible selection is LC_E_RANGE naming both
+   sizes; a callback's failure is passed on. On failure out->levels is NULL. */
+int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out, lc_Err *err);
+
+/* Frees s->levels; safe twice. */
+void lc_selection_free(lc_Selection *s);
+
+/* Parses "fixed", "tf", "view", "hybrid": 0 and *out set, or -1 for anything else. */
+int lc_lod_policy_parse(const char *name, lc_LodPolicy *out);
+
+/* The name lc_lod_policy_parse reads for policy; "function" for callbacks. Never NULL. */
+const char *lc_lod_policy_name(lc_LodPolicy policy);
+
+/* The threshold a front end uses when none is given, per policy (it means
+   something different to each; see lc_LodOptions); 0 for fixed and callbacks. */
+double lc_lod_default_threshold(lc_LodPolicy policy);
+
+/* ==== Rendering ==== */
+
+typedef enum lc_Sampling { LC_NB = 0, LC_II = 1 } lc_Sampling;
+
+/* What one frame is rendered with. */
+typedef struct lc_RenderOptions {
+  uint32_t width, height;
+  lc_Camera camera;
+  const lc_TF *tf;
+  uint32_t tf_size;          /* baked table entries, 2..65536 */
+  double step;               /* voxels of the smallest spacing, 0.001..1000 */
+  lc_Sampling sampling;      /* NB, or II across blocks of different levels */
+  int level;                 /* uniform level when levels is NULL */
+  const uint8_t *levels;     /* per row-major block a level or LC_LEVEL_CULLED (a selection's levels); may be NULL */
+  double background[3];
+  double ert;                /* early ray termination at this opacity, (0, 1]; 1 turns it off */
+} lc_RenderOptions;
+
+/* What one frame reports. */
+typedef struct lc_RenderStats {
+  double ms_select, ms_upload, ms_render, ms_readback, ms_total;
+  uint64_t samples;
+  uint32_t blocks_per_level[LC_MAX_LEVELS];
+  uint32_t culled;
+  uint64_t atlas_bytes;
+  uint32_t bricks_read;      /* bricks decoded from the file for this frame */
+  uint32_t atlas_writes;     /* atlas ranges written to the device */
+  uint32_t table_writes;     /* block-table entries written to the device */
+  int atlas_rebuilt;         /* the atlas was made anew (new volume, or no room for the change) */
+  int atlas_reused;          /* the atlas from the previous frame was kept as it was */
+} lc_RenderStats;
+
+/* Defaults: 512 x 512, step 0.5, II, level 0, black, ERT 0.99, table 1024; the
+   caller sets the camera and the TF. */
+lc_RenderOptions lc_render_defaults(void);
+
+/* An OpenCL device with the ray casting kernels and, across frames, the packed
+   brick atlas of the last volume and selection rendered. One thread at a time. */
+typedef struct lc_Renderer lc_Renderer;
+
+/* Where a renderer's device and kernels come from. */
+typedef struct lc_RendererConfig {
+  const char *device;        /* device index counted over all platforms, or a case-insensitive
+                                substring of "platform / device"; NULL or "" for the first */
+  const char *kernel_dir;    /* folder holding lc_shared.h and raycast.cl (an installed copy:
+                                `pkg-config --variable=kerneldir lodcast`) */
+  int verbose;               /* print the device chosen on stderr */
+} lc_RendererConfig;
+
+/* Opens the device and loads the kernel source (built on first use). Returns the
+   renderer (free with lc_renderer_free), or NULL with err set (a device that does
+   not match lists the devices there are); nothing is left open then. */
+lc_Renderer *lc_renderer_new(const lc_RendererConfig *cfg, lc_Err *err);
+
+/* Releases the renderer, its device objects and its atlas; NULL is fine. */
+void lc_renderer_free(lc_Renderer *r);
+
+/* "platform / device" of the renderer; valid while r lives. */
+const char *lc_renderer_device(const lc_Renderer *r);
+
+/* Renders one frame of b under opt: *out is a new image (free with
+   lc_image_free), stats (may be NULL) what it cost. Only the blocks whose level
+   differs from the previous frame's are read and uploaded. A selection whose
+   atlas does not fit the device is LC_E_NOMEM naming both sizes. On failure *out
+   is NULL and the renderer stays usable. */
+int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image **out,
+              lc_RenderStats *stats, lc_Err *err);
+
+/* ==== The CPU reference renderer ==== */
+
+/* The same optical model in double precision, at L0 with trilinear
+   reconstruction, one thread per CPU: the ground truth for error figures. */
+typedef struct lc_Reference lc_Reference;
+
+/* Decodes b's L0 into memory (dims product times the stored voxel size; b is
+   needed only during this call). Returns the reference (free with
+   lc_reference_free) or NULL with err set. */
+lc_Reference *lc_reference_new(lc_Brick *b, lc_Err *err);
+
+/* Frees ref; NULL is fine. */
+void lc_reference_free(lc_Reference *ref);
+
+/* Renders a frame with opt (levels and sampling are ignored). *out is a new image
+   the caller frees; NULL on failure. stats may be NULL. */
+int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image **out,
+                        lc_RenderStats *stats, lc_Err *err);
+
+/* ==== Images ==== */
+
+/* Straight RGBA, 4 bytes a pixel, row 0 at the top, x fastest: pixel (x, y)
+   starts at rgba[4 * ((size_t)y * width + x)]. */
+struct lc_Image {
+  uint32_t width, height;
+  uint8_t *rgba;
+};
+
+/* A w x h image of zeros (transparent black); w and h in 1..LC_MAX_IMAGE_SIDE,
+   else LC_E_RANGE. Free with lc_image_free; NULL with err set on failure. */
+lc_Image *lc_image_new(uint32_t w, uint32_t h, lc_Err *err);
+
+/* Frees the image and its pixels; NULL is fine. */
+void lc_image_free(lc_Image *img);
+
+/* Encodes img as a PNG in memory: RGB when every alpha is 255, else RGBA; no time
+   or text chunks, so the same pixels always give the same bytes. On success *out
+   (malloc'ed; the caller frees it) and *len hold the file; on failure *out is
+   NULL and *len 0. */
+int lc_image_encode_png(const lc_Image *img, uint8_t **out, size_t *len, lc_Err *err);
+
+/* Writes img as a PNG to path, through a temporary file renamed into place: on
+   failure neither path nor its temporary is left (an older file at path is
+   untouched). */
+int lc_image_save_png(const lc_Image *img, const char *path, lc_Err *err);
+
+/* Loads a PNG of any colour type and depth as RGBA8 (palettes and grey expanded,
+   16-bit scaled, tRNS as alpha; no gamma correction). Sizes are checked against
+   LC_MAX_IMAGE_SIDE before allocating; not a PNG is LC_E_FORMAT, an early end
+   LC_E_TRUNCATED, corrupt data LC_E_CORRUPT. Free with lc_image_free; NULL on
+   failure. */
+lc_Image *lc_image_load_png(const char *path, lc_Err *err);
+
+/* Copies src into dst with its top-left corner at (x, y) (no blending), clipped. */
+void lc_image_blit(lc_Image *dst, const lc_Image *src, int x, int y);
+
+/* Sets the w x h rectangle at (x, y) to rgba, clipped. */
+void lc_image_fill_rect(lc_Image *img, int x, int y, int w, int h, const uint8_t rgba[4]);
+
+/* Sets the pixels of the line from (x0, y0) to (x1, y1), both ends included, to
+   rgba (one pixel wide, no blending), clipped; the work is bounded by the image. */
+void lc_image_draw_line(lc_Image *img, int x0, int y0, int x1, int y1, const uint8_t rgba[4]);
+
+/* Draws text (a built-in 5x7 font, printable ASCII, others as '?') with its
+   top-left corner at (x, y), each font pixel a scale x scale square, clipped.
+   Returns the width drawn (lc_text_width); 0 and nothing drawn when scale < 1
+   or text is NULL. */
+int lc_image_draw_text(lc_Image *img, int x, int y, const char *text, int scale, const uint8_t rgba[4]);
+
+/* Width in pixels text takes at scale; 0 for empty or NULL text or scale < 1. */
+int lc_text_width(const char *text, int scale);
+
+/* Height in pixels of a line of text at scale. */
+int lc_text_height(int scale);
+
+/* ==== Image error ==== */
+
+typedef struct lc_DiffStats {
+  uint32_t width, height;
+  double de76_mean, de76_p99, de76_max;       /* CIE76 Delta E (thesis eq. 2.8) over the pixels */
+  double de2000_mean, de2000_p99, de2000_max; /* CIEDE2000, kL = kC = kH = 1 */
+  double rmse;                                /* over R, G and B, in 0..255 units */
+  double psnr;                                /* 20 log10(255 / rmse) dB; INFINITY when identical */
+} lc_DiffStats;
+
+/* Compares a and b pixel by pixel, R, G, B as sRGB under D65 (alpha ignored);
+   p99 is the 99th percentile by nearest rank. When de76 is non-NULL it receives
+   width * height per-pixel CIE76 values, row 0 first. Images of different sizes
+   are LC_E_USAGE giving both; after a failure *out and de76 are unspecified. */
+int lc_image_diff(const lc_Image *a, const lc_Image *b, lc_DiffStats *out, float *de76, lc_Err *err);
+
+/* A heat map of w x h per-pixel Delta E values (row 0 first) on a perceptual
+   colour map from 0 to scale_max (above and NaN clamp to its top), with a legend
+   on the right; opaque, wider than w, at least the legend's height. scale_max
+   must be finite and > 0 (LC_E_USAGE); too wide a result is LC_E_RANGE. Free with
+   lc_image_free; NULL with err set on failure. */
+lc_Image *lc_heatmap(const float *de, uint32_t w, uint32_t h, double scale_max, lc_Err *err);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif
