@@ -5,20 +5,9 @@
 #include <stdio.h>
 
 #include "lua_api.h"
-#include "tf.h"
+#include "lua_aux.h"
 #include "paths.h"
-
-/* Adds a traceback to error messages (lua.c's msghandler). */
-static int msghandler(lua_State *L)
-{
-  const char *msg = lua_tostring(L, 1);
-  if (!msg) {
-    if (luaL_callmeta(L, 1, "__tostring") && lua_type(L, -1) == LUA_TSTRING) return 1;
-    msg = lua_pushfstring(L, "(error object is a %s value)", luaL_typename(L, 1));
-  }
-  luaL_traceback(L, L, msg, 1);
-  return 1;
-}
+#include "tf.h"
 
 /* lodcast.NAME for a helper module lua/lodcast/NAME.lua: loaded on first use. */
 static int module_index(lua_State *L)
@@ -88,7 +77,7 @@ static int pmain(lua_State *L)
   }
   lua_setglobal(L, "arg");
 
-  lua_pushcfunction(L, msghandler);
+  lua_pushcfunction(L, lc_lua_msghandler);
   int base = lua_gettop(L);
   if (luaL_loadfile(L, argv[0]) != LUA_OK) return lua_error(L);
   for (int i = 1; i < argc; i++) lua_pushstring(L, argv[i]);
@@ -115,30 +104,10 @@ int lc_run_script(int argc, char **argv)
   return status == LUA_OK ? 0 : 1;
 }
 
-/* Reads the points table on top of the stack into a TF (in protected mode). */
+/* read_tf_points(tf, path, points), in protected mode: the points into *tf. */
 static int read_tf_points(lua_State *L)
 {
-  lc_TF *tf = lua_touserdata(L, 1);
-  lc_Err *err = lua_touserdata(L, 2);
-  const char *path = lua_tostring(L, 3);
-  if (!lua_istable(L, 4)) return luaL_error(L, "%s: must return a table of points, got %s", path, luaL_typename(L, 4));
-  int n = (int)luaL_len(L, 4);
-  if (n < 1 || n > LC_TF_MAX_POINTS) return luaL_error(L, "%s: needs 1..%d points, got %d", path, LC_TF_MAX_POINTS, n);
-  double (*points)[5] = lua_newuserdatauv(L, sizeof(double[5]) * (size_t)n, 0);
-  for (int i = 0; i < n; i++) {
-    if (lua_geti(L, 4, i + 1) != LUA_TTABLE || luaL_len(L, -1) != 5)
-      return luaL_error(L, "%s: point %d must be {value, r, g, b, a}", path, i + 1);
-    for (int c = 0; c < 5; c++) {
-      lua_geti(L, -1, c + 1);
-      if (!lua_isnumber(L, -1)) return luaL_error(L, "%s: point %d component %d is not a number", path, i + 1, c + 1);
-      points[i][c] = lua_tonumber(L, -1);
-      lua_pop(L, 1);
-    }
-    lua_pop(L, 1);
-  }
-  lua_getfield(L, 4, "raw");
-  if (lc_tf_init(tf, (const double(*)[5])points, n, lua_toboolean(L, -1), err) != LC_OK)
-    return luaL_error(L, "%s: %s", path, err->msg);
+  lc_lua_read_tf(L, 3, lua_tostring(L, 2), lua_touserdata(L, 1));
   return 0;
 }
 
@@ -155,10 +124,9 @@ int lc_tf_load_lua(const char *path, lc_TF *tf, lc_Err *err)
   }
   lua_pushcfunction(L, read_tf_points);
   lua_pushlightuserdata(L, tf);
-  lua_pushlightuserdata(L, err);
   lua_pushstring(L, path);
-  lua_pushvalue(L, -5);
-  if (lua_pcall(L, 4, 0, 0) != LUA_OK) rc = lc_fail(err, LC_E_FORMAT, "%s", lua_tostring(L, -1));
+  lua_pushvalue(L, -4);
+  if (lua_pcall(L, 3, 0, 0) != LUA_OK) rc = lc_fail(err, LC_E_FORMAT, "%s", lua_tostring(L, -1));
 done:
   lua_close(L);
   return rc;
