@@ -29,7 +29,7 @@ print(string.format("reference (CPU, L0, double precision): %.0f ms", reference.
 local renderer = lodcast.renderer{width = SIZE, height = SIZE}
 local images, labels = {reference}, {"reference"}
 print(string.format("%-5s %12s %9s  %8s %8s %8s", "level", "atlas bytes", "ms", "dE mean", "dE p99", "dE max"))
-for level = 0, vol.levels - 1 do
+for level = 0, vol.nlevels - 1 do
   local img = renderer:render(vol, {camera = camera, tf = TF, level = level})
   local d = lodcast.diff(img, reference).de76
   print(string.format("L%-4d %12d %9.1f  %8.3f %8.3f %8.3f", level, img.stats.atlas_bytes,

@@ -46,20 +46,20 @@ end
 for i = 1, 3 do axis[i] = axis[i] / math.sqrt(len) end
 local half_fov = math.rad(FOV / 2)
 
--- The custom policy, called once per block with its metadata: index, grid,
+-- The custom policy, called once per block with its metadata: index, grid_position,
 -- centre, min, max, mean, histogram, rms (by level from 0), distance, screen_size,
--- in_view, class and zeta; ctx has levels, blocks and threshold. It returns a
+-- in_view, class and zeta; ctx has nlevels, nblocks and threshold. It returns a
 -- level, or nil to cull the block.
 local function centre_weighted(block, ctx)
   if block.class == "transparent" or not block.in_view then return nil end -- culled
-  if block.class == "homogeneous" then return ctx.levels - 1 end           -- one value shows it
+  if block.class == "homogeneous" then return ctx.nlevels - 1 end           -- one value shows it
   -- angle off the view axis, 0 on it and 1 at the top edge of the view
   local cosine = 0
   for i = 1, 3 do cosine = cosine + (block.centre[i] - eye[i]) * axis[i] end
   local off = math.acos(math.min(1, cosine / block.distance)) / half_fov
   local weight = 1 + (CENTRE_BIAS - 1) * math.max(0, 1 - off) ^ 2
   local error_per_level = weight * block.zeta * block.screen_size
-  local k = ctx.levels - 1
+  local k = ctx.nlevels - 1
   while k > 0 and error_per_level * block.rms[k] * 2 ^ k > ctx.threshold do k = k - 1 end
   return k
 end
@@ -90,11 +90,11 @@ end
 local reference = assert(lodcast.reference(vol, {camera = camera, tf = TF, width = SIZE, height = SIZE}))
 print(format("reference (CPU, L0, double precision): %.0f ms", reference.stats.ms.total))
 local renderer = lodcast.renderer{width = SIZE, height = SIZE}
-print(format("renderer: %s, %dx%d, %s, %d blocks of %d^3", renderer.device, SIZE, SIZE, TF, vol.blocks, vol.block))
+print(format("renderer: %s, %dx%d, %s, %d blocks of %d^3", renderer.device, SIZE, SIZE, TF, vol.nblocks, vol.block))
 
 local policies = {{name = "hybrid", policy = "hybrid"}, {name = "custom", policy = centre_weighted}}
 local level_head = {}
-for k = 0, vol.levels - 1 do level_head[#level_head + 1] = format("%5s", "L" .. k) end
+for k = 0, vol.nlevels - 1 do level_head[#level_head + 1] = format("%5s", "L" .. k) end
 print(format("\n%-7s %6s %11s %9s %s %6s %8s %8s %8s %9s %9s", "policy", "target", "threshold", "reduction",
              table.concat(level_head, " "), "culled", "dE mean", "dE p99", "dE max", "dE middle", "select ms"))
 local reference_middle = middle(reference)
@@ -112,11 +112,11 @@ for _, target in ipairs(REDUCTIONS) do
       times[r] = sel.ms
     end
     table.sort(times)
-    local img = renderer:render(vol, {camera = camera, tf = TF, selection = sel})
+    local img = renderer:render(vol, {camera = camera, tf = TF, levels = sel.levels})
     local d = lodcast.diff(img, reference).de76
     local dm = lodcast.diff(middle(img), reference_middle).de76
     local per_level = {}
-    for k = 0, vol.levels - 1 do per_level[#per_level + 1] = format("%5d", sel.levels[k]) end
+    for k = 0, vol.nlevels - 1 do per_level[#per_level + 1] = format("%5d", sel.blocks_per_level[k]) end
     print(format("%-7s %5d:1 %11.4g %8.2f:1 %s %6d %8.3f %8.3f %8.3f %9.3f %9.3f", p.name, target, threshold,
                  sel.data_reduction, table.concat(per_level, " "), sel.culled, d.mean, d.p99, d.max, dm.mean,
                  times[3]))

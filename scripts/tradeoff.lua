@@ -327,9 +327,9 @@ end
 
 -- ---- measuring ----
 
-local function levels_text(r, levels)
+local function levels_text(r, nlevels)
   local t = {}
-  for k = 0, levels - 1 do t[#t + 1] = tostring(r.blocks[k]) end
+  for k = 0, nlevels - 1 do t[#t + 1] = tostring(r.blocks[k]) end
   return table.concat(t, "/")
 end
 
@@ -371,7 +371,7 @@ local function run_dataset(name, lodcast_bin)
   end
 
   print(format("== %s: %dx%dx%d voxels, %d blocks of %d^3, %d levels; %dx%d, step %g; full resolution %.2f MB",
-               name, vol.dims[1], vol.dims[2], vol.dims[3], vol.blocks, vol.block, vol.levels, size, size, step, full_mb))
+               name, vol.dims[1], vol.dims[2], vol.dims[3], vol.nblocks, vol.block, vol.nlevels, size, size, step, full_mb))
   local ref = assert(lodcast.reference(vol, {camera = camera, tf = d.tf, step = step, width = size, height = size}))
   print(format("reference (CPU, L0, double precision): %.0f ms", ref.stats.ms.total))
   local tmp = out .. "/tmp-" .. name
@@ -383,7 +383,7 @@ local function run_dataset(name, lodcast_bin)
   print("device: " .. renderer.device)
   -- warm up: build both kernels before anything is timed
   for _, s in ipairs(SAMPLINGS) do
-    renderer:render(vol, {camera = camera, tf = d.tf, step = step, sampling = s, level = vol.levels - 1})
+    renderer:render(vol, {camera = camera, tf = d.tf, step = step, sampling = s, level = vol.nlevels - 1})
   end
 
   local points = {}
@@ -415,13 +415,13 @@ local function run_dataset(name, lodcast_bin)
                de76_p99 = de.p99, de76_max = de.max,
                render_ms = math.min(img.stats.ms.render, again.stats.ms.render),
                select_ms = math.min(lod.ms, again.stats.lod.ms)}
-    for k = 0, vol.levels - 1 do r.blocks[k] = lod.levels[k] or 0 end
+    for k = 0, vol.nlevels - 1 do r.blocks[k] = lod.blocks_per_level[k] or 0 end
     rows[#rows + 1] = r
     if p.sampling == "ii" then images[r] = img end
     io.write(format("[%3d/%d] %-8s %-6s %-2s %-11s %8.2f:1  L %-22s dE76 mean %6.3f p99 %6.2f max %6.2f  %6.1f ms\n",
                     i, #points, name, p.policy, p.sampling,
                     p.budget_mb and format("%.3f MB", p.budget_mb) or format("t=%g", p.threshold),
-                    r.data_reduction, levels_text(r, vol.levels), de.mean, de.p99, de.max, r.render_ms))
+                    r.data_reduction, levels_text(r, vol.nlevels), de.mean, de.p99, de.max, r.render_ms))
     io.flush()
   end
   print(format("%d points in %d s", #points, os.time() - t_start))
@@ -430,13 +430,13 @@ local function run_dataset(name, lodcast_bin)
   local csv_path = out .. "/" .. name .. ".csv"
   local f = assert(io.open(csv_path, "w"))
   local header = {"policy", "sampling", "threshold", "budget_mb", "data_reduction"}
-  for k = 0, vol.levels - 1 do header[#header + 1] = "blocks_L" .. k end
+  for k = 0, vol.nlevels - 1 do header[#header + 1] = "blocks_L" .. k end
   for _, c in ipairs{"culled", "de76_mean", "de76_p99", "de76_max", "render_ms", "select_ms"} do header[#header + 1] = c end
   f:write(table.concat(header, ","), "\n")
   for _, r in ipairs(rows) do
     local fields = {r.policy, r.sampling, format("%g", r.threshold), r.budget_mb and format("%.4f", r.budget_mb) or "",
                     format("%.4f", r.data_reduction)}
-    for k = 0, vol.levels - 1 do fields[#fields + 1] = tostring(r.blocks[k]) end
+    for k = 0, vol.nlevels - 1 do fields[#fields + 1] = tostring(r.blocks[k]) end
     for _, v in ipairs{tostring(r.culled), format("%.4f", r.de76_mean), format("%.4f", r.de76_p99),
                        format("%.4f", r.de76_max), format("%.2f", r.render_ms), format("%.3f", r.select_ms)} do
       fields[#fields + 1] = v
@@ -541,13 +541,13 @@ local function run_dataset(name, lodcast_bin)
     m:write(format("%s, %s:\n\n", s.policy, s.sampling))
     local head = "| " .. (s.policy == "budget" and "budget MB" or "threshold") .. " | reduction |"
     local sep = "| ---: | ---: |"
-    for k = 0, vol.levels - 1 do head, sep = head .. " L" .. k .. " |", sep .. " ---: |" end
+    for k = 0, vol.nlevels - 1 do head, sep = head .. " L" .. k .. " |", sep .. " ---: |" end
     m:write(head .. " culled | dE mean | dE p99 | dE max | render ms | select ms |\n")
     m:write(sep .. " ---: | ---: | ---: | ---: | ---: | ---: |\n")
     for _, r in ipairs(s.rows) do
       local line = format("| %s | %.2f:1 |", s.policy == "budget" and format("%.3f", r.budget_mb) or format("%g", r.threshold),
                           r.data_reduction)
-      for k = 0, vol.levels - 1 do line = line .. " " .. r.blocks[k] .. " |" end
+      for k = 0, vol.nlevels - 1 do line = line .. " " .. r.blocks[k] .. " |" end
       m:write(line .. format(" %d | %.3f | %.2f | %.2f | %.1f | %.2f |\n", r.culled, r.de76_mean, r.de76_p99,
                              r.de76_max, r.render_ms, r.select_ms))
     end

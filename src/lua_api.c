@@ -6,13 +6,14 @@
 #include <string.h>
 
 #include "brickfile.h"
+#include "font.h"
+#include "lua_aux.h"
+#include "lua_lod.h"
 #include "metrics.h"
 #include "paths.h"
 #include "prep.h"
 #include "raycast.h"
 #include "reference.h"
-#include "font.h"
-#include "lua_lod.h"
 
 #define VOLUME "lodcast.Volume"
 #define RENDERER "lodcast.Renderer"
@@ -20,6 +21,8 @@
 #define TF "lodcast.TF"
 #define CAMERA "lodcast.Camera"
 
+/* A NULL handle is a closed object: each constructor makes the userdata
+   closed first and opens it last, so an error in between leaks nothing. */
 typedef struct LVolume { lc_Brick *brick; lc_Reference *reference; } LVolume;
 typedef struct LRenderer { lc_Renderer *renderer; uint32_t width, height; } LRenderer;
 typedef struct LImage { lc_Image *image; } LImage;
@@ -30,63 +33,42 @@ typedef struct LImage { lc_Image *image; } LImage;
 #define totf(L, i) ((lc_TF *)luaL_checkudata(L, i, TF))
 #define tocamera(L, i) ((lc_Camera *)luaL_checkudata(L, i, CAMERA))
 
-/* A failure of the world: nil and the message. */
-static int fail_result(lua_State *L, const lc_Err *err)
+static int closed_error(lua_State *L, const char *type)
 {
-  luaL_pushfail(L);
-  lua_pushstring(L, err->msg);
-  return 2;
+  return luaL_error(L, "attempt to use a closed %s", type);
 }
 
-/* ---- small readers of option tables ---- */
-
-static double opt_number(lua_State *L, int t, const char *key, double def)
+static lc_Brick *checkvolume(lua_State *L, int i)
 {
-  int type = lua_getfield(L, t, key);
-  double v = def;
-  if (type != LUA_TNIL) {
-    if (!lua_isnumber(L, -1)) luaL_error(L, "option '%s' must be a number, got %s", key, luaL_typename(L, -1));
-    v = lua_tonumber(L, -1);
-  }
-  lua_pop(L, 1);
-  return v;
+  LVolume *v = tovolume(L, i);
+  if (!v->brick) closed_error(L, VOLUME);
+  return v->brick;
 }
 
-/* An integral option in [lo, hi]; checked here because casting an out-of-range
-   double to an unsigned field is undefined behaviour. */
-static lua_Integer opt_integer(lua_State *L, int t, const char *key, lua_Integer def, lua_Integer lo,
-                               lua_Integer hi)
+static LRenderer *checkrenderer(lua_State *L, int i)
 {
-  lua_Integer v = def;
-  if (lua_getfield(L, t, key) != LUA_TNIL) {
-    int isint;
-    v = lua_tointegerx(L, -1, &isint);
-    if (!isint || v < lo || v > hi)
-      luaL_error(L, "option '%s' must be an integer in %I..%I, got %s", key, lo, hi, luaL_tolstring(L, -1, NULL));
-  }
-  lua_pop(L, 1);
-  return v;
+  LRenderer *r = torenderer(L, i);
+  if (!r->renderer) closed_error(L, RENDERER);
+  return r;
 }
 
-static const char *opt_string(lua_State *L, int t, const char *key, const char *def)
+static lc_Image *checkimage(lua_State *L, int i)
 {
-  int type = lua_getfield(L, t, key);
-  const char *v = def;
-  if (type != LUA_TNIL) {
-    if (type != LUA_TSTRING) luaL_error(L, "option '%s' must be a string, got %s", key, luaL_typename(L, -1));
-    v = lua_tostring(L, -1);
-  }
-  lua_pop(L, 1); /* the string stays alive in the option table */
-  return v;
+  LImage *im = toimage(L, i);
+  if (!im->image) closed_error(L, IMAGE);
+  return im->image;
 }
+
+static const lc_BrickHeader *volume_header(lua_State *L) { return lc_brick_header(checkvolume(L, 1)); }
+
+/* ---- small helpers ---- */
 
 /* Reads a {x, y, z} table at stack index i into v. */
 static void read_vec3(lua_State *L, int i, const char *what, double v[3])
 {
   if (!lua_istable(L, i)) luaL_error(L, "%s must be a table {x, y, z}, got %s", what, luaL_typename(L, i));
   for (int k = 0; k < 3; k++) {
-    lua_geti(L, i, k + 1);
-    if (!lua_isnumber(L, -1)) luaL_error(L, "%s[%d] must be a number", what, k + 1);
+    if (lua_geti(L, i, k + 1) != LUA_TNUMBER) luaL_error(L, "%s[%d] must be a number", what, k + 1);
     v[k] = lua_tonumber(L, -1);
     lua_pop(L, 1);
   }
@@ -113,6 +95,21 @@ static void push_vec3(lua_State *L, const double v[3])
   }
 }
 
+static void push_uvec3(lua_State *L, const uint32_t v[3])
+{
+  lua_createtable(L, 3, 0);
+  for (int k = 0; k < 3; k++) {
+    lua_pushinteger(L, v[k]);
+    lua_rawseti(L, -2, k + 1);
+  }
+}
+
+static void set_number(lua_State *L, const char *key, double v)
+{
+  lua_pushnumber(L, v);
+  lua_setfield(L, -2, key);
+}
+
 /* ---- volumes ---- */
 
 static int volume_close(lua_State *L)
@@ -125,50 +122,67 @@ static int volume_close(lua_State *L)
   return 0;
 }
 
-static lc_Brick *checkbrick(lua_State *L, int i)
+static int volume_dims(lua_State *L)
 {
-  LVolume *v = tovolume(L, i);
-  if (!v->brick) luaL_argerror(L, i, "volume is closed");
-  return v->brick;
+  push_uvec3(L, volume_header(L)->dims);
+  return 1;
 }
 
-static int volume_index(lua_State *L)
+static int volume_grid(lua_State *L)
 {
-  const char *key = luaL_checkstring(L, 2);
-  if (strcmp(key, "close") == 0) { /* idempotent, so reachable on a closed volume too */
-    lua_pushcfunction(L, volume_close);
-    return 1;
-  }
-  lc_Brick *b = checkbrick(L, 1);
-  const lc_BrickHeader *h = lc_brick_header(b);
-  if (strcmp(key, "dims") == 0 || strcmp(key, "grid") == 0) {
-    const uint32_t *d = key[0] == 'd' ? h->dims : h->grid;
-    lua_createtable(L, 3, 0);
-    for (int k = 0; k < 3; k++) {
-      lua_pushinteger(L, d[k]);
-      lua_rawseti(L, -2, k + 1);
-    }
-  } else if (strcmp(key, "spacing") == 0) push_vec3(L, h->spacing);
-  else if (strcmp(key, "range") == 0) {
-    lua_createtable(L, 2, 0);
-    lua_pushnumber(L, h->value_min);
-    lua_rawseti(L, -2, 1);
-    lua_pushnumber(L, h->value_max);
-    lua_rawseti(L, -2, 2);
-  } else if (strcmp(key, "block") == 0) lua_pushinteger(L, h->block);
-  else if (strcmp(key, "levels") == 0) lua_pushinteger(L, h->levels);
-  else if (strcmp(key, "blocks") == 0) lua_pushinteger(L, h->nblocks);
-  else if (strcmp(key, "path") == 0) lua_pushstring(L, lc_brick_path(b));
-  else lua_pushnil(L);
+  push_uvec3(L, volume_header(L)->grid);
+  return 1;
+}
+
+static int volume_spacing(lua_State *L)
+{
+  push_vec3(L, volume_header(L)->spacing);
+  return 1;
+}
+
+static int volume_range(lua_State *L)
+{
+  const lc_BrickHeader *h = volume_header(L);
+  lua_createtable(L, 2, 0);
+  lua_pushnumber(L, h->value_min);
+  lua_rawseti(L, -2, 1);
+  lua_pushnumber(L, h->value_max);
+  lua_rawseti(L, -2, 2);
+  return 1;
+}
+
+static int volume_block(lua_State *L)
+{
+  lua_pushinteger(L, volume_header(L)->block);
+  return 1;
+}
+
+static int volume_nlevels(lua_State *L)
+{
+  lua_pushinteger(L, volume_header(L)->levels);
+  return 1;
+}
+
+static int volume_nblocks(lua_State *L)
+{
+  lua_pushinteger(L, volume_header(L)->nblocks);
+  return 1;
+}
+
+static int volume_path(lua_State *L)
+{
+  lua_pushstring(L, lc_brick_path(checkvolume(L, 1)));
   return 1;
 }
 
 static int volume_tostring(lua_State *L)
 {
   LVolume *v = tovolume(L, 1);
-  if (!v->brick) lua_pushliteral(L, "lodcast.Volume (closed)");
-  else lua_pushfstring(L, "lodcast.Volume (%s, %dx%dx%d)", lc_brick_path(v->brick), (int)lc_brick_header(v->brick)->dims[0],
-                       (int)lc_brick_header(v->brick)->dims[1], (int)lc_brick_header(v->brick)->dims[2]);
+  if (!v->brick) lua_pushliteral(L, VOLUME " (closed)");
+  else {
+    const uint32_t *d = lc_brick_header(v->brick)->dims;
+    lua_pushfstring(L, VOLUME " (%s, %dx%dx%d)", lc_brick_path(v->brick), (int)d[0], (int)d[1], (int)d[2]);
+  }
   return 1;
 }
 
@@ -180,29 +194,30 @@ static int l_open(lua_State *L)
   v->reference = NULL;
   luaL_setmetatable(L, VOLUME);
   lc_Err err = {0};
-  if (!(v->brick = lc_brick_open(path, &err))) return fail_result(L, &err);
+  if (!(v->brick = lc_brick_open(path, &err))) return lc_lua_fail(L, err.code, &err);
   return 1;
 }
 
 static int l_preprocess(lua_State *L)
 {
+  static const char *const options[] = {"input", "output", "block", "bins", "zstd", "threads", "quiet", NULL};
   luaL_checktype(L, 1, LUA_TTABLE);
-  const char *input = opt_string(L, 1, "input", NULL), *output = opt_string(L, 1, "output", NULL);
+  lc_lua_check_options(L, 1, "preprocess", options, 0);
+  const char *input = lc_lua_opt_string(L, 1, "input", NULL), *output = lc_lua_opt_string(L, 1, "output", NULL);
   if (!input || !output) return luaL_error(L, "preprocess needs input= and output=");
   lc_PrepOptions opt = lc_prep_defaults();
-  opt.block = (uint32_t)opt_integer(L, 1, "block", opt.block, 1, INT32_MAX);
-  opt.bins = (uint32_t)opt_integer(L, 1, "bins", opt.bins, 1, INT32_MAX);
-  opt.zstd_level = (int)opt_integer(L, 1, "zstd", opt.zstd_level, INT32_MIN, INT32_MAX);
-  opt.threads = (int)opt_integer(L, 1, "threads", opt.threads, 0, INT32_MAX);
-  opt.progress = lua_getfield(L, 1, "quiet") == LUA_TNIL || !lua_toboolean(L, -1);
-  lua_pop(L, 1);
+  opt.block = (uint32_t)lc_lua_opt_integer(L, 1, "block", opt.block, 1, INT32_MAX);
+  opt.bins = (uint32_t)lc_lua_opt_integer(L, 1, "bins", opt.bins, 1, INT32_MAX);
+  opt.zstd_level = (int)lc_lua_opt_integer(L, 1, "zstd", opt.zstd_level, INT32_MIN, INT32_MAX);
+  opt.threads = (int)lc_lua_opt_integer(L, 1, "threads", opt.threads, 0, INT32_MAX);
+  opt.progress = !lc_lua_opt_boolean(L, 1, "quiet", 0);
   lc_Err err = {0};
   if (lc_prep_check_options(&opt, &err) != LC_OK) return luaL_error(L, "preprocess: %s", err.msg);
   lc_Source *src = lc_source_open(input, NULL, &err);
-  if (!src) return fail_result(L, &err);
+  if (!src) return lc_lua_fail(L, err.code, &err);
   int rc = lc_prep(src, output, &opt, NULL, &err);
   lc_source_close(src);
-  if (rc != LC_OK) return fail_result(L, &err);
+  if (rc != LC_OK) return lc_lua_fail(L, rc, &err);
   lua_pushboolean(L, 1);
   return 1;
 }
@@ -212,29 +227,9 @@ static int l_preprocess(lua_State *L)
 static int l_tf_new(lua_State *L)
 {
   /* Called as lodcast.tf{...}: argument 1 is the lodcast.tf table itself. */
-  if (!lua_istable(L, 2))
-    return luaL_error(L, "tf: expected a table of points {value, r, g, b, a}, got %s", luaL_typename(L, 2));
-  int n = (int)luaL_len(L, 2);
-  if (n < 1 || n > LC_TF_MAX_POINTS) return luaL_error(L, "tf: needs 1..%d points, got %d", LC_TF_MAX_POINTS, n);
-  double (*points)[5] = lua_newuserdatauv(L, sizeof(double[5]) * (size_t)n, 0); /* scratch, collected */
-  for (int i = 0; i < n; i++) {
-    if (lua_geti(L, 2, i + 1) != LUA_TTABLE) return luaL_error(L, "tf: point %d must be a table {value, r, g, b, a}", i + 1);
-    if (luaL_len(L, -1) != 5) return luaL_error(L, "tf: point %d must have 5 numbers {value, r, g, b, a}", i + 1);
-    for (int c = 0; c < 5; c++) {
-      lua_geti(L, -1, c + 1);
-      if (!lua_isnumber(L, -1)) return luaL_error(L, "tf: point %d component %d must be a number", i + 1, c + 1);
-      points[i][c] = lua_tonumber(L, -1);
-      lua_pop(L, 1);
-    }
-    lua_pop(L, 1);
-  }
-  lua_getfield(L, 2, "raw");
-  int raw = lua_toboolean(L, -1);
-  lua_pop(L, 1);
   lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
   luaL_setmetatable(L, TF);
-  lc_Err err = {0};
-  if (lc_tf_init(tf, (const double(*)[5])points, n, raw, &err) != LC_OK) return luaL_error(L, "tf: %s", err.msg);
+  lc_lua_read_tf(L, 2, "tf", tf);
   return 1;
 }
 
@@ -248,24 +243,40 @@ static int l_tf_preset(lua_State *L)
   return 1;
 }
 
-static int tf_index(lua_State *L)
+/* lodcast.tf.presets: the names as a list. */
+static void push_preset_names(lua_State *L)
+{
+  lua_newtable(L);
+  const char *s = lc_tf_preset_names();
+  for (int i = 1; *s; i++) {
+    size_t n = strcspn(s, ",");
+    lua_pushlstring(L, s, n);
+    lua_rawseti(L, -2, i);
+    s += n;
+    s += strspn(s, ", ");
+  }
+}
+
+static int tf_points(lua_State *L)
 {
   lc_TF *tf = totf(L, 1);
-  const char *key = luaL_checkstring(L, 2);
-  if (strcmp(key, "points") == 0) {
-    lua_createtable(L, tf->npoints, 0);
-    for (int i = 0; i < tf->npoints; i++) {
-      lua_createtable(L, 5, 0);
-      lua_pushnumber(L, tf->value[i]);
-      lua_rawseti(L, -2, 1);
-      for (int c = 0; c < 4; c++) {
-        lua_pushnumber(L, tf->rgba[i][c]);
-        lua_rawseti(L, -2, c + 2);
-      }
-      lua_rawseti(L, -2, i + 1);
+  lua_createtable(L, tf->npoints, 0);
+  for (int i = 0; i < tf->npoints; i++) {
+    lua_createtable(L, 5, 0);
+    lua_pushnumber(L, tf->value[i]);
+    lua_rawseti(L, -2, 1);
+    for (int c = 0; c < 4; c++) {
+      lua_pushnumber(L, tf->rgba[i][c]);
+      lua_rawseti(L, -2, c + 2);
     }
-  } else if (strcmp(key, "raw") == 0) lua_pushboolean(L, tf->raw_units);
-  else lua_pushnil(L);
+    lua_rawseti(L, -2, i + 1);
+  }
+  return 1;
+}
+
+static int tf_raw(lua_State *L)
+{
+  lua_pushboolean(L, totf(L, 1)->raw_units);
   return 1;
 }
 
@@ -274,6 +285,8 @@ static int tf_index(lua_State *L)
 /* Fills cam from the table at index t (the fields of lodcast.camera). */
 static void camera_from_table(lua_State *L, int t, lc_Camera *cam)
 {
+  static const char *const options[] = {"eye", "target", "up", "fov", "ortho_height", NULL};
+  lc_lua_check_options(L, t, "camera", options, 0);
   memset(cam, 0, sizeof *cam);
   if (!opt_vec3(L, t, "eye", cam->eye)) luaL_error(L, "camera needs eye = {x, y, z}");
   if (!opt_vec3(L, t, "target", cam->target)) luaL_error(L, "camera needs target = {x, y, z}");
@@ -283,8 +296,8 @@ static void camera_from_table(lua_State *L, int t, lc_Camera *cam)
   int has_fov = lua_getfield(L, t, "fov") != LUA_TNIL;
   lua_pop(L, 2);
   if (cam->ortho && has_fov) luaL_error(L, "camera: set fov or ortho_height, not both");
-  cam->ortho_height = opt_number(L, t, "ortho_height", 0);
-  cam->fov = opt_number(L, t, "fov", 30);
+  cam->ortho_height = lc_lua_opt_number(L, t, "ortho_height", 0);
+  cam->fov = lc_lua_opt_number(L, t, "fov", 30);
   lc_CameraBasis basis;
   lc_Err err = {0};
   if (lc_camera_basis(cam, &basis, &err) != LC_OK) luaL_error(L, "%s", err.msg);
@@ -300,113 +313,147 @@ static int l_camera(lua_State *L)
   return 1;
 }
 
-static int camera_index(lua_State *L)
+static int camera_eye(lua_State *L)
+{
+  push_vec3(L, tocamera(L, 1)->eye);
+  return 1;
+}
+
+static int camera_target(lua_State *L)
+{
+  push_vec3(L, tocamera(L, 1)->target);
+  return 1;
+}
+
+static int camera_up(lua_State *L)
+{
+  push_vec3(L, tocamera(L, 1)->up);
+  return 1;
+}
+
+/* fov of a perspective camera, ortho_height of an orthographic one; nil else. */
+static int camera_fov(lua_State *L)
 {
   lc_Camera *cam = tocamera(L, 1);
-  const char *key = luaL_checkstring(L, 2);
-  if (strcmp(key, "eye") == 0) push_vec3(L, cam->eye);
-  else if (strcmp(key, "target") == 0) push_vec3(L, cam->target);
-  else if (strcmp(key, "up") == 0) push_vec3(L, cam->up);
-  else if (strcmp(key, "fov") == 0 && !cam->ortho) lua_pushnumber(L, cam->fov);
-  else if (strcmp(key, "ortho_height") == 0 && cam->ortho) lua_pushnumber(L, cam->ortho_height);
+  if (cam->ortho) lua_pushnil(L);
+  else lua_pushnumber(L, cam->fov);
+  return 1;
+}
+
+static int camera_ortho_height(lua_State *L)
+{
+  lc_Camera *cam = tocamera(L, 1);
+  if (cam->ortho) lua_pushnumber(L, cam->ortho_height);
   else lua_pushnil(L);
   return 1;
 }
 
 /* ---- render options ---- */
 
-/* Reads render options from the table at index t into opt; the TF and levels
-   buffers it points to are kept alive on the Lua stack until the call returns. */
-static void read_render_options(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
+/* camera= and tf= (both required) of the table at t into opt. The TF userdata
+   opt->tf points into is left on the stack, to stay there until the call returns. */
+static void read_view(lua_State *L, int t, lc_RenderOptions *opt)
 {
-  luaL_checktype(L, t, LUA_TTABLE);
-  if (lua_getfield(L, t, "camera") == LUA_TNIL) luaL_error(L, "render options need camera=");
+  if (lua_getfield(L, t, "camera") == LUA_TNIL) luaL_error(L, "options need camera=");
   if (luaL_testudata(L, -1, CAMERA)) opt->camera = *tocamera(L, lua_gettop(L));
   else if (lua_istable(L, -1)) camera_from_table(L, lua_gettop(L), &opt->camera);
   else luaL_error(L, "option 'camera' must be a lodcast.camera or a table, got %s", luaL_typename(L, -1));
   lua_pop(L, 1);
-  if (lua_getfield(L, t, "tf") == LUA_TNIL) luaL_error(L, "render options need tf=");
+  if (lua_getfield(L, t, "tf") == LUA_TNIL) luaL_error(L, "options need tf=");
   if (lua_type(L, -1) == LUA_TSTRING) {
     lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
     lc_Err err = {0};
     if (lc_tf_preset(tf, lua_tostring(L, -2), &err) != LC_OK) luaL_error(L, "%s", err.msg);
+    lua_remove(L, -2);
     opt->tf = tf;
-  } else {
-    if (!luaL_testudata(L, -1, TF)) luaL_error(L, "option 'tf' must be a lodcast.tf or a preset name, got %s", luaL_typename(L, -1));
+  } else if (luaL_testudata(L, -1, TF)) {
     opt->tf = lua_touserdata(L, -1);
-  }
-  /* the TF userdata stays on the stack */
-  opt->step = opt_number(L, t, "step", opt->step);
-  opt->ert = opt_number(L, t, "ert", opt->ert);
-  opt->tf_size = (uint32_t)opt_integer(L, t, "tf_size", opt->tf_size, 0, INT32_MAX);
-  const char *sampling = opt_string(L, t, "sampling", "ii");
-  if (strcmp(sampling, "ii") != 0 && strcmp(sampling, "nb") != 0)
-    luaL_error(L, "option 'sampling' must be \"nb\" or \"ii\", got \"%s\"", sampling);
-  opt->sampling = sampling[0] == 'i' ? LC_II : LC_NB;
-  opt->level = (int)opt_integer(L, t, "level", 0, 0, (lua_Integer)lc_brick_header(b)->levels - 1);
-  opt_vec3(L, t, "background", opt->background);
-  if (lua_getfield(L, t, "levels") != LUA_TNIL) {
-    if (!lua_istable(L, -1)) luaL_error(L, "option 'levels' must be a table of levels, one per block");
-    int lt = lua_gettop(L);
-    lua_Integer n = luaL_len(L, lt);
-    if (n != (lua_Integer)lc_brick_header(b)->nblocks)
-      luaL_error(L, "option 'levels' must have one level per block: the volume has %d blocks, the table %I entries",
-                 (int)lc_brick_header(b)->nblocks, n);
-    uint8_t *levels = lua_newuserdatauv(L, lc_brick_header(b)->nblocks, 0);
-    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
-      lua_geti(L, lt, (lua_Integer)i + 1);
-      int isnum;
-      lua_Integer l = lua_tointegerx(L, -1, &isnum);
-      if (!isnum || lua_type(L, -1) != LUA_TNUMBER || l < 0 || l >= (lua_Integer)lc_brick_header(b)->levels)
-        luaL_error(L, "option 'levels': block %d has level %s (levels are 0..%d)", (int)i + 1,
-                   luaL_tolstring(L, -1, NULL), (int)lc_brick_header(b)->levels - 1);
-      levels[i] = (uint8_t)l;
-      lua_pop(L, 1);
-    }
-    opt->levels = levels;
   } else {
-    lua_pushnil(L);
-  }
-  /* stack: levels table (or nil), levels buffer (or nil) — kept until return */
-  if (lua_getfield(L, t, "selection") != LUA_TNIL) {
-    if (!lua_istable(L, -1)) luaL_error(L, "option 'selection' must be what lodcast.select returned");
-    int st = lua_gettop(L);
-    /* nil entries mean culled, so a selection made for another volume would
-       silently cull the rest: its block count, when it has one, must match. */
-    if (lua_getfield(L, st, "blocks") != LUA_TNIL && lua_tointeger(L, -1) != (lua_Integer)lc_brick_header(b)->nblocks)
-      luaL_error(L, "option 'selection' is for %d blocks; this volume has %d", (int)lua_tointeger(L, -1),
-                 (int)lc_brick_header(b)->nblocks);
-    lua_pop(L, 1);
-    uint8_t *levels = lua_newuserdatauv(L, lc_brick_header(b)->nblocks, 0);
-    for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
-      int isnum;
-      lua_geti(L, st, (lua_Integer)i + 1);
-      lua_Integer l = lua_tointegerx(L, -1, &isnum);
-      if (lua_isnil(L, -1)) levels[i] = LC_LEVEL_CULLED;
-      else if (isnum && lua_type(L, -1) == LUA_TNUMBER && l >= 0 && l < (lua_Integer)lc_brick_header(b)->levels) levels[i] = (uint8_t)l;
-      else luaL_error(L, "option 'selection': block %d has level %s", (int)i + 1, luaL_tolstring(L, -1, NULL));
-      lua_pop(L, 1);
-    }
-    opt->levels = levels;
+    luaL_error(L, "option 'tf' must be a lodcast.tf or a preset name, got %s", luaL_typename(L, -1));
   }
 }
 
-/* Runs the selection that opts.lod (at index t) asks for, if any, and points
-   opt->levels at it; returns 1 and leaves the selection's stats on the stack. */
-static int apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
+/* step=, ert=, tf_size=, background=: how samples are shaded and composited. */
+static void read_shading(lua_State *L, int t, lc_RenderOptions *opt)
 {
-  if (lua_getfield(L, t, "lod") == LUA_TNIL) {
-    lua_pop(L, 1);
-    return 0;
-  }
+  opt->step = lc_lua_opt_number(L, t, "step", opt->step);
+  opt->ert = lc_lua_opt_number(L, t, "ert", opt->ert);
+  opt->tf_size = (uint32_t)lc_lua_opt_integer(L, t, "tf_size", opt->tf_size, 0, INT32_MAX);
+  opt_vec3(L, t, "background", opt->background);
+}
+
+/* width= and height= for the calls that have no renderer. */
+static void read_size(lua_State *L, int t, lc_RenderOptions *opt)
+{
+  opt->width = (uint32_t)lc_lua_opt_integer(L, t, "width", 512, 1, LC_MAX_IMAGE_SIDE);
+  opt->height = (uint32_t)lc_lua_opt_integer(L, t, "height", 512, 1, LC_MAX_IMAGE_SIDE);
+}
+
+/* opts.levels: one entry per block in row-major order, a level or false for a
+   culled block. Leaves the buffer opt->levels points into on the stack. */
+static void read_level_list(lua_State *L, int t, const lc_BrickHeader *h, lc_RenderOptions *opt)
+{
+  if (lua_getfield(L, t, "levels") != LUA_TTABLE)
+    luaL_error(L, "option 'levels' must be a table with one level per block, got %s", luaL_typename(L, -1));
   int lt = lua_gettop(L);
+  lua_Integer n = luaL_len(L, lt);
+  if (n != (lua_Integer)h->nblocks)
+    luaL_error(L, "option 'levels' must have one level per block: the volume has %d blocks, the list %I entries",
+               (int)h->nblocks, n);
+  uint8_t *levels = lua_newuserdatauv(L, h->nblocks, 0);
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    int type = lua_geti(L, lt, (lua_Integer)i + 1), isint = 0;
+    lua_Integer l = type == LUA_TNUMBER ? lua_tointegerx(L, -1, &isint) : -1;
+    if (type == LUA_TBOOLEAN && !lua_toboolean(L, -1)) levels[i] = LC_LEVEL_CULLED;
+    else if (isint && l >= 0 && l < (lua_Integer)h->levels) levels[i] = (uint8_t)l;
+    else
+      luaL_error(L, "option 'levels': block %d has level %s (levels are 0..%d, or false to cull)", (int)i + 1,
+                 luaL_tolstring(L, -1, NULL), (int)h->levels - 1);
+    lua_pop(L, 1);
+  }
+  lua_remove(L, lt);
+  opt->levels = levels;
+}
+
+/* Runs the selection that opts.lod (at index t) asks for and points opt->levels
+   at it; leaves its buffer and then its stats on the stack. */
+static void apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
+{
+  static const char *const options[] = {"policy", "threshold", "level", "budget_mb", NULL};
+  lua_getfield(L, t, "lod");
+  luaL_checktype(L, -1, LUA_TTABLE);
+  int lt = lua_gettop(L);
+  lc_lua_check_options(L, lt, "lod", options, 0);
   lc_LodOptions lo = {.tf = opt->tf, .camera = opt->camera, .width = opt->width, .height = opt->height};
   lc_lua_lod_options(L, lt, b, &lo);
   lc_Selection sel;
   lc_lua_lod_select(L, b, &lo, &sel);
-  opt->levels = sel.levels; /* kept alive by the userdata on the stack */
+  opt->levels = sel.levels;
   lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
-  return 1;
+}
+
+/* sampling= and one of level=, levels=, lod=: which data render samples.
+   Returns 1 when lod= left the selection's stats on top of the stack. */
+static int read_levels(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const char *sampling = lc_lua_opt_string(L, t, "sampling", "ii");
+  if (strcmp(sampling, "ii") != 0 && strcmp(sampling, "nb") != 0)
+    luaL_error(L, "option 'sampling' must be \"nb\" or \"ii\", got \"%s\"", sampling);
+  opt->sampling = sampling[0] == 'i' ? LC_II : LC_NB;
+  /* at most one of them, so none is silently ignored */
+  static const char *const choices[] = {"level", "levels", "lod"};
+  int given[3], count = 0;
+  for (int i = 0; i < 3; i++) {
+    given[i] = lua_getfield(L, t, choices[i]) != LUA_TNIL;
+    count += given[i];
+    lua_pop(L, 1);
+  }
+  if (count > 1) luaL_error(L, "render: set one of level, levels and lod, not several");
+  opt->level = (int)lc_lua_opt_integer(L, t, "level", 0, 0, (lua_Integer)h->levels - 1);
+  if (given[1]) read_level_list(L, t, h, opt);
+  if (given[2]) apply_lod(L, t, b, opt);
+  return given[2];
 }
 
 /* ---- images ---- */
@@ -419,25 +466,12 @@ static LImage *push_image(lua_State *L)
   return im;
 }
 
-static lc_Image *checkimage(lua_State *L, int i)
-{
-  LImage *im = toimage(L, i);
-  if (!im->image) luaL_argerror(L, i, "image is freed");
-  return im->image;
-}
-
-static int image_gc(lua_State *L)
+static int image_close(lua_State *L)
 {
   LImage *im = toimage(L, 1);
   lc_image_free(im->image);
   im->image = NULL;
   return 0;
-}
-
-static void set_number(lua_State *L, const char *key, double v)
-{
-  lua_pushnumber(L, v);
-  lua_setfield(L, -2, key);
 }
 
 /* Stores the frame's stats as the image's user value. */
@@ -464,17 +498,30 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   lua_setiuservalue(L, -2, 1);
 }
 
-static int image_index(lua_State *L)
+static int image_width(lua_State *L)
 {
-  lc_Image *img = checkimage(L, 1);
-  const char *key = luaL_checkstring(L, 2);
-  if (strcmp(key, "width") == 0) lua_pushinteger(L, img->width);
-  else if (strcmp(key, "height") == 0) lua_pushinteger(L, img->height);
-  else if (strcmp(key, "stats") == 0) lua_getiuservalue(L, 1, 1);
-  else {
-    luaL_getmetafield(L, 1, "methods");
-    lua_getfield(L, -1, key);
-  }
+  lua_pushinteger(L, checkimage(L, 1)->width);
+  return 1;
+}
+
+static int image_height(lua_State *L)
+{
+  lua_pushinteger(L, checkimage(L, 1)->height);
+  return 1;
+}
+
+static int image_stats(lua_State *L)
+{
+  checkimage(L, 1);
+  lua_getiuservalue(L, 1, 1);
+  return 1;
+}
+
+static int image_tostring(lua_State *L)
+{
+  LImage *im = toimage(L, 1);
+  if (!im->image) lua_pushliteral(L, IMAGE " (closed)");
+  else lua_pushfstring(L, IMAGE " (%dx%d)", (int)im->image->width, (int)im->image->height);
   return 1;
 }
 
@@ -483,7 +530,8 @@ static int image_save(lua_State *L)
   lc_Image *img = checkimage(L, 1);
   const char *path = luaL_checkstring(L, 2);
   lc_Err err = {0};
-  if (lc_image_save_png(img, path, &err) != LC_OK) return fail_result(L, &err);
+  int rc = lc_image_save_png(img, path, &err);
+  if (rc != LC_OK) return lc_lua_fail(L, rc, &err);
   lua_pushboolean(L, 1);
   return 1;
 }
@@ -582,7 +630,7 @@ static int l_image_load(lua_State *L)
   const char *path = luaL_checkstring(L, 1);
   LImage *im = push_image(L);
   lc_Err err = {0};
-  if (!(im->image = lc_image_load_png(path, &err))) return fail_result(L, &err);
+  if (!(im->image = lc_image_load_png(path, &err))) return lc_lua_fail(L, err.code, &err);
   return 1;
 }
 
@@ -609,7 +657,7 @@ static int l_diff(lua_State *L)
 
 /* ---- renderers ---- */
 
-static int renderer_gc(lua_State *L)
+static int renderer_close(lua_State *L)
 {
   LRenderer *r = torenderer(L, 1);
   lc_renderer_free(r->renderer);
@@ -619,15 +667,17 @@ static int renderer_gc(lua_State *L)
 
 static int l_renderer(lua_State *L)
 {
-  if (lua_isnoneornil(L, 1)) lua_newtable(L);
+  static const char *const options[] = {"width", "height", "device", "verbose", NULL};
+  if (lua_isnoneornil(L, 1)) {
+    lua_settop(L, 0);
+    lua_newtable(L);
+  }
   luaL_checktype(L, 1, LUA_TTABLE);
-  double w = opt_number(L, 1, "width", 512), h = opt_number(L, 1, "height", 512);
-  const char *device = opt_string(L, 1, "device", NULL);
-  lua_getfield(L, 1, "verbose");
-  int verbose = lua_toboolean(L, -1);
-  lua_pop(L, 1);
-  if (!(w >= 1 && w <= LC_MAX_IMAGE_SIDE && h >= 1 && h <= LC_MAX_IMAGE_SIDE) || w != floor(w) || h != floor(h))
-    return luaL_error(L, "renderer: width and height must be integers in 1..%d", LC_MAX_IMAGE_SIDE);
+  lc_lua_check_options(L, 1, "renderer", options, 0);
+  lua_Integer w = lc_lua_opt_integer(L, 1, "width", 512, 1, LC_MAX_IMAGE_SIDE);
+  lua_Integer h = lc_lua_opt_integer(L, 1, "height", 512, 1, LC_MAX_IMAGE_SIDE);
+  const char *device = lc_lua_opt_string(L, 1, "device", NULL);
+  int verbose = lc_lua_opt_boolean(L, 1, "verbose", 0);
   LRenderer *r = lua_newuserdatauv(L, sizeof *r, 0);
   r->renderer = NULL;
   r->width = (uint32_t)w;
@@ -638,31 +688,35 @@ static int l_renderer(lua_State *L)
   char kernels[4200];
   if (lc_frontend_renderer_config(device, verbose, kernels, sizeof kernels, &cfg) != 0) {
     lc_fail(&err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
-    return fail_result(L, &err);
+    return lc_lua_fail(L, LC_E_IO, &err);
   }
-  if (!(r->renderer = lc_renderer_new(&cfg, &err))) return fail_result(L, &err);
+  if (!(r->renderer = lc_renderer_new(&cfg, &err))) return lc_lua_fail(L, err.code, &err);
   return 1;
 }
 
 static int renderer_render(lua_State *L)
 {
-  LRenderer *r = torenderer(L, 1);
-  if (!r->renderer) return luaL_argerror(L, 1, "renderer is closed");
-  lc_Brick *b = checkbrick(L, 2);
+  static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background",
+                                        "sampling", "level", "levels", "lod", NULL};
+  LRenderer *r = checkrenderer(L, 1);
+  lc_Brick *b = checkvolume(L, 2);
+  luaL_checktype(L, 3, LUA_TTABLE);
+  lua_settop(L, 3);
+  lc_lua_check_options(L, 3, "render", options, 0);
   lc_RenderOptions opt = lc_render_defaults();
   opt.width = r->width;
   opt.height = r->height;
-  read_render_options(L, 3, b, &opt);
-  int has_lod = apply_lod(L, 3, b, &opt);
-  int lod_stats = lua_gettop(L);
+  read_view(L, 3, &opt);
+  read_shading(L, 3, &opt);
+  int lod_stats = read_levels(L, 3, b, &opt) ? lua_gettop(L) : 0;
   lc_Err err = {0};
   lc_RenderStats st;
   LImage *im = push_image(L);
   int rc = lc_render(r->renderer, b, &opt, &im->image, &st, &err);
   if (rc == LC_E_USAGE || rc == LC_E_RANGE) return luaL_error(L, "render: %s", err.msg);
-  if (rc != LC_OK) return fail_result(L, &err);
+  if (rc != LC_OK) return lc_lua_fail(L, rc, &err);
   attach_stats(L, &st, b);
-  if (has_lod) {
+  if (lod_stats) {
     lua_getiuservalue(L, -1, 1);
     lua_pushvalue(L, lod_stats);
     lua_setfield(L, -2, "lod");
@@ -671,105 +725,167 @@ static int renderer_render(lua_State *L)
   return 1;
 }
 
-static int renderer_index(lua_State *L)
+static int renderer_device(lua_State *L)
+{
+  lua_pushstring(L, lc_renderer_device(checkrenderer(L, 1)->renderer));
+  return 1;
+}
+
+static int renderer_width(lua_State *L)
+{
+  lua_pushinteger(L, checkrenderer(L, 1)->width);
+  return 1;
+}
+
+static int renderer_height(lua_State *L)
+{
+  lua_pushinteger(L, checkrenderer(L, 1)->height);
+  return 1;
+}
+
+static int renderer_tostring(lua_State *L)
 {
   LRenderer *r = torenderer(L, 1);
-  const char *key = luaL_checkstring(L, 2);
-  if (strcmp(key, "device") == 0 && r->renderer) lua_pushstring(L, lc_renderer_device(r->renderer));
-  else if (strcmp(key, "width") == 0) lua_pushinteger(L, r->width);
-  else if (strcmp(key, "height") == 0) lua_pushinteger(L, r->height);
-  else if (strcmp(key, "render") == 0) lua_pushcfunction(L, renderer_render);
-  else lua_pushnil(L);
+  if (!r->renderer) lua_pushliteral(L, RENDERER " (closed)");
+  else lua_pushfstring(L, RENDERER " (%s, %dx%d)", lc_renderer_device(r->renderer), (int)r->width, (int)r->height);
   return 1;
 }
 
 static int l_reference(lua_State *L)
 {
+  static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background",
+                                        "width", "height", NULL};
   LVolume *v = tovolume(L, 1);
-  lc_Brick *b = checkbrick(L, 1);
-  lc_RenderOptions opt = lc_render_defaults();
+  lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
-  opt.width = (uint32_t)opt_integer(L, 2, "width", 512, 1, LC_MAX_IMAGE_SIDE);
-  opt.height = (uint32_t)opt_integer(L, 2, "height", 512, 1, LC_MAX_IMAGE_SIDE);
-  read_render_options(L, 2, b, &opt);
+  lua_settop(L, 2);
+  lc_lua_check_options(L, 2, "reference", options, 0);
+  lc_RenderOptions opt = lc_render_defaults();
+  read_size(L, 2, &opt);
+  read_view(L, 2, &opt);
+  read_shading(L, 2, &opt);
   lc_Err err = {0};
-  if (!v->reference && !(v->reference = lc_reference_new(b, &err))) return fail_result(L, &err);
+  if (!v->reference && !(v->reference = lc_reference_new(b, &err))) return lc_lua_fail(L, err.code, &err);
   lc_RenderStats st;
   LImage *im = push_image(L);
   int rc = lc_reference_render(v->reference, &opt, &im->image, &st, &err);
   if (rc == LC_E_USAGE || rc == LC_E_RANGE) return luaL_error(L, "reference: %s", err.msg);
-  if (rc != LC_OK) return fail_result(L, &err);
+  if (rc != LC_OK) return lc_lua_fail(L, rc, &err);
   attach_stats(L, &st, b);
   return 1;
 }
 
-/* lodcast.select(vol, {camera=, tf=, width=, height=, policy=, threshold=, level=,
-   budget_mb=}): the level of each block (nil when culled) as the array part,
-   with the selection's stats as fields. */
+/* lodcast.select(vol, {camera=, tf=, width=, height=, policy=, threshold=,
+   level=, budget_mb=}): the selection's stats, with `levels` the list of each
+   block's level (false when culled). */
 static int l_select(lua_State *L)
 {
-  lc_Brick *b = checkbrick(L, 1);
+  static const char *const options[] = {"camera", "tf", "width", "height", "policy", "threshold", "level",
+                                        "budget_mb", NULL};
+  lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
+  lua_settop(L, 2);
+  lc_lua_check_options(L, 2, "select", options, 0);
   lc_RenderOptions ro = lc_render_defaults();
-  ro.width = (uint32_t)opt_integer(L, 2, "width", 512, 1, LC_MAX_IMAGE_SIDE);
-  ro.height = (uint32_t)opt_integer(L, 2, "height", 512, 1, LC_MAX_IMAGE_SIDE);
-  read_render_options(L, 2, b, &ro);
+  read_size(L, 2, &ro);
+  read_view(L, 2, &ro);
   lc_LodOptions lo = {.tf = ro.tf, .camera = ro.camera, .width = ro.width, .height = ro.height};
   lc_lua_lod_options(L, 2, b, &lo);
   lc_Selection sel;
   lc_lua_lod_select(L, b, &lo, &sel);
   lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
-  lua_pushinteger(L, (lua_Integer)sel.nblocks);
-  lua_setfield(L, -2, "blocks");
+  lua_createtable(L, (int)sel.nblocks, 0);
   for (uint32_t i = 0; i < sel.nblocks; i++) {
-    if (sel.levels[i] == LC_LEVEL_CULLED) continue;
-    lua_pushinteger(L, sel.levels[i]);
+    if (sel.levels[i] == LC_LEVEL_CULLED) lua_pushboolean(L, 0);
+    else lua_pushinteger(L, sel.levels[i]);
     lua_rawseti(L, -2, (lua_Integer)i + 1);
   }
+  lua_setfield(L, -2, "levels");
   return 1;
 }
 
 /* ---- module ---- */
 
-static void new_type(lua_State *L, const char *name, const luaL_Reg *meta)
+/* Every type's __index: its method table first, then the getter of the
+   property (called with the object); nil for any other key. */
+static int index_methods_then_properties(lua_State *L)
+{
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(2)) == LUA_TNIL) return 1;
+  lua_pushvalue(L, 1);
+  lua_call(L, 1, 1);
+  return 1;
+}
+
+/* The metatable of type `name`: the metamethods in meta, and __index over the
+   methods and properties tables, which are also its `methods` and
+   `properties` fields (what the docs test walks). */
+static void new_type(lua_State *L, const char *name, const luaL_Reg *meta, const luaL_Reg *methods,
+                     const luaL_Reg *properties)
 {
   luaL_newmetatable(L, name);
   luaL_setfuncs(L, meta, 0);
+  lua_newtable(L);
+  luaL_setfuncs(L, methods, 0);
+  lua_pushvalue(L, -1);
+  lua_setfield(L, -3, "methods");
+  lua_newtable(L);
+  luaL_setfuncs(L, properties, 0);
+  lua_pushvalue(L, -1);
+  lua_setfield(L, -4, "properties");
+  lua_pushcclosure(L, index_methods_then_properties, 2);
+  lua_setfield(L, -2, "__index");
   lua_pop(L, 1);
+}
+
+static void new_types(lua_State *L)
+{
+  static const luaL_Reg none[] = {{NULL, NULL}};
+  static const luaL_Reg volume_meta[] = {{"__gc", volume_close}, {"__close", volume_close},
+                                         {"__tostring", volume_tostring}, {NULL, NULL}};
+  static const luaL_Reg volume_methods[] = {{"close", volume_close}, {NULL, NULL}};
+  static const luaL_Reg volume_properties[] = {{"dims", volume_dims}, {"grid", volume_grid},
+                                               {"spacing", volume_spacing}, {"range", volume_range},
+                                               {"block", volume_block}, {"nlevels", volume_nlevels},
+                                               {"nblocks", volume_nblocks}, {"path", volume_path}, {NULL, NULL}};
+  static const luaL_Reg renderer_meta[] = {{"__gc", renderer_close}, {"__close", renderer_close},
+                                           {"__tostring", renderer_tostring}, {NULL, NULL}};
+  static const luaL_Reg renderer_methods[] = {{"render", renderer_render}, {"close", renderer_close}, {NULL, NULL}};
+  static const luaL_Reg renderer_properties[] = {{"device", renderer_device}, {"width", renderer_width},
+                                                 {"height", renderer_height}, {NULL, NULL}};
+  static const luaL_Reg image_meta[] = {{"__gc", image_close}, {"__close", image_close},
+                                        {"__tostring", image_tostring}, {NULL, NULL}};
+  static const luaL_Reg image_methods[] = {{"save", image_save}, {"pixel", image_pixel}, {"blit", image_blit},
+                                           {"text", image_text}, {"fill", image_fill}, {"line", image_line},
+                                           {"close", image_close}, {NULL, NULL}};
+  static const luaL_Reg image_properties[] = {{"width", image_width}, {"height", image_height},
+                                              {"stats", image_stats}, {NULL, NULL}};
+  static const luaL_Reg tf_properties[] = {{"points", tf_points}, {"raw", tf_raw}, {NULL, NULL}};
+  static const luaL_Reg camera_properties[] = {{"eye", camera_eye}, {"target", camera_target}, {"up", camera_up},
+                                               {"fov", camera_fov}, {"ortho_height", camera_ortho_height},
+                                               {NULL, NULL}};
+  new_type(L, VOLUME, volume_meta, volume_methods, volume_properties);
+  new_type(L, RENDERER, renderer_meta, renderer_methods, renderer_properties);
+  new_type(L, IMAGE, image_meta, image_methods, image_properties);
+  new_type(L, TF, none, none, tf_properties);
+  new_type(L, CAMERA, none, none, camera_properties);
 }
 
 int luaopen_lodcast(lua_State *L)
 {
-  static const luaL_Reg volume_meta[] = {{"__index", volume_index}, {"__gc", volume_close},
-                                         {"__close", volume_close}, {"__tostring", volume_tostring}, {NULL, NULL}};
-  static const luaL_Reg renderer_meta[] = {{"__index", renderer_index}, {"__gc", renderer_gc},
-                                           {"__close", renderer_gc}, {NULL, NULL}};
-  static const luaL_Reg image_meta[] = {{"__index", image_index}, {"__gc", image_gc}, {"__close", image_gc}, {NULL, NULL}};
-  static const luaL_Reg image_methods[] = {{"save", image_save}, {"blit", image_blit}, {"text", image_text},
-                                           {"pixel", image_pixel}, {"fill", image_fill},
-                                           {"line", image_line}, {NULL, NULL}};
-  static const luaL_Reg tf_meta[] = {{"__index", tf_index}, {NULL, NULL}};
-  static const luaL_Reg camera_meta[] = {{"__index", camera_index}, {NULL, NULL}};
   static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess}, {"camera", l_camera},
                                        {"renderer", l_renderer}, {"reference", l_reference}, {"diff", l_diff},
-                                       {"select", l_select},
+                                       {"select", l_select}, {"check_options", lc_lua_check_options_function},
                                        {NULL, NULL}};
-  new_type(L, VOLUME, volume_meta);
-  new_type(L, RENDERER, renderer_meta);
-  new_type(L, TF, tf_meta);
-  new_type(L, CAMERA, camera_meta);
-  luaL_newmetatable(L, IMAGE);
-  luaL_setfuncs(L, image_meta, 0);
-  luaL_newlib(L, image_methods);
-  lua_setfield(L, -2, "methods");
-  lua_pop(L, 1);
-
+  new_types(L);
   luaL_newlib(L, functions);
   /* lodcast.tf{points} builds a TF; lodcast.tf.preset(name) looks one up. */
   lua_newtable(L);
   lua_pushcfunction(L, l_tf_preset);
   lua_setfield(L, -2, "preset");
-  lua_pushstring(L, lc_tf_preset_names());
+  push_preset_names(L);
   lua_setfield(L, -2, "presets");
   lua_newtable(L);
   lua_pushcfunction(L, l_tf_new);

@@ -5,13 +5,17 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "lua_aux.h"
+
 /* A Lua function policy; the stack indices stay valid during the selection.
    The argument tables are reused from block to block (the policy reads them, it
-   does not keep or change them); `shown` mirrors the histogram table's counts. */
+   does not keep or change them); `shown` mirrors the histogram table's counts.
+   `error` holds the policy's error with its traceback, which lc_Err's fixed
+   message could cut short. */
 typedef struct LuaPolicy {
   lua_State *L;
-  int fn, block, ctx, hist, rms, grid, centre;
-  int levels;
+  int handler, fn, block, ctx, hist, rms, position, centre, error;
+  int nlevels;
   uint32_t shown[LC_MAX_BINS];
 } LuaPolicy;
 
@@ -67,7 +71,7 @@ static void fill_block(LuaPolicy *p, const lc_BlockInfo *bi)
   set_int(L, p->block, "index", (lua_Integer)bi->index + 1);
   for (int k = 0; k < 3; k++) {
     lua_pushinteger(L, (lua_Integer)bi->pos[k]);
-    lua_rawseti(L, p->grid, k + 1);
+    lua_rawseti(L, p->position, k + 1);
   }
   fill_triple(L, p->centre, bi->centre);
   set_num(L, p->block, "min", bi->min);
@@ -104,26 +108,28 @@ static int call_policy(void *ctx, const lc_BlockInfo *bi, int *level, lc_Err *er
   lua_pushvalue(L, p->fn);
   lua_pushvalue(L, p->block);
   lua_pushvalue(L, p->ctx);
-  if (lua_pcall(L, 2, 1, 0) != LUA_OK) {
-    char what[96];
-    const char *msg = lua_type(L, -1) == LUA_TSTRING ? lua_tostring(L, -1) : describe(L, -1, what, sizeof what);
-    lc_fail(err, LC_E_USAGE, "policy function failed at block %u: %s", bi->index + 1, msg);
-    lua_settop(L, p->centre);
-    return LC_E_USAGE;
+  /* The message is a string whatever failed: the handler's (or, when the
+     handler itself fails, Lua's own). */
+  if (lua_pcall(L, 2, 1, p->handler) != LUA_OK) {
+    lua_pushfstring(L, "policy function failed at block %d: %s", (int)bi->index + 1, lua_tostring(L, -1));
+    lua_replace(L, p->error);
+    lua_settop(L, p->error);
+    return lc_fail(err, LC_E_USAGE, "%s", lua_tostring(L, p->error));
   }
   /* A level is a number with an integral value (2.0 is level 2); a string is
      not a level, even one that reads as a number. */
   int isint = 0;
   lua_Integer l = lua_type(L, -1) == LUA_TNUMBER ? lua_tointegerx(L, -1, &isint) : 0;
   int rc = LC_OK;
-  if (lua_isnil(L, -1)) *level = -1;
-  else if (isint && l >= 0 && l < p->levels) *level = (int)l;
+  if (!lua_toboolean(L, -1)) *level = -1;
+  else if (isint && l >= 0 && l < p->nlevels) *level = (int)l;
   else {
     char what[96];
-    rc = lc_fail(err, LC_E_USAGE, "policy function returned %s for block %u (levels are 0..%d, or nil to cull)",
-                 describe(L, -1, what, sizeof what), bi->index + 1, p->levels - 1);
+    rc = lc_fail(err, LC_E_USAGE,
+                 "policy function returned %s for block %u (levels are 0..%d, or nil or false to cull)",
+                 describe(L, -1, what, sizeof what), bi->index + 1, p->nlevels - 1);
   }
-  lua_settop(L, p->centre);
+  lua_settop(L, p->error);
   return rc;
 }
 
@@ -160,34 +166,24 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
   }
   int fn = type == LUA_TFUNCTION ? lua_gettop(L) : 0;
   if (!fn) lua_pop(L, 1);
-  lua_getfield(L, t, "threshold");
-  if (!lua_isnil(L, -1) && !lua_isnumber(L, -1)) luaL_error(L, "lod: threshold must be a number");
-  o->threshold = luaL_optnumber(L, -1, default_threshold(o->policy));
-  lua_pop(L, 1);
-  lua_getfield(L, t, "budget_mb");
-  if (!lua_isnil(L, -1) && !lua_isnumber(L, -1)) luaL_error(L, "lod: budget_mb must be a number");
-  o->budget_mb = luaL_optnumber(L, -1, 0);
-  lua_pop(L, 1);
-  lua_getfield(L, t, "level");
-  int isint = 1;
-  lua_Integer level = lua_isnil(L, -1) ? 0 : lua_tointegerx(L, -1, &isint);
-  if (!isint || level < 0 || level >= (lua_Integer)lc_brick_header(b)->levels)
-    luaL_error(L, "lod: level must be an integer in 0..%d", (int)lc_brick_header(b)->levels - 1);
-  o->level = (int)level;
-  lua_pop(L, 1);
+  o->threshold = lc_lua_opt_number(L, t, "threshold", default_threshold(o->policy));
+  o->budget_mb = lc_lua_opt_number(L, t, "budget_mb", 0);
+  o->level = (int)lc_lua_opt_integer(L, t, "level", 0, 0, (lua_Integer)lc_brick_header(b)->levels - 1);
   if (!fn) return;
 
-  /* the userdata, ctx and the five argument tables, plus a call's function,
-     arguments and result */
+  /* the userdata, handler, ctx, five argument tables and the error slot, plus
+     a call's function, arguments and result */
   luaL_checkstack(L, 16, "lod: policy function");
   LuaPolicy *p = lua_newuserdatauv(L, sizeof *p, 0);
   p->L = L;
   p->fn = fn;
-  p->levels = (int)lc_brick_header(b)->levels;
+  p->nlevels = (int)lc_brick_header(b)->levels;
+  lua_pushcfunction(L, lc_lua_msghandler);
+  p->handler = lua_gettop(L);
   lua_newtable(L);
   p->ctx = lua_gettop(L);
-  set_int(L, p->ctx, "levels", (lua_Integer)lc_brick_header(b)->levels);
-  set_int(L, p->ctx, "blocks", (lua_Integer)lc_brick_header(b)->nblocks);
+  set_int(L, p->ctx, "nlevels", (lua_Integer)lc_brick_header(b)->levels);
+  set_int(L, p->ctx, "nblocks", (lua_Integer)lc_brick_header(b)->nblocks);
   set_num(L, p->ctx, "threshold", o->threshold);
   lua_newtable(L);
   p->block = lua_gettop(L);
@@ -198,8 +194,10 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
     lua_rawseti(L, p->hist, (lua_Integer)i + 1);
   }
   p->rms = new_table_at_top(L, "rms", p->block);
-  p->grid = new_table_at_top(L, "grid", p->block);
+  p->position = new_table_at_top(L, "grid_position", p->block);
   p->centre = new_table_at_top(L, "centre", p->block);
+  lua_pushnil(L);
+  p->error = lua_gettop(L);
   o->policy = LC_LOD_CALLBACK;
   o->callback = call_policy;
   o->callback_ctx = p;
@@ -211,6 +209,10 @@ void lc_lua_lod_select(lua_State *L, const lc_Brick *b, const lc_LodOptions *o, 
   int top = lua_gettop(L);
   int rc = lc_lod_select(b, o, sel, &err);
   lua_settop(L, top);
+  if (rc != LC_OK && o->policy == LC_LOD_CALLBACK) {
+    const LuaPolicy *p = o->callback_ctx;
+    if (lua_isstring(L, p->error)) luaL_error(L, "lod: %s", lua_tostring(L, p->error));
+  }
   if (rc != LC_OK) luaL_error(L, "lod: %s", err.msg);
   /* The levels move into a userdata, so no later Lua error can leak them. */
   uint8_t *levels = lua_newuserdatauv(L, sel->nblocks ? sel->nblocks : 1, 0);
@@ -219,20 +221,20 @@ void lc_lua_lod_select(lua_State *L, const lc_Brick *b, const lc_LodOptions *o, 
   sel->levels = levels;
 }
 
-void lc_lua_push_level_counts(lua_State *L, const uint32_t *counts, int levels)
+void lc_lua_push_level_counts(lua_State *L, const uint32_t *counts, int nlevels)
 {
-  lua_createtable(L, 0, levels);
-  for (int k = 0; k < levels; k++) {
+  lua_createtable(L, 0, nlevels);
+  for (int k = 0; k < nlevels; k++) {
     lua_pushinteger(L, counts[k]);
     lua_rawseti(L, -2, k);
   }
 }
 
-void lc_lua_push_lod_stats(lua_State *L, const lc_Selection *sel, int levels)
+void lc_lua_push_lod_stats(lua_State *L, const lc_Selection *sel, int nlevels)
 {
   lua_newtable(L);
-  lc_lua_push_level_counts(L, sel->blocks_per_level, levels);
-  lua_setfield(L, -2, "levels");
+  lc_lua_push_level_counts(L, sel->blocks_per_level, nlevels);
+  lua_setfield(L, -2, "blocks_per_level");
   lua_pushinteger(L, (lua_Integer)sel->bytes);
   lua_setfield(L, -2, "bytes");
   lua_pushinteger(L, sel->culled);

@@ -9,8 +9,10 @@
 --   path.keyframes{key, key, ..., speed="constant"} -> path object p
 --   p:at(t)  p:sample(n)  p:key_time(i)  p:length()
 --
--- Pure Lua 5.4: it does not use the C binding. Misuse raises an error that
+-- Pure Lua 5.4 but for lodcast.check_options. Misuse raises an error that
 -- names the function, and for keyframes the key.
+
+local lodcast = require "lodcast"
 
 local path = {}
 
@@ -73,18 +75,6 @@ local function check_vec(v, name, default)
   return out
 end
 
--- Rejects fields outside `allowed` (a set), so a typo such as `elevaton=`
--- fails loudly instead of silently taking the default.
-local function check_fields(t, allowed, nkeys)
-  for k in pairs(t) do
-    local positional = math.type(k) == "integer" and k >= 1 and k <= (nkeys or 0)
-    if not positional and not allowed[k] then
-      return nil, format("unknown field %s", type(k) == "string" and format("'%s'", k) or tostring(k))
-    end
-  end
-  return true
-end
-
 -- The projection of t: ("fov", degrees) or ("ortho_height", h); the defaults
 -- when t sets neither; nil and a message when it is invalid.
 local function read_zoom(t, default_kind, default_value)
@@ -124,13 +114,10 @@ end
 ---------------------------------------------------------------------------
 -- Orbit
 
-local ORBIT_FIELDS = {frames = true, radius = true, elevation = true, target = true,
-                      up = true, start = true, fov = true, ortho_height = true}
+local ORBIT_OPTIONS = {"frames", "radius", "elevation", "target", "up", "start", "fov", "ortho_height"}
 
 local function read_orbit(opts)
-  local ok, err = check_fields(opts, ORBIT_FIELDS)
-  if not ok then return nil, err end
-  local o = {}
+  local o, err = {}, nil
   o.frames = to_count(opts.frames)
   if not o.frames or o.frames < 1 then
     return nil, format("frames must be a positive integer (got %s)", tostring(opts.frames))
@@ -175,6 +162,7 @@ end
 -- a looped animation shows no frame twice.
 function path.orbit(opts)
   if type(opts) ~= "table" then error("path.orbit: expected a table of options", 2) end
+  lodcast.check_options(opts, ORBIT_OPTIONS, "path.orbit", 2)
   local o, err = read_orbit(opts)
   if not o then error("path.orbit: " .. err, 2) end
   local n = normalize(o.up)
@@ -388,19 +376,17 @@ local function lerp(a, b, w) return (1 - w) * a + w * b end
 ---------------------------------------------------------------------------
 -- Keyframes
 
-local KEY_FIELDS = {eye = true, target = true, up = true, fov = true, ortho_height = true}
-local PATH_FIELDS = {speed = true}
+local KEY_OPTIONS = {"eye", "target", "up", "fov", "ortho_height"}
+local PATH_OPTIONS = {"speed", sequence = true}
 
 -- A checked copy of key i: eye, the quaternion of its view, its distance to
 -- target and its zoom. `first` is key 1's checked copy (nil for key 1 itself),
 -- whose projection every key must share; `prev` supplies the default zoom.
 local function read_key(key, first, prev)
   if type(key) ~= "table" then return nil, format("expected a table (got %s)", type(key)) end
-  local ok, err = check_fields(key, KEY_FIELDS)
-  if not ok then return nil, err end
   if key.eye == nil then return nil, "has no eye" end
   if key.target == nil then return nil, "has no target" end
-  local k, target, up = {}, nil, nil
+  local k, target, up, err = {}, nil, nil, nil
   k.eye, err = check_vec(key.eye, "eye")
   if not k.eye then return nil, err end
   target, err = check_vec(key.target, "target")
@@ -422,8 +408,6 @@ end
 
 local function read_keys(keys)
   local n = #keys
-  local ok, err = check_fields(keys, PATH_FIELDS, n)
-  if not ok then return nil, err end
   if n < 2 then return nil, format("needs at least 2 keys (got %d)", n) end
   local speed = keys.speed == nil and "constant" or keys.speed
   if speed ~= "constant" then
@@ -458,6 +442,11 @@ Path.__index = Path
 -- keys are spread evenly in t instead (a camera turning or zooming in place).
 function path.keyframes(keys)
   if type(keys) ~= "table" then error("path.keyframes: expected a table of keys", 2) end
+  lodcast.check_options(keys, PATH_OPTIONS, "path.keyframes", 2)
+  for i = 1, #keys do
+    local key = keys[i]
+    if type(key) == "table" then lodcast.check_options(key, KEY_OPTIONS, "path.keyframes: key " .. i, 2) end
+  end
   local list, err = read_keys(keys)
   if not list then error("path.keyframes: " .. err, 2) end
   local nodes, node_of = spline_nodes(list)

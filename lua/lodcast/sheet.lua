@@ -29,8 +29,8 @@ local GLYPH_H, ADVANCE = 7, 6
 local LEADING = 3
 local MAX_SIDE = 8192
 
-local FIELDS = {images = true, labels = true, columns = true, gap = true, background = true,
-                label_scale = true, label_color = true, label_position = true, title = true}
+local OPTIONS = {"images", "labels", "columns", "gap", "background", "label_scale", "label_color",
+                 "label_position", "title"}
 
 local function is_image(v)
   local mt = getmetatable(v)
@@ -134,9 +134,6 @@ local function read_labels(labels, n)
 end
 
 local function read_options(opts)
-  for k in pairs(opts) do
-    if not FIELDS[k] then return nil, format("unknown field %s", tostring(k)) end
-  end
   local o, err = {}, nil
   o.images, err = read_images(opts.images)
   if not o.images then return nil, err end
@@ -182,6 +179,7 @@ end
 
 return function(opts)
   if type(opts) ~= "table" then error("sheet: expected a table of options", 2) end
+  lodcast.check_options(opts, OPTIONS, "sheet", 2)
   local o, err = read_options(opts)
   if not o then error("sheet: " .. err, 2) end
   local cell_w, cell_h = 0, 0

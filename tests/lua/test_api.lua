@@ -12,11 +12,14 @@ package.path = lodcast.files.dirname(arg[0]) .. "/?.lua;" .. package.path
 local harness = require "harness"
 local test, expect, expect_error = harness.test, harness.expect, harness.expect_error
 
--- fn must return nil and a message containing `want` (a failure of the world).
-local function expect_fail(want, what, ...)
-  local value, msg = ...
+-- fn must return nil, a message containing `want` and the status name `code`
+-- (a failure of the world).
+local function expect_fail(want, code, what, ...)
+  local value, msg, got = ...
+  expect(select("#", ...) == 3, "%s: %d results, expected nil, msg, code", what, select("#", ...))
   expect(value == nil, "%s: returned %s, expected nil", what, tostring(value))
   expect(type(msg) == "string" and msg:find(want, 1, true), "%s: message %q lacks %q", what, tostring(msg), want)
+  expect(got == code, "%s: code %s, expected %s", what, tostring(got), code)
 end
 
 local shell_quote = lodcast.files.shell_quote
@@ -115,8 +118,9 @@ test("preprocess and open: fields", function()
   expect(s[1] == 3.2 and s[2] == 3.2 and s[3] == 1.5, "spacing %s", table.concat(s, ", "))
   expect(r[1] == 0 and r[2] == 3926, "range %s", table.concat(r, ".."))
   expect(vol.block == 16, "block %s", tostring(vol.block))
-  expect(vol.levels == 5, "levels %s (log2(16) + 1)", tostring(vol.levels))
-  expect(vol.blocks == 4 * 4 * 6, "blocks %s (4 x 4 x 6)", tostring(vol.blocks))
+  expect(vol.nlevels == 5, "nlevels %s (log2(16) + 1)", tostring(vol.nlevels))
+  expect(vol.nblocks == 4 * 4 * 6, "nblocks %s (4 x 4 x 6)", tostring(vol.nblocks))
+  expect(vol.grid[1] == 4 and vol.grid[2] == 4 and vol.grid[3] == 6, "grid %s", table.concat(vol.grid, "x"))
   expect(vol.path == HEAD_LCV, "path %s", tostring(vol.path))
   expect(tostring(vol):find("64x64x93", 1, true), "tostring %s", tostring(vol))
   expect(vol.no_such_field == nil, "an unknown field is not nil")
@@ -126,17 +130,20 @@ test("preprocess with block and bins", function()
   local file = TMP .. "/head8.lcv"
   assert(lodcast.preprocess{input = HEAD, output = file, block = 8, bins = 16, quiet = true})
   local v = assert(lodcast.open(file))
-  expect(v.block == 8 and v.levels == 4, "block %d, levels %d", v.block, v.levels)
-  expect(v.blocks == 8 * 8 * 12, "blocks %d (8 x 8 x 12)", v.blocks)
+  expect(v.block == 8 and v.nlevels == 4, "block %d, nlevels %d", v.block, v.nlevels)
+  expect(v.nblocks == 8 * 8 * 12, "nblocks %d (8 x 8 x 12)", v.nblocks)
   v:close()
-  expect_error(function() return v.dims end, "volume is closed", "a closed volume")
+  expect_error(function() return v.dims end, "attempt to use a closed lodcast.Volume", "a closed volume")
   v:close() -- closing twice is fine
 end)
 
 test("open of a missing file returns nil and a message naming it", function()
   local missing = TMP .. "/no-such-file.lcv"
-  expect_fail(missing, "missing file", lodcast.open(missing))
-  expect_fail(HEAD, "not a brick file", lodcast.open(HEAD))
+  expect_fail(missing, "io", "missing file", lodcast.open(missing))
+  expect_fail(HEAD, "truncated", "a text file shorter than a header", lodcast.open(HEAD))
+  local junk = TMP .. "/junk.lcv"
+  write_file(junk, string.rep("not a brick file ", 1000))
+  expect_fail(junk, "format", "not a brick file", lodcast.open(junk))
   expect_error(function() lodcast.open() end, "bad argument #1 to 'open'", "no argument")
 end)
 
@@ -150,9 +157,11 @@ test("preprocess errors", function()
   expect_error(function() lodcast.preprocess{input = HEAD, output = out, bins = 0} end, "bins", "bins 0")
   expect_error(function() lodcast.preprocess{output = out} end, "needs input= and output=", "no input")
   expect_error(function() lodcast.preprocess(HEAD) end, "table expected", "not a table")
+  expect_error(function() lodcast.preprocess{input = HEAD, output = out, quiet = 1} end,
+               "option 'quiet' must be a boolean", "quiet a number")
   local missing = TMP .. "/no-such-input.nrrd"
-  expect_fail(missing, "missing input", lodcast.preprocess{input = missing, output = out, quiet = true})
-  expect_fail("no-such-dir", "output in a missing folder",
+  expect_fail(missing, "io", "missing input", lodcast.preprocess{input = missing, output = out, quiet = true})
+  expect_fail("no-such-dir", "io", "output in a missing folder",
               lodcast.preprocess{input = HEAD, output = TMP .. "/no-such-dir/x.lcv", quiet = true})
 end)
 
@@ -185,9 +194,15 @@ end)
 test("tf.preset of an unknown name lists the presets", function()
   expect_error(function() lodcast.tf.preset("ct-lung") end,
                {"ct-lung", "ct-skin", "ct-bone", "ct-skin-bone", "mri"}, "unknown preset")
-  for name in lodcast.tf.presets:gmatch("[^, ]+") do
+  local presets = lodcast.tf.presets
+  expect(#presets == 4, "%d presets listed", #presets)
+  for i, name in ipairs(presets) do
     expect(lodcast.tf.preset(name), "preset %s listed but missing", name)
+    expect(({"ct-skin", "ct-bone", "ct-skin-bone", "mri"})[i] == name, "presets[%d] is %s", i, name)
   end
+  local n = 0
+  for _ in pairs(presets) do n = n + 1 end
+  expect(n == #presets, "presets has %d keys besides its list", n - #presets)
 end)
 
 test("camera fields", function()
@@ -220,11 +235,12 @@ end)
 -- Renderers and rendering
 
 test("renderer{} errors", function()
-  expect_error(function() lodcast.renderer{width = 0} end, "width and height must be integers", "width 0")
-  expect_error(function() lodcast.renderer{height = -5} end, "width and height", "height -5")
-  expect_error(function() lodcast.renderer{width = 10.5} end, "width and height", "width 10.5")
+  expect_error(function() lodcast.renderer{width = 0} end, "option 'width' must be an integer in 1..8192", "width 0")
+  expect_error(function() lodcast.renderer{height = -5} end, "option 'height'", "height -5")
+  expect_error(function() lodcast.renderer{width = 10.5} end, "option 'width'", "width 10.5")
   expect_error(function() lodcast.renderer{width = 9000} end, "1..8192", "width 9000")
-  expect_error(function() lodcast.renderer{width = "wide"} end, "option 'width' must be a number", "width a word")
+  expect_error(function() lodcast.renderer{width = "wide"} end, "option 'width' must be an integer", "width a word")
+  expect_error(function() lodcast.renderer{verbose = "yes"} end, "option 'verbose' must be a boolean", "verbose a word")
   renderer = lodcast.renderer{width = SIZE, height = SIZE}
   expect(renderer.width == SIZE and renderer.height == SIZE, "renderer size")
   expect(type(renderer.device) == "string" and #renderer.device > 0, "renderer.device")
@@ -249,11 +265,14 @@ test("render argument errors", function()
   expect_error(r(vol, {camera = cam, tf = tf, level = 5}), "option 'level' must be an integer in 0..4", "level 5")
   expect_error(r(vol, {camera = cam, tf = tf, background = {2, 0, 0}}), "background", "background 2")
   local levels = {}
-  for i = 1, vol.blocks do levels[i] = 0 end
+  for i = 1, vol.nblocks do levels[i] = 0 end
   levels[17] = 7
   expect_error(r(vol, {camera = cam, tf = tf, levels = levels}), "block 17 has level 7", "a bad level")
   levels[17] = "coarse"
   expect_error(r(vol, {camera = cam, tf = tf, levels = levels}), "block 17 has level coarse", "a level as a word")
+  levels[17] = true
+  expect_error(r(vol, {camera = cam, tf = tf, levels = levels}), {"block 17 has level true", "false to cull"},
+               "true as a level")
   levels[17] = 0
   levels[#levels] = nil
   expect_error(r(vol, {camera = cam, tf = tf, levels = levels}), {"one level per block", "96 blocks", "95"},
@@ -261,6 +280,10 @@ test("render argument errors", function()
   levels[#levels + 1], levels[#levels + 2] = 0, 0
   expect_error(r(vol, {camera = cam, tf = tf, levels = levels}), {"one level per block", "97"}, "levels too long")
   expect_error(r(vol, {camera = cam, tf = tf, levels = 3}), "option 'levels' must be a table", "levels a number")
+  levels[#levels] = nil
+  expect_error(r(vol, {camera = cam, tf = tf, level = 1, levels = levels}), "one of level, levels and lod",
+               "level and levels")
+  expect_error(r(vol, {camera = cam, tf = tf, level = 1, lod = {}}), "one of level, levels and lod", "level and lod")
 end)
 
 local function level_counts(stats)
@@ -283,23 +306,28 @@ test("image fields and stats", function()
   expect(math.type(st.samples) == "integer" and st.samples > 0, "samples %s", tostring(st.samples))
   expect(st.atlas_bytes > 0, "atlas_bytes %s", tostring(st.atlas_bytes))
   local counts, sum = level_counts(st)
-  expect(sum == vol.blocks, "blocks_per_level sums to %d, the volume has %d", sum, vol.blocks)
-  expect(counts[0] == vol.blocks, "at level 0 all blocks at L0 (got %s)", tostring(counts[0]))
+  expect(sum == vol.nblocks, "blocks_per_level sums to %d, the volume has %d", sum, vol.nblocks)
+  expect(counts[0] == vol.nblocks, "at level 0 all blocks at L0 (got %s)", tostring(counts[0]))
 end)
 
 test("per-block levels are counted per level", function()
   local levels, want = {}, {[0] = 0, 0, 0, 0, 0}
-  for i = 1, vol.blocks do
-    levels[i] = (i - 1) % vol.levels
+  for i = 1, vol.nblocks do
+    levels[i] = (i - 1) % vol.nlevels
     want[levels[i]] = want[levels[i]] + 1
   end
   local counts, sum = level_counts(render{levels = levels}.stats)
-  expect(sum == vol.blocks, "blocks_per_level sums to %d", sum)
-  for l = 0, vol.levels - 1 do
+  expect(sum == vol.nblocks, "blocks_per_level sums to %d", sum)
+  for l = 0, vol.nlevels - 1 do
     expect(counts[l] == want[l], "level %d: %s blocks, expected %d", l, tostring(counts[l]), want[l])
   end
   local uniform = level_counts(render{level = 2}.stats)
-  expect(uniform[2] == vol.blocks, "level = 2 put %s blocks at L2", tostring(uniform[2]))
+  expect(uniform[2] == vol.nblocks, "level = 2 put %s blocks at L2", tostring(uniform[2]))
+  -- false culls a block
+  levels[1], levels[2] = false, false
+  local st = render{levels = levels}.stats
+  local _, kept = level_counts(st)
+  expect(st.culled == 2 and kept == vol.nblocks - 2, "two blocks at false: %d culled, %d drawn", st.culled, kept)
 end)
 
 test("save and load round trip", function()
@@ -325,10 +353,10 @@ end)
 
 test("image load and save failures return nil and a message", function()
   local missing = TMP .. "/no-such.png"
-  expect_fail(missing, "missing png", lodcast.image.load(missing))
-  expect_fail(HEAD, "not a png", lodcast.image.load(HEAD))
+  expect_fail(missing, "io", "missing png", lodcast.image.load(missing))
+  expect_fail(HEAD, "format", "not a png", lodcast.image.load(HEAD))
   local img = lodcast.image.new(4, 4)
-  expect_fail("no-such-dir", "save into a missing folder", img:save(TMP .. "/no-such-dir/x.png"))
+  expect_fail("no-such-dir", "io", "save into a missing folder", img:save(TMP .. "/no-such-dir/x.png"))
 end)
 
 test("image.new, pixel, blit and text", function()
@@ -382,6 +410,120 @@ test("the same render twice gives identical PNG bytes", function()
 end)
 
 ---------------------------------------------------------------------------
+-- One idiom: metatables, closers, strict options
+
+test("each type has one metatable: methods first, then properties", function()
+  local img = lodcast.image.new(2, 2)
+  local objects = {vol, renderer, img, lodcast.tf.preset("mri"), head_camera()}
+  local names = {"lodcast.Volume", "lodcast.Renderer", "lodcast.Image", "lodcast.TF", "lodcast.Camera"}
+  for i, obj in ipairs(objects) do
+    local mt = getmetatable(obj)
+    expect(mt.__name == names[i], "object %d is a %s", i, tostring(mt.__name))
+    expect(type(mt.__index) == "function" and type(mt.methods) == "table" and type(mt.properties) == "table",
+           "%s: __index, methods, properties", names[i])
+    for name, fn in pairs(mt.methods) do
+      expect(obj[name] == fn, "%s.%s is not its method", names[i], name)
+    end
+    for name in pairs(mt.properties) do
+      expect(mt.methods[name] == nil, "%s.%s is both a method and a property", names[i], name)
+      expect(obj[name] ~= nil or name == "fov" or name == "ortho_height" or name == "stats",
+             "%s.%s is nil", names[i], name)
+    end
+    expect(obj.no_such_name == nil and obj[1] == nil, "%s: unknown keys are not nil", names[i])
+  end
+  expect(vol.close == getmetatable(vol).__close and img.close == getmetatable(img).__gc, "one closer")
+end)
+
+test("close: idempotent, <close>, and a closed object is an error naming its type", function()
+  local file = TMP .. "/closing.png"
+  do
+    local img <close> = lodcast.image.new(3, 3, {1, 0, 0})
+    assert(img:save(file))
+  end
+  local img = assert(lodcast.image.load(file))
+  expect(tostring(img) == "lodcast.Image (3x3)", "tostring %s", tostring(img))
+  img:close()
+  img:close()
+  expect(tostring(img) == "lodcast.Image (closed)", "tostring of a closed image: %s", tostring(img))
+  local closed = "attempt to use a closed lodcast.Image"
+  expect_error(function() return img.width end, closed, "width of a closed image")
+  expect_error(function() return img.stats end, closed, "stats of a closed image")
+  expect_error(function() img:pixel(0, 0) end, closed, "pixel of a closed image")
+  expect_error(function() img:save(file) end, closed, "save of a closed image")
+  expect_error(function() lodcast.diff(img, img) end, closed, "diff of a closed image")
+  expect_error(function() lodcast.image.new(4, 4):blit(img, 0, 0) end, closed, "blit of a closed image")
+
+  local r = lodcast.renderer{width = 8, height = 8}
+  expect(tostring(r):find("lodcast.Renderer (", 1, true), "tostring %s", tostring(r))
+  r:close()
+  r:close()
+  expect(tostring(r) == "lodcast.Renderer (closed)", "tostring of a closed renderer: %s", tostring(r))
+  expect_error(function() return r.device end, "attempt to use a closed lodcast.Renderer", "device")
+  expect_error(function() return r.width end, "attempt to use a closed lodcast.Renderer", "width")
+  expect_error(function() r:render(vol, {camera = head_camera(), tf = "mri"}) end,
+               "attempt to use a closed lodcast.Renderer", "render on a closed renderer")
+
+  local v = assert(lodcast.open(HEAD_LCV))
+  do
+    local scoped <close> = v
+  end
+  expect(tostring(v) == "lodcast.Volume (closed)", "<close> did not close the volume: %s", tostring(v))
+  expect_error(function() renderer:render(v, {camera = head_camera(), tf = "mri"}) end,
+               "attempt to use a closed lodcast.Volume", "render of a closed volume")
+  expect_error(function() lodcast.select(v, {camera = head_camera(), tf = "mri"}) end,
+               "attempt to use a closed lodcast.Volume", "select of a closed volume")
+  expect_error(function() lodcast.reference(v, {camera = head_camera(), tf = "mri"}) end,
+               "attempt to use a closed lodcast.Volume", "reference of a closed volume")
+end)
+
+test("unknown options are errors naming the key and the function", function()
+  local cam, tf = head_camera(), "ct-bone"
+  local cases = {
+    {"render", function() renderer:render(vol, {camera = cam, tf = tf, stpe = 0.01}) end, "stpe"},
+    {"render", function() renderer:render(vol, {camera = cam, tf = tf, selection = {}}) end, "selection"},
+    {"render", function() renderer:render(vol, {cam, tf}) end, "[1]"},
+    {"lod", function() renderer:render(vol, {camera = cam, tf = tf, lod = {polcy = "tf"}}) end, "polcy"},
+    {"reference", function() lodcast.reference(vol, {camera = cam, tf = tf, level = 1}) end, "level"},
+    {"select", function() lodcast.select(vol, {camera = cam, tf = tf, step = 1}) end, "step"},
+    {"renderer", function() lodcast.renderer{widht = 8} end, "widht"},
+    {"preprocess", function() lodcast.preprocess{input = HEAD, output = TMP .. "/x.lcv", blocks = 8} end, "blocks"},
+    {"camera", function() lodcast.camera{eye = {0, 0, 0}, target = {0, 1, 0}, fvo = 20} end, "fvo"},
+    {"camera", function() renderer:render(vol, {camera = {eye = {0, 0, 0}, target = {0, 1, 0}, zoom = 2}, tf = tf}) end,
+     "zoom"},
+    {"tf", function() lodcast.tf{{0, 0, 0, 0, 0}, rwa = true} end, "rwa"},
+    {"path.orbit", function() lodcast.path.orbit{frames = 2, radius = 1, target = {0, 0, 0}, elevaton = 3} end,
+     "elevaton"},
+    {"sheet", function() lodcast.sheet{images = {lodcast.image.new(2, 2)}, colour = {1, 1, 1}} end, "colour"},
+  }
+  for _, c in ipairs(cases) do
+    local fname, fn, key = c[1], c[2], c[3]
+    local shown = key:sub(1, 1) == "[" and key or "'" .. key .. "'"
+    local err = expect_error(fn, {fname .. ": unknown option " .. shown, "(known: "}, fname .. " " .. key)
+    expect(err:find("test_api.lua:", 1, true), "%s: %q does not point at the caller", fname, err)
+  end
+end)
+
+test("lodcast.check_options", function()
+  local known = {"alpha", "beta"}
+  lodcast.check_options({alpha = 1, beta = 2}, known, "f")
+  lodcast.check_options({}, known, "f")
+  expect_error(function() lodcast.check_options({alpha = 1, gamma = 2}, known, "f") end,
+               "f: unknown option 'gamma' (known: alpha, beta)", "an unknown key")
+  expect_error(function() lodcast.check_options({1, 2}, known, "f") end, "f: unknown option [1]", "a list part")
+  lodcast.check_options({1, 2, alpha = 3}, {"alpha", sequence = true}, "f")
+  expect_error(function() lodcast.check_options({1, [3] = 2}, {sequence = true}, "f") end, "f: unknown option [3]",
+               "a key past the sequence")
+  -- level as error()'s: 2 is the caller of the function that checks
+  local function helper(opts) lodcast.check_options(opts, known, "helper", 2) end
+  local ok, err = pcall(function() helper{delta = 1} end)
+  expect(not ok and err:find("^[^:]*test_api.lua:%d+: helper: unknown option 'delta'"), "level 2: %s", tostring(err))
+  ok, err = pcall(lodcast.check_options, {x = 1}, known, "f", 0)
+  expect(not ok and err:find("^f: unknown"), "level 0 adds no position: %s", tostring(err))
+  expect_error(function() lodcast.check_options({}, {1}, "f") end, "option names must be strings", "a bad list")
+  expect_error(function() lodcast.check_options(5, known, "f") end, "table expected", "not a table")
+end)
+
+---------------------------------------------------------------------------
 -- lodcast.sheet
 
 test("sheet layout", function()
@@ -431,7 +573,7 @@ test("sheet misuse names the entry", function()
   expect_error(sheet{images = {img}, label_scale = 0}, "sheet: label_scale", "label_scale 0")
   expect_error(sheet{images = {img}, background = {0, 2, 0}}, "sheet: background[2]", "background 2")
   expect_error(sheet{images = {img}, label_position = "left"}, "sheet: label_position", "position")
-  expect_error(sheet{images = {img}, colums = 2}, "sheet: unknown field colums", "a typo")
+  expect_error(sheet{images = {img}, colums = 2}, "sheet: unknown option 'colums'", "a typo")
   expect_error(function() lodcast.sheet(img) end, "sheet: expected a table", "not a table")
   local big = lodcast.image.new(3000, 10)
   expect_error(sheet{images = {big, big, big}, columns = 3}, "over the 8192x8192 limit", "too wide")

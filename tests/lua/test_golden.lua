@@ -81,7 +81,7 @@ local function checkerboard(vol, a, b)
       for x = 0, grid[1] - 1 do levels[#levels + 1] = (x + y + z) % 2 == 0 and a or b end
     end
   end
-  assert(#levels == vol.blocks)
+  assert(#levels == vol.nblocks)
   return levels
 end
 

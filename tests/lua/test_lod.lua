@@ -40,15 +40,8 @@ local function select(extra) return lodcast.select(vol, select_opts(extra)) end
 -- Bytes of one block at level k (B = 16, two bytes a voxel).
 local function level_bytes(k) return (16 >> k) ^ 3 * 2 end
 
--- The per-block levels of a selection as a plain list (false for culled).
-local function levels_of(sel)
-  local t = {}
-  for i = 1, vol.blocks do t[i] = sel[i] == nil and false or sel[i] end
-  return t
-end
-
 local function same_levels(a, b)
-  for i = 1, vol.blocks do
+  for i = 1, vol.nblocks do
     if a[i] ~= b[i] then return false, i end
   end
   return true
@@ -58,7 +51,7 @@ test("setup: preprocess the CT head and open a renderer", function()
   local file = TMP .. "/head.lcv"
   assert(lodcast.preprocess{input = HEAD, output = file, quiet = true})
   vol = assert(lodcast.open(file))
-  expect(vol.blocks == 96 and vol.levels == 5 and vol.block == 16, "head: 96 blocks of 16^3, 5 levels")
+  expect(vol.nblocks == 96 and vol.nlevels == 5 and vol.block == 16, "head: 96 blocks of 16^3, 5 levels")
   renderer = lodcast.renderer{width = SIZE, height = SIZE}
 end)
 
@@ -67,26 +60,30 @@ end)
 
 test("select returns a level per block and the stats", function()
   local sel = select{policy = "tf", threshold = 0.001}
-  expect(sel.blocks == vol.blocks, "blocks %s", tostring(sel.blocks))
-  local culled, per_level, bytes = 0, {}, 0
-  for i = 1, vol.blocks do
-    local l = sel[i]
-    if l == nil then
+  local levels = sel.levels
+  expect(#levels == vol.nblocks, "#levels %d", #levels)
+  local culled, per_level, bytes, keys = 0, {}, 0, 0
+  for _ in pairs(levels) do keys = keys + 1 end
+  expect(keys == vol.nblocks, "levels has %d keys, a list of %d has no others", keys, vol.nblocks)
+  for i = 1, vol.nblocks do
+    local l = levels[i]
+    if l == false then
       culled = culled + 1
     else
-      expect(math.type(l) == "integer" and l >= 0 and l < vol.levels, "block %d: level %s", i, tostring(l))
+      expect(math.type(l) == "integer" and l >= 0 and l < vol.nlevels, "block %d: level %s", i, tostring(l))
       per_level[l] = (per_level[l] or 0) + 1
       bytes = bytes + level_bytes(l)
     end
   end
-  expect(sel[0] == nil and sel[vol.blocks + 1] == nil, "nothing outside 1..blocks")
+  expect(sel[1] == nil, "the selection itself has no list part")
   expect(culled == sel.culled and culled > 0, "culled %d, stats say %s (air is transparent)", culled, tostring(sel.culled))
-  for k = 0, vol.levels - 1 do
-    expect(sel.levels[k] == (per_level[k] or 0), "levels[%d] = %s, counted %d", k, tostring(sel.levels[k]), per_level[k] or 0)
+  for k = 0, vol.nlevels - 1 do
+    expect(sel.blocks_per_level[k] == (per_level[k] or 0), "blocks_per_level[%d] = %s, counted %d", k,
+           tostring(sel.blocks_per_level[k]), per_level[k] or 0)
   end
-  expect(sel.levels[vol.levels] == nil, "levels keyed 0..%d only", vol.levels - 1)
+  expect(sel.blocks_per_level[vol.nlevels] == nil, "blocks_per_level keyed 0..%d only", vol.nlevels - 1)
   expect(math.type(sel.bytes) == "integer" and sel.bytes == bytes, "bytes %s, counted %d", tostring(sel.bytes), bytes)
-  local full = vol.blocks * level_bytes(0)
+  local full = vol.nblocks * level_bytes(0)
   expect(math.abs(sel.data_reduction - full / bytes) < 1e-9 * sel.data_reduction, "data_reduction %g, want %g",
          sel.data_reduction, full / bytes)
   expect(type(sel.ms) == "number" and sel.ms >= 0, "ms %s", tostring(sel.ms))
@@ -95,18 +92,19 @@ end)
 test("select: policies, levels and thresholds", function()
   local fine, coarse = select{policy = "tf", threshold = 0.0001}, select{policy = "tf", threshold = 0.1}
   expect(coarse.bytes < fine.bytes, "a larger threshold selects less (%d vs %d bytes)", coarse.bytes, fine.bytes)
-  for i = 1, vol.blocks do
-    expect((fine[i] == nil) == (coarse[i] == nil), "block %d: culling depends on the threshold", i)
-    if fine[i] then expect(coarse[i] >= fine[i], "block %d finer at the larger threshold", i) end
+  for i = 1, vol.nblocks do
+    local f, c = fine.levels[i], coarse.levels[i]
+    expect((f == false) == (c == false), "block %d: culling depends on the threshold", i)
+    if f then expect(c >= f, "block %d finer at the larger threshold", i) end
   end
   local fixed = select{policy = "fixed", level = 2}
-  expect(fixed.levels[2] == vol.blocks and fixed.culled == 0, "fixed level 2: all blocks at L2")
+  expect(fixed.blocks_per_level[2] == vol.nblocks and fixed.culled == 0, "fixed level 2: all blocks at L2")
   local view = select{policy = "view", threshold = 1}
   expect(view.culled == 0, "view: the whole head is in view, %d culled", view.culled)
   local default, hybrid = select{threshold = 0.05}, select{policy = "hybrid", threshold = 0.05}
-  expect(same_levels(levels_of(default), levels_of(hybrid)), "the default policy is hybrid")
+  expect(same_levels(default.levels, hybrid.levels), "the default policy is hybrid")
   local invisible = select{policy = "tf", tf = lodcast.tf{{0, 1, 1, 1, 0}, {1, 1, 1, 1, 0}}}
-  expect(invisible.culled == vol.blocks and invisible.bytes == 0 and invisible.data_reduction == math.huge,
+  expect(invisible.culled == vol.nblocks and invisible.bytes == 0 and invisible.data_reduction == math.huge,
          "an invisible TF culls everything: culled %d, bytes %d, reduction %g", invisible.culled, invisible.bytes,
          invisible.data_reduction)
 end)
@@ -128,10 +126,10 @@ end)
 ---------------------------------------------------------------------------
 -- Rendering with a selection
 
--- blocks_per_level of render stats as a list 0..levels-1
+-- blocks_per_level of render stats, 0 where a level has none
 local function render_counts(stats)
   local t = {}
-  for k = 0, vol.levels - 1 do t[k] = stats.blocks_per_level[k] or 0 end
+  for k = 0, vol.nlevels - 1 do t[k] = stats.blocks_per_level[k] or 0 end
   return t
 end
 
@@ -143,23 +141,27 @@ test("render with lod attaches img.stats.lod", function()
   local sel = select(lod)
   expect(st.bytes == sel.bytes and st.culled == sel.culled and st.data_reduction == sel.data_reduction,
          "render's lod stats match select's (bytes %s vs %s)", tostring(st.bytes), tostring(sel.bytes))
+  expect(st.levels == nil, "stats.lod has no levels list")
   local counts = render_counts(img.stats)
-  for k = 0, vol.levels - 1 do
-    expect(st.levels[k] == sel.levels[k], "lod.levels[%d]", k)
-    expect(counts[k] == st.levels[k], "the render used %d blocks at L%d, the selection %d", counts[k], k, st.levels[k])
+  for k = 0, vol.nlevels - 1 do
+    expect(st.blocks_per_level[k] == sel.blocks_per_level[k], "lod.blocks_per_level[%d]", k)
+    expect(counts[k] == st.blocks_per_level[k], "the render used %d blocks at L%d, the selection %d", counts[k], k,
+           st.blocks_per_level[k])
   end
   expect(img.stats.culled == st.culled, "render culled %s, selection %d", tostring(img.stats.culled), st.culled)
   expect(renderer:render(vol, {camera = head_camera(), tf = TF}).stats.lod == nil, "no lod: no stats.lod")
 end)
 
-test("render with selection = sel", function()
+test("render with levels = sel.levels", function()
   local lod = {policy = "hybrid", threshold = 0.05}
   local sel = select(lod)
-  local a = renderer:render(vol, {camera = head_camera(), tf = TF, selection = sel})
+  local a = renderer:render(vol, {camera = head_camera(), tf = TF, levels = sel.levels})
   local b = renderer:render(vol, {camera = head_camera(), tf = TF, lod = lod})
   expect(a.stats.culled == sel.culled, "culled %s vs %d", tostring(a.stats.culled), sel.culled)
   local counts = render_counts(a.stats)
-  for k = 0, vol.levels - 1 do expect(counts[k] == sel.levels[k], "L%d: %d rendered, %d selected", k, counts[k], sel.levels[k]) end
+  for k = 0, vol.nlevels - 1 do
+    expect(counts[k] == sel.blocks_per_level[k], "L%d: %d rendered, %d selected", k, counts[k], sel.blocks_per_level[k])
+  end
   local differ = 0
   for y = 0, SIZE - 1 do
     for x = 0, SIZE - 1 do
@@ -168,16 +170,23 @@ test("render with selection = sel", function()
       if r1 ~= r2 or g1 ~= g2 or b1 ~= b2 or a1 ~= a2 then differ = differ + 1 end
     end
   end
-  expect(differ == 0, "selection= and lod= with the same options differ in %d pixels", differ)
+  expect(differ == 0, "levels= from select and lod= with the same options differ in %d pixels", differ)
   -- a hand-made selection: everything culled but one block
-  local only = {[38] = 0}
-  local c = renderer:render(vol, {camera = head_camera(), tf = TF, selection = only})
-  expect(c.stats.culled == vol.blocks - 1 and render_counts(c.stats)[0] == 1, "one block kept, %s culled",
+  local only = {}
+  for i = 1, vol.nblocks do only[i] = false end
+  only[38] = 0
+  local c = renderer:render(vol, {camera = head_camera(), tf = TF, levels = only})
+  expect(c.stats.culled == vol.nblocks - 1 and render_counts(c.stats)[0] == 1, "one block kept, %s culled",
          tostring(c.stats.culled))
-  expect_error(function() renderer:render(vol, {camera = head_camera(), tf = TF, selection = {[3] = 7}}) end,
-               {"selection", "block 3"}, "a selection with level 7")
-  expect_error(function() renderer:render(vol, {camera = head_camera(), tf = TF, selection = {[2] = 1.5}}) end,
-               {"selection", "block 2"}, "a selection with a fractional level")
+  only[3] = 7
+  expect_error(function() renderer:render(vol, {camera = head_camera(), tf = TF, levels = only}) end,
+               {"levels", "block 3"}, "a selection with level 7")
+  only[3], only[2] = false, 1.5
+  expect_error(function() renderer:render(vol, {camera = head_camera(), tf = TF, levels = only}) end,
+               {"levels", "block 2"}, "a selection with a fractional level")
+  only[2], only[96] = false, nil
+  expect_error(function() renderer:render(vol, {camera = head_camera(), tf = TF, levels = only}) end,
+               {"one level per block", "96 blocks", "95"}, "a selection with a hole at the end")
 end)
 
 ---------------------------------------------------------------------------
@@ -189,11 +198,11 @@ test("a policy function gets the documented block fields and ctx", function()
   local sel = select{threshold = 0.125, policy = function(b, ctx)
     calls = calls + 1
     expect(math.type(b.index) == "integer" and b.index == calls, "block %s called as call %d", tostring(b.index), calls)
-    expect(ctx.levels == 5 and ctx.blocks == 96 and ctx.threshold == 0.125, "ctx levels %s blocks %s threshold %s",
-           tostring(ctx.levels), tostring(ctx.blocks), tostring(ctx.threshold))
-    local g = b.grid
-    expect(#g == 3 and math.type(g[1]) == "integer", "grid is three integers")
-    expect(b.index == 1 + g[1] + 4 * (g[2] + 4 * g[3]), "block %d: grid %d,%d,%d is not its row-major position",
+    expect(ctx.nlevels == 5 and ctx.nblocks == 96 and ctx.threshold == 0.125,
+           "ctx nlevels %s nblocks %s threshold %s", tostring(ctx.nlevels), tostring(ctx.nblocks), tostring(ctx.threshold))
+    local g = b.grid_position
+    expect(#g == 3 and math.type(g[1]) == "integer", "grid_position is three integers")
+    expect(b.index == 1 + g[1] + 4 * (g[2] + 4 * g[3]), "block %d: grid_position %d,%d,%d is not its row-major position",
            b.index, g[1], g[2], g[3])
     local d2 = 0
     for a = 1, 3 do
@@ -222,17 +231,19 @@ test("a policy function gets the documented block fields and ctx", function()
     expect(b.class == "transparent" or b.class == "homogeneous" or b.class == "varying", "class %s", tostring(b.class))
     expect(b.zeta >= 0 and (b.class == "varying" or b.zeta == 0), "class %s with zeta %g", b.class, b.zeta)
     seen[b.index] = b.class
-    return b.index % 3 == 0 and nil or b.index % 5
+    if b.index % 3 == 0 then return nil end -- culled
+    return b.index % 5
   end}
   expect(calls == 96, "called %d times for 96 blocks", calls)
   for i = 1, 96 do
-    local want = i % 3 == 0 and nil or i % 5
-    expect(sel[i] == want, "block %d: level %s, the function returned %s", i, tostring(sel[i]), tostring(want))
+    local want = i % 3 ~= 0 and i % 5
+    expect(sel.levels[i] == want, "block %d: level %s, the function returned %s", i, tostring(sel.levels[i]),
+           tostring(want))
   end
   local tf = select{policy = "tf", threshold = 0.001}
   for i = 1, 96 do
-    expect((tf[i] == nil) == (seen[i] == "transparent"), "block %d: class %s but tf %s it", i, seen[i],
-           tf[i] == nil and "culls" or "keeps")
+    expect((tf.levels[i] == false) == (seen[i] == "transparent"), "block %d: class %s but tf %s it", i, seen[i],
+           tf.levels[i] == false and "culls" or "keeps")
   end
 end)
 
@@ -240,21 +251,21 @@ end)
 local lua_policies = {
   tf = function(b, ctx)
     if b.class == "transparent" then return nil end
-    if b.class == "homogeneous" then return ctx.levels - 1 end
-    local k = ctx.levels - 1
+    if b.class == "homogeneous" then return ctx.nlevels - 1 end
+    local k = ctx.nlevels - 1
     while k > 0 and b.zeta * b.rms[k] > ctx.threshold do k = k - 1 end
     return k
   end,
   view = function(b, ctx)
     if not b.in_view then return nil end
-    local k = ctx.levels - 1
+    local k = ctx.nlevels - 1
     while k > 0 and b.screen_size * 2 ^ k > ctx.threshold do k = k - 1 end
     return k
   end,
   hybrid = function(b, ctx)
     if b.class == "transparent" or not b.in_view then return nil end
-    if b.class == "homogeneous" then return ctx.levels - 1 end
-    local k = ctx.levels - 1
+    if b.class == "homogeneous" then return ctx.nlevels - 1 end
+    local k = ctx.nlevels - 1
     while k > 0 and b.zeta * b.rms[k] * b.screen_size * 2 ^ k > ctx.threshold do k = k - 1 end
     return k
   end,
@@ -267,12 +278,12 @@ test("Lua versions of tf, view and hybrid select what the C ones do", function()
     local name, threshold = case[1], case[2]
     local c = select{policy = name, threshold = threshold, camera = camera}
     local lua = select{policy = lua_policies[name], threshold = threshold, camera = camera}
-    local same, at = same_levels(levels_of(c), levels_of(lua))
-    expect(same, "%s at %g: block %s differs (C %s, Lua %s)", name, threshold, tostring(at), tostring(c[at]),
-           tostring(lua[at]))
+    local same, at = same_levels(c.levels, lua.levels)
+    expect(same, "%s at %g: block %s differs (C %s, Lua %s)", name, threshold, tostring(at), tostring(c.levels[at]),
+           tostring(lua.levels[at]))
     expect(c.bytes == lua.bytes and c.culled == lua.culled, "%s at %g: stats differ", name, threshold)
     local distinct = 0
-    for k = 0, vol.levels - 1 do distinct = distinct + (c.levels[k] > 0 and 1 or 0) end
+    for k = 0, vol.nlevels - 1 do distinct = distinct + (c.blocks_per_level[k] > 0 and 1 or 0) end
     expect(distinct >= 2 or c.culled > 0, "%s at %g: a trivial selection tests nothing", name, threshold)
   end
 end)
@@ -299,12 +310,16 @@ test("a policy returning bad values is an error naming the block", function()
   }
   for _, c in ipairs(cases) do
     local bad, at, shown = c[1], c[2], c[3]
-    expect_error(function() select{policy = returning(bad, at)} end, {"block " .. at, shown, "0..4", "nil to cull"},
+    expect_error(function() select{policy = returning(bad, at)} end, {"block " .. at, shown, "0..4", "false to cull"},
                  format("returning %s at block %d", tostring(bad), at))
   end
   -- integral floats are levels
   local sel = select{policy = function() return 2.0 end}
-  expect(sel.levels[2] == 96, "returning 2.0: L2")
+  expect(sel.blocks_per_level[2] == 96, "returning 2.0: L2")
+  -- false culls, like nil
+  local culled = select{policy = function(b) if b.index <= 10 then return false end return 1 end}
+  expect(culled.culled == 10 and culled.levels[10] == false and culled.levels[11] == 1, "returning false: %d culled",
+         culled.culled)
   -- an error in render's lod= names the block too
   expect_error(function()
     renderer:render(vol, {camera = head_camera(), tf = TF, lod = {policy = returning(7, 3)}})
@@ -316,23 +331,25 @@ test("an error inside the policy is reported with the block", function()
     select{policy = function(b) if b.index == 12 then error("deliberate failure") end return 0 end}
   end, {"block 12", "deliberate failure"}, "error() at block 12")
   expect(err:find("test_lod.lua", 1, true), "the message names where: %q", err)
+  local trace = err:find("stack traceback:", 1, true)
+  expect(trace and err:find("test_lod.lua:%d+: in function", trace), "the policy's traceback is kept: %q", err)
   expect_error(function() select{policy = function(b) return b.no_such_field.x end} end, {"block 1", "no_such_field"},
                "indexing nil at block 1")
   expect_error(function() select{policy = function(b) if b.index == 4 then error({code = 1}) end return 0 end} end,
                {"block 4", "table"}, "an error object that is not a string")
   -- the state is usable afterwards
-  expect(select{policy = "tf"}.blocks == 96, "select works after a failed policy")
+  expect(#select{policy = "tf"}.levels == 96, "select works after a failed policy")
 end)
 
 test("bad policy names and option types are errors", function()
   expect_error(function() select{policy = "fastest"} end, {"unknown policy", "fastest"}, "unknown policy name")
   expect_error(function() select{policy = 42} end, "policy must be a name or a function", "policy 42")
-  expect_error(function() select{threshold = "abc"} end, "threshold must be a number", "threshold a word")
-  expect_error(function() select{threshold = {}} end, "threshold must be a number", "threshold a table")
+  expect_error(function() select{threshold = "abc"} end, "option 'threshold' must be a number", "threshold a word")
+  expect_error(function() select{threshold = {}} end, "option 'threshold' must be a number", "threshold a table")
   expect_error(function() select{threshold = -1} end, "threshold must be a finite number >= 0", "threshold -1")
   expect_error(function() select{threshold = 0 / 0} end, "threshold", "threshold NaN")
-  expect_error(function() select{budget_mb = "lots"} end, "budget_mb must be a number", "budget a word")
-  expect_error(function() select{budget_mb = true} end, "budget_mb must be a number", "budget a boolean")
+  expect_error(function() select{budget_mb = "lots"} end, "option 'budget_mb' must be a number", "budget a word")
+  expect_error(function() select{budget_mb = true} end, "option 'budget_mb' must be a number", "budget a boolean")
   expect_error(function() select{budget_mb = math.huge} end, "budget_mb must be a finite number", "budget inf")
   expect_error(function() select{policy = "fixed", level = 1.5} end, {"level", "integer"}, "level 1.5")
   expect_error(function() select{policy = "fixed", level = 5} end, "0..4", "level 5")

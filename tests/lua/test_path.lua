@@ -145,7 +145,7 @@ test("orbit misuse is an error", function()
   expect_error(with("fov", 180), "fov", "fov 180")
   expect_error(function() path.orbit{frames = 4, radius = 1, target = {0, 0, 0}, fov = 40, ortho_height = 2} end,
                "path.orbit: sets both fov and ortho_height", "fov and ortho_height")
-  expect_error(with("elevaton", 10), "unknown field 'elevaton'", "typo")
+  expect_error(with("elevaton", 10), "path.orbit: unknown option 'elevaton'", "typo")
 end)
 
 ---------------------------------------------------------------------------
@@ -348,7 +348,7 @@ test("keyframes misuse names the key", function()
     {"bad fov", {eye = {3, 0, 0}, target = {4, 0, 0}, fov = 0}, "fov must be in (0, 180)"},
     {"mixed projection", {eye = {3, 0, 0}, target = {4, 0, 0}, ortho_height = 2}, "sets ortho_height but key 1 is perspective"},
     {"not a table", 42, "expected a table"},
-    {"unknown field", {eye = {3, 0, 0}, target = {4, 0, 0}, position = {0, 0, 0}}, "unknown field 'position'"},
+    {"unknown option", {eye = {3, 0, 0}, target = {4, 0, 0}, position = {0, 0, 0}}, "unknown option 'position'"},
   }
   for _, case in ipairs(cases) do
     local err = expect_error(third(case[2]), "path.keyframes: key 3: " .. case[3], case[1])
@@ -362,7 +362,7 @@ test("keyframes misuse of the list", function()
   expect_error(function() path.keyframes{} end, "needs at least 2 keys (got 0)", "no keys")
   expect_error(function() path.keyframes{k} end, "needs at least 2 keys (got 1)", "one key")
   expect_error(function() path.keyframes{k, k, speed = "fast"} end, "speed must be", "bad speed")
-  expect_error(function() path.keyframes(k) end, "unknown field '", "a key, not a list")
+  expect_error(function() path.keyframes(k) end, "path.keyframes: unknown option '", "a key, not a list")
   expect_error(function() path.keyframes("keys") end, "expected a table", "not a table")
 end)
 
