@@ -420,8 +420,8 @@ static void read_level_list(lua_State *L, int t, const lc_BrickHeader *h, lc_Ren
 static void apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
 {
   static const char *const options[] = {"policy", "threshold", "level", "budget_mb", NULL};
-  lua_getfield(L, t, "lod");
-  luaL_checktype(L, -1, LUA_TTABLE);
+  if (lua_getfield(L, t, "lod") != LUA_TTABLE)
+    luaL_error(L, "option 'lod' must be a table of lod options, got %s", luaL_typename(L, -1));
   int lt = lua_gettop(L);
   lc_lua_check_options(L, lt, "lod", options, 0);
   lc_LodOptions lo = {.tf = opt->tf, .camera = opt->camera, .width = opt->width, .height = opt->height};

@@ -1,6 +1,6 @@
 /* The `lodcast` Lua module: a thin binding of the C API. It checks arguments,
    wraps handles in userdata and turns status codes into Lua errors (misuse) or
-   `nil, message` (failures of the world); no rendering logic lives here. */
+   `nil, message, code` (failures of the world); no rendering logic lives here. */
 #ifndef LC_LUA_API_H
 #define LC_LUA_API_H
 

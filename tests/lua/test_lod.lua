@@ -358,8 +358,8 @@ test("bad policy names and option types are errors", function()
   expect_error(function()
     renderer:render(vol, {camera = head_camera(), tf = TF, lod = {policy = "nope"}})
   end, {"unknown policy", "nope"}, "render with an unknown policy")
-  expect_error(function() renderer:render(vol, {camera = head_camera(), tf = TF, lod = "tf"}) end, "table expected",
-               "lod not a table")
+  expect_error(function() renderer:render(vol, {camera = head_camera(), tf = TF, lod = "tf"}) end,
+               "option 'lod' must be a table", "lod not a table")
 end)
 
 if vol then vol:close() end
