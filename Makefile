@@ -79,10 +79,12 @@ bench-render: deps
 	@$(BUILD)/lodcast scripts/bench_render.lua
 
 # LOD selection speed and histogram-bin deviation; BENCH_LOD_DIR keeps the brick files for reuse.
-$(BUILD)/bench/bench_lod: scripts/bench_lod.c $(BUILD)/liblodcast.a
+# It times Lua policies through the lodcast module, so it links the Lua front end too.
+BENCH_LOD_OBJ := $(addprefix $(BUILD)/obj/,lua_api.o lua_lod.o lua_aux.o paths.o)
+$(BUILD)/bench/bench_lod: scripts/bench_lod.c $(BENCH_LOD_OBJ) $(BUILD)/liblodcast.a
 	@mkdir -p $(dir $@)
 	@mkdir -p $(BUILD)/deps
-	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc $(LDFLAGS) $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc $(LDFLAGS) $< $(BENCH_LOD_OBJ) $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
 
 bench-lod: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/bench/bench_lod

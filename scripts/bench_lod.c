@@ -150,8 +150,8 @@ static const char *lua_bench =
   "local function trivial(b, ctx) return 0 end\n"
   "local function tf_policy(b, ctx)\n"
   "  if b.class == 'transparent' then return nil end\n"
-  "  if b.class == 'homogeneous' then return ctx.levels - 1 end\n"
-  "  local k = ctx.levels - 1\n"
+  "  if b.class == 'homogeneous' then return ctx.nlevels - 1 end\n"
+  "  local k = ctx.nlevels - 1\n"
   "  while k > 0 and b.zeta * b.rms[k] > ctx.threshold do k = k - 1 end\n"
   "  return k\n"
   "end\n"
@@ -178,7 +178,7 @@ static const char *lua_bench =
   "local same = true\n"
   "local a = lodcast.select(vol, {camera = camera, tf = tf, width = W, height = H, policy = 'tf', threshold = threshold})\n"
   "local b = lodcast.select(vol, {camera = camera, tf = tf, width = W, height = H, policy = tf_policy, threshold = threshold})\n"
-  "for i = 1, vol.blocks do same = same and a[i] == b[i] end\n"
+  "for i = 1, vol.nblocks do same = same and a.levels[i] == b.levels[i] end\n"
   "vol:close()\n"
   "return c_in, c_all, t_in, t_all, l_in, l_all, same\n";
 
