@@ -8,7 +8,6 @@
 int lc_run_script(int argc, char **argv);
 
 #include "lodcast.h"
-#include "tf.h"
 
 /* Loads a TF file: a Lua chunk returning a list of points {value, r, g, b, a}
    (with `raw = true` in the list for raw input units). Runs in a fresh state
