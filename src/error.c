@@ -1,3 +1,5 @@
+/* Status codes and the error record every fallible lodcast function fills
+   (declared in lodcast.h): their names and the one-line failure idiom. */
 #include "lodcast.h"
 
 #include <stdarg.h>

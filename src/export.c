@@ -1,3 +1,5 @@
+/* Reconstructs a whole volume from a brick file at one uniform level and writes
+   it as an attached-header NRRD, streaming one row of blocks at a time. */
 #include "lodcast.h"
 
 #include <errno.h>

@@ -1,5 +1,6 @@
-/* A built-in 5x7 bitmap font for labels drawn into images (heat-map legends,
-   contact sheets): printable ASCII only, one fixed-width cell per character. */
+/* The metrics of the built-in 5x7 bitmap font that lc_image_draw_text
+   (lodcast.h) draws labels with (heat-map legends, contact sheets): printable
+   ASCII only, one fixed-width cell per character. */
 #ifndef LC_FONT_H
 #define LC_FONT_H
 

@@ -1,3 +1,5 @@
+/* 8-bit RGBA images in memory and their PNG form. This module alone talks to
+   libpng; its errors are translated into lc_Err here. */
 #include "lodcast.h"
 
 #include <errno.h>

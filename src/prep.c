@@ -1,3 +1,8 @@
+/* Preprocessing: streams a source slab by slab (B z-slices at a time), cuts
+   each slab into B^3 blocks, builds every block's pyramid and metadata and
+   compresses each level on worker threads, then writes the brick file in
+   Z-order under a temporary name and renames it into place. Memory grows with
+   Nx*Ny*B, never with Nz. */
 #define _GNU_SOURCE /* sync_file_range, where there is one */
 #include "lodcast.h"
 

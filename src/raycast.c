@@ -1,3 +1,8 @@
+/* The OpenCL ray caster: a renderer owns a device, its compiled kernels (one
+   program per stored voxel type, built on first use) and a residency
+   (resident.c) that keeps the atlas across frames; per frame it bakes the TF,
+   marks the blocks that are empty under it, fills the frame parameters and
+   launches the kernel. */
 #include "lodcast.h"
 
 #include <math.h>
@@ -141,9 +146,10 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->aspect = (float)opt->width / (float)opt->height;
   fp->step_world = (float)lc_render_step_world(opt, h);
   fp->ert = (float)opt->ert;
-  double range = (double)h->stored_max - h->stored_min;
-  fp->value_scale = range > 0 ? (float)(1.0 / range) : 0.0f;
-  fp->value_bias = range > 0 ? (float)(-(double)h->stored_min / range) : 0.0f;
+  double scale, bias;
+  lc_brick_normalise_coeffs(h, &scale, &bias);
+  fp->value_scale = (float)scale;
+  fp->value_bias = (float)bias;
   fp->width = opt->width;
   fp->height = opt->height;
   fp->block = h->block;
@@ -160,10 +166,8 @@ static void classify_transparent(const lc_BrickHeader *h, const lc_Resident *res
 {
   const uint32_t *lo, *hi;
   lc_resident_value_ranges(res, &lo, &hi);
-  const double range = (double)h->stored_max - h->stored_min;
   for (uint32_t i = 0; i < h->nblocks; i++) {
-    double vlo = range > 0 ? (lo[i] - (double)h->stored_min) / range : 0;
-    double vhi = range > 0 ? (hi[i] - (double)h->stored_min) / range : 0;
+    double vlo = lc_brick_normalise(h, lo[i]), vhi = lc_brick_normalise(h, hi[i]);
     int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
     first = first < 0 ? 0 : first;
     last = last > (int)size - 1 ? (int)size - 1 : last;

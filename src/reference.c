@@ -1,3 +1,6 @@
+/* The CPU reference renderer: the same optical model as the kernels in double
+   precision, at full resolution (L0) with trilinear reconstruction, any step,
+   one thread per CPU. It is the ground truth for every error figure. */
 #include "lodcast.h"
 
 #include <math.h>
