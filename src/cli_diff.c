@@ -6,7 +6,6 @@
 
 #include "cli_commands.h"
 #include "lodcast.h"
-#include "metrics.h"
 
 static const char NAME[] = "diff";
 

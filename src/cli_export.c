@@ -1,7 +1,6 @@
 /* `lodcast export`: one uniform level of a brick file as a raw NRRD. */
 #include <stddef.h>
 
-#include "brickfile.h"
 #include "cli_commands.h"
 #include "lodcast.h"
 

@@ -4,8 +4,8 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "brickfile.h"
 #include "cli_commands.h"
+#include "lodcast.h"
 
 static const char NAME[] = "info";
 

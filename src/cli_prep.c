@@ -6,7 +6,6 @@
 
 #include "cli_commands.h"
 #include "lodcast.h"
-#include "source.h"
 
 static const char NAME[] = "prep";
 
@@ -94,7 +93,7 @@ static int run_prep(int argc, char **argv)
   if (!src) return lc_cli_failure(NAME, "%s", err.msg);
   lc_PrepStats st;
   int rc = lc_prep(src, a.output, &a.opt, &st, &err);
-  const lc_SourceInfo info = src->info;
+  const lc_SourceInfo info = *lc_source_info(src);
   lc_source_close(src);
   if (rc != LC_OK) return lc_cli_failure(NAME, "%s", err.msg);
   print_summary(p.operands[0], &a, &info, &st);

@@ -5,13 +5,10 @@
 #include <stdio.h>
 #include <string.h>
 
-#include "brickfile.h"
 #include "cli_commands.h"
 #include "lodcast.h"
-#include "lod.h"
 #include "lua_run.h"
 #include "paths.h"
-#include "render.h"
 
 static const char NAME[] = "render";
 

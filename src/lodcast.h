@@ -423,6 +423,10 @@ typedef struct lc_RenderStats {
    caller sets the camera and the TF. */
 lc_RenderOptions lc_render_defaults(void);
 
+/* Checks what does not depend on a volume (size, step, ERT, TF, table size,
+   sampling, background): LC_OK, or LC_E_USAGE naming the bad option. */
+int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err);
+
 /* An OpenCL device with the ray casting kernels and, across frames, the packed
    brick atlas of the last volume and selection rendered. One thread at a time. */
 typedef struct lc_Renderer lc_Renderer;

@@ -7,9 +7,6 @@
 
 #include "lodcast.h"
 
-/* Checks the options that do not depend on a volume (sizes, step, ERT, TF). */
-int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err);
-
 /* The level of block `index` (row-major) under opt, checked against b; -1 when
    the block is culled. */
 int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32_t index, int *level,
