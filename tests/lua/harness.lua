@@ -48,6 +48,14 @@ function harness.scratch(name)
   return dir
 end
 
+-- The whole content of a file (an error when it cannot be read).
+function harness.read_file(file)
+  local f = assert(io.open(file, "rb"))
+  local data = f:read("a")
+  f:close()
+  return data
+end
+
 function harness.finish()
   print(format("%d passed, %d failed", harness.passed, harness.failed))
   os.exit(harness.failed == 0)

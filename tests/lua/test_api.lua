@@ -24,12 +24,7 @@ end
 
 local shell_quote = lodcast.files.shell_quote
 
-local function read_file(file)
-  local f = assert(io.open(file, "rb"))
-  local data = f:read("a")
-  f:close()
-  return data
-end
+local read_file = harness.read_file
 
 local function write_file(file, data)
   local f = assert(io.open(file, "wb"))

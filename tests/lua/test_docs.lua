@@ -25,12 +25,7 @@ local DOC = lodcast.files.dirname(arg[0]) .. "/../../docs/LUA.md"
 local HEAD = harness.data .. "/ct-head-64x64x93-i16/quarter.nhdr"
 local TMP = harness.scratch("lua_docs")
 
-local function read_file(file)
-  local f = assert(io.open(file, "rb"))
-  local data = f:read("a")
-  f:close()
-  return data
-end
+local read_file = harness.read_file
 
 -- The code spans of the document, and in them: each dotted chain ("a.b:c",
 -- with ":" read as "."), every prefix of one ("a.b"), and every word.
