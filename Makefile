@@ -70,7 +70,7 @@ JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 test: deps
 	@$(MAKE) -s --no-print-directory -j$(JOBS) $(BUILD)/lodcast $(TEST_BIN)
-	@bash tests/run.sh $(BUILD)
+	@LODCAST_BUILD_FLAGS="$(OPT) $(LDFLAGS)" bash tests/run.sh $(BUILD)
 
 demo: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast

@@ -18,9 +18,12 @@ export PKG_CONFIG_PATH="$prefix/lib/pkgconfig"
 kernels=$(pkg-config --variable=kerneldir lodcast)
 check "pkg-config-kerneldir" test -f "$kernels/raycast.cl"
 
-# Only the installed copy: no -Isrc, the program's own folder as working directory.
+# Only the installed copy: no -Isrc, the program's own folder as working directory;
+# the build's own flags (a sanitizer build's library needs its runtime).
 cp samples/embed.c "$work/embed.c"
-if (cd "$work" && cc -std=c11 -Wall -Wextra -Werror embed.c -o embed $(pkg-config --cflags --libs --static lodcast)) \
+# shellcheck disable=SC2086 # the flags are words
+if (cd "$work" && cc -std=c11 -Wall -Wextra -Werror ${LODCAST_BUILD_FLAGS:-} embed.c -o embed \
+      $(pkg-config --cflags --libs --static lodcast)) \
   2>"$work/err"; then ok "embed-builds"
 else fail "embed-builds" "$(cat "$work/err")"; fi
 check "embed-runs" "$work/embed" "$work/ml.lcv" "$work/embed.png" "$kernels"

@@ -93,7 +93,8 @@ check "export-reprep-same-levels" cmp -s <(tail -c +1 "$work/l1.nrrd" | sed '1,/
 
 # make install: the installed binary finds the kernels and Lua library under PREFIX.
 prefix="$work/prefix"
-if make -s install PREFIX="$prefix" >/dev/null 2>&1; then
+build=$(realpath --relative-to="$PWD" "$(dirname "$LODCAST")")
+if make -s install PREFIX="$prefix" BUILD="$build" >/dev/null 2>&1; then
   out=$(cd / && env -u LODCAST_DATA "$prefix/bin/lodcast" paths)
   check "install-paths" test "$out" = "kernels: $(realpath "$prefix")/share/lodcast/kernels
 lua: $(realpath "$prefix")/share/lodcast/lua"
