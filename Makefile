@@ -31,7 +31,7 @@ LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all deps test demo install bench-prep bench-render tradeoff asan ubsan tsan clean
+.PHONY: all deps test demo install bench-prep bench-render bench-lod bench-stream tradeoff asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -95,6 +95,17 @@ $(BUILD)/bench/bench_lod: scripts/bench_lod.c $(BENCH_LOD_OBJ) $(BUILD)/liblodca
 bench-lod: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/bench/bench_lod
 	@$(BUILD)/bench/bench_lod $(BENCH_LOD_DIR)
+
+# Streaming at scale (docs/STREAMING.md): an 8 GiB volume and a 4x chest made on
+# disk under BENCH_STREAM_DIR (kept for reuse), fly-throughs per mode, a long orbit.
+$(BUILD)/bench/evict_cache: scripts/evict_cache.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(LDFLAGS) $< -o $@
+
+bench-stream: deps
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast $(BUILD)/bench/evict_cache
+	@$(BUILD)/lodcast scripts/bench_stream.lua --lodcast=$(BUILD)/lodcast --evict=$(BUILD)/bench/evict_cache \
+	  --dir=$(or $(BENCH_STREAM_DIR),/tmp/lodcast-bench-stream) $(BENCH_STREAM_ARGS)
 
 # Delta E against data reduction per LOD policy, both datasets (docs/TRADEOFF.md).
 tradeoff: deps

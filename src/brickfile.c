@@ -22,6 +22,7 @@ struct lc_Brick {
   uint64_t id;
   char *path;
   int fd;                           /* read only with pread, so threads share it */
+  atomic_int refs;                  /* the opener's, and one per lc_brick_retain */
 };
 
 struct lc_BrickReader {
@@ -271,6 +272,17 @@ static int check_table(lc_Brick *b, const uint32_t *order, lc_Err *err)
 /* Process-wide source of lc_Brick ids (a counter, not configuration). */
 static atomic_uint_fast64_t next_brick_id = 1;
 
+/* Frees everything of b (a handle that failed to open, or the last reference). */
+static void destroy(lc_Brick *b)
+{
+  if (b->fd >= 0) close(b->fd);
+  free(b->blocks);
+  free(b->hist);
+  free(b->entry_of);
+  free(b->path);
+  free(b);
+}
+
 /* Reads exactly n bytes at offset; 0 on success, -1 on an error or a short file. */
 static int pread_all(int fd, void *dst, size_t n, uint64_t offset)
 {
@@ -346,23 +358,21 @@ lc_Brick *lc_brick_open(const char *path, lc_Err *err)
   free(table);
   free(order);
   b->id = atomic_fetch_add(&next_brick_id, 1);
+  atomic_init(&b->refs, 1);
   return b;
 fail:
   free(table);
   free(order);
-  lc_brick_close(b);
+  if (b) destroy(b);
   return NULL;
 }
 
+void lc_brick_retain(lc_Brick *b) { atomic_fetch_add(&b->refs, 1); }
+
+
 void lc_brick_close(lc_Brick *b)
 {
-  if (!b) return;
-  if (b->fd >= 0) close(b->fd);
-  free(b->blocks);
-  free(b->hist);
-  free(b->entry_of);
-  free(b->path);
-  free(b);
+  if (b && atomic_fetch_sub(&b->refs, 1) == 1) destroy(b);
 }
 
 const lc_BrickHeader *lc_brick_header(const lc_Brick *b) { return &b->h; }

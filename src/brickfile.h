@@ -32,6 +32,11 @@ void lc_brick_decode_entry(const lc_BrickHeader *h, const uint8_t *buf, lc_Block
 
 
 
+/* Takes one more reference to b, for a part that reads it beyond its opener's
+   lc_brick_close (the streaming workers): each lc_brick_close drops one, and
+   the last closes the file. Thread-safe. */
+void lc_brick_retain(lc_Brick *b);
+
 /* The normalised scale that TFs, LOD policies and the renderers work on: stored
    value s maps to (s - stored_min) / (stored_max - stored_min), so the volume's
    range becomes [0, 1]; a constant volume (stored_max == stored_min) maps every

@@ -217,7 +217,9 @@ typedef struct lc_BrickReader lc_BrickReader;
    or NULL with err naming the file and the problem. */
 lc_Brick *lc_brick_open(const char *path, lc_Err *err);
 
-/* Closes b; NULL is fine. */
+/* Closes b; NULL is fine. A renderer still streaming from the file (its I/O
+   workers fill the cache between frames) keeps it open until it moves to
+   another volume or is freed; the handle must not be used after this call. */
 void lc_brick_close(lc_Brick *b);
 
 /* The header; valid while b is open. */
@@ -391,6 +393,17 @@ double lc_lod_default_threshold(lc_LodPolicy policy);
 
 typedef enum lc_Sampling { LC_NB = 0, LC_II = 1 } lc_Sampling;
 
+/* When a frame is drawn: once every block it wants is resident (complete: the
+   same selection always gives the same pixels), or now with what is resident,
+   coarser levels standing in while the wanted ones stream in (progressive). */
+typedef enum lc_RenderMode { LC_COMPLETE = 0, LC_PROGRESSIVE = 1 } lc_RenderMode;
+
+/* A frame to come, whose bricks are read ahead (below the current frame's). */
+typedef struct lc_Prefetch {
+  const uint8_t *levels;     /* its selection: per row-major block a level or LC_LEVEL_CULLED */
+  lc_Camera camera;          /* its camera: nearer blocks are read first */
+} lc_Prefetch;
+
 /* What one frame is rendered with. */
 typedef struct lc_RenderOptions {
   uint32_t width, height;
@@ -403,7 +416,23 @@ typedef struct lc_RenderOptions {
   const uint8_t *levels;     /* per row-major block a level or LC_LEVEL_CULLED (a selection's levels); may be NULL */
   double background[3];
   double ert;                /* early ray termination at this opacity, (0, 1]; 1 turns it off */
+  lc_RenderMode mode;
+  const lc_Prefetch *prefetch; /* the frames to come, nearest in time first; may be NULL */
+  uint32_t nprefetch;
 } lc_RenderOptions;
+
+/* What a frame did with the stream of bricks from the file. */
+typedef struct lc_StreamFrameStats {
+  uint64_t bytes_read;       /* compressed bytes the I/O workers read since the previous frame */
+  uint64_t cache_hits, cache_misses; /* bricks this frame found / did not find decoded in RAM */
+  uint32_t blocks_uploaded;  /* bricks written to the device atlas (one range each) */
+  uint64_t bytes_uploaded;
+  uint32_t table_writes;     /* block-table entries written to the device */
+  double ms_wait_io;         /* time the frame waited for the workers */
+  double atlas_fill;         /* share of the atlas the placed bricks take */
+  double wanted_fraction;    /* share of the blocks at their wanted level (1 in complete mode) */
+  uint64_t cache_bytes;      /* decoded bytes in RAM after the frame, pinned coarse levels included */
+} lc_StreamFrameStats;
 
 /* What one frame reports. */
 typedef struct lc_RenderStats {
@@ -412,15 +441,13 @@ typedef struct lc_RenderStats {
   uint32_t blocks_per_level[LC_MAX_LEVELS];
   uint32_t culled;
   uint64_t atlas_bytes;
-  uint32_t bricks_read;      /* bricks decoded from the file for this frame */
-  uint32_t atlas_writes;     /* atlas ranges written to the device */
-  uint32_t table_writes;     /* block-table entries written to the device */
   int atlas_rebuilt;         /* the atlas was made anew (new volume, or no room for the change) */
   int atlas_reused;          /* the atlas from the previous frame was kept as it was */
+  lc_StreamFrameStats stream;
 } lc_RenderStats;
 
-/* Defaults: 512 x 512, step 0.5, II, level 0, black, ERT 0.99, table 1024; the
-   caller sets the camera and the TF. */
+/* Defaults: 512 x 512, step 0.5, II, level 0, black, ERT 0.99, table 1024,
+   complete mode; the caller sets the camera and the TF. */
 lc_RenderOptions lc_render_defaults(void);
 
 /* Checks what does not depend on a volume (size, step, ERT, TF, table size,
@@ -428,7 +455,9 @@ lc_RenderOptions lc_render_defaults(void);
 int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err);
 
 /* An OpenCL device with the ray casting kernels and, across frames, the packed
-   brick atlas of the last volume and selection rendered. One thread at a time. */
+   brick atlas of the last volume and selection rendered, and the stream of that
+   volume's bricks: I/O workers reading and decoding them into a RAM cache
+   behind the render thread. One thread at a time. */
 typedef struct lc_Renderer lc_Renderer;
 
 /* Where a renderer's device and kernels come from. */
@@ -438,7 +467,12 @@ typedef struct lc_RendererConfig {
   const char *kernel_dir;    /* folder holding lc_shared.h and raycast.cl (an installed copy:
                                 `pkg-config --variable=kerneldir lodcast`) */
   int verbose;               /* print the device chosen on stderr */
+  double cache_mb;           /* RAM for decoded bricks, 2^20 bytes per MB (beside the pinned coarse
+                                levels); <= 0: LC_DEFAULT_CACHE_MB */
+  int io_threads;            /* I/O and decode workers; <= 0: one per CPU */
 } lc_RendererConfig;
+
+#define LC_DEFAULT_CACHE_MB 512.0
 
 /* Opens the device and loads the kernel source (built on first use). Returns the
    renderer (free with lc_renderer_free), or NULL with err set (a device that does
@@ -453,9 +487,12 @@ const char *lc_renderer_device(const lc_Renderer *r);
 
 /* Renders one frame of b under opt: *out is a new image (free with
    lc_image_free), stats (may be NULL) what it cost. Only the blocks whose level
-   differs from the previous frame's are read and uploaded. A selection whose
-   atlas does not fit the device is LC_E_NOMEM naming both sizes. On failure *out
-   is NULL and the renderer stays usable. */
+   differs from the previous frame's are uploaded, straight from the cache; the
+   I/O workers read what the cache lacks, nearest blocks first. A selection whose
+   atlas does not fit the device is LC_E_NOMEM naming both sizes; a brick that
+   cannot be read fails the frame with a message naming it. On failure *out is
+   NULL and the renderer stays usable. The renderer keeps b's file open for its
+   workers until it renders another volume or is freed. */
 int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image **out,
               lc_RenderStats *stats, lc_Err *err);
 

@@ -19,7 +19,7 @@
 /* A NULL handle is a closed object: each constructor makes the userdata
    closed first and opens it last, so an error in between leaks nothing. */
 typedef struct LVolume { lc_Brick *brick; lc_Reference *reference; } LVolume;
-typedef struct LRenderer { lc_Renderer *renderer; uint32_t width, height; } LRenderer;
+typedef struct LRenderer { lc_Renderer *renderer; uint32_t width, height; lc_RenderMode mode; } LRenderer;
 typedef struct LImage { lc_Image *image; } LImage;
 
 #define tovolume(L, i) ((LVolume *)luaL_checkudata(L, i, VOLUME))
@@ -409,8 +409,48 @@ static void read_level_list(lua_State *L, int t, const lc_BrickHeader *h, lc_Ren
   opt->levels = levels;
 }
 
+/* A camera given as a lodcast.camera or a plain table, at index i. */
+static void read_camera_at(lua_State *L, int i, lc_Camera *cam)
+{
+  if (luaL_testudata(L, i, CAMERA)) *cam = *tocamera(L, i);
+  else if (lua_istable(L, i)) camera_from_table(L, i, cam);
+  else luaL_error(L, "a camera must be a lodcast.camera or a table, got %s", luaL_typename(L, i));
+}
+
+/* opts.prefetch: the cameras of the frames to come (a list, or a function
+   returning one), each given the frame's own lod options; their selections are
+   read ahead at a lower priority. Leaves the selections' buffers on the stack. */
+static void apply_prefetch(lua_State *L, int t, const lc_Brick *b, lc_LodOptions lo, lc_RenderOptions *opt)
+{
+  int type = lua_getfield(L, t, "prefetch");
+  if (type == LUA_TFUNCTION) {
+    lua_call(L, 0, 1);
+    type = lua_type(L, -1);
+  }
+  if (type == LUA_TNIL) {
+    lua_pop(L, 1);
+    return;
+  }
+  if (type != LUA_TTABLE) luaL_error(L, "option 'prefetch' must be a list of cameras or a function returning one");
+  int list = lua_gettop(L);
+  lua_Integer n = luaL_len(L, list);
+  luaL_argcheck(L, n <= 64, 3, "option 'prefetch' takes at most 64 cameras");
+  lc_Prefetch *ahead = lua_newuserdatauv(L, sizeof *ahead * (size_t)(n ? n : 1), 0);
+  for (lua_Integer k = 1; k <= n; k++) {
+    lua_geti(L, list, k);
+    read_camera_at(L, lua_gettop(L), &lo.camera);
+    lua_pop(L, 1);
+    lc_Selection sel;
+    lc_lua_lod_select(L, b, &lo, &sel);
+    ahead[k - 1] = (lc_Prefetch){.levels = sel.levels, .camera = lo.camera};
+  }
+  opt->prefetch = ahead;
+  opt->nprefetch = (uint32_t)n;
+}
+
 /* Runs the selection that opts.lod (at index t) asks for and points opt->levels
-   at it; leaves its buffer and then its stats on the stack. */
+   at it, and those of opts.prefetch; leaves their buffers and then its stats on
+   the stack. */
 static void apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
 {
   static const char *const options[] = {"policy", "threshold", "level", "budget_mb", NULL};
@@ -423,6 +463,7 @@ static void apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *
   lc_Selection sel;
   lc_lua_lod_select(L, b, &lo, &sel);
   opt->levels = sel.levels;
+  apply_prefetch(L, t, b, lo, opt);
   lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
 }
 
@@ -444,6 +485,9 @@ static int read_levels(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions 
     lua_pop(L, 1);
   }
   if (count > 1) luaL_error(L, "render: set one of level, levels and lod, not several");
+  int has_prefetch = lua_getfield(L, t, "prefetch") != LUA_TNIL;
+  lua_pop(L, 1);
+  if (has_prefetch && !given[2]) luaL_error(L, "render: prefetch needs lod= (the coming frames' selections use it)");
   opt->level = (int)lc_lua_opt_integer(L, t, "level", 0, 0, (lua_Integer)h->levels - 1);
   if (given[1]) read_level_list(L, t, h, opt);
   if (given[2]) apply_lod(L, t, b, opt);
@@ -468,6 +512,28 @@ static int image_close(lua_State *L)
   return 0;
 }
 
+static void set_integer(lua_State *L, const char *key, uint64_t v)
+{
+  lua_pushinteger(L, (lua_Integer)v);
+  lua_setfield(L, -2, key);
+}
+
+/* Pushes img.stats.stream: what the frame read, found cached, uploaded and waited for. */
+static void push_stream_stats(lua_State *L, const lc_StreamFrameStats *s)
+{
+  lua_newtable(L);
+  set_integer(L, "bytes_read", s->bytes_read);
+  set_integer(L, "cache_hits", s->cache_hits);
+  set_integer(L, "cache_misses", s->cache_misses);
+  set_integer(L, "blocks_uploaded", s->blocks_uploaded);
+  set_integer(L, "bytes_uploaded", s->bytes_uploaded);
+  set_integer(L, "table_writes", s->table_writes);
+  set_integer(L, "cache_bytes", s->cache_bytes);
+  set_number(L, "ms_wait_io", s->ms_wait_io);
+  set_number(L, "atlas_fill", s->atlas_fill);
+  set_number(L, "wanted_fraction", s->wanted_fraction);
+}
+
 /* Stores the frame's stats as the image's user value. */
 static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick *b)
 {
@@ -487,12 +553,8 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   lua_setfield(L, -2, "atlas_reused");
   lua_pushboolean(L, st->atlas_rebuilt);
   lua_setfield(L, -2, "atlas_rebuilt");
-  lua_pushinteger(L, st->bricks_read);
-  lua_setfield(L, -2, "bricks_read");
-  lua_pushinteger(L, st->atlas_writes);
-  lua_setfield(L, -2, "atlas_writes");
-  lua_pushinteger(L, st->table_writes);
-  lua_setfield(L, -2, "table_writes");
+  push_stream_stats(L, &st->stream);
+  lua_setfield(L, -2, "stream");
   lua_pushinteger(L, st->culled);
   lua_setfield(L, -2, "culled");
   lc_lua_push_level_counts(L, st->blocks_per_level, (int)lc_brick_header(b)->levels);
@@ -667,9 +729,20 @@ static int renderer_close(lua_State *L)
   return 0;
 }
 
+/* mode= "complete" or "progressive" (lc_RenderMode), fallback when absent. */
+static lc_RenderMode read_mode(lua_State *L, int t, lc_RenderMode fallback)
+{
+  const char *mode = lc_lua_opt_string(L, t, "mode", NULL);
+  if (!mode) return fallback;
+  if (strcmp(mode, "complete") != 0 && strcmp(mode, "progressive") != 0)
+    luaL_error(L, "option 'mode' must be \"complete\" or \"progressive\", got \"%s\"", mode);
+  return mode[0] == 'p' ? LC_PROGRESSIVE : LC_COMPLETE;
+}
+
 static int l_renderer(lua_State *L)
 {
-  static const char *const options[] = {"width", "height", "device", "verbose", NULL};
+  static const char *const options[] = {"width", "height", "device", "verbose", "cache_mb", "io_threads", "mode",
+                                        NULL};
   if (lua_isnoneornil(L, 1)) {
     lua_settop(L, 0);
     lua_newtable(L);
@@ -680,10 +753,15 @@ static int l_renderer(lua_State *L)
   lua_Integer h = lc_lua_opt_integer(L, 1, "height", 512, 1, LC_MAX_IMAGE_SIDE);
   const char *device = lc_lua_opt_string(L, 1, "device", NULL);
   int verbose = lc_lua_opt_boolean(L, 1, "verbose", 0);
+  double cache_mb = lc_lua_opt_number(L, 1, "cache_mb", LC_DEFAULT_CACHE_MB);
+  luaL_argcheck(L, cache_mb > 0, 1, "option 'cache_mb' must be positive");
+  int io_threads = (int)lc_lua_opt_integer(L, 1, "io_threads", 0, 0, 256);
+  lc_RenderMode mode = read_mode(L, 1, LC_COMPLETE);
   LRenderer *r = lua_newuserdatauv(L, sizeof *r, 0);
   r->renderer = NULL;
   r->width = (uint32_t)w;
   r->height = (uint32_t)h;
+  r->mode = mode;
   luaL_setmetatable(L, RENDERER);
   lc_Err err = {0};
   lc_RendererConfig cfg;
@@ -692,6 +770,8 @@ static int l_renderer(lua_State *L)
     lc_fail(&err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
     return lc_lua_fail(L, LC_E_IO, &err);
   }
+  cfg.cache_mb = cache_mb;
+  cfg.io_threads = io_threads;
   if (!(r->renderer = lc_renderer_new(&cfg, &err))) return lc_lua_fail(L, err.code, &err);
   return 1;
 }
@@ -699,7 +779,7 @@ static int l_renderer(lua_State *L)
 static int renderer_render(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background",
-                                        "sampling", "level", "levels", "lod", NULL};
+                                        "sampling", "level", "levels", "lod", "mode", "prefetch", NULL};
   LRenderer *r = checkrenderer(L, 1);
   lc_Brick *b = checkvolume(L, 2);
   luaL_checktype(L, 3, LUA_TTABLE);
@@ -708,6 +788,7 @@ static int renderer_render(lua_State *L)
   lc_RenderOptions opt = lc_render_defaults();
   opt.width = r->width;
   opt.height = r->height;
+  opt.mode = read_mode(L, 3, r->mode);
   read_view(L, 3, &opt);
   read_shading(L, 3, &opt);
   int lod_stats = read_levels(L, 3, b, &opt) ? lua_gettop(L) : 0;

@@ -18,6 +18,7 @@
 #include "clock.h"
 #include "render.h"
 #include "resident.h"
+#include "stream.h"
 #include "tf.h"
 
 _Static_assert(sizeof(lc_FrameParams) == 7 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
@@ -31,6 +32,10 @@ struct lc_Renderer {
   cl_program program[2];        /* per stored type: [0] uchar, [1] ushort; built on first use */
   cl_kernel kernel[2];
   lc_Resident *resident;
+  lc_StreamConfig stream_cfg;
+  lc_Stream *stream;            /* of the volume rendered last, whose brick it retains */
+  lc_Brick *streamed;
+  lc_StreamStats last;          /* the stream's counters after the previous frame */
 };
 
 static char *read_text(const char *path, lc_Err *err)
@@ -89,6 +94,8 @@ lc_Renderer *lc_renderer_new(const lc_RendererConfig *cfg, lc_Err *err)
     lc_fail(err, LC_E_NOMEM, "out of memory");
     goto fail;
   }
+  double cache_mb = cfg->cache_mb > 0 ? cfg->cache_mb : LC_DEFAULT_CACHE_MB;
+  r->stream_cfg = (lc_StreamConfig){.cache_bytes = (uint64_t)(cache_mb * (1 << 20)), .io_threads = cfg->io_threads};
   snprintf(r->device, sizeof r->device, "%s / %s", r->cl.platform_name, r->cl.device_name);
   if (cfg->verbose) fprintf(stderr, "lodcast: OpenCL device: %s\n", r->device);
   return r;
@@ -101,6 +108,8 @@ void lc_renderer_free(lc_Renderer *r)
 {
   if (!r) return;
   lc_resident_free(r->resident);
+  lc_stream_free(r->stream);
+  lc_brick_close(r->streamed);
   for (int i = 0; i < 2; i++) {
     if (r->kernel[i]) clReleaseKernel(r->kernel[i]);
     if (r->program[i]) clReleaseProgram(r->program[i]);
@@ -218,6 +227,109 @@ done:
   return rc;
 }
 
+/* The stream of b's bricks: the last one when b is the volume rendered last,
+   else a new one (the old one is stopped first: between frames nothing holds
+   its cache). The stream keeps a reference to b for its workers. */
+static int stream_for(lc_Renderer *r, lc_Brick *b, lc_Err *err)
+{
+  if (r->streamed && lc_brick_id(r->streamed) == lc_brick_id(b)) return LC_OK;
+  lc_stream_free(r->stream);
+  lc_brick_close(r->streamed);
+  r->stream = NULL;
+  r->streamed = NULL;
+  if (!(r->stream = lc_stream_new(b, &r->stream_cfg, err))) return err ? err->code : LC_E_NOMEM;
+  lc_brick_retain(b);
+  r->streamed = b;
+  lc_stream_stats(r->stream, &r->last);
+  return LC_OK;
+}
+
+/* Upload order: nearer blocks first (they cover more of the image). */
+static void block_priorities(const lc_BrickHeader *h, const lc_CameraBasis *cam, double *priority)
+{
+  for (uint32_t z = 0, i = 0; z < h->grid[2]; z++)
+    for (uint32_t y = 0; y < h->grid[1]; y++)
+      for (uint32_t x = 0; x < h->grid[0]; x++, i++) {
+        const uint32_t pos[3] = {x, y, z};
+        double d2 = 0;
+        for (int a = 0; a < 3; a++) {
+          double c = ((double)pos[a] + 0.5) * h->block * h->spacing[a] - cam->eye[a];
+          d2 += c * c;
+        }
+        priority[i] = 1.0 / (1.0 + sqrt(d2));
+      }
+}
+
+/* Requests for the frames to come, each frame below the one before it and all
+   below the current frame's (whose priorities are in (0, 1]); a level the
+   current frame wants anyway is not asked for twice. At most nblocks. */
+static uint32_t prefetch_requests(const lc_Brick *b, const lc_RenderOptions *opt, const uint8_t *levels,
+                                  double *scratch, lc_StreamRequest *out, lc_Err *err)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  uint32_t n = 0;
+  for (uint32_t k = 0; k < opt->nprefetch && n < h->nblocks; k++) {
+    const lc_Prefetch *p = &opt->prefetch[k];
+    lc_CameraBasis cam;
+    if (lc_camera_basis(&p->camera, &cam, err) != LC_OK) return UINT32_MAX;
+    block_priorities(h, &cam, scratch);
+    for (uint32_t i = 0; i < h->nblocks && n < h->nblocks; i++) {
+      uint8_t l = p->levels[i];
+      if (l == LC_LEVEL_CULLED || l == levels[i] || l >= h->levels) continue;
+      out[n++] = (lc_StreamRequest){{lc_brick_entry_of(b, i), l}, scratch[i] - 1.0 - (double)k};
+    }
+  }
+  return n;
+}
+
+/* What the frame cost the stream: counter differences since the previous frame. */
+static void stream_frame_stats(lc_Renderer *r, const lc_ResidentStats *rs, uint32_t nblocks, lc_StreamFrameStats *out)
+{
+  lc_StreamStats now;
+  lc_stream_stats(r->stream, &now);
+  *out = (lc_StreamFrameStats){
+      .bytes_read = now.bytes_read - r->last.bytes_read,
+      .cache_hits = now.cache.hits - r->last.cache.hits,
+      .cache_misses = now.cache.misses - r->last.cache.misses,
+      .blocks_uploaded = rs->blocks_uploaded,
+      .bytes_uploaded = rs->bytes_uploaded,
+      .table_writes = rs->table_writes,
+      .ms_wait_io = now.ms_wait - r->last.ms_wait,
+      .atlas_fill = rs->atlas_bytes ? (double)rs->atlas_used / (double)rs->atlas_bytes : 0,
+      .wanted_fraction = nblocks ? (double)rs->at_wanted / nblocks : 1,
+      .cache_bytes = now.cache.bytes};
+  r->last = now;
+}
+
+/* Makes the frame's levels resident, reading through the stream. */
+static int make_resident(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, const lc_CameraBasis *cam,
+                         const uint8_t *levels, lc_RenderStats *st, lc_Err *err)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  double *priority = malloc(sizeof *priority * h->nblocks), *scratch = malloc(sizeof *scratch * h->nblocks);
+  lc_StreamRequest *ahead = opt->nprefetch ? malloc(sizeof *ahead * h->nblocks) : NULL;
+  int rc = priority && scratch && (ahead || !opt->nprefetch) ? stream_for(r, b, err)
+                                                             : lc_fail(err, LC_E_NOMEM, "out of memory");
+  uint32_t nahead = rc == LC_OK ? prefetch_requests(b, opt, levels, scratch, ahead, err) : 0;
+  lc_ResidentStats rs = {0};
+  if (nahead == UINT32_MAX) rc = err ? err->code : LC_E_USAGE;
+  if (rc == LC_OK) {
+    block_priorities(h, cam, priority);
+    const lc_ResidentFrame frame = {.wanted = levels, .priority = priority, .progressive = opt->mode == LC_PROGRESSIVE,
+                                    .prefetch = ahead, .nprefetch = nahead};
+    rc = lc_resident_update(r->resident, b, r->stream, &frame, &rs, err);
+  }
+  free(priority);
+  free(scratch);
+  free(ahead);
+  if (rc != LC_OK) return rc;
+  stream_frame_stats(r, &rs, h->nblocks, &st->stream);
+  st->atlas_bytes = rs.atlas_bytes;
+  st->atlas_rebuilt = rs.rebuilt;
+  st->atlas_reused = !rs.rebuilt && rs.blocks_uploaded == 0 && rs.table_writes == 0;
+  return LC_OK;
+}
+
 int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image **out,
               lc_RenderStats *stats, lc_Err *err)
 {
@@ -259,14 +371,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   st.ms_select = ms_since(t);
 
   t = lc_now();
-  lc_ResidentStats rs;
-  if ((rc = lc_resident_update(r->resident, b, levels, &rs, err)) != LC_OK) goto done;
-  st.atlas_bytes = rs.atlas_bytes;
-  st.bricks_read = rs.bricks_read;
-  st.atlas_writes = rs.atlas_writes;
-  st.table_writes = rs.table_writes;
-  st.atlas_rebuilt = rs.rebuilt;
-  st.atlas_reused = !rs.rebuilt && rs.bricks_read == 0 && rs.table_writes == 0;
+  if ((rc = make_resident(r, b, opt, &cam, levels, &st, err)) != LC_OK) goto done;
   lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size, tf_table);
   classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent);
   for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];

@@ -21,6 +21,7 @@ int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err)
   if (opt->tf_size < 2 || opt->tf_size > 65536)
     return lc_fail(err, LC_E_USAGE, "transfer function table size %u is outside 2..65536", opt->tf_size);
   if (opt->sampling != LC_NB && opt->sampling != LC_II) return lc_fail(err, LC_E_USAGE, "unknown sampling");
+  if (opt->mode != LC_COMPLETE && opt->mode != LC_PROGRESSIVE) return lc_fail(err, LC_E_USAGE, "unknown mode");
   for (int c = 0; c < 3; c++)
     if (!(opt->background[c] >= 0 && opt->background[c] <= 1))
       return lc_fail(err, LC_E_USAGE, "background components must be in [0, 1]");

@@ -5,8 +5,21 @@
 
 #include "../kernels/lc_shared.h"
 #include "atlas.h"
+#include "cache.h"
+#include "stream.h"
 
 _Static_assert(sizeof(lc_BrickRef) == 16, "lc_BrickRef layout: four u32 as the kernel reads them");
+
+/* Bricks held in the cache while their non-blocking writes are in flight:
+   released after the clFinish that ends a batch, so uploads never copy a brick
+   into a staging buffer and never hold more than BATCH_BYTES of them. */
+enum { BATCH_BYTES = 8 << 20 };
+
+/* A block to move and how urgent it is. */
+typedef struct Pending {
+  double priority;
+  uint32_t block;
+} Pending;
 
 struct lc_Resident {
   const lc_CLContext *cl;
@@ -16,26 +29,25 @@ struct lc_Resident {
   lc_BrickRef *refs;            /* host copy of the device table */
   uint32_t *lo, *hi;            /* per block: value range over its 27-neighbourhood */
   uint8_t *dirty;               /* per block: table entry to rewrite (scratch) */
+  uint8_t *placed;              /* per block: the level this update places (scratch) */
+  uint32_t *changed;            /* blocks this update moves, highest priority first (scratch) */
+  Pending *pending;      /* the same with their priorities, for sorting (scratch) */
+  lc_StreamRequest *requests;   /* what this update asks the workers for: up to every block's
+                                   placed and wanted levels and nblocks of prefetch (scratch) */
+  lc_BrickKey *held;            /* the batch of bricks being written (scratch) */
   lc_Atlas *atlas;
   cl_mem atlas_buf, table_buf;
   uint64_t atlas_bytes;
-  uint8_t *staging;             /* bricks on their way to the device */
-  size_t staging_bytes;
-  lc_BrickReader *reader;
 };
 
 lc_Resident *lc_resident_new(const lc_CLContext *cl)
 {
   lc_Resident *res = calloc(1, sizeof *res);
-  if (res && !(res->reader = lc_brick_reader_new())) {
-    free(res);
-    return NULL;
-  }
   if (res) res->cl = cl;
   return res;
 }
 
-/* Back to empty, keeping the reader and the staging buffer. */
+/* Back to empty. */
 static void clear(lc_Resident *res)
 {
   if (res->atlas_buf) clReleaseMemObject(res->atlas_buf);
@@ -46,39 +58,31 @@ static void clear(lc_Resident *res)
   free(res->lo);
   free(res->hi);
   free(res->dirty);
-  res->atlas_buf = res->table_buf = NULL;
-  res->atlas = NULL;
-  res->levels = NULL, res->refs = NULL, res->lo = NULL, res->hi = NULL, res->dirty = NULL;
-  res->brick_id = 0;
-  res->atlas_bytes = 0;
+  free(res->placed);
+  free(res->changed);
+  free(res->pending);
+  free(res->requests);
+  free(res->held);
+  const lc_CLContext *cl = res->cl;
+  memset(res, 0, sizeof *res);
+  res->cl = cl;
 }
 
 void lc_resident_free(lc_Resident *res)
 {
   if (!res) return;
   clear(res);
-  free(res->staging);
-  lc_brick_reader_free(res->reader);
   free(res);
 }
 
 cl_mem lc_resident_atlas(const lc_Resident *res) { return res->atlas_buf; }
 cl_mem lc_resident_table(const lc_Resident *res) { return res->table_buf; }
+const uint8_t *lc_resident_levels(const lc_Resident *res) { return res->levels; }
 
 void lc_resident_value_ranges(const lc_Resident *res, const uint32_t **lo, const uint32_t **hi)
 {
   *lo = res->lo;
   *hi = res->hi;
-}
-
-static int reserve_staging(lc_Resident *res, size_t bytes, lc_Err *err)
-{
-  if (bytes <= res->staging_bytes) return LC_OK;
-  uint8_t *grown = realloc(res->staging, bytes);
-  if (!grown) return lc_fail(err, LC_E_NOMEM, "out of memory for %zu bytes of bricks", bytes);
-  res->staging = grown;
-  res->staging_bytes = bytes;
-  return LC_OK;
 }
 
 /* One pass over the 27-neighbourhood of block (x, y, z) gives both what II needs
@@ -131,82 +135,84 @@ static int check_device_room(const lc_Resident *res, uint64_t bytes, lc_Err *err
                  (unsigned long long)cl->max_alloc, (unsigned long long)cl->global_mem);
 }
 
-/* Places every block's level in a new atlas sized for exactly this selection
-   (largest bricks first, so they pack without gaps) and uploads it whole. */
-static int rebuild(lc_Resident *res, const lc_Brick *b, const uint8_t *levels, lc_ResidentStats *st, lc_Err *err)
+/* The per-block state for a volume of b's shape, every block at no level yet
+   (LC_LEVEL_CULLED marks "nothing placed"). */
+static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
 {
-  clear(res);
   const lc_BrickHeader *h = lc_brick_header(b);
-  const size_t elem = lc_voxel_size(h->stored_type);
-  uint32_t count[LC_MAX_LEVELS] = {0};
-  for (uint32_t i = 0; i < h->nblocks; i++) count[levels[i]]++;
-  uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
-  uint64_t bytes = (uint64_t)slots * lc_level_cells(h->block, 0) * elem;
-  int rc = check_device_room(res, bytes, err);
-  if (rc != LC_OK) return rc;
   res->h = *h;
-  res->atlas = lc_atlas_new(slots, h->block, (int)h->levels);
   res->levels = malloc(h->nblocks);
-  res->refs = malloc(sizeof *res->refs * h->nblocks);
+  res->refs = calloc(h->nblocks, sizeof *res->refs);
   res->lo = malloc(sizeof *res->lo * h->nblocks);
   res->hi = malloc(sizeof *res->hi * h->nblocks);
   res->dirty = calloc(h->nblocks, 1);
-  if (!res->atlas || !res->levels || !res->refs || !res->lo || !res->hi || !res->dirty ||
-      reserve_staging(res, (size_t)bytes, err) != LC_OK) {
-    rc = lc_fail(err, LC_E_NOMEM, "out of memory for an atlas of %llu bytes", (unsigned long long)bytes);
-    goto fail;
-  }
-  memcpy(res->levels, levels, h->nblocks);
-  for (int k = 0; k < (int)h->levels; k++)
-    for (uint32_t i = 0; i < h->nblocks; i++) {
-      if (levels[i] != k) continue;
-      int64_t offset = lc_atlas_alloc(res->atlas, k);
-      if (offset < 0) {
-        rc = lc_fail(err, LC_E_NOMEM, "atlas allocation failed at block %u", i);
-        goto fail;
-      }
-      res->refs[i] = (lc_BrickRef){.offset = (lc_u32)offset, .level = (lc_u32)k};
-      rc = lc_brick_read_level(b, res->reader, lc_brick_entry_of(b, i), k, res->staging + (size_t)offset * elem, err);
-      if (rc != LC_OK) goto fail;
-    }
-  for (uint32_t z = 0; z < h->grid[2]; z++)
-    for (uint32_t y = 0; y < h->grid[1]; y++)
-      for (uint32_t x = 0; x < h->grid[0]; x++) refresh_neighbourhood(res, b, (int)x, (int)y, (int)z);
-  cl_int status;
-  res->atlas_buf = clCreateBuffer(res->cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, (size_t)bytes,
-                                  res->staging, &status);
-  if ((rc = lc_cl_check(status, "atlas buffer", err)) != LC_OK) goto fail;
-  res->table_buf = clCreateBuffer(res->cl->context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                  sizeof *res->refs * h->nblocks, res->refs, &status);
-  if ((rc = lc_cl_check(status, "brick table buffer", err)) != LC_OK) goto fail;
-  res->brick_id = lc_brick_id(b);
-  res->atlas_bytes = bytes;
-  /* The whole-atlas staging copy is not needed again: later updates stage only
-     the bricks that change. */
-  free(res->staging);
-  res->staging = NULL;
-  res->staging_bytes = 0;
-  *st = (lc_ResidentStats){.bricks_read = h->nblocks, .atlas_writes = 1, .table_writes = h->nblocks,
-                           .rebuilt = 1, .atlas_bytes = bytes};
+  res->placed = malloc(h->nblocks);
+  res->changed = malloc(sizeof *res->changed * h->nblocks);
+  res->pending = malloc(sizeof *res->pending * h->nblocks);
+  res->requests = malloc(sizeof *res->requests * 3 * (size_t)h->nblocks);
+  res->held = malloc(sizeof *res->held * h->nblocks);
+  if (!res->levels || !res->refs || !res->lo || !res->hi || !res->dirty || !res->placed || !res->changed ||
+      !res->pending || !res->requests || !res->held)
+    return lc_fail(err, LC_E_NOMEM, "out of memory for the tables of %u blocks", h->nblocks);
+  memset(res->levels, LC_LEVEL_CULLED, h->nblocks);
   return LC_OK;
-fail:
-  clear(res);
-  return rc;
 }
 
-/* Frees the changed blocks' bricks, then places their new levels finest first
-   (each release may merge buddies, so coarser bricks fit into what finer ones
-   left). Returns 0, or -1 when the atlas has no room: the caller rebuilds. */
-static int replace_bricks(lc_Resident *res, const uint8_t *levels, const uint32_t *changed, uint32_t nchanged)
+/* A new, empty atlas with room for `placed` (per block levels), and a device
+   table; the old atlas is released first, so at most one is ever held. */
+static int new_atlas(lc_Resident *res, const uint8_t *placed, lc_Err *err)
+{
+  const lc_BrickHeader *h = &res->h;
+  uint32_t count[LC_MAX_LEVELS] = {0};
+  for (uint32_t i = 0; i < h->nblocks; i++) count[placed[i]]++;
+  uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
+  uint64_t bytes = (uint64_t)slots * lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
+  int rc = check_device_room(res, bytes, err);
+  if (rc != LC_OK) return rc;
+  if (res->atlas_buf) clReleaseMemObject(res->atlas_buf);
+  if (res->table_buf) clReleaseMemObject(res->table_buf);
+  lc_atlas_free(res->atlas);
+  res->atlas_buf = res->table_buf = NULL;
+  memset(res->levels, LC_LEVEL_CULLED, h->nblocks);
+  if (!(res->atlas = lc_atlas_new(slots, h->block, (int)h->levels)))
+    return lc_fail(err, LC_E_NOMEM, "out of memory for an atlas of %llu bytes", (unsigned long long)bytes);
+  cl_int status;
+  res->atlas_buf = clCreateBuffer(res->cl->context, CL_MEM_READ_ONLY, (size_t)bytes, NULL, &status);
+  if ((rc = lc_cl_check(status, "atlas buffer", err)) != LC_OK) return rc;
+  res->table_buf = clCreateBuffer(res->cl->context, CL_MEM_READ_ONLY, sizeof *res->refs * h->nblocks, NULL, &status);
+  if ((rc = lc_cl_check(status, "brick table buffer", err)) != LC_OK) return rc;
+  res->atlas_bytes = bytes;
+  return LC_OK;
+}
+
+/* The level to place for block i: the wanted one in complete mode; in
+   progressive mode the finest cached level at or above it (the pinned levels
+   make sure there is one). */
+static int level_to_place(lc_Stream *stream, const lc_Brick *b, uint32_t i, int wanted, int progressive)
+{
+  if (!progressive) return wanted;
+  lc_Cache *cache = lc_stream_cache(stream);
+  const uint32_t entry = lc_brick_entry_of(b, i);
+  const int pinned = lc_stream_pinned_level(stream);
+  for (int k = wanted; k < pinned; k++)
+    if (lc_cache_contains(cache, (lc_BrickKey){entry, (uint32_t)k})) return k;
+  return wanted > pinned ? wanted : pinned;
+}
+
+/* Frees the changed blocks' bricks, then allocates their new levels finest
+   first (a release may merge buddies, so coarser bricks fit into what finer
+   ones left). Returns 0, or -1 when the atlas has no room. */
+static int place_bricks(lc_Resident *res, const uint8_t *placed, uint32_t nchanged)
 {
   for (uint32_t c = 0; c < nchanged; c++) {
-    uint32_t i = changed[c];
-    lc_atlas_release(res->atlas, res->refs[i].offset, res->levels[i]);
+    uint32_t i = res->changed[c];
+    if (res->levels[i] != LC_LEVEL_CULLED) lc_atlas_release(res->atlas, res->refs[i].offset, res->levels[i]);
+    res->levels[i] = LC_LEVEL_CULLED;
   }
   for (int k = 0; k < (int)res->h.levels; k++)
     for (uint32_t c = 0; c < nchanged; c++) {
-      uint32_t i = changed[c];
-      if (levels[i] != k) continue;
+      uint32_t i = res->changed[c];
+      if (placed[i] != k) continue;
       int64_t offset = lc_atlas_alloc(res->atlas, k);
       if (offset < 0) return -1;
       res->refs[i].offset = (lc_u32)offset;
@@ -216,31 +222,45 @@ static int replace_bricks(lc_Resident *res, const uint8_t *levels, const uint32_
   return 0;
 }
 
-/* Reads the changed bricks and writes each to its range of the device atlas. */
-static int write_bricks(lc_Resident *res, const lc_Brick *b, const uint32_t *changed, uint32_t nchanged,
+/* Ends a batch: waits for its writes, then lets the cache have its bricks back. */
+static int finish_batch(lc_Resident *res, lc_Stream *stream, uint32_t *nheld, lc_Err *err)
+{
+  cl_int status = clFinish(res->cl->queue);
+  for (uint32_t k = 0; k < *nheld; k++) lc_cache_release(lc_stream_cache(stream), res->held[k]);
+  *nheld = 0;
+  return lc_cl_check(status, "writing bricks", err);
+}
+
+/* Writes the changed blocks' bricks, in the order given, each straight from
+   the cache to its range of the device atlas; a brick not cached yet is waited
+   for (its request was queued by the caller). */
+static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, uint32_t nchanged,
                         lc_ResidentStats *st, lc_Err *err)
 {
   const size_t elem = lc_voxel_size(res->h.stored_type);
-  size_t total = 0;
-  for (uint32_t c = 0; c < nchanged; c++) total += (size_t)lc_brick_level_bytes(&res->h, res->levels[changed[c]]);
-  int rc = reserve_staging(res, total, err);
-  cl_int status = CL_SUCCESS;
-  size_t at = 0;
+  lc_Cache *cache = lc_stream_cache(stream);
+  uint32_t nheld = 0;
+  size_t batch = 0;
+  int rc = LC_OK;
   for (uint32_t c = 0; c < nchanged && rc == LC_OK; c++) {
-    uint32_t i = changed[c];
-    size_t n = (size_t)lc_brick_level_bytes(&res->h, res->levels[i]);
-    rc = lc_brick_read_level(b, res->reader, lc_brick_entry_of(b, i), res->levels[i], res->staging + at, err);
-    if (rc != LC_OK) break;
-    status = clEnqueueWriteBuffer(res->cl->queue, res->atlas_buf, CL_FALSE, (size_t)res->refs[i].offset * elem, n,
-                                  res->staging + at, 0, NULL, NULL);
-    if ((rc = lc_cl_check(status, "writing a brick", err)) != LC_OK) break;
-    st->bricks_read++;
-    st->atlas_writes++;
-    at += n;
+    uint32_t i = res->changed[c];
+    lc_BrickKey key = {lc_brick_entry_of(b, i), res->levels[i]};
+    const void *data = lc_cache_acquire(cache, key, 0);
+    if (!data && (rc = lc_stream_wait(stream, key, &data, err)) != LC_OK) break;
+    res->held[nheld++] = key;
+    size_t n = (size_t)lc_brick_level_bytes(&res->h, (int)key.level);
+    cl_int status = clEnqueueWriteBuffer(res->cl->queue, res->atlas_buf, CL_FALSE,
+                                         (size_t)res->refs[i].offset * elem, n, data, 0, NULL, NULL);
+    rc = lc_cl_check(status, "writing a brick", err);
+    st->blocks_uploaded++;
+    st->bytes_uploaded += n;
+    if ((batch += n) >= BATCH_BYTES && rc == LC_OK) {
+      rc = finish_batch(res, stream, &nheld, err);
+      batch = 0;
+    }
   }
-  /* The staging bytes must stay put until the non-blocking writes are done. */
-  status = clFinish(res->cl->queue);
-  return rc != LC_OK ? rc : lc_cl_check(status, "writing bricks", err);
+  int done = finish_batch(res, stream, &nheld, err);
+  return rc != LC_OK ? rc : done;
 }
 
 /* Refreshes the marked table entries and writes each run of consecutive ones. */
@@ -268,35 +288,90 @@ static int write_table(lc_Resident *res, const lc_Brick *b, lc_ResidentStats *st
   return lc_cl_check(status != CL_SUCCESS ? status : done, "writing the brick table", err);
 }
 
-static int update_in_place(lc_Resident *res, const lc_Brick *b, const uint8_t *levels, lc_ResidentStats *st,
-                           lc_Err *err)
+/* Highest priority first, then lower block index (a deterministic order). */
+static int by_priority(const void *pa, const void *pb)
 {
-  const uint32_t n = res->h.nblocks;
-  uint32_t nchanged = 0;
-  for (uint32_t i = 0; i < n; i++) nchanged += levels[i] != res->levels[i];
-  if (nchanged == 0) return LC_OK;
-  uint32_t *changed = malloc(sizeof *changed * nchanged);
-  if (!changed) return lc_fail(err, LC_E_NOMEM, "out of memory");
-  for (uint32_t i = 0, c = 0; i < n; i++)
-    if (levels[i] != res->levels[i]) {
-      changed[c++] = i;
-      mark_neighbourhood(res, i);
-    }
-  int rc;
-  if (replace_bricks(res, levels, changed, nchanged) != 0) rc = rebuild(res, b, levels, st, err);
-  else if ((rc = write_bricks(res, b, changed, nchanged, st, err)) == LC_OK) rc = write_table(res, b, st, err);
-  free(changed);
-  return rc;
+  const Pending *a = pa, *b = pb;
+  if (a->priority != b->priority) return a->priority > b->priority ? -1 : 1;
+  return a->block < b->block ? -1 : a->block > b->block;
 }
 
-int lc_resident_update(lc_Resident *res, const lc_Brick *b, const uint8_t *levels, lc_ResidentStats *stats,
-                       lc_Err *err)
+/* The blocks whose placed level differs from what the atlas holds, highest
+   priority first, into res->changed; returns their count. */
+static uint32_t collect_changed(lc_Resident *res, const lc_ResidentFrame *f)
+{
+  uint32_t count = 0;
+  for (uint32_t i = 0; i < res->h.nblocks; i++)
+    if (res->placed[i] != res->levels[i]) res->pending[count++] = (Pending){f->priority[i], i};
+  qsort(res->pending, count, sizeof *res->pending, by_priority);
+  for (uint32_t c = 0; c < count; c++) res->changed[c] = res->pending[c].block;
+  return count;
+}
+
+/* Asks the workers for what this update uploads (the changed blocks' placed
+   levels: in complete mode the render thread waits for them) and for what it
+   shows coarser for now (progressive mode's missing wanted levels), then for
+   the frames to come (at most nblocks of them). Cached keys are refused there. */
+static void request_levels(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, uint32_t nchanged,
+                           const lc_ResidentFrame *f)
+{
+  uint32_t n = 0;
+  for (uint32_t c = 0; c < nchanged; c++) {
+    uint32_t i = res->changed[c];
+    res->requests[n++] = (lc_StreamRequest){{lc_brick_entry_of(b, i), res->placed[i]}, f->priority[i]};
+  }
+  for (uint32_t i = 0; i < res->h.nblocks; i++)
+    if (res->placed[i] != f->wanted[i])
+      res->requests[n++] = (lc_StreamRequest){{lc_brick_entry_of(b, i), f->wanted[i]}, f->priority[i]};
+  uint32_t extra = f->nprefetch < res->h.nblocks ? f->nprefetch : res->h.nblocks;
+  memcpy(res->requests + n, f->prefetch, sizeof *res->requests * extra);
+  lc_stream_request(stream, res->requests, n + extra);
+}
+
+/* Places and uploads the changed blocks; on an atlas with no room for them,
+   makes a new one sized for the wanted selection and places every block. */
+static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, const lc_ResidentFrame *f,
+                       lc_ResidentStats *st, lc_Err *err)
+{
+  uint32_t nchanged = collect_changed(res, f);
+  request_levels(res, b, stream, nchanged, f);
+  if (!res->atlas || place_bricks(res, res->placed, nchanged) != 0) {
+    int rc = new_atlas(res, f->wanted, err);
+    if (rc != LC_OK) return rc;
+    st->rebuilt = 1;
+    nchanged = collect_changed(res, f);
+    if (place_bricks(res, res->placed, nchanged) != 0)
+      return lc_fail(err, LC_E_NOMEM, "atlas allocation failed for %u blocks", nchanged);
+  }
+  for (uint32_t c = 0; c < nchanged; c++) mark_neighbourhood(res, res->changed[c]);
+  int rc = write_bricks(res, b, stream, nchanged, st, err);
+  return rc == LC_OK ? write_table(res, b, st, err) : rc;
+}
+
+int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, const lc_ResidentFrame *f,
+                       lc_ResidentStats *stats, lc_Err *err)
 {
   lc_ResidentStats st = {0};
-  int rc = res->brick_id == lc_brick_id(b) ? update_in_place(res, b, levels, &st, err)
-                                           : rebuild(res, b, levels, &st, err);
-  if (rc != LC_OK) clear(res);
-  st.atlas_bytes = res->atlas_bytes;
+  int rc = LC_OK;
+  if (res->brick_id != lc_brick_id(b)) {
+    clear(res);
+    if ((rc = allocate_tables(res, b, err)) == LC_OK) res->brick_id = lc_brick_id(b);
+  }
+  const uint32_t n = res->h.nblocks;
+  if (rc == LC_OK) {
+    for (uint32_t i = 0; i < n; i++)
+      res->placed[i] = f->wanted[i] == res->levels[i]
+                           ? f->wanted[i]
+                           : (uint8_t)level_to_place(stream, b, i, f->wanted[i], f->progressive);
+    rc = move_bricks(res, b, stream, f, &st, err);
+  }
+  if (rc != LC_OK) {
+    clear(res);
+  } else {
+    for (uint32_t i = 0; i < n; i++) st.at_wanted += res->levels[i] == f->wanted[i];
+    st.atlas_bytes = res->atlas_bytes;
+    st.atlas_used = lc_atlas_used(res->atlas) * lc_voxel_size(res->h.stored_type);
+  }
   if (stats) *stats = st;
   return rc;
 }

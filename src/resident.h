@@ -2,9 +2,11 @@
    octree buddy allocator and the device buffer), the block -> (offset, level)
    table with each block's II neighbourhood edges, and the neighbourhood value
    ranges that empty-space skipping reads. When a new selection changes only
-   some blocks' levels, only those bricks are freed, placed, read and written
-   (one clEnqueueWriteBuffer each), and only the table entries of those blocks
-   and their 26 neighbours are rewritten; the ray caster (raycast.c) owns the
+   some blocks' levels, only those bricks are freed, placed and written (one
+   clEnqueueWriteBuffer each, straight from the block cache), and only the table
+   entries of those blocks and their 26 neighbours are rewritten. Bricks come
+   from the stream (stream.h): the render thread asks for what it needs and
+   waits only for what is not decoded yet. The ray caster (raycast.c) owns the
    kernels and the frame. Single-threaded: one caller at a time. */
 #ifndef LC_RESIDENT_H
 #define LC_RESIDENT_H
@@ -13,38 +15,60 @@
 
 #include "brickfile.h"
 #include "clcontext.h"
+#include "stream.h"
 #include "lodcast.h"
 
 typedef struct lc_Resident lc_Resident;
 
+/* What one frame wants resident. */
+typedef struct lc_ResidentFrame {
+  const uint8_t *wanted;            /* per row-major block: a level (no culled marks) */
+  const double *priority;           /* per block: larger is uploaded (and read) first */
+  int progressive;                  /* place what is cached now (coarser where the wanted level is
+                                       not) instead of waiting for the wanted levels */
+  const lc_StreamRequest *prefetch; /* for the frames to come, below this frame's priorities
+                                       (at most nblocks are kept) */
+  uint32_t nprefetch;
+} lc_ResidentFrame;
+
 /* What one lc_resident_update did. */
 typedef struct lc_ResidentStats {
-  uint32_t bricks_read;   /* bricks decoded from the file */
-  uint32_t atlas_writes;  /* atlas ranges written to the device */
-  uint32_t table_writes;  /* block-table entries written to the device */
-  int rebuilt;            /* the atlas was made anew (new volume, or no room left) */
-  uint64_t atlas_bytes;   /* size of the device atlas */
+  uint32_t blocks_uploaded;         /* bricks written to the device (one range each) */
+  uint64_t bytes_uploaded;
+  uint32_t table_writes;            /* block-table entries written to the device */
+  uint32_t at_wanted;               /* blocks whose wanted level is the one in the atlas */
+  int rebuilt;                      /* the atlas was made anew (new volume, or no room left) */
+  uint64_t atlas_bytes;             /* size of the device atlas */
+  uint64_t atlas_used;              /* bytes of it the placed bricks take */
 } lc_ResidentStats;
 
 /* An empty residency on cl's device; cl must outlive it. NULL when out of memory. */
 lc_Resident *lc_resident_new(const lc_CLContext *cl);
 
-/* Releases the device buffers and host copies; NULL is fine. */
+/* Releases the device buffers and host tables; NULL is fine. */
 void lc_resident_free(lc_Resident *res);
 
-/* Makes levels (per row-major block of b, each a level of b; no culled marks)
-   resident. The same volume with some levels changed is updated in place; a new
-   volume, or a change the atlas has no room for, rebuilds the atlas packed for
-   exactly this selection. An atlas larger than the device allows is LC_E_NOMEM
-   naming both sizes. On failure the residency is empty (the next update
-   rebuilds) and err is set. stats may be NULL. */
-int lc_resident_update(lc_Resident *res, const lc_Brick *b, const uint8_t *levels, lc_ResidentStats *stats,
-                       lc_Err *err);
+/* Makes f's levels of b resident, the bricks coming from stream's cache (b
+   must be the stream's volume). The same volume with some levels changed is
+   updated in place; a new volume, or a change the atlas has no room for, makes
+   a new atlas packed for exactly the wanted selection (from the cache, never a
+   second full copy of the atlas in memory). In complete mode every block ends
+   at its wanted level, waiting for the workers where needed; in progressive
+   mode no wait happens and missing levels stay requested. An atlas larger than
+   the device allows is LC_E_NOMEM naming both sizes; a brick the workers
+   cannot read fails with their error naming it. On failure the residency is
+   empty (the next update starts afresh), no brick is held, and err is set.
+   stats may be NULL. */
+int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, const lc_ResidentFrame *f,
+                       lc_ResidentStats *stats, lc_Err *err);
 
 /* The device atlas and block table (lc_BrickRef per row-major block) of the
    last successful update. */
 cl_mem lc_resident_atlas(const lc_Resident *res);
 cl_mem lc_resident_table(const lc_Resident *res);
+
+/* Per row-major block, the level in the atlas after the last successful update. */
+const uint8_t *lc_resident_levels(const lc_Resident *res);
 
 /* Per row-major block, the smallest and largest stored value among the block
    and its 26 neighbours (what reconstruction near it can mix): lo[i], hi[i]. */

@@ -498,6 +498,41 @@ test("unknown options are errors naming the key and the function", function()
   end
 end)
 
+test("streaming: cache_mb, io_threads, mode, prefetch and img.stats.stream", function()
+  local small = assert(lodcast.renderer{width = SIZE, height = SIZE, cache_mb = 0.25, io_threads = 2, mode = "progressive"})
+  local opts = {camera = head_camera(), tf = "ct-skin-bone", level = 0}
+  local first = assert(small:render(vol, opts))
+  local st = first.stats.stream
+  expect(st.wanted_fraction < 1, "a progressive first frame shows coarser levels (wanted fraction %s)",
+    tostring(st.wanted_fraction))
+  for _, k in ipairs{"bytes_read", "cache_hits", "cache_misses", "blocks_uploaded", "bytes_uploaded", "table_writes",
+                     "ms_wait_io", "atlas_fill", "wanted_fraction", "cache_bytes"} do
+    expect(type(st[k]) == "number", "stats.stream.%s is a %s", k, type(st[k]))
+  end
+  opts.mode = "complete"
+  local full = assert(small:render(vol, opts))
+  expect(full.stats.stream.wanted_fraction == 1, "complete mode: every block at its level")
+  local ref = assert(render{level = 0})
+  local same = true
+  for y = 0, SIZE - 1, 3 do
+    for x = 0, SIZE - 1, 3 do
+      local a, b = {full:pixel(x, y)}, {ref:pixel(x, y)}
+      for c = 1, 4 do same = same and a[c] == b[c] end
+    end
+  end
+  expect(same, "a quarter-MB cache renders what the default one does")
+  local cams = {head_camera(), head_camera()}
+  local ahead = assert(small:render(vol, {camera = head_camera(), tf = "ct-skin-bone", lod = {policy = "tf"},
+                                          prefetch = function() return cams end}))
+  expect(ahead.stats.lod ~= nil, "prefetch with lod renders")
+  harness.expect_error(function() small:render(vol, {camera = head_camera(), tf = "ct-bone", mode = "eventually"}) end,
+    "option 'mode' must be", "an unknown mode")
+  harness.expect_error(function() small:render(vol, {camera = head_camera(), tf = "ct-bone", prefetch = cams}) end,
+    "prefetch needs lod=", "prefetch without lod")
+  harness.expect_error(function() lodcast.renderer{cache_mb = -1} end, "cache_mb", "a negative cache")
+  small:close()
+end)
+
 test("lodcast.check_options", function()
   local known = {"alpha", "beta"}
   lodcast.check_options({alpha = 1, beta = 2}, known, "f")

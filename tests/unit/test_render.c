@@ -378,15 +378,21 @@ static void test_determinism(lc_Brick *b, const lc_TF *tf)
   free(levels);
 }
 
-/* Renders opt with a renderer of its own, so its atlas is built from scratch. */
-static lc_Image *render_fresh(lc_Brick *b, const lc_RenderOptions *opt)
+/* A renderer on the test's device with a block cache of cache_mb. */
+static lc_Renderer *new_renderer(double cache_mb, lc_Err *err)
 {
   char kernels[4200];
   const char *data = getenv("LODCAST_DATA");
   snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
-  const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels};
+  const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels, .cache_mb = cache_mb};
+  return lc_renderer_new(&cfg, err);
+}
+
+/* Renders opt with a renderer of its own, so its atlas is built from scratch. */
+static lc_Image *render_fresh(lc_Brick *b, const lc_RenderOptions *opt)
+{
   lc_Err err = {0};
-  lc_Renderer *fresh = lc_renderer_new(&cfg, &err);
+  lc_Renderer *fresh = new_renderer(0, &err);
   lc_Image *img = NULL;
   if (fresh) lc_render(fresh, b, opt, &img, NULL, &err);
   CHECK(img != NULL, "fresh render: %s", err.msg);
@@ -428,20 +434,73 @@ static void test_incremental_atlas(lc_Brick *b, const lc_TF *tf)
   mid -= levels[mid] != 0;
   levels[mid] = 2;
   check_update(b, &opt, levels, &st, "one block L0 -> L2");
-  CHECK(st.bricks_read == 1 && st.atlas_writes == 1 && !st.atlas_rebuilt,
-        "one block changed: %u bricks read, %u atlas ranges written, rebuilt %d", st.bricks_read, st.atlas_writes,
+  const uint64_t frame = lc_brick_block(b, lc_brick_entry_of(b, mid))->csize[2];
+  CHECK(st.stream.blocks_uploaded == 1 && st.stream.bytes_read == frame && !st.atlas_rebuilt,
+        "one block changed: %u bricks uploaded (one range each), %llu bytes read (its frame: %llu), rebuilt %d",
+        st.stream.blocks_uploaded, (unsigned long long)st.stream.bytes_read, (unsigned long long)frame,
         st.atlas_rebuilt);
-  CHECK(st.table_writes >= 1 && st.table_writes <= 27, "only the block and its neighbours' table entries: %u",
-        st.table_writes);
+  CHECK(st.stream.table_writes >= 1 && st.stream.table_writes <= 27,
+        "only the block and its neighbours' table entries: %u", st.stream.table_writes);
   /* The atlas was packed exactly: a block refined to L0 has no free slot. */
   uint32_t coarse = mid + 1;
   levels[coarse] = 0;
   check_update(b, &opt, levels, &st, "one block L1 -> L0 in a full atlas");
-  CHECK(st.atlas_rebuilt && st.bricks_read == h->nblocks, "a full atlas rebuilds: rebuilt %d, %u bricks read",
-        st.atlas_rebuilt, st.bricks_read);
+  CHECK(st.atlas_rebuilt && st.stream.blocks_uploaded == h->nblocks,
+        "a full atlas rebuilds: rebuilt %d, %u bricks uploaded", st.atlas_rebuilt, st.stream.blocks_uploaded);
   /* Many blocks at once, coarser and finer. */
   for (uint32_t i = 0; i < h->nblocks; i += 5) levels[i] = (uint8_t)((levels[i] + 1 + i % 3) % h->levels);
   check_update(b, &opt, levels, &st, "every fifth block changed");
+  free(levels);
+}
+
+/* Streaming: a 1 MiB cache (the chest decodes to about 10 MiB) evicts all the
+   time yet gives the pixels of a cache that holds everything, and progressive
+   frames, coarser while the workers catch up, converge to the complete image. */
+static void test_streaming_modes(lc_Brick *b, const lc_TF *tf)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const double dir[3] = {-0.5, -0.8, 0.3};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 96;
+  opt.tf = tf;
+  opt.camera = view(h, dir, 1.6, 0);
+  uint8_t *levels = checkerboard(h, 1);
+  opt.levels = levels;
+  lc_Err err = {0};
+  lc_Renderer *small = new_renderer(1, &err), *large = new_renderer(4096, &err), *prog = new_renderer(64, &err);
+  lc_Image *a = NULL, *c = NULL, *p = NULL;
+  lc_RenderStats st;
+  CHECK(small && large && prog, "renderers: %s", err.msg);
+  if (small && large && prog && lc_render(small, b, &opt, &a, &st, &err) == LC_OK &&
+      lc_render(large, b, &opt, &c, NULL, &err) == LC_OK) {
+    CHECK(memcmp(a->rgba, c->rgba, (size_t)96 * 96 * 4) == 0, "complete mode: a 1 MiB cache renders what a 4 GiB one does");
+    CHECK(st.stream.cache_bytes <= (2u << 20), "the 1 MiB cache held %llu bytes after the frame",
+          (unsigned long long)st.stream.cache_bytes);
+    CHECK(st.stream.wanted_fraction == 1.0, "complete mode: every block at its level (%g)", st.stream.wanted_fraction);
+    opt.mode = LC_PROGRESSIVE;
+    int frames = 0;
+    double first = -1;
+    for (; frames < 400; frames++) {
+      lc_image_free(p);
+      p = NULL;
+      if (lc_render(prog, b, &opt, &p, &st, &err) != LC_OK) break;
+      if (first < 0) first = st.stream.wanted_fraction;
+      if (st.stream.wanted_fraction == 1.0) break;
+      usleep(5000);
+    }
+    printf("  progressive: wanted fraction %.3f on the first frame, 1 after %d frames\n", first, frames + 1);
+    CHECK(first < 1.0, "the first progressive frame does not wait: wanted fraction %g", first);
+    CHECK(p && st.stream.wanted_fraction == 1.0, "progressive frames converge (after %d frames: %g)", frames + 1,
+          st.stream.wanted_fraction);
+    CHECK(p && memcmp(p->rgba, c->rgba, (size_t)96 * 96 * 4) == 0, "the converged progressive frame is the complete one");
+  }
+  CHECK(err.code == 0, "streaming renders: %s", err.msg);
+  lc_image_free(a);
+  lc_image_free(c);
+  lc_image_free(p);
+  lc_renderer_free(small);
+  lc_renderer_free(large);
+  lc_renderer_free(prog);
   free(levels);
 }
 
@@ -470,11 +529,7 @@ int main(void)
   snprintf(tmpdir, sizeof tmpdir, "%s/render-XXXXXX", base && *base ? base : "/tmp");
   if (!mkdtemp(tmpdir)) return 1;
   lc_Err err = {0};
-  char kernels[4200];
-  const char *data = getenv("LODCAST_DATA");
-  snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
-  const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels};
-  renderer = lc_renderer_new(&cfg, &err);
+  renderer = new_renderer(0, &err);
   CHECK(renderer != NULL, "OpenCL renderer: %s", err.msg);
   if (!renderer) return check_summary();
   lc_TF bone, skin_bone, vessels;
@@ -494,6 +549,7 @@ int main(void)
   if (chest) test_sample_values(chest);
   if (chest) test_determinism(chest, &skin_bone);
   if (chest) test_incremental_atlas(chest, &skin_bone);
+  if (chest) test_streaming_modes(chest, &skin_bone);
   if (head) test_bad_options(head, &bone);
   lc_brick_close(head);
   lc_brick_close(chest);
