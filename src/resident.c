@@ -158,15 +158,22 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   return LC_OK;
 }
 
-/* A new, empty atlas with room for `placed` (per block levels), and a device
-   table; the old atlas is released first, so at most one is ever held. */
+/* A new, empty atlas with room for `placed` (per block levels) and a quarter
+   more, so the next frames' refinements fit without making it anew (the
+   exact size when the device has no room for more), and a device table; the
+   old atlas is released first, so at most one is ever held. */
 static int new_atlas(lc_Resident *res, const uint8_t *placed, lc_Err *err)
 {
   const lc_BrickHeader *h = &res->h;
   uint32_t count[LC_MAX_LEVELS] = {0};
   for (uint32_t i = 0; i < h->nblocks; i++) count[placed[i]]++;
+  const uint64_t slot_bytes = lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
   uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
-  uint64_t bytes = (uint64_t)slots * lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
+  uint64_t roomy = (uint64_t)slots + slots / 4 + 1;
+  /* Atlas offsets are 32-bit voxel counts (lc_BrickRef). */
+  if (check_device_room(res, roomy * slot_bytes, NULL) == LC_OK && roomy * lc_level_cells(h->block, 0) <= UINT32_MAX)
+    slots = (uint32_t)roomy;
+  uint64_t bytes = (uint64_t)slots * slot_bytes;
   int rc = check_device_room(res, bytes, err);
   if (rc != LC_OK) return rc;
   if (res->atlas_buf) clReleaseMemObject(res->atlas_buf);

@@ -441,10 +441,16 @@ static void test_incremental_atlas(lc_Brick *b, const lc_TF *tf)
         st.atlas_rebuilt);
   CHECK(st.stream.table_writes >= 1 && st.stream.table_writes <= 27,
         "only the block and its neighbours' table entries: %u", st.stream.table_writes);
-  /* The atlas was packed exactly: a block refined to L0 has no free slot. */
+  /* The atlas has a quarter more room than the selection: one block refined
+     to L0 fits, every L1 block refined does not. */
   uint32_t coarse = mid + 1;
   levels[coarse] = 0;
-  check_update(b, &opt, levels, &st, "one block L1 -> L0 in a full atlas");
+  check_update(b, &opt, levels, &st, "one block L1 -> L0");
+  CHECK(!st.atlas_rebuilt && st.stream.blocks_uploaded == 1, "one refinement fits: rebuilt %d, %u bricks uploaded",
+        st.atlas_rebuilt, st.stream.blocks_uploaded);
+  for (uint32_t i = 0; i < h->nblocks; i++) levels[i] = 0;
+  levels[mid] = 2;
+  check_update(b, &opt, levels, &st, "every L1 block -> L0 in a full atlas");
   CHECK(st.atlas_rebuilt && st.stream.blocks_uploaded == h->nblocks,
         "a full atlas rebuilds: rebuilt %d, %u bricks uploaded", st.atlas_rebuilt, st.stream.blocks_uploaded);
   /* Many blocks at once, coarser and finer. */
