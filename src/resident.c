@@ -158,15 +158,15 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   return LC_OK;
 }
 
-/* A new, empty atlas with room for `placed` (per block levels) and a quarter
+/* A new, empty atlas with room for `levels` (one per block) and a quarter
    more, so the next frames' refinements fit without making it anew (the
    exact size when the device has no room for more), and a device table; the
    old atlas is released first, so at most one is ever held. */
-static int new_atlas(lc_Resident *res, const uint8_t *placed, lc_Err *err)
+static int new_atlas(lc_Resident *res, const uint8_t *levels, lc_Err *err)
 {
   const lc_BrickHeader *h = &res->h;
   uint32_t count[LC_MAX_LEVELS] = {0};
-  for (uint32_t i = 0; i < h->nblocks; i++) count[placed[i]]++;
+  for (uint32_t i = 0; i < h->nblocks; i++) count[levels[i]]++;
   const uint64_t slot_bytes = lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
   uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
   uint64_t roomy = (uint64_t)slots + slots / 4 + 1;
@@ -341,7 +341,6 @@ static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
                        lc_ResidentStats *st, lc_Err *err)
 {
   uint32_t nchanged = collect_changed(res, f);
-  request_levels(res, b, stream, nchanged, f);
   if (!res->atlas || place_bricks(res, res->placed, nchanged) != 0) {
     int rc = new_atlas(res, f->wanted, err);
     if (rc != LC_OK) return rc;
@@ -350,6 +349,7 @@ static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
     if (place_bricks(res, res->placed, nchanged) != 0)
       return lc_fail(err, LC_E_NOMEM, "atlas allocation failed for %u blocks", nchanged);
   }
+  request_levels(res, b, stream, nchanged, f);
   for (uint32_t c = 0; c < nchanged; c++) mark_neighbourhood(res, res->changed[c]);
   int rc = write_bricks(res, b, stream, nchanged, st, err);
   return rc == LC_OK ? write_table(res, b, st, err) : rc;
