@@ -35,6 +35,8 @@ struct lc_Resident {
   lc_StreamRequest *requests;   /* what this update asks the workers for: up to every block's
                                    placed and wanted levels and nblocks of prefetch (scratch) */
   lc_BrickKey *held;            /* the batch of bricks being written (scratch) */
+  const void **probed;          /* per block: the cached level progressive mode chose, held from
+                                   the choice to its upload so no eviction comes between */
   lc_Atlas *atlas;
   cl_mem atlas_buf, table_buf;
   uint64_t atlas_bytes;
@@ -63,6 +65,7 @@ static void clear(lc_Resident *res)
   free(res->pending);
   free(res->requests);
   free(res->held);
+  free(res->probed);
   const lc_CLContext *cl = res->cl;
   memset(res, 0, sizeof *res);
   res->cl = cl;
@@ -151,8 +154,9 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   res->pending = malloc(sizeof *res->pending * h->nblocks);
   res->requests = malloc(sizeof *res->requests * 3 * (size_t)h->nblocks);
   res->held = malloc(sizeof *res->held * h->nblocks);
+  res->probed = calloc(h->nblocks, sizeof *res->probed);
   if (!res->levels || !res->refs || !res->lo || !res->hi || !res->dirty || !res->placed || !res->changed ||
-      !res->pending || !res->requests || !res->held)
+      !res->pending || !res->requests || !res->held || !res->probed)
     return lc_fail(err, LC_E_NOMEM, "out of memory for the tables of %u blocks", h->nblocks);
   memset(res->levels, LC_LEVEL_CULLED, h->nblocks);
   return LC_OK;
@@ -193,17 +197,35 @@ static int new_atlas(lc_Resident *res, const uint8_t *levels, lc_Err *err)
 }
 
 /* The level to place for block i: the wanted one in complete mode; in
-   progressive mode the finest cached level at or above it (the pinned levels
-   make sure there is one). */
-static int level_to_place(lc_Stream *stream, const lc_Brick *b, uint32_t i, int wanted, int progressive)
+   progressive mode the finest cached level at or above it (the pinned levels,
+   never evicted, make sure there is one), held in res->probed[i] until its
+   upload when the block changes. Only the wanted level counts a hit or a miss. */
+static int level_to_place(lc_Resident *res, lc_Stream *stream, const lc_Brick *b, uint32_t i, int wanted,
+                          int progressive)
 {
   if (!progressive) return wanted;
   lc_Cache *cache = lc_stream_cache(stream);
   const uint32_t entry = lc_brick_entry_of(b, i);
   const int pinned = lc_stream_pinned_level(stream);
-  for (int k = wanted; k < pinned; k++)
-    if (lc_cache_contains(cache, (lc_BrickKey){entry, (uint32_t)k})) return k;
+  for (int k = wanted; k < pinned; k++) {
+    const lc_BrickKey key = {entry, (uint32_t)k};
+    const void *data = lc_cache_acquire(cache, key, k != wanted);
+    if (!data) continue;
+    if (k == res->levels[i]) lc_cache_release(cache, key);
+    else res->probed[i] = data;
+    return k;
+  }
   return wanted > pinned ? wanted : pinned;
+}
+
+/* Lets go of the progressive choices no upload took (after a failure). */
+static void release_probed(lc_Resident *res, const lc_Brick *b, lc_Stream *stream)
+{
+  for (uint32_t i = 0; i < res->h.nblocks; i++)
+    if (res->probed[i]) {
+      lc_cache_release(lc_stream_cache(stream), (lc_BrickKey){lc_brick_entry_of(b, i), res->placed[i]});
+      res->probed[i] = NULL;
+    }
 }
 
 /* Frees the changed blocks' bricks, then allocates their new levels finest
@@ -252,7 +274,9 @@ static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, 
   for (uint32_t c = 0; c < nchanged && rc == LC_OK; c++) {
     uint32_t i = res->changed[c];
     lc_BrickKey key = {lc_brick_entry_of(b, i), res->levels[i]};
-    const void *data = lc_cache_acquire(cache, key, 0);
+    const void *data = res->probed[i];
+    res->probed[i] = NULL;
+    if (!data) data = lc_cache_acquire(cache, key, 0);
     if (!data && (rc = lc_stream_wait(stream, key, &data, err)) != LC_OK) break;
     res->held[nheld++] = key;
     size_t n = (size_t)lc_brick_level_bytes(&res->h, (int)key.level);
@@ -345,6 +369,10 @@ static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
     int rc = new_atlas(res, f->wanted, err);
     if (rc != LC_OK) return rc;
     st->rebuilt = 1;
+    /* Every block moves now: hold a level for those whose choice was the level
+       they had, and so was not held. */
+    for (uint32_t i = 0; i < res->h.nblocks && f->progressive; i++)
+      if (!res->probed[i]) res->placed[i] = (uint8_t)level_to_place(res, stream, b, i, f->wanted[i], 1);
     nchanged = collect_changed(res, f);
     if (place_bricks(res, res->placed, nchanged) != 0)
       return lc_fail(err, LC_E_NOMEM, "atlas allocation failed for %u blocks", nchanged);
@@ -369,10 +397,11 @@ int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
     for (uint32_t i = 0; i < n; i++)
       res->placed[i] = f->wanted[i] == res->levels[i]
                            ? f->wanted[i]
-                           : (uint8_t)level_to_place(stream, b, i, f->wanted[i], f->progressive);
+                           : (uint8_t)level_to_place(res, stream, b, i, f->wanted[i], f->progressive);
     rc = move_bricks(res, b, stream, f, &st, err);
   }
   if (rc != LC_OK) {
+    if (res->probed) release_probed(res, b, stream);
     clear(res);
   } else {
     for (uint32_t i = 0; i < n; i++) st.at_wanted += res->levels[i] == f->wanted[i];

@@ -484,21 +484,39 @@ static void test_streaming_modes(lc_Brick *b, const lc_TF *tf)
           (unsigned long long)st.stream.cache_bytes);
     CHECK(st.stream.wanted_fraction == 1.0, "complete mode: every block at its level (%g)", st.stream.wanted_fraction);
     opt.mode = LC_PROGRESSIVE;
-    int frames = 0;
-    double first = -1;
-    for (; frames < 400; frames++) {
-      lc_image_free(p);
-      p = NULL;
-      if (lc_render(prog, b, &opt, &p, &st, &err) != LC_OK) break;
-      if (first < 0) first = st.stream.wanted_fraction;
-      if (st.stream.wanted_fraction == 1.0) break;
-      usleep(5000);
+    /* Once with room for everything, once with the 1 MiB cache evicting what
+       the frames chose to show before they upload it, were it not held (on a
+       new selection, every block at L0, whose complete image `large` makes). */
+    lc_Renderer *const progressive[2] = {prog, small};
+    for (int run = 0; run < 2; run++) {
+      if (run) {
+        memset(levels, 0, h->nblocks);
+        opt.mode = LC_COMPLETE;
+        lc_image_free(c);
+        c = NULL;
+        if (lc_render(large, b, &opt, &c, NULL, &err) != LC_OK) break;
+        opt.mode = LC_PROGRESSIVE;
+      }
+      int frames = 0;
+      double first = -1, waited = 0;
+      for (; frames < 400; frames++) {
+        lc_image_free(p);
+        p = NULL;
+        if (lc_render(progressive[run], b, &opt, &p, &st, &err) != LC_OK) break;
+        if (first < 0) first = st.stream.wanted_fraction;
+        waited += st.stream.ms_wait_io;
+        if (st.stream.wanted_fraction == 1.0) break;
+        usleep(5000);
+      }
+      printf("  progressive, cache %s: wanted fraction %.3f on the first frame, 1 after %d frames\n",
+             run ? "1 MiB" : "64 MiB", first, frames + 1);
+      CHECK(first < 1.0, "the first progressive frame does not wait: wanted fraction %g", first);
+      CHECK(waited == 0, "progressive frames never wait for the workers (%g ms)", waited);
+      CHECK(p && st.stream.wanted_fraction == 1.0, "progressive frames converge (after %d frames: %g)", frames + 1,
+            st.stream.wanted_fraction);
+      CHECK(p && memcmp(p->rgba, c->rgba, (size_t)96 * 96 * 4) == 0,
+            "the converged progressive frame is the complete one");
     }
-    printf("  progressive: wanted fraction %.3f on the first frame, 1 after %d frames\n", first, frames + 1);
-    CHECK(first < 1.0, "the first progressive frame does not wait: wanted fraction %g", first);
-    CHECK(p && st.stream.wanted_fraction == 1.0, "progressive frames converge (after %d frames: %g)", frames + 1,
-          st.stream.wanted_fraction);
-    CHECK(p && memcmp(p->rgba, c->rgba, (size_t)96 * 96 * 4) == 0, "the converged progressive frame is the complete one");
   }
   CHECK(err.code == 0, "streaming renders: %s", err.msg);
   lc_image_free(a);
