@@ -36,18 +36,22 @@ local function quantile(list, q)
   return s[math.max(1, math.ceil(q * #s))] or 0
 end
 
-local function peak_rss_mb()
+-- A size in MB from /proc/self/status ("VmHWM": peak RSS, "VmRSS": RSS now).
+local function status_mb(field)
   local f = io.open("/proc/self/status")
   local text = f and f:read("a") or ""
   if f then f:close() end
-  return (tonumber(text:match("VmHWM:%s*(%d+)")) or 0) / 1024
+  return (tonumber(text:match(field .. ":%s*(%d+)")) or 0) / 1024
 end
 
-local function rss_mb()
-  local f = io.open("/proc/self/status")
-  local text = f and f:read("a") or ""
-  if f then f:close() end
-  return (tonumber(text:match("VmRSS:%s*(%d+)")) or 0) / 1024
+-- The centre of the volume's box and the radius of its bounding sphere (mm).
+local function centre_radius(vol)
+  local c, r = {}, 0
+  for a = 1, 3 do
+    c[a] = 0.5 * vol.dims[a] * vol.spacing[a]
+    r = r + c[a] ^ 2
+  end
+  return c, math.sqrt(r)
 end
 
 local VOLUMES = {
@@ -59,12 +63,7 @@ local VOLUMES = {
 
 -- The fly-through: from outside, into the middle, a stop of `hold` frames, out again.
 local function flight(vol)
-  local c, r = {}, 0
-  for a = 1, 3 do
-    c[a] = 0.5 * vol.dims[a] * vol.spacing[a]
-    r = r + c[a] ^ 2
-  end
-  r = math.sqrt(r)
+  local c, r = centre_radius(vol)
   local function at(d, lift) return {c[1] + 0.3 * d, c[2] - d, c[3] + lift * d} end
   local inbound = lodcast.path.keyframes{
     {eye = at(2.6 * r, 0.4), target = c, up = {0, 0, 1}, fov = 35},
@@ -115,18 +114,14 @@ local function run_child(config, file, tfspec)
   for _, w in ipairs(waits) do waited = waited + (w > 0.5 and 1 or 0) end
   print(string.format("RESULT median=%.1f p95=%.1f max=%.1f mb_read=%.2f hit=%.4f wait=%.2f waited=%d recover=%d rss=%.0f",
     median(ms), quantile(ms, 0.95), quantile(ms, 1), read / #cams / 1048576, hits / math.max(1, hits + misses),
-    median(waits), waited, recover, peak_rss_mb()))
+    median(waits), waited, recover, status_mb("VmHWM")))
 end
 
 -- The long orbit, in this process.
 local function run_orbit(file)
   local vol = assert(lodcast.open(file))
-  local c, r = {}, 0
-  for a = 1, 3 do
-    c[a] = 0.5 * vol.dims[a] * vol.spacing[a]
-    r = r + c[a] ^ 2
-  end
-  local cams = lodcast.path.orbit{frames = 240, radius = 2.5 * math.sqrt(r), target = c, elevation = 20}
+  local c, r = centre_radius(vol)
+  local cams = lodcast.path.orbit{frames = 240, radius = 2.5 * r, target = c, elevation = 20}
   local ren = assert(lodcast.renderer{width = 128, height = 128, cache_mb = 2})
   local ms, rss_at, rss_max = {}, 0, 0
   for i = 1, opt.orbit do
@@ -135,8 +130,8 @@ local function run_orbit(file)
     ms[i] = img.stats.ms.total
     img:close()
     if i % 50 == 0 then collectgarbage() end
-    if i == 500 then rss_at = rss_mb() end
-    if i > 500 then rss_max = math.max(rss_max, rss_mb()) end
+    if i == 500 then rss_at = status_mb("VmRSS") end
+    if i > 500 then rss_max = math.max(rss_max, status_mb("VmRSS")) end
   end
   local early, late = {}, {}
   for i = 501, math.min(1000, opt.orbit) do early[#early + 1] = ms[i] end

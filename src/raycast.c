@@ -275,7 +275,7 @@ static uint32_t prefetch_requests(const lc_Brick *b, const lc_RenderOptions *opt
     block_priorities(h, &cam, scratch);
     for (uint32_t i = 0; i < h->nblocks && n < h->nblocks; i++) {
       uint8_t l = p->levels[i];
-      if (l == LC_LEVEL_CULLED || l == levels[i] || l >= h->levels) continue;
+      if (l >= h->levels || l == levels[i]) continue; /* culled (LC_LEVEL_CULLED), or wanted now */
       out[n++] = (lc_StreamRequest){{lc_brick_entry_of(b, i), l}, scratch[i] - 1.0 - (double)k};
     }
   }
