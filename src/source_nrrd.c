@@ -105,17 +105,19 @@ static int collect_parts(const char *path, const NrrdIoState *nio, uint64_t atta
     if (nio->lineSkip > 0) {
       int64_t off = offset_after_lines(p->path, p->file_offset, nio->lineSkip);
       if (off < 0) {
-        free(parts);
-        return lc_fail(err, LC_E_TRUNCATED, "%s: cannot skip %u lines", p->path, nio->lineSkip);
+        lc_fail(err, LC_E_TRUNCATED, "%s: cannot skip %u lines", p->path, nio->lineSkip);
+        free(parts); /* after the message: p points into parts */
+        return LC_E_TRUNCATED;
       }
       p->file_offset = (uint64_t)off;
     }
     if (nio->byteSkip == -1) {
       int64_t size = lc_file_size(p->path);
       if (gzip || size < 0 || (uint64_t)size < p->bytes) {
-        free(parts);
-        return lc_fail(err, LC_E_FORMAT, "%s: byte skip -1 needs a raw file of at least %llu bytes",
-                       p->path, (unsigned long long)p->bytes);
+        lc_fail(err, LC_E_FORMAT, "%s: byte skip -1 needs a raw file of at least %llu bytes", p->path,
+                (unsigned long long)p->bytes);
+        free(parts); /* after the message: p points into parts */
+        return LC_E_FORMAT;
       }
       p->file_offset = (uint64_t)size - p->bytes;
     } else if (nio->byteSkip > 0) {
