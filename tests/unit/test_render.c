@@ -528,6 +528,41 @@ static void test_streaming_modes(lc_Brick *b, const lc_TF *tf)
   free(levels);
 }
 
+/* A file cut short while a renderer streams from it: the frame that needs the
+   lost bricks fails with a message naming the file and a block, nothing hangs,
+   and the renderer goes on rendering what it still has (the pinned levels). */
+static void test_truncated_while_streaming(const lc_TF *tf)
+{
+  char input[1200], path[1200];
+  snprintf(input, sizeof input, "%s/ct-head-64x64x93-i16/quarter.nhdr", check_data_dir());
+  lc_Brick *b = prep_file(input, "cut", 16);
+  if (!b) return;
+  const lc_BrickHeader *h = lc_brick_header(b);
+  snprintf(path, sizeof path, "%s/cut.lcv", tmpdir);
+  const double dir[3] = {0, -1, 0.2};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 48;
+  opt.tf = tf;
+  opt.camera = view(h, dir, 2.0, 0);
+  opt.level = (int)h->levels - 1;
+  lc_Err err = {0};
+  lc_Renderer *r = new_renderer(64, &err);
+  lc_Image *img = NULL;
+  CHECK(r && lc_render(r, b, &opt, &img, NULL, &err) == LC_OK, "coarsest level before the cut: %s", err.msg);
+  lc_image_free(img);
+  img = NULL;
+  CHECK(truncate(path, (off_t)(h->data_offset + h->data_bytes / 2)) == 0, "truncate %s", path);
+  opt.level = 0;
+  int rc = r ? lc_render(r, b, &opt, &img, NULL, &err) : LC_E_IO;
+  CHECK(rc != LC_OK && !img && strstr(err.msg, path) && strstr(err.msg, "block"),
+        "L0 after the cut fails naming the file and a block: %s", err.msg);
+  opt.level = (int)h->levels - 1;
+  CHECK(r && lc_render(r, b, &opt, &img, NULL, &err) == LC_OK, "the pinned level still renders: %s", err.msg);
+  lc_image_free(img);
+  lc_renderer_free(r);
+  lc_brick_close(b);
+}
+
 static void test_bad_options(lc_Brick *b, const lc_TF *tf)
 {
   lc_RenderOptions opt = lc_render_defaults();
@@ -574,6 +609,7 @@ int main(void)
   if (chest) test_determinism(chest, &skin_bone);
   if (chest) test_incremental_atlas(chest, &skin_bone);
   if (chest) test_streaming_modes(chest, &skin_bone);
+  test_truncated_while_streaming(&bone);
   if (head) test_bad_options(head, &bone);
   lc_brick_close(head);
   lc_brick_close(chest);
