@@ -183,8 +183,8 @@ static int draw(const RenderArgs *a, lc_Brick *b, lc_Image **img, lc_RenderStats
   }
   lc_RendererConfig cfg;
   char kernels[4200];
-  if (lc_frontend_renderer_config(a->device, a->verbose, kernels, sizeof kernels, &cfg) != 0)
-    return lc_fail(err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
+  if ((rc = lc_frontend_renderer_config(a->device, a->verbose, kernels, sizeof kernels, &cfg, err)) != LC_OK)
+    return rc;
   lc_Renderer *r = lc_renderer_new(&cfg, err);
   rc = r ? lc_render(r, b, &a->opt, img, st, err) : LC_E_IO;
   lc_renderer_free(r);

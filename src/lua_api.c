@@ -346,12 +346,19 @@ static int camera_ortho_height(lua_State *L)
 
 /* camera= and tf= (both required) of the table at t into opt. The TF userdata
    opt->tf points into is left on the stack, to stay there until the call returns. */
+/* A camera given as a lodcast.camera or a plain table, at index i; `what`
+   names it in the error otherwise. */
+static void read_camera_at(lua_State *L, int i, lc_Camera *cam, const char *what)
+{
+  if (luaL_testudata(L, i, CAMERA)) *cam = *tocamera(L, i);
+  else if (lua_istable(L, i)) camera_from_table(L, i, cam);
+  else luaL_error(L, "%s must be a lodcast.camera or a table, got %s", what, luaL_typename(L, i));
+}
+
 static void read_view(lua_State *L, int t, lc_RenderOptions *opt)
 {
   if (lua_getfield(L, t, "camera") == LUA_TNIL) luaL_error(L, "options need camera=");
-  if (luaL_testudata(L, -1, CAMERA)) opt->camera = *tocamera(L, lua_gettop(L));
-  else if (lua_istable(L, -1)) camera_from_table(L, lua_gettop(L), &opt->camera);
-  else luaL_error(L, "option 'camera' must be a lodcast.camera or a table, got %s", luaL_typename(L, -1));
+  read_camera_at(L, lua_gettop(L), &opt->camera, "option 'camera'");
   lua_pop(L, 1);
   if (lua_getfield(L, t, "tf") == LUA_TNIL) luaL_error(L, "options need tf=");
   if (lua_type(L, -1) == LUA_TSTRING) {
@@ -409,13 +416,6 @@ static void read_level_list(lua_State *L, int t, const lc_BrickHeader *h, lc_Ren
   opt->levels = levels;
 }
 
-/* A camera given as a lodcast.camera or a plain table, at index i. */
-static void read_camera_at(lua_State *L, int i, lc_Camera *cam)
-{
-  if (luaL_testudata(L, i, CAMERA)) *cam = *tocamera(L, i);
-  else if (lua_istable(L, i)) camera_from_table(L, i, cam);
-  else luaL_error(L, "a camera must be a lodcast.camera or a table, got %s", luaL_typename(L, i));
-}
 
 /* opts.prefetch: the cameras of the frames to come (a list, or a function
    returning one), each given the frame's own lod options; their selections are
@@ -438,7 +438,7 @@ static void apply_prefetch(lua_State *L, int t, const lc_Brick *b, lc_LodOptions
   lc_Prefetch *ahead = lua_newuserdatauv(L, sizeof *ahead * (size_t)(n ? n : 1), 0);
   for (lua_Integer k = 1; k <= n; k++) {
     lua_geti(L, list, k);
-    read_camera_at(L, lua_gettop(L), &lo.camera);
+    read_camera_at(L, lua_gettop(L), &lo.camera, "a prefetch camera");
     lua_pop(L, 1);
     lc_Selection sel;
     lc_lua_lod_select(L, b, &lo, &sel);
@@ -763,10 +763,8 @@ static int l_renderer(lua_State *L)
   lc_Err err = {0};
   lc_RendererConfig cfg;
   char kernels[4200];
-  if (lc_frontend_renderer_config(device, verbose, kernels, sizeof kernels, &cfg) != 0) {
-    lc_fail(&err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
+  if (lc_frontend_renderer_config(device, verbose, kernels, sizeof kernels, &cfg, &err) != LC_OK)
     return lc_lua_fail(L, LC_E_IO, &err);
-  }
   cfg.cache_mb = cache_mb;
   cfg.io_threads = io_threads;
   if (!(r->renderer = lc_renderer_new(&cfg, &err))) return lc_lua_fail(L, err.code, &err);

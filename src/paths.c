@@ -43,12 +43,13 @@ int lc_data_dir(char *out, size_t size)
 }
 
 int lc_frontend_renderer_config(const char *device, int verbose, char *kernel_dir, size_t size,
-                                lc_RendererConfig *cfg)
+                                lc_RendererConfig *cfg, lc_Err *err)
 {
   char dir[4096];
-  if (lc_data_dir(dir, sizeof dir) != 0) return -1;
+  if (lc_data_dir(dir, sizeof dir) != 0)
+    return lc_fail(err, LC_E_IO, "cannot find the kernels folder (set LODCAST_DATA to the folder holding kernels/)");
   snprintf(kernel_dir, size, "%s/kernels", dir);
   const char *env = getenv("LODCAST_DEVICE");
   *cfg = (lc_RendererConfig){.device = device && *device ? device : env, .kernel_dir = kernel_dir, .verbose = verbose};
-  return 0;
+  return LC_OK;
 }

@@ -6,6 +6,7 @@
 #include <stddef.h>
 
 struct lc_RendererConfig;
+struct lc_Err;
 
 /* Finds the data directory (holding kernels/ and lua/): $LODCAST_DATA if set,
    else ../share/lodcast beside the executable, else the executable's source
@@ -14,8 +15,9 @@ int lc_data_dir(char *out, size_t size);
 
 /* A renderer configuration for a front end: the device from `device`, else
    $LODCAST_DEVICE; kernels from lc_data_dir's kernels/ into kernel_dir (size
-   bytes). Returns 0, or -1 when no data directory exists. */
+   bytes). Returns LC_OK, or LC_E_IO with err saying how to point at the data
+   directory when none exists. */
 int lc_frontend_renderer_config(const char *device, int verbose, char *kernel_dir, size_t size,
-                                struct lc_RendererConfig *cfg);
+                                struct lc_RendererConfig *cfg, struct lc_Err *err);
 
 #endif

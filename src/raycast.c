@@ -94,8 +94,9 @@ lc_Renderer *lc_renderer_new(const lc_RendererConfig *cfg, lc_Err *err)
     lc_fail(err, LC_E_NOMEM, "out of memory");
     goto fail;
   }
-  double cache_mb = cfg->cache_mb > 0 ? cfg->cache_mb : LC_DEFAULT_CACHE_MB;
-  r->stream_cfg = (lc_StreamConfig){.cache_bytes = (uint64_t)(cache_mb * (1 << 20)), .io_threads = cfg->io_threads};
+  r->stream_cfg = lc_stream_defaults();
+  if (cfg->cache_mb > 0) r->stream_cfg.cache_bytes = (uint64_t)(cfg->cache_mb * (1 << 20));
+  r->stream_cfg.io_threads = cfg->io_threads;
   snprintf(r->device, sizeof r->device, "%s / %s", r->cl.platform_name, r->cl.device_name);
   if (cfg->verbose) fprintf(stderr, "lodcast: OpenCL device: %s\n", r->device);
   return r;

@@ -80,7 +80,6 @@ void lc_resident_free(lc_Resident *res)
 
 cl_mem lc_resident_atlas(const lc_Resident *res) { return res->atlas_buf; }
 cl_mem lc_resident_table(const lc_Resident *res) { return res->table_buf; }
-const uint8_t *lc_resident_levels(const lc_Resident *res) { return res->levels; }
 
 void lc_resident_value_ranges(const lc_Resident *res, const uint32_t **lo, const uint32_t **hi)
 {

@@ -67,9 +67,6 @@ int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
 cl_mem lc_resident_atlas(const lc_Resident *res);
 cl_mem lc_resident_table(const lc_Resident *res);
 
-/* Per row-major block, the level in the atlas after the last successful update. */
-const uint8_t *lc_resident_levels(const lc_Resident *res);
-
 /* Per row-major block, the smallest and largest stored value among the block
    and its 26 neighbours (what reconstruction near it can mix): lo[i], hi[i]. */
 void lc_resident_value_ranges(const lc_Resident *res, const uint32_t **lo, const uint32_t **hi);

@@ -16,7 +16,7 @@
 #include "keymap.h"
 #include "pool.h"
 
-#define DEFAULT_CACHE_BYTES (UINT64_C(256) << 20)
+#define DEFAULT_CACHE_BYTES ((uint64_t)(LC_DEFAULT_CACHE_MB * (1 << 20)))
 #define DEFAULT_PIN_CAP (UINT64_C(16) << 20)
 enum { MAX_IO_THREADS = 256 };
 

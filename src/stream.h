@@ -23,7 +23,7 @@ typedef struct lc_StreamConfig {
   int io_threads;           /* workers, at most 256 (more is LC_E_USAGE); <= 0: one per CPU */
 } lc_StreamConfig;
 
-/* cache_bytes 256 MiB, pin_bytes 0 (the default bound), io_threads 0 (one per CPU). */
+/* cache_bytes LC_DEFAULT_CACHE_MB, pin_bytes 0 (the default bound), io_threads 0 (one per CPU). */
 lc_StreamConfig lc_stream_defaults(void);
 
 typedef struct lc_StreamRequest {
