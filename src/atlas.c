@@ -1,20 +1,27 @@
 #include "atlas.h"
 
 #include <stdlib.h>
+#include <string.h>
 
 #include "pyramid.h"
 
-/* Level k has slots * 8^k nodes; node i covers voxels [i, i+1) * (B >> k)^3. */
-typedef struct NodeList {
+/* Level k has slots * 8^k nodes; node i covers voxels [i, i+1) * (B >> k)^3.
+   A node is free when its bit is set; the free nodes of each level are also
+   in a min-heap by address, so a request takes the lowest free node (which is
+   what lets compaction move every brick down). The heaps delete lazily: a node
+   whose bit was cleared by a merge stays in its heap until it surfaces or the
+   heap is swept. */
+typedef struct NodeHeap {
   uint32_t *items;
   uint32_t count, capacity;
-} NodeList;
+} NodeHeap;
 
 struct lc_Atlas {
   uint32_t slots, block;
   int levels;
-  uint8_t *is_free[LC_MAX_LEVELS]; /* per node: 1 when it is a free block of that level */
-  NodeList free_list[LC_MAX_LEVELS]; /* candidates; entries whose flag was cleared are stale */
+  uint64_t *is_free[LC_MAX_LEVELS]; /* bit per node */
+  uint64_t nfree[LC_MAX_LEVELS];    /* set bits per level */
+  NodeHeap heap[LC_MAX_LEVELS];
   uint64_t used;
 };
 
@@ -22,16 +29,88 @@ static uint64_t nodes_at(const lc_Atlas *a, int k) { return (uint64_t)a->slots <
 
 static uint64_t cells_at(const lc_Atlas *a, int k) { return lc_level_cells(a->block, k); }
 
-static int push(NodeList *l, uint32_t node)
+static int test_bit(const lc_Atlas *a, int k, uint32_t node) { return (int)(a->is_free[k][node >> 6] >> (node & 63)) & 1; }
+
+static void set_free(lc_Atlas *a, int k, uint32_t node, int is_free)
 {
-  if (l->count == l->capacity) {
-    uint32_t cap = l->capacity ? 2 * l->capacity : 64;
-    uint32_t *items = realloc(l->items, cap * sizeof *items);
-    if (!items) return -1;
-    l->items = items;
-    l->capacity = cap;
+  uint64_t bit = 1ull << (node & 63);
+  if (is_free == test_bit(a, k, node)) return;
+  a->nfree[k] += is_free ? 1 : (uint64_t)-1;
+  if (is_free) a->is_free[k][node >> 6] |= bit;
+  else a->is_free[k][node >> 6] &= ~bit;
+}
+
+static void sift_down(NodeHeap *h, uint32_t i)
+{
+  for (;;) {
+    uint32_t l = 2 * i + 1, m = i;
+    if (l < h->count && h->items[l] < h->items[m]) m = l;
+    if (l + 1 < h->count && h->items[l + 1] < h->items[m]) m = l + 1;
+    if (m == i) return;
+    uint32_t t = h->items[i];
+    h->items[i] = h->items[m];
+    h->items[m] = t;
+    i = m;
   }
-  l->items[l->count++] = node;
+}
+
+/* Drops the nodes that are no longer free, keeping the heap order. */
+static void sweep(lc_Atlas *a, int k)
+{
+  NodeHeap *h = &a->heap[k];
+  uint32_t n = 0;
+  for (uint32_t i = 0; i < h->count; i++)
+    if (test_bit(a, k, h->items[i])) h->items[n++] = h->items[i];
+  h->count = n;
+  for (uint32_t i = n / 2; i-- > 0;) sift_down(h, i);
+}
+
+/* Marks node free at level k and queues it. */
+static int push_free(lc_Atlas *a, int k, uint32_t node)
+{
+  NodeHeap *h = &a->heap[k];
+  set_free(a, k, node, 1);
+  if (h->count == h->capacity && h->count > 2 * a->nfree[k] + 64) sweep(a, k);
+  if (h->count == h->capacity) {
+    uint32_t cap = h->capacity ? 2 * h->capacity : 64;
+    uint32_t *items = realloc(h->items, cap * sizeof *items);
+    if (!items) return -1;
+    h->items = items;
+    h->capacity = cap;
+  }
+  uint32_t i = h->count++;
+  for (; i > 0 && h->items[(i - 1) / 2] > node; i = (i - 1) / 2) h->items[i] = h->items[(i - 1) / 2];
+  h->items[i] = node;
+  return 0;
+}
+
+/* The lowest free node of level k, removed from the free set; -1 if none. */
+static int64_t pop_free(lc_Atlas *a, int k)
+{
+  NodeHeap *h = &a->heap[k];
+  while (h->count > 0) {
+    uint32_t node = h->items[0];
+    h->items[0] = h->items[--h->count];
+    sift_down(h, 0);
+    if (test_bit(a, k, node)) {
+      set_free(a, k, node, 0);
+      return node;
+    }
+  }
+  return -1;
+}
+
+/* Every slot free, nothing used. */
+static int reset(lc_Atlas *a)
+{
+  for (int k = 0; k < a->levels; k++) {
+    memset(a->is_free[k], 0, (nodes_at(a, k) + 63) / 64 * sizeof(uint64_t));
+    a->nfree[k] = 0;
+    a->heap[k].count = 0;
+  }
+  a->used = 0;
+  for (uint32_t s = 0; s < a->slots; s++)
+    if (push_free(a, 0, s) != 0) return -1;
   return 0;
 }
 
@@ -44,11 +123,8 @@ lc_Atlas *lc_atlas_new(uint32_t slots, uint32_t block, int levels)
   a->block = block;
   a->levels = levels;
   for (int k = 0; k < levels; k++)
-    if (!(a->is_free[k] = calloc(nodes_at(a, k), 1))) goto fail;
-  for (uint32_t s = 0; s < slots; s++) {
-    a->is_free[0][s] = 1;
-    if (push(&a->free_list[0], slots - 1 - s) != 0) goto fail;
-  }
+    if (!(a->is_free[k] = calloc((nodes_at(a, k) + 63) / 64, sizeof(uint64_t)))) goto fail;
+  if (reset(a) != 0) goto fail;
   return a;
 fail:
   lc_atlas_free(a);
@@ -60,30 +136,22 @@ void lc_atlas_free(lc_Atlas *a)
   if (!a) return;
   for (int k = 0; k < LC_MAX_LEVELS; k++) {
     free(a->is_free[k]);
-    free(a->free_list[k].items);
+    free(a->heap[k].items);
   }
   free(a);
 }
 
-/* A free node of level k, split from a larger one when needed; -1 if none. */
+/* The lowest free node of level k, split from the lowest larger one when
+   level k has none; -1 if none. */
 static int64_t take_node(lc_Atlas *a, int k)
 {
-  NodeList *l = &a->free_list[k];
-  while (l->count > 0) {
-    uint32_t node = l->items[--l->count];
-    if (a->is_free[k][node]) {
-      a->is_free[k][node] = 0;
-      return node;
-    }
-  }
-  if (k == 0) return -1;
+  int64_t node = pop_free(a, k);
+  if (node >= 0 || k == 0) return node;
   int64_t parent = take_node(a, k - 1);
   if (parent < 0) return -1;
   uint32_t first = (uint32_t)parent * 8;
-  for (uint32_t c = 7; c >= 1; c--) {
-    a->is_free[k][first + c] = 1;
-    if (push(l, first + c) != 0) return -1;
-  }
+  for (uint32_t c = 1; c < 8; c++)
+    if (push_free(a, k, first + c) != 0) return -1;
   return first;
 }
 
@@ -103,20 +171,47 @@ void lc_atlas_release(lc_Atlas *a, uint32_t offset, int level)
   for (int k = level; k > 0; k--) {
     uint32_t first = node & ~7u;
     int all_free = 1;
-    for (uint32_t c = 0; c < 8; c++) all_free &= c + first == node || a->is_free[k][first + c];
+    for (uint32_t c = 0; c < 8; c++) all_free &= c + first == node || test_bit(a, k, first + c);
     if (!all_free) {
-      a->is_free[k][node] = 1;
-      push(&a->free_list[k], node);
+      push_free(a, k, node);
       return;
     }
-    for (uint32_t c = 0; c < 8; c++) a->is_free[k][first + c] = 0;
+    for (uint32_t c = 0; c < 8; c++) set_free(a, k, first + c, 0);
     node = first / 8;
   }
-  a->is_free[0][node] = 1;
-  push(&a->free_list[0], node);
+  push_free(a, 0, node);
 }
 
 uint64_t lc_atlas_used(const lc_Atlas *a) { return a->used; }
+
+uint64_t lc_atlas_capacity(const lc_Atlas *a) { return (uint64_t)a->slots * cells_at(a, 0); }
+
+double lc_atlas_fragmentation(const lc_Atlas *a)
+{
+  uint64_t free_cells = lc_atlas_capacity(a) - a->used;
+  return free_cells ? 1.0 - (double)(a->nfree[0] * cells_at(a, 0)) / (double)free_cells : 0.0;
+}
+
+static int by_from(const void *pa, const void *pb)
+{
+  const lc_AtlasMove *a = pa, *b = pb;
+  return a->from < b->from ? -1 : a->from > b->from;
+}
+
+int lc_atlas_compact(lc_Atlas *a, lc_AtlasMove *moves, uint32_t n)
+{
+  qsort(moves, n, sizeof *moves, by_from);
+  if (reset(a) != 0) return -1;
+  /* In address order each brick takes the lowest free node of its level. The
+     bricks before it sit below its old place, so that place is free, hence so
+     is a node at or below it; above it nothing has moved yet. */
+  for (uint32_t i = 0; i < n; i++) {
+    int64_t to = lc_atlas_alloc(a, moves[i].level);
+    if (to < 0 || to > (int64_t)moves[i].from) return -1;
+    moves[i].to = (uint32_t)to;
+  }
+  return 0;
+}
 
 uint32_t lc_atlas_slots_for(const uint32_t *count, uint32_t block, int levels)
 {

@@ -430,6 +430,10 @@ typedef struct lc_StreamFrameStats {
   uint32_t table_writes;     /* block-table entries written to the device */
   double ms_wait_io;         /* time the frame waited for the workers */
   double atlas_fill;         /* share of the atlas the placed bricks take */
+  double atlas_fragmentation; /* share of the atlas's free space outside whole free slots (what a
+                                 full-resolution brick cannot use) */
+  uint32_t bricks_moved;     /* slid down the atlas by a compaction this frame */
+  uint64_t bytes_moved;
   double wanted_fraction;    /* share of the blocks at their wanted level (1 in complete mode) */
   uint64_t cache_bytes;      /* decoded bytes in RAM after the frame, pinned coarse levels included */
 } lc_StreamFrameStats;
@@ -442,6 +446,7 @@ typedef struct lc_RenderStats {
   uint32_t culled;
   uint64_t atlas_bytes;
   int atlas_rebuilt;         /* the atlas was made anew (new volume, or no room for the change) */
+  int atlas_compacted;       /* its bricks were slid down to make room (fragmentation, not size) */
   int atlas_reused;          /* the atlas from the previous frame was kept as it was */
   lc_StreamFrameStats stream;
 } lc_RenderStats;

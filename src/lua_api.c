@@ -531,6 +531,9 @@ static void push_stream_stats(lua_State *L, const lc_StreamFrameStats *s)
   set_integer(L, "cache_bytes", s->cache_bytes);
   set_number(L, "ms_wait_io", s->ms_wait_io);
   set_number(L, "atlas_fill", s->atlas_fill);
+  set_number(L, "atlas_fragmentation", s->atlas_fragmentation);
+  set_integer(L, "bricks_moved", s->bricks_moved);
+  set_integer(L, "bytes_moved", s->bytes_moved);
   set_number(L, "wanted_fraction", s->wanted_fraction);
 }
 
@@ -551,6 +554,8 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   lua_setfield(L, -2, "atlas_reused");
   lua_pushboolean(L, st->atlas_rebuilt);
   lua_setfield(L, -2, "atlas_rebuilt");
+  lua_pushboolean(L, st->atlas_compacted);
+  lua_setfield(L, -2, "atlas_compacted");
   push_stream_stats(L, &st->stream);
   lua_setfield(L, -2, "stream");
   set_integer(L, "culled", st->culled);

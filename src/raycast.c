@@ -297,6 +297,9 @@ static void stream_frame_stats(lc_Renderer *r, const lc_ResidentStats *rs, uint3
       .table_writes = rs->table_writes,
       .ms_wait_io = now.ms_wait - r->last.ms_wait,
       .atlas_fill = rs->atlas_bytes ? (double)rs->atlas_used / (double)rs->atlas_bytes : 0,
+      .atlas_fragmentation = rs->fragmentation,
+      .bricks_moved = rs->bricks_moved,
+      .bytes_moved = rs->bytes_moved,
       .wanted_fraction = nblocks ? (double)rs->at_wanted / nblocks : 1,
       .cache_bytes = now.cache.bytes};
   r->last = now;
@@ -327,6 +330,7 @@ static int make_resident(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *op
   stream_frame_stats(r, &rs, h->nblocks, &st->stream);
   st->atlas_bytes = rs.atlas_bytes;
   st->atlas_rebuilt = rs.rebuilt;
+  st->atlas_compacted = rs.compacted;
   st->atlas_reused = !rs.rebuilt && rs.blocks_uploaded == 0 && rs.table_writes == 0;
   return LC_OK;
 }

@@ -37,6 +37,7 @@ struct lc_Resident {
   lc_BrickKey *held;            /* the batch of bricks being written (scratch) */
   const void **probed;          /* per block: the cached level progressive mode chose, held from
                                    the choice to its upload so no eviction comes between */
+  lc_AtlasMove *moves;          /* a compaction's bricks (scratch) */
   lc_Atlas *atlas;
   cl_mem atlas_buf, table_buf;
   uint64_t atlas_bytes;
@@ -66,6 +67,7 @@ static void clear(lc_Resident *res)
   free(res->requests);
   free(res->held);
   free(res->probed);
+  free(res->moves);
   const lc_CLContext *cl = res->cl;
   memset(res, 0, sizeof *res);
   res->cl = cl;
@@ -154,8 +156,9 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   res->requests = malloc(sizeof *res->requests * 3 * (size_t)h->nblocks);
   res->held = malloc(sizeof *res->held * h->nblocks);
   res->probed = calloc(h->nblocks, sizeof *res->probed);
+  res->moves = malloc(sizeof *res->moves * h->nblocks);
   if (!res->levels || !res->refs || !res->lo || !res->hi || !res->dirty || !res->placed || !res->changed ||
-      !res->pending || !res->requests || !res->held || !res->probed)
+      !res->pending || !res->requests || !res->held || !res->probed || !res->moves)
     return lc_fail(err, LC_E_NOMEM, "out of memory for the tables of %u blocks", h->nblocks);
   memset(res->levels, LC_LEVEL_CULLED, h->nblocks);
   return LC_OK;
@@ -227,27 +230,75 @@ static void release_probed(lc_Resident *res, const lc_Brick *b, lc_Stream *strea
     }
 }
 
-/* Frees the changed blocks' bricks, then allocates their new levels finest
-   first (a release may merge buddies, so coarser bricks fit into what finer
-   ones left). Returns 0, or -1 when the atlas has no room. */
-static int place_bricks(lc_Resident *res, const uint8_t *placed, uint32_t nchanged)
+/* Frees the changed blocks' bricks. */
+static void unplace_changed(lc_Resident *res, uint32_t nchanged)
 {
   for (uint32_t c = 0; c < nchanged; c++) {
     uint32_t i = res->changed[c];
     if (res->levels[i] != LC_LEVEL_CULLED) lc_atlas_release(res->atlas, res->refs[i].offset, res->levels[i]);
     res->levels[i] = LC_LEVEL_CULLED;
   }
+}
+
+/* Frees the changed blocks' bricks, then allocates their new levels finest
+   first (a release may merge buddies, so coarser bricks fit into what finer
+   ones left). Returns 0, or -1 when the atlas has no room, with the changed
+   blocks' bricks all freed. */
+static int place_bricks(lc_Resident *res, const uint8_t *placed, uint32_t nchanged)
+{
+  unplace_changed(res, nchanged);
   for (int k = 0; k < (int)res->h.levels; k++)
     for (uint32_t c = 0; c < nchanged; c++) {
       uint32_t i = res->changed[c];
       if (placed[i] != k) continue;
       int64_t offset = lc_atlas_alloc(res->atlas, k);
-      if (offset < 0) return -1;
+      if (offset < 0) {
+        unplace_changed(res, nchanged);
+        return -1;
+      }
       res->refs[i].offset = (lc_u32)offset;
       res->refs[i].level = (lc_u32)k;
       res->levels[i] = (uint8_t)k;
     }
   return 0;
+}
+
+/* Whether the changed blocks' placed levels fit the atlas's free voxels (with
+   the changed blocks' bricks freed): then compaction may make room for them. */
+static int fits_after_compaction(const lc_Resident *res, uint32_t nchanged)
+{
+  uint64_t need = 0;
+  for (uint32_t c = 0; c < nchanged; c++) need += lc_level_cells(res->h.block, res->placed[res->changed[c]]);
+  return lc_atlas_used(res->atlas) + need <= lc_atlas_capacity(res->atlas);
+}
+
+/* Slides every placed brick down the device atlas (one copy within the buffer
+   each, in address order, so a copy never overwrites a brick still to move)
+   and marks the moved blocks' table entries. Returns LC_OK; 1 when the plan
+   failed and the atlas must be made anew; or a device error. */
+static int compact(lc_Resident *res, lc_ResidentStats *st, lc_Err *err)
+{
+  uint32_t n = 0;
+  for (uint32_t i = 0; i < res->h.nblocks; i++)
+    if (res->levels[i] != LC_LEVEL_CULLED)
+      res->moves[n++] = (lc_AtlasMove){.from = res->refs[i].offset, .level = res->levels[i], .id = i};
+  if (lc_atlas_compact(res->atlas, res->moves, n) != 0) return 1;
+  const size_t elem = lc_voxel_size(res->h.stored_type);
+  cl_int status = CL_SUCCESS;
+  for (uint32_t m = 0; m < n && status == CL_SUCCESS; m++) {
+    const lc_AtlasMove *mv = &res->moves[m];
+    if (mv->to == mv->from) continue;
+    const size_t bytes = (size_t)lc_brick_level_bytes(&res->h, mv->level);
+    status = clEnqueueCopyBuffer(res->cl->queue, res->atlas_buf, res->atlas_buf, (size_t)mv->from * elem,
+                                 (size_t)mv->to * elem, bytes, 0, NULL, NULL);
+    res->refs[mv->id].offset = mv->to;
+    res->dirty[mv->id] = 1;
+    st->bricks_moved++;
+    st->bytes_moved += bytes;
+  }
+  cl_int done = clFinish(res->cl->queue);
+  st->compacted = 1;
+  return lc_cl_check(status != CL_SUCCESS ? status : done, "moving bricks down the atlas", err);
 }
 
 /* Ends a batch: waits for its writes, then lets the cache have its bricks back. */
@@ -358,13 +409,20 @@ static void request_levels(lc_Resident *res, const lc_Brick *b, lc_Stream *strea
   lc_stream_request(stream, res->requests, n + extra);
 }
 
-/* Places and uploads the changed blocks; on an atlas with no room for them,
-   makes a new one sized for the wanted selection and places every block. */
+/* Places and uploads the changed blocks; when the atlas is too fragmented for
+   them, compacts it once; when it has no room, makes a new one sized for the
+   wanted selection and places every block. */
 static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, const lc_ResidentFrame *f,
                        lc_ResidentStats *st, lc_Err *err)
 {
   uint32_t nchanged = collect_changed(res, f);
-  if (!res->atlas || place_bricks(res, res->placed, nchanged) != 0) {
+  int placed = res->atlas && place_bricks(res, res->placed, nchanged) == 0;
+  if (!placed && res->atlas && fits_after_compaction(res, nchanged)) {
+    int rc = compact(res, st, err);
+    if (rc < 0) return rc;
+    placed = rc == LC_OK && place_bricks(res, res->placed, nchanged) == 0;
+  }
+  if (!placed) {
     int rc = new_atlas(res, f->wanted, err);
     if (rc != LC_OK) return rc;
     st->rebuilt = 1;
@@ -406,6 +464,7 @@ int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
     for (uint32_t i = 0; i < n; i++) st.at_wanted += res->levels[i] == f->wanted[i];
     st.atlas_bytes = res->atlas_bytes;
     st.atlas_used = lc_atlas_used(res->atlas) * lc_voxel_size(res->h.stored_type);
+    st.fragmentation = lc_atlas_fragmentation(res->atlas);
   }
   if (stats) *stats = st;
   return rc;

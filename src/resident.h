@@ -38,8 +38,12 @@ typedef struct lc_ResidentStats {
   uint32_t table_writes;            /* block-table entries written to the device */
   uint32_t at_wanted;               /* blocks whose wanted level is the one in the atlas */
   int rebuilt;                      /* the atlas was made anew (new volume, or no room left) */
+  int compacted;                    /* the bricks were slid down the atlas to make room */
+  uint32_t bricks_moved;            /* by that compaction (one copy within the buffer each) */
+  uint64_t bytes_moved;
   uint64_t atlas_bytes;             /* size of the device atlas */
   uint64_t atlas_used;              /* bytes of it the placed bricks take */
+  double fragmentation;             /* share of the free atlas outside whole free slots */
 } lc_ResidentStats;
 
 /* An empty residency on cl's device; cl must outlive it. NULL when out of memory. */
@@ -50,9 +54,11 @@ void lc_resident_free(lc_Resident *res);
 
 /* Makes f's levels of b resident, the bricks coming from stream's cache (b
    must be the stream's volume). The same volume with some levels changed is
-   updated in place; a new volume, or a change the atlas has no room for, makes
-   a new atlas packed for exactly the wanted selection (from the cache, never a
-   second full copy of the atlas in memory). In complete mode every block ends
+   updated in place; a change that fits the atlas's free space but not its free
+   slots first slides the bricks down on the device (compaction); a new volume,
+   or a change the atlas has no room for, makes a new atlas packed for the
+   wanted selection (from the cache, never a second full copy of the atlas in
+   memory). In complete mode every block ends
    at its wanted level, waiting for the workers where needed; in progressive
    mode no wait happens and missing levels stay requested. An atlas larger than
    the device allows is LC_E_NOMEM naming both sizes; a brick the workers

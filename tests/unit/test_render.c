@@ -400,15 +400,15 @@ static lc_Image *render_fresh(lc_Brick *b, const lc_RenderOptions *opt)
   return img;
 }
 
-/* Renders `levels` on the shared renderer (whose atlas holds the previous
-   selection) and checks the image against a fresh render of the same selection. */
-static void check_update(lc_Brick *b, lc_RenderOptions *opt, const uint8_t *levels, lc_RenderStats *st,
-                         const char *what)
+/* Renders `levels` on r (whose atlas holds the previous selection) and checks
+   the image against a fresh render of the same selection. */
+static void check_update(lc_Renderer *r, lc_Brick *b, lc_RenderOptions *opt, const uint8_t *levels,
+                         lc_RenderStats *st, const char *what)
 {
   lc_Err err = {0};
   lc_Image *updated = NULL, *fresh = NULL;
   opt->levels = levels;
-  CHECK(lc_render(renderer, b, opt, &updated, st, &err) == LC_OK, "%s: %s", what, err.msg);
+  CHECK(lc_render(r, b, opt, &updated, st, &err) == LC_OK, "%s: %s", what, err.msg);
   if (updated && (fresh = render_fresh(b, opt)))
     CHECK(memcmp(updated->rgba, fresh->rgba, (size_t)opt->width * opt->height * 4) == 0,
           "%s: the updated atlas renders bit for bit what a fresh one does", what);
@@ -428,12 +428,12 @@ static void test_incremental_atlas(lc_Brick *b, const lc_TF *tf)
   opt.camera = view(h, dir, 2.0, 0);
   uint8_t *levels = checkerboard(h, 1);
   lc_RenderStats st;
-  check_update(b, &opt, levels, &st, "checkerboard L0/L1");
+  check_update(renderer, b, &opt, levels, &st, "checkerboard L0/L1");
   /* A block in the middle, at L0: coarsening it fits in the slot it frees. */
   uint32_t mid = h->grid[0] / 2 + h->grid[0] * (h->grid[1] / 2 + h->grid[1] * (h->grid[2] / 2));
   mid -= levels[mid] != 0;
   levels[mid] = 2;
-  check_update(b, &opt, levels, &st, "one block L0 -> L2");
+  check_update(renderer, b, &opt, levels, &st, "one block L0 -> L2");
   const uint64_t frame = lc_brick_block(b, lc_brick_entry_of(b, mid))->csize[2];
   CHECK(st.stream.blocks_uploaded == 1 && st.stream.bytes_read == frame && !st.atlas_rebuilt,
         "one block changed: %u bricks uploaded (one range each), %llu bytes read (its frame: %llu), rebuilt %d",
@@ -445,18 +445,60 @@ static void test_incremental_atlas(lc_Brick *b, const lc_TF *tf)
      to L0 fits, every L1 block refined does not. */
   uint32_t coarse = mid + 1;
   levels[coarse] = 0;
-  check_update(b, &opt, levels, &st, "one block L1 -> L0");
+  check_update(renderer, b, &opt, levels, &st, "one block L1 -> L0");
   CHECK(!st.atlas_rebuilt && st.stream.blocks_uploaded == 1, "one refinement fits: rebuilt %d, %u bricks uploaded",
         st.atlas_rebuilt, st.stream.blocks_uploaded);
   for (uint32_t i = 0; i < h->nblocks; i++) levels[i] = 0;
   levels[mid] = 2;
-  check_update(b, &opt, levels, &st, "every L1 block -> L0 in a full atlas");
+  check_update(renderer, b, &opt, levels, &st, "every L1 block -> L0 in a full atlas");
   CHECK(st.atlas_rebuilt && st.stream.blocks_uploaded == h->nblocks,
         "a full atlas rebuilds: rebuilt %d, %u bricks uploaded", st.atlas_rebuilt, st.stream.blocks_uploaded);
   /* Many blocks at once, coarser and finer. */
   for (uint32_t i = 0; i < h->nblocks; i += 5) levels[i] = (uint8_t)((levels[i] + 1 + i % 3) % h->levels);
-  check_update(b, &opt, levels, &st, "every fifth block changed");
+  check_update(renderer, b, &opt, levels, &st, "every fifth block changed");
   free(levels);
+}
+
+/* An atlas whose free space is there but in pieces: every block at L1 fills
+   it to 4/5, dropping every other block to L3 frees half of each slot but no
+   slot, and raising 100 of those to L0 needs more whole slots than the
+   headroom has. The bricks are slid down on the device instead of reading
+   the atlas anew, and the image is a fresh render's. */
+static void test_compaction(lc_Brick *b, const lc_TF *tf)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const double dir[3] = {-0.4, -0.8, 0.45};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 96;
+  opt.tf = tf;
+  opt.camera = view(h, dir, 2.0, 0);
+  lc_Err err = {0};
+  lc_Renderer *r = new_renderer(0, &err);
+  CHECK(r != NULL, "renderer: %s", err.msg);
+  if (!r) return;
+  uint8_t *levels = malloc(h->nblocks);
+  memset(levels, 1, h->nblocks);
+  lc_RenderStats st;
+  check_update(r, b, &opt, levels, &st, "every block at L1");
+  for (uint32_t i = 0; i < h->nblocks; i += 2) levels[i] = 3;
+  check_update(r, b, &opt, levels, &st, "every other block L1 -> L3");
+  CHECK(!st.atlas_rebuilt && !st.atlas_compacted && st.stream.atlas_fragmentation > 0.5,
+        "coarsening fits in place and leaves the free space in pieces: rebuilt %d, compacted %d, fragmentation %.3f",
+        st.atlas_rebuilt, st.atlas_compacted, st.stream.atlas_fragmentation);
+  const uint64_t slot = lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
+  const uint32_t free_slots = (uint32_t)((double)st.atlas_bytes * (1 - st.stream.atlas_fill) *
+                                         (1 - st.stream.atlas_fragmentation) / (double)slot + 0.5);
+  uint32_t raised = 0;
+  for (uint32_t i = 0; i < h->nblocks && raised < 100; i += 2, raised++) levels[i] = 0;
+  CHECK(raised > free_slots, "the raise needs %u slots, %u are free", raised, free_slots);
+  check_update(r, b, &opt, levels, &st, "100 blocks L3 -> L0 in a fragmented atlas");
+  CHECK(st.atlas_compacted && !st.atlas_rebuilt && st.stream.bricks_moved > 0 &&
+            st.stream.blocks_uploaded == raised,
+        "compacted, not rebuilt: compacted %d, rebuilt %d, %u bricks moved, %u uploaded", st.atlas_compacted,
+        st.atlas_rebuilt, st.stream.bricks_moved, st.stream.blocks_uploaded);
+  CHECK(st.stream.atlas_fragmentation < 0.1, "fragmentation after compacting: %.3f", st.stream.atlas_fragmentation);
+  free(levels);
+  lc_renderer_free(r);
 }
 
 /* Streaming: a 1 MiB cache (the chest decodes to about 10 MiB) evicts all the
@@ -608,6 +650,7 @@ int main(void)
   if (chest) test_sample_values(chest);
   if (chest) test_determinism(chest, &skin_bone);
   if (chest) test_incremental_atlas(chest, &skin_bone);
+  if (chest) test_compaction(chest, &skin_bone);
   if (chest) test_streaming_modes(chest, &skin_bone);
   test_truncated_while_streaming(&bone);
   if (head) test_bad_options(head, &bone);
