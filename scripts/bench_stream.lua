@@ -100,21 +100,23 @@ local function run_child(config, file, tfspec)
   if incore then
     for i = 1, #cams do frame(i):close() end
   end
-  local ms, read, hits, misses, waits, recover = {}, 0, 0, 0, {}, 0
+  local ms, read, hits, misses, waits, recover, compacted, rebuilt = {}, 0, 0, 0, {}, 0, 0, 0
   for i = 1, #cams do
     local img = assert(frame(i))
     local st = img.stats
     ms[i], read = st.ms.total, read + st.stream.bytes_read
     hits, misses = hits + st.stream.cache_hits, misses + st.stream.cache_misses
     waits[i] = st.stream.ms_wait_io
+    compacted = compacted + (st.atlas_compacted and 1 or 0)
+    rebuilt = rebuilt + (st.atlas_rebuilt and i > 1 and 1 or 0)
     if i > stop and i <= stop + opt.hold and st.stream.wanted_fraction < 1 then recover = i - stop end
     img:close()
   end
   local waited = 0
   for _, w in ipairs(waits) do waited = waited + (w > 0.5 and 1 or 0) end
-  print(string.format("RESULT median=%.1f p95=%.1f max=%.1f mb_read=%.2f hit=%.4f wait=%.2f waited=%d recover=%d rss=%.0f",
-    median(ms), quantile(ms, 0.95), quantile(ms, 1), read / #cams / 1048576, hits / math.max(1, hits + misses),
-    median(waits), waited, recover, status_mb("VmHWM")))
+  print(string.format("RESULT median=%.1f p95=%.1f max=%.1f mb_read=%.2f hit=%.4f wait=%.2f waited=%d recover=%d "
+    .. "compacted=%d rebuilt=%d rss=%.0f", median(ms), quantile(ms, 0.95), quantile(ms, 1), read / #cams / 1048576,
+    hits / math.max(1, hits + misses), median(waits), waited, recover, compacted, rebuilt, status_mb("VmHWM")))
 end
 
 -- The long orbit, in this process.
@@ -189,16 +191,17 @@ for name in tostring(opt.volumes):gmatch("[^,]+") do
   end
   local evict = opt.evict and os.execute(q(opt.evict) .. " " .. q(file))
   local cold = evict and child{child = "complete", volume = file, name = name}
-  print(string.format("%-22s %9s %8s %8s %10s %8s %9s %7s %8s %8s", "mode", "median ms", "p95 ms", "max ms",
-    "MB read/f", "hit rate", "wait ms/f", "waited", "recover", "peak MB"))
+  print(string.format("%-22s %9s %8s %8s %10s %8s %9s %7s %8s %9s %8s %8s", "mode", "median ms", "p95 ms", "max ms",
+    "MB read/f", "hit rate", "wait ms/f", "waited", "recover", "compacted", "rebuilt", "peak MB"))
   local function row(label, list)
     local function m(k)
       local xs = {}
       for i, r in ipairs(list) do xs[i] = r[k] end
       return median(xs)
     end
-    print(string.format("%-22s %9.1f %8.1f %8.1f %10.2f %8.4f %9.2f %7d %8d %8.0f", label, m("median"), m("p95"),
-      m("max"), m("mb_read"), m("hit"), m("wait"), m("waited"), m("recover"), m("rss")))
+    print(string.format("%-22s %9.1f %8.1f %8.1f %10.2f %8.4f %9.2f %7d %8d %9d %8d %8.0f", label, m("median"),
+      m("p95"), m("max"), m("mb_read"), m("hit"), m("wait"), m("waited"), m("recover"), m("compacted"), m("rebuilt"),
+      m("rss")))
     return m("median")
   end
   local base = row("in-core", runs.incore)

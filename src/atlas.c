@@ -1,7 +1,6 @@
 #include "atlas.h"
 
 #include <stdlib.h>
-#include <string.h>
 
 #include "pyramid.h"
 
@@ -100,11 +99,14 @@ static int64_t pop_free(lc_Atlas *a, int k)
   return -1;
 }
 
-/* Every slot free, nothing used. */
+/* Every slot free, nothing used. The bit arrays are allocated afresh rather
+   than cleared: the fine levels' arrays are large (a bit per voxel at the
+   finest) and calloc leaves the pages no split ever reaches unmapped. */
 static int reset(lc_Atlas *a)
 {
   for (int k = 0; k < a->levels; k++) {
-    memset(a->is_free[k], 0, (nodes_at(a, k) + 63) / 64 * sizeof(uint64_t));
+    free(a->is_free[k]);
+    if (!(a->is_free[k] = calloc((nodes_at(a, k) + 63) / 64, sizeof(uint64_t)))) return -1;
     a->nfree[k] = 0;
     a->heap[k].count = 0;
   }
@@ -122,8 +124,6 @@ lc_Atlas *lc_atlas_new(uint32_t slots, uint32_t block, int levels)
   a->slots = slots;
   a->block = block;
   a->levels = levels;
-  for (int k = 0; k < levels; k++)
-    if (!(a->is_free[k] = calloc((nodes_at(a, k) + 63) / 64, sizeof(uint64_t)))) goto fail;
   if (reset(a) != 0) goto fail;
   return a;
 fail:

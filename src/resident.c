@@ -206,14 +206,13 @@ static int level_to_place(lc_Resident *res, lc_Stream *stream, const lc_Brick *b
                           int progressive)
 {
   if (!progressive) return wanted;
-  lc_Cache *cache = lc_stream_cache(stream);
   const uint32_t entry = lc_brick_entry_of(b, i);
   const int pinned = lc_stream_pinned_level(stream);
   for (int k = wanted; k < pinned; k++) {
     const lc_BrickKey key = {entry, (uint32_t)k};
-    const void *data = lc_cache_acquire(cache, key, k != wanted);
+    const void *data = lc_stream_acquire(stream, key, k != wanted);
     if (!data) continue;
-    if (k == res->levels[i]) lc_cache_release(cache, key);
+    if (k == res->levels[i]) lc_stream_release(stream, key);
     else res->probed[i] = data;
     return k;
   }
@@ -225,7 +224,7 @@ static void release_probed(lc_Resident *res, const lc_Brick *b, lc_Stream *strea
 {
   for (uint32_t i = 0; i < res->h.nblocks; i++)
     if (res->probed[i]) {
-      lc_cache_release(lc_stream_cache(stream), (lc_BrickKey){lc_brick_entry_of(b, i), res->placed[i]});
+      lc_stream_release(stream, (lc_BrickKey){lc_brick_entry_of(b, i), res->placed[i]});
       res->probed[i] = NULL;
     }
 }
@@ -305,7 +304,7 @@ static int compact(lc_Resident *res, lc_ResidentStats *st, lc_Err *err)
 static int finish_batch(lc_Resident *res, lc_Stream *stream, uint32_t *nheld, lc_Err *err)
 {
   cl_int status = clFinish(res->cl->queue);
-  for (uint32_t k = 0; k < *nheld; k++) lc_cache_release(lc_stream_cache(stream), res->held[k]);
+  for (uint32_t k = 0; k < *nheld; k++) lc_stream_release(stream, res->held[k]);
   *nheld = 0;
   return lc_cl_check(status, "writing bricks", err);
 }
@@ -317,7 +316,6 @@ static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, 
                         lc_ResidentStats *st, lc_Err *err)
 {
   const size_t elem = lc_voxel_size(res->h.stored_type);
-  lc_Cache *cache = lc_stream_cache(stream);
   uint32_t nheld = 0;
   size_t batch = 0;
   int rc = LC_OK;
@@ -326,7 +324,7 @@ static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, 
     lc_BrickKey key = {lc_brick_entry_of(b, i), res->levels[i]};
     const void *data = res->probed[i];
     res->probed[i] = NULL;
-    if (!data) data = lc_cache_acquire(cache, key, 0);
+    if (!data) data = lc_stream_acquire(stream, key, 0);
     if (!data && (rc = lc_stream_wait(stream, key, &data, err)) != LC_OK) break;
     res->held[nheld++] = key;
     size_t n = (size_t)lc_brick_level_bytes(&res->h, (int)key.level);

@@ -43,6 +43,13 @@ struct lc_Stream {
   const lc_Brick *b;
   lc_Cache *cache;
   int pinned_level;
+  /* The pinned levels, outside the cache: per level >= pinned_level, every
+     block's decoded level one after the other by entry (one allocation, so a
+     block's 1-byte coarsest level costs no cache entry, index slot and malloc
+     header of its own). Read-only after open. */
+  uint8_t *pinned[LC_MAX_LEVELS];
+  uint64_t pinned_bytes;
+  uint64_t pinned_hits;   /* lc_stream_acquire of pinned levels (the render thread's) */
   pthread_mutex_t lock;
   pthread_cond_t work;    /* a request was queued, or stop */
   pthread_cond_t done;    /* a read ended, or the queue was replaced */
@@ -107,22 +114,29 @@ static int read_level(const lc_Brick *b, lc_BrickReader *rd, lc_BrickKey key, vo
   return rc;
 }
 
-/* Reads the pinned levels of every block into the cache, on this thread, a
-   block's levels one after the other (they lie together in the file). */
+/* Where key's pinned level lies, or NULL when its level is not pinned. */
+static uint8_t *pinned_data(const lc_Stream *s, lc_BrickKey key)
+{
+  if ((int)key.level < s->pinned_level) return NULL;
+  return s->pinned[key.level] + (size_t)key.entry * lc_brick_level_bytes(lc_brick_header(s->b), (int)key.level);
+}
+
+/* Reads the pinned levels of every block, on this thread, a block's levels one
+   after the other (they lie together in the file). */
 static int pin_levels(lc_Stream *s, lc_Err *err)
 {
   const lc_BrickHeader *h = lc_brick_header(s->b);
+  for (int k = s->pinned_level; k < (int)h->levels; k++) {
+    if (!(s->pinned[k] = malloc((size_t)level_total(h, k))))
+      return lc_fail(err, LC_E_NOMEM, "%s: out of memory pinning level %d", lc_brick_path(s->b), k);
+    s->pinned_bytes += level_total(h, k);
+  }
   lc_BrickReader *rd = lc_brick_reader_new();
   int rc = rd ? LC_OK : lc_fail(err, LC_E_NOMEM, "%s: out of memory", lc_brick_path(s->b));
   for (uint32_t entry = 0; entry < h->nblocks && rc == LC_OK; entry++)
     for (uint32_t k = (uint32_t)s->pinned_level; k < h->levels && rc == LC_OK; k++) {
-      lc_BrickKey key = {entry, k};
-      void *data;
-      if ((rc = read_level(s->b, rd, key, &data, err)) != LC_OK) break;
-      if ((rc = lc_cache_insert(s->cache, key, data, (size_t)lc_brick_level_bytes(h, (int)k), 1)) != LC_OK) {
-        lc_fail(err, rc, "%s: block %u level %u: out of memory pinning it", lc_brick_path(s->b), entry, k);
-        break;
-      }
+      const lc_BrickKey key = {entry, k};
+      if ((rc = lc_brick_read_level(s->b, rd, entry, (int)k, pinned_data(s, key), err)) != LC_OK) break;
       s->bytes_read += lc_brick_block(s->b, entry)->csize[k];
       s->decoded++;
     }
@@ -283,21 +297,39 @@ void lc_stream_free(lc_Stream *s)
   lc_keymap_free(&s->failed_at);
   free(s->failures);
   lc_cache_free(s->cache);
+  for (int k = 0; k < LC_MAX_LEVELS; k++) free(s->pinned[k]);
   pthread_cond_destroy(&s->work);
   pthread_cond_destroy(&s->done);
   pthread_mutex_destroy(&s->lock);
   free(s);
 }
 
-lc_Cache *lc_stream_cache(lc_Stream *s) { return s->cache; }
-
 int lc_stream_pinned_level(const lc_Stream *s) { return s->pinned_level; }
+
+const void *lc_stream_acquire(lc_Stream *s, lc_BrickKey key, int quiet)
+{
+  if (!key_in_file(s, key)) return NULL;
+  const void *pinned = pinned_data(s, key);
+  if (!pinned) return lc_cache_acquire(s->cache, key, quiet);
+  s->pinned_hits += !quiet;
+  return pinned;
+}
+
+void lc_stream_release(lc_Stream *s, lc_BrickKey key)
+{
+  if (!pinned_data(s, key)) lc_cache_release(s->cache, key);
+}
+
+int lc_stream_cached(lc_Stream *s, lc_BrickKey key)
+{
+  return key_in_file(s, key) && (pinned_data(s, key) || lc_cache_contains(s->cache, key));
+}
 
 /* Adds r to the list being built in h unless it is refused; a key in flight
    is kept when its read ends instead. */
 static void offer(lc_Stream *s, lc_Heap *h, lc_StreamRequest r)
 {
-  if (!key_in_file(s, r.key) || lc_keymap_get(&s->failed_at, r.key, NULL)) return;
+  if (!key_in_file(s, r.key) || pinned_data(s, r.key) || lc_keymap_get(&s->failed_at, r.key, NULL)) return;
   Worker *w = reading(s, r.key);
   if (w) {
     w->keep = 1;
@@ -355,7 +387,8 @@ int lc_stream_wait(lc_Stream *s, lc_BrickKey key, const void **data, lc_Err *err
   Waiter me = {.key = key};
   int rc = LC_OK;
   pthread_mutex_lock(&s->lock);
-  me.data = lc_cache_acquire(s->cache, key, 0);
+  me.data = pinned_data(s, key);
+  if (!me.data) me.data = lc_cache_acquire(s->cache, key, 0);
   if (!me.data) {
     me.next = s->waiters;
     s->waiters = &me;
@@ -391,5 +424,8 @@ void lc_stream_stats(lc_Stream *s, lc_StreamStats *out)
                           .queued = s->queue.count, .in_flight = busy_workers(s), .ms_wait = s->ms_wait,
                           .failed = s->nfailures};
   lc_cache_stats(s->cache, &out->cache);
+  out->cache.hits += s->pinned_hits;
+  out->cache.bytes += s->pinned_bytes;
+  out->cache.pinned_bytes = s->pinned_bytes;
   pthread_mutex_unlock(&s->lock);
 }

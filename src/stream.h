@@ -5,7 +5,8 @@
    flight that it no longer names is not inserted when it finishes. Requests for
    levels already cached, or whose read failed, are refused. At open the coarse
    levels of every block (the coarsest levels whose total is within a small
-   bound) are read and pinned, so every block always has a level to show. */
+   bound) are read and pinned, in one array per level beside the cache, so
+   every block always has a level to show. */
 #ifndef LC_STREAM_H
 #define LC_STREAM_H
 
@@ -51,15 +52,24 @@ typedef struct lc_StreamStats {
    block and level); nothing is left running then. */
 lc_Stream *lc_stream_new(const lc_Brick *b, const lc_StreamConfig *cfg, lc_Err *err);
 
-/* Stops the workers (a request in flight finishes first) and frees the cache;
-   NULL is fine. No cache entry may be held. */
+/* Stops the workers (a request in flight finishes first) and frees the cache
+   and the pinned levels; NULL is fine. No level may be held. */
 void lc_stream_free(lc_Stream *s);
 
-/* The cache the workers fill: acquire and release levels through it. */
-lc_Cache *lc_stream_cache(lc_Stream *s);
-
-/* The finest level pinned for every block: levels >= it are always cached. */
+/* The finest level pinned for every block: levels >= it are always there. */
 int lc_stream_pinned_level(const lc_Stream *s);
+
+/* The decoded data of key if it is pinned or cached, held until
+   lc_stream_release (a cached level is not evicted meanwhile; a pinned one
+   never is), else NULL. Counts a hit or a miss unless quiet. The render
+   thread's: pinned hits are counted without the lock. */
+const void *lc_stream_acquire(lc_Stream *s, lc_BrickKey key, int quiet);
+
+/* Ends one hold that lc_stream_acquire or lc_stream_wait gave. */
+void lc_stream_release(lc_Stream *s, lc_BrickKey key);
+
+/* 1 when key is pinned or cached now (a later eviction may change that). */
+int lc_stream_cached(lc_Stream *s, lc_BrickKey key);
 
 /* Replaces the queue with reqs (copied), minus the keys already cached, being
    read (those are kept when finished; the others in flight are not) or failed,
@@ -70,7 +80,7 @@ void lc_stream_request(lc_Stream *s, const lc_StreamRequest *reqs, uint32_t n);
 
 /* Holds key's data in *data, waiting until a worker has decoded it (unless a
    worker is reading it already, it is queued first, at priority +infinity).
-   Returns LC_OK (release the hold with lc_cache_release), or the worker's error
+   Returns LC_OK (release the hold with lc_stream_release), or the worker's error
    for that key (err names the file, block and level; every later wait for it
    gets the same) with *data NULL; LC_E_RANGE for a key outside the file. Any
    thread may wait, several at once. Adds the time waited to ms_wait. */

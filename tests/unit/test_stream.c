@@ -133,7 +133,7 @@ static void check_pinned(const lc_Brick *b, uint64_t pin_bytes, int want)
   int missing = 0;
   for (uint32_t e = 0; e < nblocks; e++)
     for (uint32_t k = 0; k < nlevels; k++)
-      missing += lc_cache_contains(lc_stream_cache(s), (lc_BrickKey){e, k}) != ((int)k >= want);
+      missing += lc_stream_cached(s, (lc_BrickKey){e, k}) != ((int)k >= want);
   lc_StreamStats st;
   lc_stream_stats(s, &st);
   CHECK(missing == 0, "%d levels pinned or not against level %d", missing, want);
@@ -203,7 +203,7 @@ static int wait_all(lc_Stream *s, const lc_Brick *b, uint32_t *order, lc_StreamR
     lc_Err err = {0};
     int rc = lc_stream_wait(s, k, &data, &err);
     bad += rc != LC_OK || memcmp(data, reference_of(k), level_bytes(b, k)) != 0;
-    if (rc == LC_OK) lc_cache_release(lc_stream_cache(s), k);
+    if (rc == LC_OK) lc_stream_release(s, k);
   }
   return bad;
 }
@@ -315,8 +315,8 @@ static void check_dropped(const lc_Brick *b)
   lc_stream_drain(s);
   lc_stream_stats(s, &st);
   uint32_t stale_cached = 0, b_cached = 0;
-  for (uint32_t i = SHARED; i < NA; i++) stale_cached += lc_cache_contains(lc_stream_cache(s), a[i].key);
-  for (uint32_t i = 0; i < NB; i++) b_cached += lc_cache_contains(lc_stream_cache(s), bl[i].key);
+  for (uint32_t i = SHARED; i < NA; i++) stale_cached += lc_stream_cached(s, a[i].key);
+  for (uint32_t i = 0; i < NB; i++) b_cached += lc_stream_cached(s, bl[i].key);
   const uint64_t decoded = st.decoded - before.decoded;
   CHECK(b_cached == NB, "every key of the new list decoded: %u of %d", b_cached, NB);
   CHECK(st.dropped == (NA - SHARED) - stale_cached, "dropped %llu: the %u stale keys not decoded",
@@ -404,7 +404,7 @@ static void check_corrupt(const lc_Brick *b)
       if (k.entry == victim && k.level == 0) continue;
       rc = lc_stream_wait(s, k, &data, &err);
       wrong += rc != LC_OK || memcmp(data, reference_of(k), level_bytes(b, k)) != 0;
-      if (rc == LC_OK) lc_cache_release(lc_stream_cache(s), k);
+      if (rc == LC_OK) lc_stream_release(s, k);
     }
     CHECK(wrong == 0, "%d other levels did not stream", wrong);
     lc_stream_request(s, reqs, random_requests(s, reqs, 0));
