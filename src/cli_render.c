@@ -241,6 +241,7 @@ static int run_render(int argc, char **argv)
     goto fail;
   }
   a.opt.levels = sel.levels;
+  a.opt.atlas_mb = a.budget_mb;
   if (draw(&a, b, &img, &st, &err) != LC_OK || lc_image_save_png(img, a.output, &err) != LC_OK) goto fail;
   print_summary(&a, input, lc_brick_header(b), &st, &sel);
   status = 0;

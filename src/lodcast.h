@@ -419,13 +419,17 @@ typedef struct lc_RenderOptions {
   lc_RenderMode mode;
   const lc_Prefetch *prefetch; /* the frames to come, nearest in time first; may be NULL */
   uint32_t nprefetch;
+  double atlas_mb;           /* a new atlas gets a quarter more room than its selection, for the
+                                next frames' refinements, but not beyond this (the LOD budget is
+                                the natural bound), and a sixteenth more at least; <= 0: none */
 } lc_RenderOptions;
 
 /* What a frame did with the stream of bricks from the file. */
 typedef struct lc_StreamFrameStats {
   uint64_t bytes_read;       /* compressed bytes the I/O workers read since the previous frame */
   uint64_t cache_hits, cache_misses; /* bricks this frame found / did not find decoded in RAM */
-  uint32_t blocks_uploaded;  /* bricks written to the device atlas (one range each) */
+  uint32_t blocks_uploaded;  /* bricks written to the device atlas */
+  uint32_t upload_writes;    /* the writes they took: bricks side by side in the atlas share one */
   uint64_t bytes_uploaded;
   uint32_t table_writes;     /* block-table entries written to the device */
   double ms_wait_io;         /* time the frame waited for the workers */

@@ -463,6 +463,7 @@ static void apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *
   lc_Selection sel;
   lc_lua_lod_select(L, b, &lo, &sel);
   opt->levels = sel.levels;
+  opt->atlas_mb = lo.budget_mb;
   apply_prefetch(L, t, b, lo, opt);
   lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
 }
@@ -526,6 +527,7 @@ static void push_stream_stats(lua_State *L, const lc_StreamFrameStats *s)
   set_integer(L, "cache_hits", s->cache_hits);
   set_integer(L, "cache_misses", s->cache_misses);
   set_integer(L, "blocks_uploaded", s->blocks_uploaded);
+  set_integer(L, "upload_writes", s->upload_writes);
   set_integer(L, "bytes_uploaded", s->bytes_uploaded);
   set_integer(L, "table_writes", s->table_writes);
   set_integer(L, "cache_bytes", s->cache_bytes);

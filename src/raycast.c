@@ -293,6 +293,7 @@ static void stream_frame_stats(lc_Renderer *r, const lc_ResidentStats *rs, uint3
       .cache_hits = now.cache.hits - r->last.cache.hits,
       .cache_misses = now.cache.misses - r->last.cache.misses,
       .blocks_uploaded = rs->blocks_uploaded,
+      .upload_writes = rs->writes,
       .bytes_uploaded = rs->bytes_uploaded,
       .table_writes = rs->table_writes,
       .ms_wait_io = now.ms_wait - r->last.ms_wait,
@@ -320,7 +321,8 @@ static int make_resident(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *op
   if (rc == LC_OK) {
     block_priorities(h, cam, priority);
     const lc_ResidentFrame frame = {.wanted = levels, .priority = priority, .progressive = opt->mode == LC_PROGRESSIVE,
-                                    .prefetch = ahead, .nprefetch = nahead};
+                                    .prefetch = ahead, .nprefetch = nahead,
+                                    .atlas_cap = opt->atlas_mb > 0 ? (uint64_t)(opt->atlas_mb * 1048576.0) : 0};
     rc = lc_resident_update(r->resident, b, r->stream, &frame, &rs, err);
   }
   free(priority);

@@ -10,10 +10,14 @@
 
 _Static_assert(sizeof(lc_BrickRef) == 16, "lc_BrickRef layout: four u32 as the kernel reads them");
 
-/* Bricks held in the cache while their non-blocking writes are in flight:
-   released after the clFinish that ends a batch, so uploads never copy a brick
-   into a staging buffer and never hold more than BATCH_BYTES of them. */
-enum { BATCH_BYTES = 8 << 20 };
+/* Uploads go through a staging buffer of STAGE_BYTES: bricks that lie one
+   after the other in the atlas are copied in a row and written with one
+   non-blocking clEnqueueWriteBuffer, so a frame that moves tens of thousands
+   of small bricks pays for a few writes, not one each (about 10 us apiece on
+   PoCL, several times that when each one blocks); the queue is finished only
+   when the stage is full. A brick's cache hold ends once it is copied. No
+   brick is larger than the stage (B <= 64, 4-byte voxels: 1 MiB). */
+enum { STAGE_BYTES = 8 << 20 };
 
 /* A block to move and how urgent it is. */
 typedef struct Pending {
@@ -34,7 +38,7 @@ struct lc_Resident {
   Pending *pending;      /* the same with their priorities, for sorting (scratch) */
   lc_StreamRequest *requests;   /* what this update asks the workers for: up to every block's
                                    placed and wanted levels and nblocks of prefetch (scratch) */
-  lc_BrickKey *held;            /* the batch of bricks being written (scratch) */
+  uint8_t *stage;               /* STAGE_BYTES of bricks on their way to the device */
   const void **probed;          /* per block: the cached level progressive mode chose, held from
                                    the choice to its upload so no eviction comes between */
   lc_AtlasMove *moves;          /* a compaction's bricks (scratch) */
@@ -65,7 +69,7 @@ static void clear(lc_Resident *res)
   free(res->changed);
   free(res->pending);
   free(res->requests);
-  free(res->held);
+  free(res->stage);
   free(res->probed);
   free(res->moves);
   const lc_CLContext *cl = res->cl;
@@ -154,21 +158,22 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   res->changed = malloc(sizeof *res->changed * h->nblocks);
   res->pending = malloc(sizeof *res->pending * h->nblocks);
   res->requests = malloc(sizeof *res->requests * 3 * (size_t)h->nblocks);
-  res->held = malloc(sizeof *res->held * h->nblocks);
+  res->stage = malloc(STAGE_BYTES);
   res->probed = calloc(h->nblocks, sizeof *res->probed);
   res->moves = malloc(sizeof *res->moves * h->nblocks);
   if (!res->levels || !res->refs || !res->lo || !res->hi || !res->dirty || !res->placed || !res->changed ||
-      !res->pending || !res->requests || !res->held || !res->probed || !res->moves)
+      !res->pending || !res->requests || !res->stage || !res->probed || !res->moves)
     return lc_fail(err, LC_E_NOMEM, "out of memory for the tables of %u blocks", h->nblocks);
   memset(res->levels, LC_LEVEL_CULLED, h->nblocks);
   return LC_OK;
 }
 
 /* A new, empty atlas with room for `levels` (one per block) and a quarter
-   more, so the next frames' refinements fit without making it anew (the
+   more, so the next frames' refinements fit without making it anew (no more
+   than cap bytes unless the levels need it, but a sixteenth more at least; the
    exact size when the device has no room for more), and a device table; the
    old atlas is released first, so at most one is ever held. */
-static int new_atlas(lc_Resident *res, const uint8_t *levels, lc_Err *err)
+static int new_atlas(lc_Resident *res, const uint8_t *levels, uint64_t cap, lc_Err *err)
 {
   const lc_BrickHeader *h = &res->h;
   uint32_t count[LC_MAX_LEVELS] = {0};
@@ -176,6 +181,10 @@ static int new_atlas(lc_Resident *res, const uint8_t *levels, lc_Err *err)
   const uint64_t slot_bytes = lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
   uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
   uint64_t roomy = (uint64_t)slots + slots / 4 + 1;
+  /* Under a cap, still a sixteenth more than the levels: compaction keeps the
+     bricks in address order, and the gaps that leaves need somewhere to go. */
+  const uint64_t least = (uint64_t)slots + slots / 16 + 1;
+  if (cap > 0 && roomy * slot_bytes > cap) roomy = cap / slot_bytes > least ? cap / slot_bytes : least;
   /* Atlas offsets are 32-bit voxel counts (lc_BrickRef). */
   if (check_device_room(res, roomy * slot_bytes, NULL) == LC_OK && roomy * lc_level_cells(h->block, 0) <= UINT32_MAX)
     slots = (uint32_t)roomy;
@@ -300,45 +309,69 @@ static int compact(lc_Resident *res, lc_ResidentStats *st, lc_Err *err)
   return lc_cl_check(status != CL_SUCCESS ? status : done, "moving bricks down the atlas", err);
 }
 
-/* Ends a batch: waits for its writes, then lets the cache have its bricks back. */
-static int finish_batch(lc_Resident *res, lc_Stream *stream, uint32_t *nheld, lc_Err *err)
+/* The stage: bytes [0, used) are in writes not finished yet, [used, used +
+   run) the run of neighbours being gathered, bound for atlas byte `at`. */
+typedef struct Stage {
+  size_t used, run, at;
+} Stage;
+
+/* Queues the gathered run's write. */
+static int write_run(lc_Resident *res, Stage *sg, lc_ResidentStats *st, lc_Err *err)
 {
-  cl_int status = clFinish(res->cl->queue);
-  for (uint32_t k = 0; k < *nheld; k++) lc_stream_release(stream, res->held[k]);
-  *nheld = 0;
+  if (sg->run == 0) return LC_OK;
+  cl_int status = clEnqueueWriteBuffer(res->cl->queue, res->atlas_buf, CL_FALSE, sg->at, sg->run,
+                                       res->stage + sg->used, 0, NULL, NULL);
+  sg->used += sg->run;
+  sg->run = 0;
+  st->writes++;
   return lc_cl_check(status, "writing bricks", err);
 }
 
-/* Writes the changed blocks' bricks, in the order given, each straight from
-   the cache to its range of the device atlas; a brick not cached yet is waited
-   for (its request was queued by the caller). */
+/* Queues the run and waits for every write, so the stage can be filled anew. */
+static int finish_stage(lc_Resident *res, Stage *sg, lc_ResidentStats *st, lc_Err *err)
+{
+  int rc = write_run(res, sg, st, err);
+  cl_int done = clFinish(res->cl->queue);
+  sg->used = 0;
+  return rc != LC_OK ? rc : lc_cl_check(done, "writing bricks", err);
+}
+
+static int by_offset(const void *pa, const void *pb)
+{
+  const lc_AtlasMove *a = pa, *b = pb;
+  return a->from < b->from ? -1 : a->from > b->from;
+}
+
+/* Writes the changed blocks' bricks in atlas order, runs of neighbours
+   through the stage in one write; a brick not cached yet is waited for (its
+   request was queued by the caller, so the workers are on it already). */
 static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, uint32_t nchanged,
                         lc_ResidentStats *st, lc_Err *err)
 {
   const size_t elem = lc_voxel_size(res->h.stored_type);
-  uint32_t nheld = 0;
-  size_t batch = 0;
+  for (uint32_t c = 0; c < nchanged; c++)
+    res->moves[c] = (lc_AtlasMove){.from = res->refs[res->changed[c]].offset, .id = res->changed[c]};
+  qsort(res->moves, nchanged, sizeof *res->moves, by_offset);
+  Stage sg = {0};
   int rc = LC_OK;
   for (uint32_t c = 0; c < nchanged && rc == LC_OK; c++) {
-    uint32_t i = res->changed[c];
-    lc_BrickKey key = {lc_brick_entry_of(b, i), res->levels[i]};
+    const uint32_t i = res->moves[c].id;
+    const lc_BrickKey key = {lc_brick_entry_of(b, i), res->levels[i]};
     const void *data = res->probed[i];
     res->probed[i] = NULL;
     if (!data) data = lc_stream_acquire(stream, key, 0);
     if (!data && (rc = lc_stream_wait(stream, key, &data, err)) != LC_OK) break;
-    res->held[nheld++] = key;
-    size_t n = (size_t)lc_brick_level_bytes(&res->h, (int)key.level);
-    cl_int status = clEnqueueWriteBuffer(res->cl->queue, res->atlas_buf, CL_FALSE,
-                                         (size_t)res->refs[i].offset * elem, n, data, 0, NULL, NULL);
-    rc = lc_cl_check(status, "writing a brick", err);
+    const size_t n = (size_t)lc_brick_level_bytes(&res->h, (int)key.level), to = (size_t)res->refs[i].offset * elem;
+    if (sg.used + sg.run + n > STAGE_BYTES) rc = finish_stage(res, &sg, st, err);
+    else if (sg.run > 0 && sg.at + sg.run != to) rc = write_run(res, &sg, st, err);
+    if (sg.run == 0) sg.at = to;
+    memcpy(res->stage + sg.used + sg.run, data, n);
+    sg.run += n;
+    lc_stream_release(stream, key);
     st->blocks_uploaded++;
     st->bytes_uploaded += n;
-    if ((batch += n) >= BATCH_BYTES && rc == LC_OK) {
-      rc = finish_batch(res, stream, &nheld, err);
-      batch = 0;
-    }
   }
-  int done = finish_batch(res, stream, &nheld, err);
+  int done = finish_stage(res, &sg, st, err);
   return rc != LC_OK ? rc : done;
 }
 
@@ -421,7 +454,7 @@ static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
     placed = rc == LC_OK && place_bricks(res, res->placed, nchanged) == 0;
   }
   if (!placed) {
-    int rc = new_atlas(res, f->wanted, err);
+    int rc = new_atlas(res, f->wanted, f->atlas_cap, err);
     if (rc != LC_OK) return rc;
     st->rebuilt = 1;
     /* Every block moves now: hold a level for those whose choice was the level

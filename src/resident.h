@@ -29,11 +29,13 @@ typedef struct lc_ResidentFrame {
   const lc_StreamRequest *prefetch; /* for the frames to come, below this frame's priorities
                                        (at most nblocks are kept) */
   uint32_t nprefetch;
+  uint64_t atlas_cap;               /* bytes a new atlas's headroom may not take it beyond (0: none) */
 } lc_ResidentFrame;
 
 /* What one lc_resident_update did. */
 typedef struct lc_ResidentStats {
-  uint32_t blocks_uploaded;         /* bricks written to the device (one range each) */
+  uint32_t blocks_uploaded;         /* bricks written to the device */
+  uint32_t writes;                  /* clEnqueueWriteBuffer calls they took (neighbours share one) */
   uint64_t bytes_uploaded;
   uint32_t table_writes;            /* block-table entries written to the device */
   uint32_t at_wanted;               /* blocks whose wanted level is the one in the atlas */
