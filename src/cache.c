@@ -1,8 +1,7 @@
 /* The block cache (cache.h): entries live in one array of slots, found through
-   a keymap from key to slot, and the unpinned entries nobody holds are on an
-   LRU list through the slots. Held and pinned entries are off that list, so
-   eviction only ever takes its tail, and the list's bytes are exactly what the
-   budget bounds. */
+   a keymap from key to slot, and the entries nobody holds are on an LRU list
+   through the slots. Held entries are off that list, so eviction only ever
+   takes its tail, and the list's bytes are exactly what the budget bounds. */
 #include "cache.h"
 
 #include <pthread.h>
@@ -18,8 +17,13 @@ typedef struct Entry {
   size_t bytes;
   uint32_t holds;
   uint32_t prev, next; /* LRU neighbours (prev is more recent); next links the free list too */
-  int pinned;
 } Entry;
+
+/* What an entry takes beside its data: its slot, its keymap slots (the map is
+   at most half full, so two or more per key) and the malloc header of its
+   data (16 bytes with glibc's rounding). Charged to the budget, or a cache of
+   many small levels would hold far more memory than it was given. */
+#define ENTRY_OVERHEAD (sizeof(Entry) + 2 * sizeof(lc_KeySlot) + 16)
 
 struct lc_Cache {
   pthread_mutex_t lock;
@@ -28,10 +32,12 @@ struct lc_Cache {
   uint32_t capacity, free_head;
   uint32_t mru, lru;   /* ends of the LRU list */
   uint64_t budget;
-  uint64_t lru_bytes, held_bytes, pinned_bytes;
+  uint64_t lru_bytes, held_bytes;  /* entry costs, not bare data bytes */
   uint64_t hits, misses, evictions;
   uint32_t entries;
 };
+
+uint64_t lc_cache_entry_cost(size_t bytes) { return (uint64_t)bytes + ENTRY_OVERHEAD; }
 
 lc_Cache *lc_cache_new(uint64_t budget)
 {
@@ -61,7 +67,7 @@ static void lru_push_front(lc_Cache *c, uint32_t i)
   if (c->mru != NONE) c->slots[c->mru].prev = i;
   c->mru = i;
   if (c->lru == NONE) c->lru = i;
-  c->lru_bytes += e->bytes;
+  c->lru_bytes += lc_cache_entry_cost(e->bytes);
 }
 
 static void lru_unlink(lc_Cache *c, uint32_t i)
@@ -71,7 +77,7 @@ static void lru_unlink(lc_Cache *c, uint32_t i)
   else c->mru = e->next;
   if (e->next != NONE) c->slots[e->next].prev = e->prev;
   else c->lru = e->prev;
-  c->lru_bytes -= e->bytes;
+  c->lru_bytes -= lc_cache_entry_cost(e->bytes);
 }
 
 static void give_slot(lc_Cache *c, uint32_t i)
@@ -113,19 +119,18 @@ static void evict_over_budget(lc_Cache *c)
   }
 }
 
-/* Takes one hold of slot i: an unpinned entry leaves the LRU list while held. */
+/* Takes one hold of slot i: the entry leaves the LRU list while held. */
 static void hold(lc_Cache *c, uint32_t i)
 {
   Entry *e = &c->slots[i];
-  if (e->holds++ > 0 || e->pinned) return;
+  if (e->holds++ > 0) return;
   lru_unlink(c, i);
-  c->held_bytes += e->bytes;
+  c->held_bytes += lc_cache_entry_cost(e->bytes);
 }
 
 /* Adds a new entry for key in a free slot, with `holds` holds; LC_E_NOMEM when
    no slot or index room can be had. */
-static int add_entry(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, int pinned, uint32_t holds,
-                     uint32_t *slot)
+static int add_entry(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, uint32_t holds, uint32_t *slot)
 {
   uint32_t i = take_slot(c);
   if (i == NONE) return LC_E_NOMEM;
@@ -133,40 +138,12 @@ static int add_entry(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, int
     give_slot(c, i);
     return LC_E_NOMEM;
   }
-  c->slots[i] = (Entry){.key = key, .data = data, .bytes = bytes, .pinned = pinned};
+  c->slots[i] = (Entry){.key = key, .data = data, .bytes = bytes};
   c->entries++;
-  if (pinned) c->pinned_bytes += bytes;
-  else lru_push_front(c, i);
+  lru_push_front(c, i);
   for (uint32_t k = 0; k < holds; k++) hold(c, i);
   *slot = i;
   return LC_OK;
-}
-
-/* Insert under the lock: the new entry (or the old one of a present key) with
-   `holds` holds, then eviction. */
-static int insert_locked(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, int pinned, uint32_t holds,
-                         const void **held)
-{
-  uint32_t i = NONE;
-  int rc = LC_OK;
-  if (lc_keymap_get(&c->index, key, &i)) {
-    free(data);
-    for (uint32_t k = 0; k < holds; k++) hold(c, i);
-  } else if ((rc = add_entry(c, key, data, bytes, pinned, holds, &i)) != LC_OK) {
-    free(data);
-  }
-  if (held) *held = rc == LC_OK ? c->slots[i].data : NULL;
-  evict_over_budget(c);
-  return rc;
-}
-
-int lc_cache_insert(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, int pinned)
-{
-  if (!data) return LC_E_USAGE;
-  pthread_mutex_lock(&c->lock);
-  int rc = insert_locked(c, key, data, bytes, pinned != 0, 0, NULL);
-  pthread_mutex_unlock(&c->lock);
-  return rc;
 }
 
 int lc_cache_insert_held(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, uint32_t holds,
@@ -175,7 +152,16 @@ int lc_cache_insert_held(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes,
   if (held) *held = NULL;
   if (!data) return LC_E_USAGE;
   pthread_mutex_lock(&c->lock);
-  int rc = insert_locked(c, key, data, bytes, 0, holds, held);
+  uint32_t i = NONE;
+  int rc = LC_OK;
+  if (lc_keymap_get(&c->index, key, &i)) {
+    free(data);
+    for (uint32_t k = 0; k < holds; k++) hold(c, i);
+  } else if ((rc = add_entry(c, key, data, bytes, holds, &i)) != LC_OK) {
+    free(data);
+  }
+  if (held) *held = rc == LC_OK ? c->slots[i].data : NULL;
+  evict_over_budget(c);
   pthread_mutex_unlock(&c->lock);
   return rc;
 }
@@ -203,8 +189,8 @@ void lc_cache_release(lc_Cache *c, lc_BrickKey key)
   pthread_mutex_lock(&c->lock);
   if (lc_keymap_get(&c->index, key, &i) && c->slots[i].holds > 0) {
     Entry *e = &c->slots[i];
-    if (--e->holds == 0 && !e->pinned) {
-      c->held_bytes -= e->bytes;
+    if (--e->holds == 0) {
+      c->held_bytes -= lc_cache_entry_cost(e->bytes);
       lru_push_front(c, i);
       evict_over_budget(c);
     }
@@ -224,8 +210,7 @@ void lc_cache_stats(lc_Cache *c, lc_CacheStats *out)
 {
   pthread_mutex_lock(&c->lock);
   *out = (lc_CacheStats){.hits = c->hits, .misses = c->misses, .evictions = c->evictions,
-                         .bytes = c->lru_bytes + c->held_bytes + c->pinned_bytes,
-                         .pinned_bytes = c->pinned_bytes, .budget = c->budget, .entries = c->entries,
-                         .held_bytes = c->held_bytes};
+                         .bytes = c->lru_bytes + c->held_bytes, .budget = c->budget,
+                         .entries = c->entries, .held_bytes = c->held_bytes};
   pthread_mutex_unlock(&c->lock);
 }

@@ -1,8 +1,8 @@
 /* The RAM cache of decoded block levels, shared by the I/O workers (who fill
    it) and the render thread (who uploads from it). A key is a named pair
    (table entry, level). Entries are LRU-evicted under a byte budget, except
-   pinned ones (the coarse levels read at open, so every block always has
-   something to show) and ones a caller holds (acquired and not yet released).
+   ones a caller holds (acquired and not yet released). The budget counts what
+   an entry really takes: its data and its bookkeeping (lc_cache_entry_cost).
    Thread-safe: every call takes the cache's lock, never for longer than a
    lookup, an insert or an eviction. */
 #ifndef LC_CACHE_H
@@ -23,15 +23,19 @@ typedef struct lc_Cache lc_Cache;
 typedef struct lc_CacheStats {
   uint64_t hits, misses;        /* lc_cache_acquire found / did not find the key */
   uint64_t evictions;
-  uint64_t bytes;               /* decoded bytes held now, pinned included */
-  uint64_t pinned_bytes;
-  uint64_t budget;              /* bytes the unpinned entries may take */
+  uint64_t bytes;               /* bytes the cache takes: decoded data plus per-entry bookkeeping
+                                   (the sum of lc_cache_entry_cost over the entries) */
+  uint64_t budget;              /* bytes the unheld entries may take */
   uint32_t entries;
-  uint64_t held_bytes;          /* of the unpinned entries held now: bytes - pinned_bytes -
-                                   held_bytes never exceeds budget after a call returns */
+  uint64_t held_bytes;          /* of the entries held now: bytes - held_bytes never exceeds
+                                   budget after a call returns */
 } lc_CacheStats;
 
-/* An empty cache whose unpinned entries take at most budget bytes (held ones
+/* What an entry of `bytes` decoded bytes costs against the budget and in
+   lc_CacheStats.bytes: bytes plus a fixed overhead per entry. */
+uint64_t lc_cache_entry_cost(size_t bytes);
+
+/* An empty cache whose unheld entries take at most budget bytes (held ones
    may push it over for as long as they are held). NULL when out of memory. */
 lc_Cache *lc_cache_new(uint64_t budget);
 
@@ -39,19 +43,16 @@ lc_Cache *lc_cache_new(uint64_t budget);
 void lc_cache_free(lc_Cache *c);
 
 /* Adds key with the `bytes` bytes at data, which the cache takes over (it frees
-   them with free()); pinned entries are never evicted. Evicts least recently
-   used unpinned, unheld entries until the budget holds. A key already present
-   keeps its old data and data is freed. Returns LC_OK, or LC_E_NOMEM (data is
-   freed then too), or LC_E_USAGE when data is NULL (acquire's NULL means
-   absent, so even an empty entry needs a pointer). */
-int lc_cache_insert(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, int pinned);
-
-/* lc_cache_insert of an unpinned entry that comes with `holds` holds, taken
-   before anything is evicted (each needs an lc_cache_release), so an entry
-   larger than the budget still reaches those it is for: what a producer hands
-   to consumers waiting for key. *held (may be NULL when holds is 0) receives
-   the data held, the old data when key was present; NULL on failure. The
-   holds count no hit or miss. */
+   them with free()), with `holds` holds (0: none) taken before anything is
+   evicted (each needs an lc_cache_release), so an entry larger than the budget
+   still reaches those it is for: what a producer hands to consumers waiting
+   for key. Then evicts least recently used unheld entries until the budget
+   holds. A key already present keeps its old data (the holds go to it) and
+   data is freed. Unless held is NULL, *held receives the data held, the old
+   data when key was present; NULL on failure. The holds count no hit or miss.
+   Returns LC_OK, or LC_E_NOMEM (data is freed then too), or LC_E_USAGE when
+   data is NULL (acquire's NULL means absent, so even an empty entry needs a
+   pointer). */
 int lc_cache_insert_held(lc_Cache *c, lc_BrickKey key, void *data, size_t bytes, uint32_t holds,
                          const void **held);
 
@@ -62,7 +63,7 @@ const void *lc_cache_acquire(lc_Cache *c, lc_BrickKey key, int quiet);
 
 /* Ends one hold of key (each acquire that returned data needs one release); a
    key not held is ignored. The last hold's end makes the entry most recently
-   used and evicts as lc_cache_insert does when the budget no longer holds. */
+   used and evicts as lc_cache_insert_held does when the budget no longer holds. */
 void lc_cache_release(lc_Cache *c, lc_BrickKey key);
 
 /* 1 when key is present (no hold, no hit or miss counted). */

@@ -435,7 +435,8 @@ typedef struct lc_StreamFrameStats {
   uint32_t bricks_moved;     /* slid down the atlas by a compaction this frame */
   uint64_t bytes_moved;
   double wanted_fraction;    /* share of the blocks at their wanted level (1 in complete mode) */
-  uint64_t cache_bytes;      /* decoded bytes in RAM after the frame, pinned coarse levels included */
+  uint64_t cache_bytes;      /* RAM the decoded levels take after the frame: the cache (with its
+                                bookkeeping) and the pinned coarse levels */
 } lc_StreamFrameStats;
 
 /* What one frame reports. */

@@ -301,7 +301,7 @@ static void stream_frame_stats(lc_Renderer *r, const lc_ResidentStats *rs, uint3
       .bricks_moved = rs->bricks_moved,
       .bytes_moved = rs->bytes_moved,
       .wanted_fraction = nblocks ? (double)rs->at_wanted / nblocks : 1,
-      .cache_bytes = now.cache.bytes};
+      .cache_bytes = now.cache.bytes + now.pinned_bytes};
   r->last = now;
 }
 

@@ -50,6 +50,7 @@ struct lc_Stream {
   uint8_t *pinned[LC_MAX_LEVELS];
   uint64_t pinned_bytes;
   uint64_t pinned_hits;   /* lc_stream_acquire of pinned levels (the render thread's) */
+  uint64_t pinned_waits;  /* lc_stream_wait of pinned levels (any thread's: under the lock) */
   pthread_mutex_t lock;
   pthread_cond_t work;    /* a request was queued, or stop */
   pthread_cond_t done;    /* a read ended, or the queue was replaced */
@@ -388,7 +389,8 @@ int lc_stream_wait(lc_Stream *s, lc_BrickKey key, const void **data, lc_Err *err
   int rc = LC_OK;
   pthread_mutex_lock(&s->lock);
   me.data = pinned_data(s, key);
-  if (!me.data) me.data = lc_cache_acquire(s->cache, key, 0);
+  if (me.data) s->pinned_waits++;
+  else me.data = lc_cache_acquire(s->cache, key, 0);
   if (!me.data) {
     me.next = s->waiters;
     s->waiters = &me;
@@ -424,8 +426,7 @@ void lc_stream_stats(lc_Stream *s, lc_StreamStats *out)
                           .queued = s->queue.count, .in_flight = busy_workers(s), .ms_wait = s->ms_wait,
                           .failed = s->nfailures};
   lc_cache_stats(s->cache, &out->cache);
-  out->cache.hits += s->pinned_hits;
-  out->cache.bytes += s->pinned_bytes;
-  out->cache.pinned_bytes = s->pinned_bytes;
+  out->cache.hits += s->pinned_hits + s->pinned_waits;
+  out->pinned_bytes = s->pinned_bytes;
   pthread_mutex_unlock(&s->lock);
 }

@@ -18,7 +18,7 @@
 typedef struct lc_Stream lc_Stream;
 
 typedef struct lc_StreamConfig {
-  uint64_t cache_bytes;     /* budget of the unpinned cache entries */
+  uint64_t cache_bytes;     /* budget of the cache (the unpinned levels and their bookkeeping) */
   uint64_t pin_bytes;       /* bound on the pinned coarse levels (0: min(1 % of the file's
                                decoded size, 16 MiB)); the coarsest level is always pinned */
   int io_threads;           /* workers, at most 256 (more is LC_E_USAGE); <= 0: one per CPU */
@@ -33,7 +33,8 @@ typedef struct lc_StreamRequest {
 } lc_StreamRequest;
 
 typedef struct lc_StreamStats {
-  lc_CacheStats cache;
+  lc_CacheStats cache;      /* the cache's, with the pinned levels acquired or waited for in hits */
+  uint64_t pinned_bytes;    /* decoded bytes of the pinned levels, beside the cache */
   uint64_t bytes_read;      /* compressed bytes of the frames read and decoded since the stream
                                opened (the pinned levels and dropped reads included) */
   uint64_t decoded;         /* levels decoded into the cache, the pinned ones included */

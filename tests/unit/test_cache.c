@@ -1,8 +1,9 @@
 /* The block cache and the keymap under it: the keymap against a plain array
    through many puts and removes; the cache's LRU order exactly, the byte
-   budget after every call of a random sequence, pinned and held entries never
-   evicted, duplicate inserts, exact counters, and threads sharing one cache
-   (each checking the bytes it holds, for the sanitizers to watch). */
+   budget after every call of a random sequence (every byte figure an entry
+   cost, bookkeeping included), held entries never evicted, duplicate inserts,
+   exact counters, and threads sharing one cache (each checking the bytes it
+   holds, for the sanitizers to watch). */
 #include <pthread.h>
 #include <stdint.h>
 #include <string.h>
@@ -75,9 +76,14 @@ static int data_is(const void *data, lc_BrickKey key, size_t bytes)
 
 static lc_BrickKey K(uint32_t entry) { return (lc_BrickKey){entry, 0}; }
 
-static void insert(lc_Cache *c, lc_BrickKey key, size_t bytes, int pinned)
+static uint64_t cost(size_t bytes) { return lc_cache_entry_cost(bytes); }
+
+/* The data size whose entry costs exactly `total`. */
+static size_t data_costing(uint64_t total) { return (size_t)(total - cost(0)); }
+
+static void insert(lc_Cache *c, lc_BrickKey key, size_t bytes)
 {
-  CHECK(lc_cache_insert(c, key, level_data(key, bytes), bytes, pinned) == LC_OK, "insert %u", key.entry);
+  CHECK(lc_cache_insert_held(c, key, level_data(key, bytes), bytes, 0, NULL) == LC_OK, "insert %u", key.entry);
 }
 
 /* Acquire and release: marks key most recently used. */
@@ -87,63 +93,75 @@ static void touch(lc_Cache *c, lc_BrickKey key)
   lc_cache_release(c, key);
 }
 
-static void check_lru_order(void)
+static void check_entry_cost(void)
 {
+  CHECK(cost(0) > 0 && cost(100) - cost(0) == 100, "an entry costs its bytes plus %llu of bookkeeping",
+        (unsigned long long)cost(0));
+  /* the bookkeeping counts: three 100-byte levels do not all fit 300 bytes */
   lc_Cache *c = lc_cache_new(300);
-  enum { A, B, C, D, E, F };
-  insert(c, K(A), 100, 0);
-  insert(c, K(B), 100, 0);
-  insert(c, K(C), 100, 0);
-  touch(c, K(A));
-  insert(c, K(D), 100, 0);
-  CHECK(!lc_cache_contains(c, K(B)) && lc_cache_contains(c, K(A)) && lc_cache_contains(c, K(C)),
-        "d evicts b, the least recently used");
-  insert(c, K(E), 100, 0);
-  CHECK(!lc_cache_contains(c, K(C)) && lc_cache_contains(c, K(A)), "e evicts c");
-  insert(c, K(F), 100, 0);
-  CHECK(!lc_cache_contains(c, K(A)) && lc_cache_contains(c, K(D)), "f evicts a, touched before d came");
-  /* one entry over budget evicts as many as it takes, oldest first */
-  insert(c, K(7), 250, 0);
-  CHECK(!lc_cache_contains(c, K(D)) && !lc_cache_contains(c, K(E)) && !lc_cache_contains(c, K(F)) &&
-            lc_cache_contains(c, K(7)),
-        "250 bytes evict d, e and f");
+  for (uint32_t i = 0; i < 3; i++) insert(c, K(i), 100);
+  const uint32_t fit = (uint32_t)(300 / cost(100));
   lc_CacheStats st;
   lc_cache_stats(c, &st);
-  CHECK(st.evictions == 6 && st.entries == 1 && st.bytes == 250 && st.budget == 300,
-        "evictions %llu entries %u bytes %llu", (unsigned long long)st.evictions, st.entries,
-        (unsigned long long)st.bytes);
-  /* an unheld entry larger than the whole budget does not stay */
-  insert(c, K(8), 301, 0);
-  CHECK(!lc_cache_contains(c, K(8)) && !lc_cache_contains(c, K(7)), "301 bytes evict themselves");
+  CHECK(fit < 3 && !lc_cache_contains(c, K(0)) && st.entries == fit && st.bytes == fit * cost(100) &&
+            st.evictions == 3 - fit,
+        "300 bytes hold %u 100-byte levels: entries %u bytes %llu", fit, st.entries, (unsigned long long)st.bytes);
   lc_cache_free(c);
 }
 
-static void check_pinned_and_held(void)
+static void check_lru_order(void)
 {
-  lc_Cache *c = lc_cache_new(200);
-  insert(c, K(0), 1000, 1);
-  insert(c, K(1), 100, 0);
+  const uint64_t budget = 3 * cost(100);
+  lc_Cache *c = lc_cache_new(budget);
+  enum { A, B, C, D, E, F };
+  insert(c, K(A), 100);
+  insert(c, K(B), 100);
+  insert(c, K(C), 100);
+  touch(c, K(A));
+  insert(c, K(D), 100);
+  CHECK(!lc_cache_contains(c, K(B)) && lc_cache_contains(c, K(A)) && lc_cache_contains(c, K(C)),
+        "d evicts b, the least recently used");
+  insert(c, K(E), 100);
+  CHECK(!lc_cache_contains(c, K(C)) && lc_cache_contains(c, K(A)), "e evicts c");
+  insert(c, K(F), 100);
+  CHECK(!lc_cache_contains(c, K(A)) && lc_cache_contains(c, K(D)), "f evicts a, touched before d came");
+  /* one entry over budget evicts as many as it takes, oldest first */
+  insert(c, K(7), data_costing(2 * cost(100)));
+  CHECK(!lc_cache_contains(c, K(D)) && !lc_cache_contains(c, K(E)) && lc_cache_contains(c, K(F)) &&
+            lc_cache_contains(c, K(7)),
+        "the cost of two evicts d and e, not f");
+  lc_CacheStats st;
+  lc_cache_stats(c, &st);
+  CHECK(st.evictions == 5 && st.entries == 2 && st.bytes == budget && st.budget == budget,
+        "evictions %llu entries %u bytes %llu", (unsigned long long)st.evictions, st.entries,
+        (unsigned long long)st.bytes);
+  /* an unheld entry larger than the whole budget does not stay */
+  insert(c, K(8), data_costing(budget + 1));
+  CHECK(!lc_cache_contains(c, K(8)) && !lc_cache_contains(c, K(7)) && !lc_cache_contains(c, K(F)),
+        "one byte over the budget evicts everything, itself included");
+  lc_cache_free(c);
+}
+
+static void check_held(void)
+{
+  lc_Cache *c = lc_cache_new(2 * cost(100));
+  insert(c, K(1), 100);
   const void *held = lc_cache_acquire(c, K(1), 0);
-  for (uint32_t i = 2; i < 20; i++) insert(c, K(i), 100, 0);
-  CHECK(lc_cache_contains(c, K(0)), "pinned survives 18 inserts");
-  CHECK(lc_cache_acquire(c, K(1), 1) == held && data_is(held, K(1), 100), "held survives with its data");
+  for (uint32_t i = 2; i < 20; i++) insert(c, K(i), 100);
+  CHECK(lc_cache_acquire(c, K(1), 1) == held && data_is(held, K(1), 100), "held survives 18 inserts with its data");
   lc_cache_release(c, K(1));
   lc_CacheStats st;
   lc_cache_stats(c, &st);
-  CHECK(st.pinned_bytes == 1000 && st.held_bytes == 100 && st.bytes == 1300 && st.entries == 4,
-        "pinned %llu held %llu bytes %llu entries %u", (unsigned long long)st.pinned_bytes,
-        (unsigned long long)st.held_bytes, (unsigned long long)st.bytes, st.entries);
+  CHECK(st.held_bytes == cost(100) && st.bytes == 3 * cost(100) && st.entries == 3,
+        "held %llu bytes %llu entries %u", (unsigned long long)st.held_bytes, (unsigned long long)st.bytes,
+        st.entries);
   lc_cache_release(c, K(1));
   lc_cache_stats(c, &st);
-  CHECK(st.held_bytes == 0 && st.entries == 3 && lc_cache_contains(c, K(1)) && !lc_cache_contains(c, K(18)),
+  CHECK(st.held_bytes == 0 && st.entries == 2 && lc_cache_contains(c, K(1)) && !lc_cache_contains(c, K(18)),
         "released, it is the most recently used: 18 goes, not 1");
   lc_cache_release(c, K(1));
   lc_cache_release(c, K(99));
   CHECK(lc_cache_contains(c, K(1)), "a release without a hold is ignored");
-  /* pinned entries can be held and released too, and stay */
-  CHECK(lc_cache_acquire(c, K(0), 0) != NULL, "acquire pinned");
-  lc_cache_release(c, K(0));
-  CHECK(lc_cache_contains(c, K(0)), "pinned after its release");
   lc_cache_free(c);
 }
 
@@ -151,12 +169,12 @@ static void check_duplicates_and_counters(void)
 {
   lc_Cache *c = lc_cache_new(1000);
   lc_BrickKey k = {5, 2};
-  insert(c, k, 64, 0);
+  insert(c, k, 64);
   const void *first = lc_cache_acquire(c, k, 0);
   lc_cache_release(c, k);
   void *other = malloc(64);
   memset(other, 0xEE, 64);
-  CHECK(lc_cache_insert(c, k, other, 64, 0) == LC_OK, "duplicate insert succeeds");
+  CHECK(lc_cache_insert_held(c, k, other, 64, 0, NULL) == LC_OK, "duplicate insert succeeds");
   const void *now = lc_cache_acquire(c, k, 0);
   CHECK(now == first && data_is(now, k, 64), "the old data stays (the new is freed: the sanitizers see it)");
   lc_cache_release(c, k);
@@ -165,15 +183,17 @@ static void check_duplicates_and_counters(void)
   CHECK(lc_cache_acquire(c, k, 1) == first, "quiet hit");
   lc_cache_release(c, k);
   CHECK(lc_cache_contains(c, k) && !lc_cache_contains(c, (lc_BrickKey){2, 5}), "contains");
-  CHECK(lc_cache_insert(c, (lc_BrickKey){9, 0}, NULL, 0, 0) == LC_E_USAGE, "NULL data is refused");
+  const void *held = first;
+  CHECK(lc_cache_insert_held(c, (lc_BrickKey){9, 0}, NULL, 0, 1, &held) == LC_E_USAGE && held == NULL,
+        "NULL data is refused");
   CHECK(!lc_cache_contains(c, (lc_BrickKey){9, 0}), "and not added");
-  /* an empty entry is present, not absent */
-  insert(c, (lc_BrickKey){9, 1}, 0, 0);
+  /* an empty entry is present, not absent, and costs its bookkeeping */
+  insert(c, (lc_BrickKey){9, 1}, 0);
   CHECK(lc_cache_acquire(c, (lc_BrickKey){9, 1}, 0) != NULL, "an empty entry is a hit");
   lc_cache_release(c, (lc_BrickKey){9, 1});
   lc_CacheStats st;
   lc_cache_stats(c, &st);
-  CHECK(st.hits == 3 && st.misses == 1 && st.evictions == 0 && st.entries == 2 && st.bytes == 64,
+  CHECK(st.hits == 3 && st.misses == 1 && st.evictions == 0 && st.entries == 2 && st.bytes == cost(64) + cost(0),
         "hits %llu misses %llu evictions %llu entries %u bytes %llu", (unsigned long long)st.hits,
         (unsigned long long)st.misses, (unsigned long long)st.evictions, st.entries,
         (unsigned long long)st.bytes);
@@ -182,47 +202,51 @@ static void check_duplicates_and_counters(void)
 
 static void check_insert_held(void)
 {
-  lc_Cache *c = lc_cache_new(100);
-  insert(c, K(1), 60, 0);
+  lc_Cache *c = lc_cache_new(cost(60));
+  insert(c, K(1), 60);
   const void *held = NULL;
   lc_BrickKey big = K(2);
   CHECK(lc_cache_insert_held(c, big, level_data(big, 500), 500, 2, &held) == LC_OK && held != NULL,
-        "insert 500 bytes with two holds into a budget of 100");
-  CHECK(data_is(held, big, 500) && lc_cache_contains(c, big), "held over budget");
+        "insert 500 bytes with two holds into a budget of one 60-byte level");
+  CHECK(data_is(held, big, 500) && lc_cache_contains(c, big) && lc_cache_contains(c, K(1)), "held over budget");
+  lc_CacheStats st;
+  lc_cache_stats(c, &st);
+  CHECK(st.held_bytes == cost(500) && st.bytes == cost(500) + cost(60), "held %llu bytes %llu",
+        (unsigned long long)st.held_bytes, (unsigned long long)st.bytes);
   lc_cache_release(c, big);
   CHECK(lc_cache_contains(c, big), "one hold left");
   lc_cache_release(c, big);
-  lc_CacheStats st;
   lc_cache_stats(c, &st);
   CHECK(!lc_cache_contains(c, big) && !lc_cache_contains(c, K(1)) && st.evictions == 2 && st.bytes == 0,
         "the last release evicts the older entry, then the big one");
-  insert(c, K(1), 60, 0);
+  insert(c, K(1), 60);
   const void *first = lc_cache_acquire(c, K(1), 1), *again;
   lc_cache_release(c, K(1));
   CHECK(lc_cache_insert_held(c, K(1), level_data(K(1), 60), 60, 1, &again) == LC_OK && again == first,
         "a present key hands over its old data");
   lc_cache_release(c, K(1));
   lc_cache_stats(c, &st);
-  CHECK(st.hits == 0 && st.misses == 0 && st.held_bytes == 0 && st.entries == 1,
+  CHECK(st.hits == 0 && st.misses == 0 && st.held_bytes == 0 && st.entries == 1 && st.bytes == cost(60),
         "holds given at insert are no hits");
   lc_cache_free(c);
 }
 
-/* Random inserts, holds and releases; after every call the unpinned unheld
-   bytes are within the budget, and no pinned or held key ever goes. */
+/* Random inserts, holds and releases; after every call the unheld entries'
+   cost is within the budget, the bytes are the cost of the keys present, and
+   no held key ever goes. */
 static void check_budget_random(void)
 {
   enum { KEYS = 64, BUDGET = 5000 };
   lc_Cache *c = lc_cache_new(BUDGET);
   uint32_t holds[KEYS] = {0};
-  int pinned[KEYS] = {0}, over = 0, lost = 0, failed = 0;
+  size_t size[KEYS] = {0};
+  int over = 0, lost = 0, failed = 0, miscounted = 0;
   for (int op = 0; op < 20000; op++) {
     uint32_t i = rng() % KEYS, what = rng() % 10;
     if (what < 5) {
-      int pin = rng() % 40 == 0 && !lc_cache_contains(c, K(i));
       size_t bytes = 1 + rng() % 700;
-      failed += lc_cache_insert(c, K(i), level_data(K(i), bytes), bytes, pin) != LC_OK;
-      pinned[i] |= pin;
+      if (!lc_cache_contains(c, K(i))) size[i] = bytes; /* a present key keeps its old data */
+      failed += lc_cache_insert_held(c, K(i), level_data(K(i), bytes), bytes, 0, NULL) != LC_OK;
     } else if (what < 7) {
       if (lc_cache_acquire(c, K(i), 0)) holds[i]++;
     } else if (holds[i] > 0) {
@@ -231,12 +255,22 @@ static void check_budget_random(void)
     }
     lc_CacheStats st;
     lc_cache_stats(c, &st);
-    over += st.bytes - st.pinned_bytes - st.held_bytes > BUDGET;
-    for (uint32_t k = 0; k < KEYS; k++) lost += (pinned[k] || holds[k]) && !lc_cache_contains(c, K(k));
+    over += st.bytes - st.held_bytes > BUDGET;
+    uint64_t present = 0, held = 0;
+    uint32_t entries = 0;
+    for (uint32_t k = 0; k < KEYS; k++) {
+      int here = lc_cache_contains(c, K(k));
+      lost += holds[k] && !here;
+      present += here ? cost(size[k]) : 0;
+      held += holds[k] ? cost(size[k]) : 0;
+      entries += (uint32_t)here;
+    }
+    miscounted += st.bytes != present || st.held_bytes != held || st.entries != entries;
   }
   CHECK(failed == 0, "%d inserts failed", failed);
   CHECK(over == 0, "%d times over budget", over);
-  CHECK(lost == 0, "%d times a pinned or held key went", lost);
+  CHECK(lost == 0, "%d times a held key went", lost);
+  CHECK(miscounted == 0, "%d times the bytes or entries were not those of the keys present", miscounted);
   for (uint32_t k = 0; k < KEYS; k++)
     while (holds[k]--) lc_cache_release(c, K(k));
   lc_cache_free(c);
@@ -263,7 +297,7 @@ static void *hammer(void *arg)
     lc_BrickKey key = {r % THREAD_KEYS, (r >> 8) % 3};
     size_t bytes = 32 + key.entry;
     if ((r >> 16) % 2) {
-      lc_cache_insert(sh->c, key, level_data(key, bytes), bytes, 0);
+      lc_cache_insert_held(sh->c, key, level_data(key, bytes), bytes, 0, NULL);
     } else {
       const void *d = lc_cache_acquire(sh->c, key, 0);
       sh->acquires++;
@@ -306,8 +340,9 @@ int main(void)
 {
   CHECK_RNG_SEED(20240611ull);
   check_keymap();
+  check_entry_cost();
   check_lru_order();
-  check_pinned_and_held();
+  check_held();
   check_duplicates_and_counters();
   check_insert_held();
   check_budget_random();

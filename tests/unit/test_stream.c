@@ -137,8 +137,9 @@ static void check_pinned(const lc_Brick *b, uint64_t pin_bytes, int want)
   lc_StreamStats st;
   lc_stream_stats(s, &st);
   CHECK(missing == 0, "%d levels pinned or not against level %d", missing, want);
-  CHECK(st.cache.pinned_bytes == bytes && st.cache.bytes == bytes, "pinned %llu bytes, want %llu",
-        (unsigned long long)st.cache.pinned_bytes, (unsigned long long)bytes);
+  CHECK(st.pinned_bytes == bytes && st.cache.bytes == 0 && st.cache.entries == 0,
+        "pinned %llu bytes, want %llu, beside %u cache entries", (unsigned long long)st.pinned_bytes,
+        (unsigned long long)bytes, st.cache.entries);
   CHECK(st.decoded == nblocks * (nlevels - (uint32_t)want) && st.bytes_read == csize,
         "decoded %llu, read %llu of %llu", (unsigned long long)st.decoded, (unsigned long long)st.bytes_read,
         (unsigned long long)csize);
@@ -212,10 +213,9 @@ static void check_budget_kept(lc_Stream *s, const char *what)
 {
   lc_StreamStats st;
   lc_stream_stats(s, &st);
-  CHECK(st.cache.held_bytes == 0 && st.cache.bytes - st.cache.pinned_bytes <= st.cache.budget && st.failed == 0,
-        "%s: %llu unpinned bytes, budget %llu, %u failed", what,
-        (unsigned long long)(st.cache.bytes - st.cache.pinned_bytes), (unsigned long long)st.cache.budget,
-        st.failed);
+  CHECK(st.cache.held_bytes == 0 && st.cache.bytes <= st.cache.budget && st.failed == 0,
+        "%s: %llu cache bytes, budget %llu, %u failed", what, (unsigned long long)st.cache.bytes,
+        (unsigned long long)st.cache.budget, st.failed);
 }
 
 static void check_every_level(const lc_Brick *b, int threads)
