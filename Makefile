@@ -130,8 +130,14 @@ asan:
 	@$(MAKE) -s --no-print-directory test BUILD=build-asan OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
 ubsan:
 	@$(MAKE) -s --no-print-directory test BUILD=build-ubsan OPT="-O1 -g -fsanitize=undefined -fno-sanitize-recover=undefined"
-tsan:
-	@$(MAKE) -s --no-print-directory test BUILD=build-tsan OPT="-O1 -g -fsanitize=thread"
+# ThreadSanitizer runs the threaded suites (the cache, the stream's workers and
+# waiters, brick reads from several threads); .ci/run calls it after the tests.
+# The renderer's suites stay out: PoCL's own threads are not instrumented.
+TSAN_SUITES := test_cache test_stream test_brickfile
+tsan: deps
+	@$(MAKE) -s --no-print-directory -j$(JOBS) BUILD=build-tsan OPT="-O1 -g -fsanitize=thread" \
+	  $(TSAN_SUITES:%=build-tsan/tests/%)
+	@LODCAST_SUITES="$(TSAN_SUITES)" bash tests/run.sh build-tsan
 
 clean:
 	rm -rf build build-asan build-ubsan build-tsan

@@ -1,7 +1,7 @@
 /* The block cache (cache.h): entries live in one array of slots, found through
    a keymap from key to slot, and the entries nobody holds are on an LRU list
    through the slots. Held entries are off that list, so eviction only ever
-   takes its tail, and the list's bytes are exactly what the budget bounds. */
+   takes its tail; the budget bounds the list's bytes and the held ones together. */
 #include "cache.h"
 
 #include <pthread.h>
@@ -105,10 +105,12 @@ static uint32_t take_slot(lc_Cache *c)
   return i;
 }
 
-/* Evicts from the LRU end until the list's bytes are within the budget. */
+/* Evicts from the LRU end until all entries, held ones included, are within
+   the budget, or only held ones are left: a frame holding many levels makes
+   room for them rather than pushing the process over. */
 static void evict_over_budget(lc_Cache *c)
 {
-  while (c->lru_bytes > c->budget) {
+  while (c->lru != NONE && c->lru_bytes + c->held_bytes > c->budget) {
     uint32_t i = c->lru;
     lru_unlink(c, i);
     lc_keymap_remove(&c->index, c->slots[i].key);

@@ -1,8 +1,10 @@
 /* The RAM cache of decoded block levels, shared by the I/O workers (who fill
    it) and the render thread (who uploads from it). A key is a named pair
-   (table entry, level). Entries are LRU-evicted under a byte budget, except
-   ones a caller holds (acquired and not yet released). The budget counts what
-   an entry really takes: its data and its bookkeeping (lc_cache_entry_cost).
+   (table entry, level). Entries are LRU-evicted so that all of them together
+   stay within a byte budget; ones a caller holds (acquired and not yet
+   released) are never evicted, so held ones alone may exceed it. The budget
+   counts what an entry really takes: its data and its bookkeeping
+   (lc_cache_entry_cost).
    Thread-safe: every call takes the cache's lock, never for longer than a
    lookup, an insert or an eviction. */
 #ifndef LC_CACHE_H
@@ -25,18 +27,18 @@ typedef struct lc_CacheStats {
   uint64_t evictions;
   uint64_t bytes;               /* bytes the cache takes: decoded data plus per-entry bookkeeping
                                    (the sum of lc_cache_entry_cost over the entries) */
-  uint64_t budget;              /* bytes the unheld entries may take */
+  uint64_t budget;              /* bytes the entries may take */
   uint32_t entries;
-  uint64_t held_bytes;          /* of the entries held now: bytes - held_bytes never exceeds
-                                   budget after a call returns */
+  uint64_t held_bytes;          /* of the entries held now: after a call returns, bytes is within
+                                   budget, or every entry is held */
 } lc_CacheStats;
 
 /* What an entry of `bytes` decoded bytes costs against the budget and in
    lc_CacheStats.bytes: bytes plus a fixed overhead per entry. */
 uint64_t lc_cache_entry_cost(size_t bytes);
 
-/* An empty cache whose unheld entries take at most budget bytes (held ones
-   may push it over for as long as they are held). NULL when out of memory. */
+/* An empty cache whose entries take at most budget bytes (more only while the
+   held ones alone take more). NULL when out of memory. */
 lc_Cache *lc_cache_new(uint64_t budget);
 
 /* Frees every entry; NULL is fine. No entry may be held. */
@@ -46,8 +48,8 @@ void lc_cache_free(lc_Cache *c);
    them with free()), with `holds` holds (0: none) taken before anything is
    evicted (each needs an lc_cache_release), so an entry larger than the budget
    still reaches those it is for: what a producer hands to consumers waiting
-   for key. Then evicts least recently used unheld entries until the budget
-   holds. A key already present keeps its old data (the holds go to it) and
+   for key. Then evicts least recently used unheld entries until the entries
+   are within the budget or all held. A key already present keeps its old data (the holds go to it) and
    data is freed. Unless held is NULL, *held receives the data held, the old
    data when key was present; NULL on failure. The holds count no hit or miss.
    Returns LC_OK, or LC_E_NOMEM (data is freed then too), or LC_E_USAGE when

@@ -497,7 +497,8 @@ const char *lc_renderer_device(const lc_Renderer *r);
 
 /* Renders one frame of b under opt: *out is a new image (free with
    lc_image_free), stats (may be NULL) what it cost. Only the blocks whose level
-   differs from the previous frame's are uploaded, straight from the cache; the
+   differs from the previous frame's are uploaded (from the cache, through a
+   small stage); the
    I/O workers read what the cache lacks, nearest blocks first. A selection whose
    atlas does not fit the device is LC_E_NOMEM naming both sizes; a brick that
    cannot be read fails the frame with a message naming it. On failure *out is

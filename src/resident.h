@@ -2,9 +2,11 @@
    octree buddy allocator and the device buffer), the block -> (offset, level)
    table with each block's II neighbourhood edges, and the neighbourhood value
    ranges that empty-space skipping reads. When a new selection changes only
-   some blocks' levels, only those bricks are freed, placed and written (one
-   clEnqueueWriteBuffer each, straight from the block cache), and only the table
-   entries of those blocks and their 26 neighbours are rewritten. Bricks come
+   some blocks' levels, only those bricks are freed, placed and written (from
+   the block cache through a bounded stage, one clEnqueueWriteBuffer per run of
+   atlas neighbours), and only the table entries of those blocks and their 26
+   neighbours are rewritten; when the free space is there but in pieces, the
+   bricks are first slid down the atlas on the device. Bricks come
    from the stream (stream.h): the render thread asks for what it needs and
    waits only for what is not decoded yet. The ray caster (raycast.c) owns the
    kernels and the frame. Single-threaded: one caller at a time. */

@@ -9,6 +9,7 @@
 
 #include <math.h>
 #include <pthread.h>
+#include <stdatomic.h>
 #include <stdlib.h>
 
 #include "clock.h"
@@ -49,8 +50,8 @@ struct lc_Stream {
      header of its own). Read-only after open. */
   uint8_t *pinned[LC_MAX_LEVELS];
   uint64_t pinned_bytes;
-  uint64_t pinned_hits;   /* lc_stream_acquire of pinned levels (the render thread's) */
-  uint64_t pinned_waits;  /* lc_stream_wait of pinned levels (any thread's: under the lock) */
+  atomic_uint_least64_t pinned_hits; /* acquires and waits that found a pinned level (any thread's,
+                                        and no lock for the render thread's acquires) */
   pthread_mutex_t lock;
   pthread_cond_t work;    /* a request was queued, or stop */
   pthread_cond_t done;    /* a read ended, or the queue was replaced */
@@ -312,7 +313,7 @@ const void *lc_stream_acquire(lc_Stream *s, lc_BrickKey key, int quiet)
   if (!key_in_file(s, key)) return NULL;
   const void *pinned = pinned_data(s, key);
   if (!pinned) return lc_cache_acquire(s->cache, key, quiet);
-  s->pinned_hits += !quiet;
+  if (!quiet) atomic_fetch_add_explicit(&s->pinned_hits, 1, memory_order_relaxed);
   return pinned;
 }
 
@@ -389,7 +390,7 @@ int lc_stream_wait(lc_Stream *s, lc_BrickKey key, const void **data, lc_Err *err
   int rc = LC_OK;
   pthread_mutex_lock(&s->lock);
   me.data = pinned_data(s, key);
-  if (me.data) s->pinned_waits++;
+  if (me.data) atomic_fetch_add_explicit(&s->pinned_hits, 1, memory_order_relaxed);
   else me.data = lc_cache_acquire(s->cache, key, 0);
   if (!me.data) {
     me.next = s->waiters;
@@ -426,7 +427,7 @@ void lc_stream_stats(lc_Stream *s, lc_StreamStats *out)
                           .queued = s->queue.count, .in_flight = busy_workers(s), .ms_wait = s->ms_wait,
                           .failed = s->nfailures};
   lc_cache_stats(s->cache, &out->cache);
-  out->cache.hits += s->pinned_hits + s->pinned_waits;
+  out->cache.hits += atomic_load_explicit(&s->pinned_hits, memory_order_relaxed);
   out->pinned_bytes = s->pinned_bytes;
   pthread_mutex_unlock(&s->lock);
 }

@@ -62,8 +62,7 @@ int lc_stream_pinned_level(const lc_Stream *s);
 
 /* The decoded data of key if it is pinned or cached, held until
    lc_stream_release (a cached level is not evicted meanwhile; a pinned one
-   never is), else NULL. Counts a hit or a miss unless quiet. The render
-   thread's: pinned hits are counted without the lock. */
+   never is), else NULL. Counts a hit or a miss unless quiet. Any thread. */
 const void *lc_stream_acquire(lc_Stream *s, lc_BrickKey key, int quiet);
 
 /* Ends one hold that lc_stream_acquire or lc_stream_wait gave. */

@@ -1,6 +1,6 @@
 /* The block cache and the keymap under it: the keymap against a plain array
    through many puts and removes; the cache's LRU order exactly, the byte
-   budget after every call of a random sequence (every byte figure an entry
+   budget (held entries included) after every call of a random sequence (every byte figure an entry
    cost, bookkeeping included), held entries never evicted, duplicate inserts,
    exact counters, and threads sharing one cache (each checking the bytes it
    holds, for the sanitizers to watch). */
@@ -152,13 +152,14 @@ static void check_held(void)
   lc_cache_release(c, K(1));
   lc_CacheStats st;
   lc_cache_stats(c, &st);
-  CHECK(st.held_bytes == cost(100) && st.bytes == 3 * cost(100) && st.entries == 3,
-        "held %llu bytes %llu entries %u", (unsigned long long)st.held_bytes, (unsigned long long)st.bytes,
-        st.entries);
+  CHECK(st.held_bytes == cost(100) && st.bytes == 2 * cost(100) && st.entries == 2 && lc_cache_contains(c, K(19)),
+        "the held entry counts in the budget: held %llu bytes %llu entries %u", (unsigned long long)st.held_bytes,
+        (unsigned long long)st.bytes, st.entries);
   lc_cache_release(c, K(1));
+  insert(c, K(20), 100);
   lc_cache_stats(c, &st);
-  CHECK(st.held_bytes == 0 && st.entries == 2 && lc_cache_contains(c, K(1)) && !lc_cache_contains(c, K(18)),
-        "released, it is the most recently used: 18 goes, not 1");
+  CHECK(st.held_bytes == 0 && st.entries == 2 && lc_cache_contains(c, K(1)) && !lc_cache_contains(c, K(19)),
+        "released, it is the most recently used: 19 goes, not 1");
   lc_cache_release(c, K(1));
   lc_cache_release(c, K(99));
   CHECK(lc_cache_contains(c, K(1)), "a release without a hold is ignored");
@@ -208,17 +209,17 @@ static void check_insert_held(void)
   lc_BrickKey big = K(2);
   CHECK(lc_cache_insert_held(c, big, level_data(big, 500), 500, 2, &held) == LC_OK && held != NULL,
         "insert 500 bytes with two holds into a budget of one 60-byte level");
-  CHECK(data_is(held, big, 500) && lc_cache_contains(c, big) && lc_cache_contains(c, K(1)), "held over budget");
+  CHECK(data_is(held, big, 500) && lc_cache_contains(c, big) && !lc_cache_contains(c, K(1)),
+        "held over budget, and the unheld entry made room for it");
   lc_CacheStats st;
   lc_cache_stats(c, &st);
-  CHECK(st.held_bytes == cost(500) && st.bytes == cost(500) + cost(60), "held %llu bytes %llu",
+  CHECK(st.held_bytes == cost(500) && st.bytes == cost(500) && st.evictions == 1, "held %llu bytes %llu",
         (unsigned long long)st.held_bytes, (unsigned long long)st.bytes);
   lc_cache_release(c, big);
   CHECK(lc_cache_contains(c, big), "one hold left");
   lc_cache_release(c, big);
   lc_cache_stats(c, &st);
-  CHECK(!lc_cache_contains(c, big) && !lc_cache_contains(c, K(1)) && st.evictions == 2 && st.bytes == 0,
-        "the last release evicts the older entry, then the big one");
+  CHECK(!lc_cache_contains(c, big) && st.evictions == 2 && st.bytes == 0, "the last release evicts the big one");
   insert(c, K(1), 60);
   const void *first = lc_cache_acquire(c, K(1), 1), *again;
   lc_cache_release(c, K(1));
@@ -231,9 +232,9 @@ static void check_insert_held(void)
   lc_cache_free(c);
 }
 
-/* Random inserts, holds and releases; after every call the unheld entries'
-   cost is within the budget, the bytes are the cost of the keys present, and
-   no held key ever goes. */
+/* Random inserts, holds and releases; after every call the entries' cost is
+   within the budget unless all of them are held, the bytes are the cost of
+   the keys present, and no held key ever goes. */
 static void check_budget_random(void)
 {
   enum { KEYS = 64, BUDGET = 5000 };
@@ -255,7 +256,7 @@ static void check_budget_random(void)
     }
     lc_CacheStats st;
     lc_cache_stats(c, &st);
-    over += st.bytes - st.held_bytes > BUDGET;
+    over += st.bytes > BUDGET && st.bytes != st.held_bytes;
     uint64_t present = 0, held = 0;
     uint32_t entries = 0;
     for (uint32_t k = 0; k < KEYS; k++) {
