@@ -131,9 +131,9 @@ asan:
 ubsan:
 	@$(MAKE) -s --no-print-directory test BUILD=build-ubsan OPT="-O1 -g -fsanitize=undefined -fno-sanitize-recover=undefined"
 # ThreadSanitizer runs the threaded suites (the cache, the stream's workers and
-# waiters, brick reads from several threads); .ci/run calls it after the tests.
-# The renderer's suites stay out: PoCL's own threads are not instrumented.
-TSAN_SUITES := test_cache test_stream test_brickfile
+# waiters, brick reads from several threads, the renderer streaming in both
+# modes); .ci/run calls it after the tests.
+TSAN_SUITES := test_cache test_stream test_brickfile test_render
 tsan: deps
 	@$(MAKE) -s --no-print-directory -j$(JOBS) BUILD=build-tsan OPT="-O1 -g -fsanitize=thread" \
 	  $(TSAN_SUITES:%=build-tsan/tests/%)
