@@ -2,7 +2,7 @@
 # Runs every test suite (the C unit-test binaries in BUILD/tests, the shell
 # suites in tests/cli and the Lua suites in tests/lua) and adds up their "N passed, N failed" lines. A suite that
 # crashes or prints no such line counts as one failure. LODCAST_SUITES, when
-# set, names the suites to run (basenames without extension, space-separated).
+# set, names the suites to run (file names, space-separated: test_cache, test_api.lua).
 set -u
 build=${1:-build}
 export LODCAST="$PWD/$build/lodcast"
@@ -18,7 +18,7 @@ for suite in "$build"/tests/test_* tests/cli/test_*.sh tests/lua/test_*.lua; do
   [ -e "$suite" ] || continue
   name=$(basename "$suite")
   if [ -n "${LODCAST_SUITES:-}" ]; then
-    case " $LODCAST_SUITES " in *" ${name%.*} "*) ;; *) continue ;; esac
+    case " $LODCAST_SUITES " in *" $name "*) ;; *) continue ;; esac
   fi
   case "$suite" in
     *.sh) out=$(bash "$suite" 2>"$LODCAST_TMP/stderr"); rc=$? ;;
