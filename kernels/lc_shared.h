@@ -41,17 +41,20 @@ typedef struct lc_FrameParams {
   lc_u32 ortho;
   lc_u32 sampling;        /* LC_SAMPLING_NB or LC_SAMPLING_II */
   lc_u32 tf_size;
-  lc_u32 pad1, pad2;
+  lc_u32 shortcuts;       /* 0: every II sample weighs all 8 blocks (the general path that the
+                             shortcuts must agree with; tests only) */
+  lc_u32 pad2;
 } lc_FrameParams;
 
 /* Where one block's selected level lives in the atlas. */
 typedef struct lc_BrickRef {
   lc_u32 offset;          /* first voxel in the atlas (culled blocks keep their coarsest level) */
   lc_u32 level;           /* LOD level: (B >> level)^3 voxels, x fastest */
-  lc_u32 coarsest_near;   /* smallest brick edge among this block and its 26 neighbours:
-                             II needs all 8 blocks only within 1/(2 * that) of a face */
-  lc_u32 finest_near;     /* largest brick edge among them: equal to coarsest_near when the
-                             neighbourhood shares one level, where II is plain trilinear */
+  lc_u32 margin_levels;   /* per axis a (bits 8a..8a+7) a level l: II weighs this block alone
+                             where, along every axis, the sample is at least half a voxel of
+                             level l (2^l / 2B of the block) inside it (src/resident.c) */
+  lc_u32 uniform;         /* 1 when this block and its 26 neighbours share one level, where II
+                             is plain trilinear on that level */
 } lc_BrickRef;
 
 #endif

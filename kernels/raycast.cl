@@ -47,7 +47,7 @@ static float edge_weight(float rho, float delta_i, float delta_j)
 typedef struct BlockView {
   float3 origin;      /* the block's first L0 voxel corner */
   float inv_scale;    /* L0 voxels -> brick voxels: 1 / 2^level */
-  float margin;       /* II: inside [margin, 1 - margin] its own NB sample is exact */
+  float3 margin;      /* II: inside [margin, 1 - margin] per axis its own NB sample is exact */
   uint offset;
   int n;              /* brick edge */
   int uniform;        /* the 26 neighbours share this block's level */
@@ -59,10 +59,12 @@ static BlockView block_view(constant lc_FrameParams *fp, lc_BrickRef ref, int3 o
   BlockView v;
   v.origin = convert_float3(own) * (float)fp->block;
   v.inv_scale = 1.0f / (float)(1u << ref.level);
-  v.margin = 0.5f / (float)ref.coarsest_near;
+  /* Half a voxel of level l is 2^l / (2 B) of the block. */
+  uint3 l = (uint3)(ref.margin_levels, ref.margin_levels >> 8, ref.margin_levels >> 16) & 0xffu;
+  v.margin = convert_float3((uint3)(1u) << l) * (0.5f / (float)fp->block);
   v.offset = ref.offset;
   v.n = (int)(fp->block >> ref.level);
-  v.uniform = ref.coarsest_near == ref.finest_near;
+  v.uniform = ref.uniform;
   v.level = ref.level;
   return v;
 }
@@ -93,16 +95,18 @@ static float cross_block_trilinear(global const LC_ATLAS_T *atlas, global const 
 
 /* II sampling: Maximum Distance weights over the 2x2x2 blocks sharing the block
    corner nearest to p; missing neighbours outside the volume are clamped.
-   Every e is 0 or 1 when the sample is farther from the faces than the
-   largest delta around, and then the block's own NB sample is the answer. */
+   Inside the block's margins every weight but its own is 0, and its own NB
+   sample is the answer; where the neighbourhood shares one level, trilinear
+   on that level is. *blended counts the samples that weighed all 8. */
 static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                       constant lc_FrameParams *fp, const BlockView *v, float3 p)
+                       constant lc_FrameParams *fp, const BlockView *v, float3 p, uint *blended)
 {
   float B = (float)fp->block;
   float3 in_own = (p - v->origin) * (1.0f / B); /* block-normalised */
-  if (all(in_own >= (float3)(v->margin)) && all(in_own <= (float3)(1.0f - v->margin)))
+  if (fp->shortcuts && all(in_own >= v->margin) && all(in_own <= 1.0f - v->margin))
     return brick_sample(atlas, v->offset, v->n, (p - v->origin) * v->inv_scale);
-  if (v->uniform) return cross_block_trilinear(atlas, bricks, fp, v->level, p);
+  if (fp->shortcuts && v->uniform) return cross_block_trilinear(atlas, bricks, fp, v->level, p);
+  (*blended)++;
 
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   int3 corner = convert_int3(floor(p / B + 0.5f));
@@ -176,9 +180,12 @@ static float4 tf_lookup(global const float4 *tf, uint size, float v)
   return mix(tf[i], tf[i + 1], x - (float)i);
 }
 
-/* transparent[i]: block i and its neighbours hold only values the TF makes fully
-   transparent, so its samples would add nothing: the ray jumps to the first
-   sample past it (the same sample positions as without the jump). */
+/* transparent[i]: block i is culled, or it and its neighbours hold only values
+   the TF makes fully transparent, so its samples would add nothing: the ray
+   jumps to the first sample past it (the same sample positions as without the
+   jump).
+   row_samples[y] counts row y's samples, row_samples[height + y] those of them
+   that weighed all 8 blocks. */
 kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
                     global const lc_BrickRef *bricks, global const uchar *transparent,
                     global const float4 *tf, global uchar4 *image, global uint *row_samples)
@@ -201,7 +208,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   float3 color = (float3)(0.0f);
   float alpha = 0.0f;
-  uint samples = 0;
+  uint samples = 0, blended = 0;
   float t0, t1;
   if (ray_box(o, d, vload3(0, fp->box), &t0, &t1)) {
     const float step = fp->step_world;
@@ -222,7 +229,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
       }
       BlockView v = block_view(fp, bricks[index], own);
       do { /* at least one sample, so rounding at a face cannot stall the ray */
-        float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, &v, p)
+        float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, &v, p, &blended)
                                                    : brick_sample(atlas, v.offset, v.n, (p - v.origin) * v.inv_scale);
         float4 c = tf_lookup(tf, fp->tf_size, raw * fp->value_scale + fp->value_bias);
         samples++;
@@ -238,4 +245,5 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
   image[y * fp->width + x] = (uchar4)(convert_uchar3_sat_rte(out * 255.0f), 255);
   atomic_add(&row_samples[y], samples);
+  atomic_add(&row_samples[fp->height + y], blended);
 }

@@ -2,10 +2,10 @@
 --
 --   lodcast scripts/bench_stream.lua --lodcast=BIN --evict=EVICT --dir=DIR
 --       [--frames=240] [--size=512] [--runs=3] [--cache=512] [--budget=256] [--step=1]
---       [--volumes=bonsai8,chest4] [--orbit=5000]
+--       [--volumes=bonsai8,bonsai8-b64,chest4] [--orbit=5000]
 --
 -- Makes the test volumes on disk under DIR once (gen:upscale:8 of the bonsai, 2048^3
--- u8 = 8 GiB, in 32^3 blocks; gen:upscale:4 of the bundled chest), then for each a
+-- u8 = 8 GiB, in 32^3 and in 64^3 blocks; gen:upscale:4 of the bundled chest), then for each a
 -- keyframed fly-through into the volume, a stop, and out again, with the view policy
 -- under a budget: complete and progressive modes, with and without prefetch, and the
 -- same frames fully in-core (a cache that holds everything, warmed by one pass) as the
@@ -14,7 +14,8 @@
 -- complete run starts with the file dropped from the page cache (cold). Last, a long
 -- orbit of the bundled chest with a cache smaller than it checks RSS and frame time
 -- for drift.
-local opt = {frames = 240, size = 512, runs = 3, cache = 512, budget = 256, step = 1, volumes = "bonsai8,chest4",
+local opt = {frames = 240, size = 512, runs = 3, cache = 512, budget = 256, step = 1,
+             volumes = "bonsai8,bonsai8-b64,chest4",
              orbit = 5000, ahead = 4, hold = 12}
 for _, a in ipairs(arg) do
   local k, v = a:match("^%-%-([%w_]+)=(.*)$")
@@ -54,10 +55,13 @@ local function centre_radius(vol)
   return c, math.sqrt(r)
 end
 
+local BONSAI_TF = {{0.00, 0, 0, 0, 0}, {0.12, 0.2, 0.5, 0.1, 0}, {0.25, 0.3, 0.7, 0.2, 0.1},
+                   {0.45, 0.7, 0.5, 0.3, 0.5}, {1.00, 1, 1, 1, 0.9}}
+-- The 8 GiB bonsai in 32^3 blocks (262,144 of them) and in 64^3 blocks (32,768: an
+-- eighth of the per-block tables and metadata).
 local VOLUMES = {
-  bonsai8 = {input = "gen:upscale:8:tests/data/bonsai-256-u8/bonsai.nii.gz", block = 32,
-             tf = {{0.00, 0, 0, 0, 0}, {0.12, 0.2, 0.5, 0.1, 0}, {0.25, 0.3, 0.7, 0.2, 0.1},
-                   {0.45, 0.7, 0.5, 0.3, 0.5}, {1.00, 1, 1, 1, 0.9}}},
+  bonsai8 = {input = "gen:upscale:8:tests/data/bonsai-256-u8/bonsai.nii.gz", block = 32, tf = BONSAI_TF},
+  ["bonsai8-b64"] = {input = "gen:upscale:8:tests/data/bonsai-256-u8/bonsai.nii.gz", block = 64, tf = BONSAI_TF},
   chest4 = {input = "gen:upscale:4:samples/data/ct-chest-256x256x133-u8/LIDC2.mha", block = 16, tf = "ct-skin-bone"},
 }
 

@@ -447,6 +447,8 @@ typedef struct lc_StreamFrameStats {
 typedef struct lc_RenderStats {
   double ms_select, ms_upload, ms_render, ms_readback, ms_total;
   uint64_t samples;
+  uint64_t samples_blended;  /* II samples that weighed all 8 blocks (near faces between levels);
+                                the rest took one trilinear fetch */
   uint32_t blocks_per_level[LC_MAX_LEVELS];
   uint32_t culled;
   uint64_t atlas_bytes;

@@ -551,6 +551,7 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   set_number(L, "total", st->ms_total);
   lua_setfield(L, -2, "ms");
   set_integer(L, "samples", st->samples);
+  set_integer(L, "samples_blended", st->samples_blended);
   set_integer(L, "atlas_bytes", st->atlas_bytes);
   lua_pushboolean(L, st->atlas_reused);
   lua_setfield(L, -2, "atlas_reused");

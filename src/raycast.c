@@ -36,7 +36,10 @@ struct lc_Renderer {
   lc_Stream *stream;            /* of the volume rendered last, whose brick it retains */
   lc_Brick *streamed;
   lc_StreamStats last;          /* the stream's counters after the previous frame */
+  int no_shortcuts;             /* lc_renderer_set_shortcuts(r, 0): the general path (tests) */
 };
+
+void lc_renderer_set_shortcuts(lc_Renderer *r, int on) { r->no_shortcuts = !on; }
 
 static char *read_text(const char *path, lc_Err *err)
 {
@@ -166,6 +169,7 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->ortho = (lc_u32)cam->ortho;
   fp->sampling = opt->sampling == LC_II ? LC_SAMPLING_II : LC_SAMPLING_NB;
   fp->tf_size = opt->tf_size;
+  fp->shortcuts = 1;
 }
 
 /* transparent[i] = 1 when every baked TF entry that a value of block i or of its
@@ -188,7 +192,8 @@ static void classify_transparent(const lc_BrickHeader *h, const lc_Resident *res
 }
 
 /* Sets the kernel's arguments and runs it; the image and per-row sample counts
-   come back in out and row_samples. */
+   (2 * height: all samples, then the II samples that weighed 8 blocks) come
+   back in out and row_samples. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
                       const uint8_t *transparent, uint32_t nblocks, lc_Image *out, uint32_t *row_samples,
                       double *ms_render, double *ms_readback, lc_Err *err)
@@ -201,7 +206,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
                                                sizeof(float) * 4 * fp->tf_size, (void *)tf_table, &st) : NULL;
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
-                                                 sizeof(uint32_t) * fp->height, row_samples, &st) : NULL;
+                                                 sizeof(uint32_t) * 2 * fp->height, row_samples, &st) : NULL;
   cl_mem skip = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, nblocks,
                                                  (void *)transparent, &st) : NULL;
   all[0] = params, all[1] = tf, all[2] = image, all[3] = rows, all[4] = skip;
@@ -219,7 +224,8 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   t = lc_now();
   st = clEnqueueReadBuffer(r->cl.queue, image, CL_TRUE, 0, (size_t)fp->width * fp->height * 4, out->rgba, 0, NULL, NULL);
   if (st == CL_SUCCESS)
-    st = clEnqueueReadBuffer(r->cl.queue, rows, CL_TRUE, 0, sizeof(uint32_t) * fp->height, row_samples, 0, NULL, NULL);
+    st = clEnqueueReadBuffer(r->cl.queue, rows, CL_TRUE, 0, sizeof(uint32_t) * 2 * fp->height, row_samples, 0, NULL,
+                             NULL);
   rc = lc_cl_check(st, "reading the image back", err);
   *ms_readback = ms_since(t);
 done:
@@ -359,7 +365,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   culled = malloc(h->nblocks);
   transparent = malloc(h->nblocks);
   tf_table = malloc(sizeof(float) * 4 * opt->tf_size);
-  row_samples = calloc(opt->height, sizeof *row_samples);
+  row_samples = calloc(2 * (size_t)opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
   if (!levels || !culled || !transparent || !tf_table || !row_samples || !img) {
     rc = img ? lc_fail(err, LC_E_NOMEM, "out of memory") : (err ? err->code : LC_E_NOMEM);
@@ -380,15 +386,20 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   t = lc_now();
   if ((rc = make_resident(r, b, opt, &cam, levels, &st, err)) != LC_OK) goto done;
   lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size, tf_table);
-  classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent);
+  if (r->no_shortcuts) memset(transparent, 0, h->nblocks);
+  else classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent);
   for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
+  fp.shortcuts = !r->no_shortcuts;
   rc = run_kernel(r, k, &fp, tf_table, transparent, h->nblocks, img, row_samples, &st.ms_render, &st.ms_readback,
                   err);
-  for (uint32_t y = 0; y < opt->height; y++) st.samples += row_samples[y];
+  for (uint32_t y = 0; y < opt->height; y++) {
+    st.samples += row_samples[y];
+    st.samples_blended += row_samples[opt->height + y];
+  }
   st.ms_total = ms_since(t_start);
 done:
   free(levels);

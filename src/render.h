@@ -12,6 +12,12 @@
 int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32_t index, int *level,
                           lc_Err *err);
 
+/* For tests: with on = 0, r takes every sample the general way (II weighs all 8
+   blocks everywhere, only culled blocks are skipped), the path that the
+   shortcuts (margins, uniform neighbourhoods, empty-space skipping) must agree
+   with. On by default. */
+void lc_renderer_set_shortcuts(lc_Renderer *r, int on);
+
 /* World length of one step: opt->step times the smallest spacing. */
 double lc_render_step_world(const lc_RenderOptions *opt, const lc_BrickHeader *h);
 

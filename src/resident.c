@@ -93,31 +93,69 @@ void lc_resident_value_ranges(const lc_Resident *res, const uint32_t **lo, const
   *hi = res->hi;
 }
 
+/* The II margins of a block from its neighbourhood's levels lv[dz][dy][dx]
+   (offsets -1..1 stored at 0..2; -1 outside the volume, where II clamps to the
+   inner block anyway). DESIGN's weights give the block weight 1 and the other
+   seven 0 where, along each axis, the sample lies more than a margin inside
+   it; with the axes taken in some order (p, q, r), margins of half a voxel of
+   these levels suffice: along p the coarsest of the 9 blocks sharing the
+   block's index along p, along q the coarsest of the block and its two
+   neighbours along r, along r the block's own. (Each of the seven other
+   weights has a factor that is 0 once one of those holds: e_ij = 0 where rho
+   <= -delta_i, delta_i of the block on this side of the face.) A neighbour
+   across p never counts, so the order that leaves the coarsest neighbours
+   (culled 1-voxel stand-ins above all) across p is chosen: the least margin
+   in all. Writes the three margins' levels per axis. */
+static void ii_margins(const int lv[3][3][3], int out[3])
+{
+  int best = -1;
+  for (int a = 0; a < 3; a++) out[a] = lv[1][1][1];
+  for (int p = 0; p < 3; p++)
+    for (int q = 0; q < 3; q++) {
+      if (q == p) continue;
+      int m[3] = {lv[1][1][1], lv[1][1][1], lv[1][1][1]};
+      for (int k = 0; k < 27; k++) {
+        const int d[3] = {k % 3, k / 3 % 3, k / 9}, l = lv[d[2]][d[1]][d[0]];
+        if (d[p] == 1 && l > m[p]) m[p] = l;
+        if (d[p] == 1 && d[q] == 1 && l > m[q]) m[q] = l;
+      }
+      const int cost = (1 << m[0]) + (1 << m[1]) + (1 << m[2]);
+      if (best < 0 || cost < best) {
+        best = cost;
+        for (int a = 0; a < 3; a++) out[a] = m[a];
+      }
+    }
+}
+
 /* One pass over the 27-neighbourhood of block (x, y, z) gives both what II needs
-   (the smallest and largest brick edge around, so the kernel knows where all 8
-   blocks matter and where plain trilinear suffices) and what empty-space
-   skipping needs (the value range reconstruction can mix there). */
+   (its margins, and whether all 27 share one level, where II is plain
+   trilinear) and what empty-space skipping needs (the value range
+   reconstruction can mix there). */
 static void refresh_neighbourhood(lc_Resident *res, const lc_Brick *b, int x, int y, int z)
 {
   const lc_BrickHeader *h = &res->h;
   const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
-  int coarsest = 0, finest = LC_MAX_LEVELS;
+  int coarsest = 0, finest = LC_MAX_LEVELS, lv[3][3][3];
   uint32_t lo = UINT32_MAX, hi = 0;
   for (int nz = z - 1; nz <= z + 1; nz++)
     for (int ny = y - 1; ny <= y + 1; ny++)
       for (int nx = x - 1; nx <= x + 1; nx++) {
+        int *l = &lv[nz - z + 1][ny - y + 1][nx - x + 1];
+        *l = -1;
         if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
         uint32_t n = (uint32_t)(nx + g[0] * (ny + g[1] * nz));
-        int l = res->levels[n];
-        coarsest = l > coarsest ? l : coarsest;
-        finest = l < finest ? l : finest;
+        *l = res->levels[n];
+        coarsest = *l > coarsest ? *l : coarsest;
+        finest = *l < finest ? *l : finest;
         const lc_BlockMeta *m = lc_brick_block(b, lc_brick_entry_of(b, n));
         lo = m->min < lo ? m->min : lo;
         hi = m->max > hi ? m->max : hi;
       }
+  int margin[3];
+  ii_margins(lv, margin);
   uint32_t i = (uint32_t)(x + g[0] * (y + g[1] * z));
-  res->refs[i].coarsest_near = h->block >> coarsest;
-  res->refs[i].finest_near = h->block >> finest;
+  res->refs[i].margin_levels = (lc_u32)margin[0] | (lc_u32)margin[1] << 8 | (lc_u32)margin[2] << 16;
+  res->refs[i].uniform = coarsest == finest;
   res->lo[i] = lo;
   res->hi[i] = hi;
 }
@@ -436,7 +474,7 @@ static void request_levels(lc_Resident *res, const lc_Brick *b, lc_Stream *strea
     if (res->placed[i] != f->wanted[i])
       res->requests[n++] = (lc_StreamRequest){{lc_brick_entry_of(b, i), f->wanted[i]}, f->priority[i]};
   uint32_t extra = f->nprefetch < res->h.nblocks ? f->nprefetch : res->h.nblocks;
-  memcpy(res->requests + n, f->prefetch, sizeof *res->requests * extra);
+  if (extra) memcpy(res->requests + n, f->prefetch, sizeof *res->requests * extra);
   lc_stream_request(stream, res->requests, n + extra);
 }
 

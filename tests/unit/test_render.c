@@ -161,6 +161,60 @@ static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, con
   lc_reference_free(ref);
 }
 
+/* The shortcuts (II's margins and uniform neighbourhoods, empty-space
+   skipping) against the general path that weighs all 8 blocks everywhere and
+   skips nothing: for a checkerboard of levels and for hybrid selections with
+   culled blocks at 4:1 and 8:1, no pixel moves by more than 0.5 Delta E, and
+   the blended samples are the share the shortcuts could not avoid. */
+static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3], double dist)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 128;
+  opt.tf = tf;
+  opt.camera = view(h, dir, dist, 0);
+  uint8_t *board = checkerboard(h, 2);
+  lc_Selection sel[2] = {{0}, {0}};
+  const char *what[3] = {"checkerboard L0/L2", "hybrid 4:1", "hybrid 8:1"};
+  const uint8_t *levels[3] = {board, NULL, NULL};
+  lc_Err err = {0};
+  for (int k = 0; k < 2; k++) {
+    const lc_LodOptions lo = {.policy = LC_LOD_HYBRID, .threshold = 1e-9, .tf = tf, .camera = opt.camera,
+                              .width = opt.width, .height = opt.height,
+                              .budget_mb = (double)h->dims[0] * h->dims[1] * h->dims[2] *
+                                           lc_voxel_size(h->stored_type) / 1048576.0 / (k ? 8 : 4)};
+    CHECK(lc_lod_select(b, &lo, &sel[k], &err) == LC_OK, "%s: %s", what[k + 1], err.msg);
+    levels[k + 1] = sel[k].levels;
+  }
+  for (int k = 0; k < 3; k++) {
+    if (!levels[k]) continue;
+    opt.levels = levels[k];
+    lc_Image *fast = NULL, *general = NULL;
+    lc_RenderStats sf, sg;
+    int rc = lc_render(renderer, b, &opt, &fast, &sf, &err);
+    lc_renderer_set_shortcuts(renderer, 0);
+    if (rc == LC_OK) rc = lc_render(renderer, b, &opt, &general, &sg, &err);
+    lc_renderer_set_shortcuts(renderer, 1);
+    lc_DiffStats d;
+    if (rc == LC_OK) rc = lc_image_diff(fast, general, &d, NULL, &err);
+    CHECK(rc == LC_OK, "%s, %s: %s", name, what[k], err.msg);
+    if (rc == LC_OK) {
+      printf("  %s %s: shortcuts vs general path max dE76 %.3f; %.1f %% of %llu samples blended 8 blocks "
+             "(general path: %llu samples)\n", name, what[k], d.de76_max, 100.0 * sf.samples_blended / sf.samples,
+             (unsigned long long)sf.samples, (unsigned long long)sg.samples);
+      CHECK(d.de76_max <= 0.5, "%s, %s: the shortcuts move a pixel by %.3f dE76", name, what[k], d.de76_max);
+      CHECK(sg.samples_blended == sg.samples && sg.samples >= sf.samples && sf.samples_blended < sf.samples,
+            "%s, %s: the general path blends every sample (%llu of %llu), the shortcuts fewer (%llu of %llu)", name,
+            what[k], (unsigned long long)sg.samples_blended, (unsigned long long)sg.samples,
+            (unsigned long long)sf.samples_blended, (unsigned long long)sf.samples);
+    }
+    lc_image_free(fast);
+    lc_image_free(general);
+  }
+  for (int k = 0; k < 2; k++) lc_selection_free(&sel[k]);
+  free(board);
+}
+
 /* ---- sample values: an orthographic camera inside the volume with a fully
    opaque grey-ramp TF shows, per pixel, the reconstructed value at the ray's
    first sample, which an independent CPU implementation of NB and II
@@ -646,6 +700,8 @@ int main(void)
   if (chest) test_l0_against_reference(chest, "CT chest (u8)", &skin_bone);
   const double oblique[3] = {0.6, -0.64, 0.48};
   if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
+  if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
+  if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
   if (head) test_sample_values(head);
   if (chest) test_sample_values(chest);
   if (chest) test_determinism(chest, &skin_bone);
