@@ -180,6 +180,19 @@ static float4 tf_lookup(global const float4 *tf, uint size, float v)
   return mix(tf[i], tf[i + 1], x - (float)i);
 }
 
+/* Adaptive sampling (thesis eq. 3.26-3.27): in a block of level l the next
+   sample is 2^l base steps on (eta = step * B / (B >> l)), but never more than
+   one base step past the block's exit, so the step halves near it; samples stay
+   on the base grid. tf holds one table per step 2^j base steps, each with the
+   opacity corrected for its length: alpha' = 1 - (1 - alpha)^(2^j). */
+static uint adaptive_shift(uint level, float exit, float t, float step)
+{
+  float room = (exit - t) / step + 1.0f;
+  uint j = level;
+  while (j > 0 && (float)(1u << j) > room) j--;
+  return j;
+}
+
 /* transparent[i]: block i is culled, or it and its neighbours hold only values
    the TF makes fully transparent, so its samples would add nothing: the ray
    jumps to the first sample past it (the same sample positions as without the
@@ -231,12 +244,13 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
       do { /* at least one sample, so rounding at a face cannot stall the ray */
         float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, &v, p, &blended)
                                                    : brick_sample(atlas, v.offset, v.n, (p - v.origin) * v.inv_scale);
-        float4 c = tf_lookup(tf, fp->tf_size, raw * fp->value_scale + fp->value_bias);
+        uint j = fp->adaptive ? adaptive_shift(v.level, exit, t, step) : 0u;
+        float4 c = tf_lookup(tf + j * fp->tf_size, fp->tf_size, raw * fp->value_scale + fp->value_bias);
         samples++;
         color += (1.0f - alpha) * c.w * c.xyz;
         alpha += (1.0f - alpha) * c.w;
         opaque = alpha >= fp->ert;
-        k++;
+        k += 1u << j;
         t = t0 + ((float)k + 0.5f) * step;
         p = po + t * pd;
       } while (!opaque && t < exit);

@@ -60,6 +60,8 @@ static const lc_CliOption options[] = {
    .help = "ray step in voxels of the smallest spacing (default 0.5)", .lo = 1e-3, .hi = 1e3},
   {.name = "--sampling", .kind = LC_CLI_ENUM, .offset = offsetof(RenderArgs, sampling), .value = "nb|ii",
    .help = "nearest block or interblock interpolation across blocks (default ii)", .parse = parse_sampling},
+  {.name = "--adaptive", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, opt.adaptive),
+   .help = "step 2^level times further in coarse blocks (opacity corrected; thesis eq. 3.26-3.27)"},
   {.name = "--level", .kind = LC_CLI_INT, .offset = offsetof(RenderArgs, opt.level), .value = "L",
    .help = "every block at level L (default 0); with --lod fixed, the level it starts from", .lo = 0,
    .hi = LC_MAX_LEVELS - 1},

@@ -419,6 +419,9 @@ typedef struct lc_RenderOptions {
   lc_RenderMode mode;
   const lc_Prefetch *prefetch; /* the frames to come, nearest in time first; may be NULL */
   uint32_t nprefetch;
+  int adaptive;              /* step 2^level times further in coarse blocks (thesis eq. 3.26-3.27),
+                                limited at block exits, opacity corrected per step length; the
+                                CPU reference ignores it */
   double atlas_mb;           /* a new atlas gets a quarter more room than its selection, for the
                                 next frames' refinements, but not beyond this (the LOD budget is
                                 the natural bound), and a sixteenth more at least; <= 0: none */

@@ -477,6 +477,7 @@ static int read_levels(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions 
   if (strcmp(sampling, "ii") != 0 && strcmp(sampling, "nb") != 0)
     luaL_error(L, "option 'sampling' must be \"nb\" or \"ii\", got \"%s\"", sampling);
   opt->sampling = sampling[0] == 'i' ? LC_II : LC_NB;
+  opt->adaptive = lc_lua_opt_boolean(L, t, "adaptive", 0);
   /* at most one of them, so none is silently ignored */
   static const char *const choices[] = {"level", "levels", "lod"};
   int given[3], count = 0;
@@ -781,8 +782,8 @@ static int l_renderer(lua_State *L)
 
 static int renderer_render(lua_State *L)
 {
-  static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background",
-                                        "sampling", "level", "levels", "lod", "mode", "prefetch", NULL};
+  static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background", "sampling",
+                                        "adaptive", "level", "levels", "lod", "mode", "prefetch", NULL};
   LRenderer *r = checkrenderer(L, 1);
   lc_Brick *b = checkvolume(L, 2);
   luaL_checktype(L, 3, LUA_TTABLE);

@@ -170,6 +170,7 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->sampling = opt->sampling == LC_II ? LC_SAMPLING_II : LC_SAMPLING_NB;
   fp->tf_size = opt->tf_size;
   fp->shortcuts = 1;
+  fp->adaptive = opt->adaptive != 0;
 }
 
 /* transparent[i] = 1 when every baked TF entry that a value of block i or of its
@@ -195,7 +196,7 @@ static void classify_transparent(const lc_BrickHeader *h, const lc_Resident *res
    (2 * height: all samples, then the II samples that weighed 8 blocks) come
    back in out and row_samples. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
-                      const uint8_t *transparent, uint32_t nblocks, lc_Image *out, uint32_t *row_samples,
+                      uint32_t tf_tables, const uint8_t *transparent, uint32_t nblocks, lc_Image *out, uint32_t *row_samples,
                       double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
@@ -203,7 +204,8 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   cl_mem all[5] = {NULL, NULL, NULL, NULL, NULL};
   cl_mem params = clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *fp, (void *)fp, &st);
   cl_mem tf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                               sizeof(float) * 4 * fp->tf_size, (void *)tf_table, &st) : NULL;
+                                               sizeof(float) * 4 * fp->tf_size * tf_tables, (void *)tf_table, &st)
+                                : NULL;
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
                                                  sizeof(uint32_t) * 2 * fp->height, row_samples, &st) : NULL;
@@ -364,7 +366,8 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   levels = malloc(h->nblocks);
   culled = malloc(h->nblocks);
   transparent = malloc(h->nblocks);
-  tf_table = malloc(sizeof(float) * 4 * opt->tf_size);
+  const int tables = opt->adaptive ? (int)h->levels : 1;
+  tf_table = malloc(sizeof(float) * 4 * opt->tf_size * (size_t)tables);
   row_samples = calloc(2 * (size_t)opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
   if (!levels || !culled || !transparent || !tf_table || !row_samples || !img) {
@@ -385,7 +388,10 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
 
   t = lc_now();
   if ((rc = make_resident(r, b, opt, &cam, levels, &st, err)) != LC_OK) goto done;
-  lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size, tf_table);
+  /* Adaptive steps of 2^j base steps take table j, baked for that length. */
+  for (int j = 0; j < tables; j++)
+    lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step * (double)(1 << j), opt->tf_size,
+               tf_table + (size_t)j * 4 * opt->tf_size);
   if (r->no_shortcuts) memset(transparent, 0, h->nblocks);
   else classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent);
   for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];
@@ -394,8 +400,8 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
-  rc = run_kernel(r, k, &fp, tf_table, transparent, h->nblocks, img, row_samples, &st.ms_render, &st.ms_readback,
-                  err);
+  rc = run_kernel(r, k, &fp, tf_table, (uint32_t)tables, transparent, h->nblocks, img, row_samples, &st.ms_render,
+                  &st.ms_readback, err);
   for (uint32_t y = 0; y < opt->height; y++) {
     st.samples += row_samples[y];
     st.samples_blended += row_samples[opt->height + y];

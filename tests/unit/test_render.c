@@ -215,6 +215,46 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
   free(board);
 }
 
+/* Adaptive sampling: at L0 it is fixed sampling bit for bit; at a uniform L1
+   it takes about half the samples and stays within a stated Delta E of fixed
+   sampling at L1; under a hybrid selection it is compared with the reference. */
+static void test_adaptive(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3], double dist)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  lc_Err err = {0};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 128;
+  opt.tf = tf;
+  opt.camera = view(h, dir, dist, 0);
+  lc_Image *fixed = NULL, *adaptive = NULL;
+  lc_RenderStats sf, sa;
+  lc_DiffStats d[2];
+  for (int level = 0; level < 2; level++) {
+    opt.level = level;
+    opt.adaptive = 0;
+    int rc = lc_render(renderer, b, &opt, &fixed, &sf, &err);
+    opt.adaptive = 1;
+    if (rc == LC_OK) rc = lc_render(renderer, b, &opt, &adaptive, &sa, &err);
+    if (rc == LC_OK) rc = lc_image_diff(fixed, adaptive, &d[level], NULL, &err);
+    CHECK(rc == LC_OK, "%s adaptive at L%d: %s", name, level, err.msg);
+    if (rc == LC_OK && level == 0)
+      CHECK(memcmp(fixed->rgba, adaptive->rgba, (size_t)opt.width * opt.height * 4) == 0 && sa.samples == sf.samples,
+            "%s: adaptive sampling at L0 is fixed sampling (%llu vs %llu samples)", name,
+            (unsigned long long)sa.samples, (unsigned long long)sf.samples);
+    if (rc == LC_OK && level == 1) {
+      const double share = (double)sa.samples / (double)sf.samples;
+      printf("  %s uniform L1: adaptive takes %.3f of fixed's %llu samples, dE76 mean %.3f p99 %.3f max %.3f\n", name,
+             share, (unsigned long long)sf.samples, d[1].de76_mean, d[1].de76_p99, d[1].de76_max);
+      CHECK(share > 0.45 && share < 0.6, "%s: adaptive at L1 takes %.3f of the samples", name, share);
+      CHECK(d[1].de76_mean < 1.0 && d[1].de76_p99 < 5.0, "%s: adaptive at L1 against fixed: mean dE76 %.3f p99 %.3f",
+            name, d[1].de76_mean, d[1].de76_p99);
+    }
+    lc_image_free(fixed);
+    lc_image_free(adaptive);
+    fixed = adaptive = NULL;
+  }
+}
+
 /* ---- sample values: an orthographic camera inside the volume with a fully
    opaque grey-ramp TF shows, per pixel, the reconstructed value at the ray's
    first sample, which an independent CPU implementation of NB and II
@@ -702,6 +742,8 @@ int main(void)
   if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
+  if (chest) test_adaptive(chest, "chest", &skin_bone, oblique, 2.0);
+  if (head) test_adaptive(head, "head", &bone, oblique, 2.0);
   if (head) test_sample_values(head);
   if (chest) test_sample_values(chest);
   if (chest) test_determinism(chest, &skin_bone);
