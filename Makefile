@@ -31,7 +31,7 @@ LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all deps test demo install bench-prep bench-render bench-lod bench-stream tradeoff asan ubsan tsan clean
+.PHONY: all deps test demo install bench-prep bench-render bench-lod bench-stream tradeoff figure-sampling asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -111,6 +111,11 @@ bench-stream: deps
 tradeoff: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@$(BUILD)/lodcast scripts/tradeoff.lua --lodcast=$(BUILD)/lodcast
+
+# The thesis's figure 5.5: full, native and adaptive sampling (out/figure-sampling).
+figure-sampling: deps
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
+	@$(BUILD)/lodcast scripts/figure_sampling.lua --lodcast=$(BUILD)/lodcast
 
 # The program with its kernels and Lua library, and the engine for C programs:
 # include/lodcast.h, lib/liblodcast.a and lib/pkgconfig/lodcast.pc (whose

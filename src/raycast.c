@@ -175,10 +175,16 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
 
 /* transparent[i] = 1 when every baked TF entry that a value of block i or of its
    26 neighbours can reach (reconstruction only mixes those) has zero opacity;
-   one entry of slack on each side covers the table's interpolation. */
-static void classify_transparent(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
-                                 uint8_t *transparent)
+   one entry of slack on each side covers the table's interpolation. A running
+   count of the visible entries answers each block's range in O(1). Returns
+   LC_E_NOMEM when the count cannot be had. */
+static int classify_transparent(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
+                                uint8_t *transparent, lc_Err *err)
 {
+  uint32_t *visible = malloc(sizeof *visible * ((size_t)size + 1)); /* visible[e]: entries < e with alpha > 0 */
+  if (!visible) return lc_fail(err, LC_E_NOMEM, "out of memory");
+  visible[0] = 0;
+  for (uint32_t e = 0; e < size; e++) visible[e + 1] = visible[e] + (table[4 * e + 3] != 0.0f);
   const uint32_t *lo, *hi;
   lc_resident_value_ranges(res, &lo, &hi);
   for (uint32_t i = 0; i < h->nblocks; i++) {
@@ -186,10 +192,10 @@ static void classify_transparent(const lc_BrickHeader *h, const lc_Resident *res
     int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
     first = first < 0 ? 0 : first;
     last = last > (int)size - 1 ? (int)size - 1 : last;
-    int clear = 1;
-    for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
-    transparent[i] = (uint8_t)clear;
+    transparent[i] = (uint8_t)(first > last || visible[last + 1] == visible[first]);
   }
+  free(visible);
+  return LC_OK;
 }
 
 /* Sets the kernel's arguments and runs it; the image and per-row sample counts
@@ -393,7 +399,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
     lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step * (double)(1 << j), opt->tf_size,
                tf_table + (size_t)j * 4 * opt->tf_size);
   if (r->no_shortcuts) memset(transparent, 0, h->nblocks);
-  else classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent);
+  else if ((rc = classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent, err)) != LC_OK) goto done;
   for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];
   st.ms_upload = ms_since(t);
 
