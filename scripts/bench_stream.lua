@@ -203,7 +203,8 @@ for name in tostring(opt.volumes):gmatch("[^,]+") do
       for i, r in ipairs(list) do xs[i] = r[k] end
       return median(xs)
     end
-    print(string.format("%-22s %9.1f %8.1f %8.1f %10.2f %8.4f %9.2f %7d %8d %9d %8d %8.0f", label, m("median"),
+    -- Counts are medians too: an even number of runs may give a half.
+    print(string.format("%-22s %9.1f %8.1f %8.1f %10.2f %8.4f %9.2f %7g %8g %9g %8g %8.0f", label, m("median"),
       m("p95"), m("max"), m("mb_read"), m("hit"), m("wait"), m("waited"), m("recover"), m("compacted"), m("rebuilt"),
       m("rss")))
     return m("median")
