@@ -59,6 +59,17 @@ static lc_Camera view(const lc_BrickHeader *h, const double dir[3], double dist,
   return c;
 }
 
+/* Defaults at size x size, with tf, looking at b's centre from dir (perspective). */
+static lc_RenderOptions options_for(const lc_Brick *b, const lc_TF *tf, const double dir[3], double dist,
+                                    uint32_t size)
+{
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = size;
+  opt.tf = tf;
+  opt.camera = view(lc_brick_header(b), dir, dist, 0);
+  return opt;
+}
+
 typedef struct Compare {
   lc_DiffStats d;
   uint64_t samples_kernel, samples_reference;
@@ -139,10 +150,7 @@ static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, con
   lc_Reference *ref = lc_reference_new(b, &err);
   if (!ref) return;
   uint8_t *levels = checkerboard(lc_brick_header(b), 2);
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 160;
-  opt.tf = tf;
-  opt.camera = view(lc_brick_header(b), dir, dist, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, dist, 160);
   opt.levels = levels;
   Compare nb, ii;
   opt.sampling = LC_NB;
@@ -169,10 +177,7 @@ static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, con
 static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3], double dist)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 128;
-  opt.tf = tf;
-  opt.camera = view(h, dir, dist, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, dist, 128);
   uint8_t *board = checkerboard(h, 2);
   lc_Selection sel[2] = {{0}, {0}};
   const char *what[3] = {"checkerboard L0/L2", "hybrid 4:1", "hybrid 8:1"};
@@ -217,15 +222,12 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
 
 /* Adaptive sampling: at L0 it is fixed sampling bit for bit; at a uniform L1
    it takes about half the samples and stays within a stated Delta E of fixed
-   sampling at L1; under a hybrid selection it is compared with the reference. */
+   sampling at L1 (make figure-sampling compares mixed levels with the
+   reference). */
 static void test_adaptive(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3], double dist)
 {
-  const lc_BrickHeader *h = lc_brick_header(b);
   lc_Err err = {0};
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 128;
-  opt.tf = tf;
-  opt.camera = view(h, dir, dist, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, dist, 128);
   lc_Image *fixed = NULL, *adaptive = NULL;
   lc_RenderStats sf, sa;
   lc_DiffStats d[2];
@@ -448,10 +450,7 @@ static void test_sample_values(lc_Brick *b)
 static void test_determinism(lc_Brick *b, const lc_TF *tf)
 {
   const double dir[3] = {0.3, -0.9, 0.3};
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 96;
-  opt.tf = tf;
-  opt.camera = view(lc_brick_header(b), dir, 2.0, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, 2.0, 96);
   uint8_t *levels = checkerboard(lc_brick_header(b), 1);
   opt.levels = levels;
   lc_Err err = {0};
@@ -516,10 +515,7 @@ static void test_incremental_atlas(lc_Brick *b, const lc_TF *tf)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
   const double dir[3] = {0.3, -0.9, 0.3};
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 96;
-  opt.tf = tf;
-  opt.camera = view(h, dir, 2.0, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, 2.0, 96);
   uint8_t *levels = checkerboard(h, 1);
   lc_RenderStats st;
   check_update(renderer, b, &opt, levels, &st, "checkerboard L0/L1");
@@ -562,10 +558,7 @@ static void test_compaction(lc_Brick *b, const lc_TF *tf)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
   const double dir[3] = {-0.4, -0.8, 0.45};
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 96;
-  opt.tf = tf;
-  opt.camera = view(h, dir, 2.0, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, 2.0, 96);
   lc_Err err = {0};
   lc_Renderer *r = new_renderer(0, &err);
   CHECK(r != NULL, "renderer: %s", err.msg);
@@ -602,10 +595,7 @@ static void test_streaming_modes(lc_Brick *b, const lc_TF *tf)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
   const double dir[3] = {-0.5, -0.8, 0.3};
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 96;
-  opt.tf = tf;
-  opt.camera = view(h, dir, 1.6, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, 1.6, 96);
   uint8_t *levels = checkerboard(h, 1);
   opt.levels = levels;
   lc_Err err = {0};
@@ -676,10 +666,7 @@ static void test_truncated_while_streaming(const lc_TF *tf)
   const lc_BrickHeader *h = lc_brick_header(b);
   snprintf(path, sizeof path, "%s/cut.lcv", tmpdir);
   const double dir[3] = {0, -1, 0.2};
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = 48;
-  opt.tf = tf;
-  opt.camera = view(h, dir, 2.0, 0);
+  lc_RenderOptions opt = options_for(b, tf, dir, 2.0, 48);
   opt.level = (int)h->levels - 1;
   lc_Err err = {0};
   lc_Renderer *r = new_renderer(64, &err);
