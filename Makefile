@@ -31,7 +31,7 @@ LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all deps test demo install bench-prep bench-render bench-lod bench-stream tradeoff asan ubsan tsan clean
+.PHONY: all deps test demo install bench-prep bench-render bench-lod bench-stream bench-peers tradeoff asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -106,6 +106,14 @@ bench-stream: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast $(BUILD)/bench/evict_cache
 	@$(BUILD)/lodcast scripts/bench_stream.lua --lodcast=$(BUILD)/lodcast --evict=$(BUILD)/bench/evict_cache \
 	  --dir=$(or $(BENCH_STREAM_DIR),/tmp/lodcast-bench-stream) $(BENCH_STREAM_ARGS)
+
+# lodcast against VTK's fixed-point ray caster on the same orbits (scripts/bench_peers.lua).
+# VTK and Xvfb (with xauth, which xvfb-run needs and xvfb only recommends) are this
+# benchmark's packages alone, installed here when missing.
+bench-peers: deps
+	@bash scripts/deps.sh python3-vtk9 xvfb xauth
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
+	@$(BUILD)/lodcast scripts/bench_peers.lua --lodcast=$(BUILD)/lodcast $(BENCH_PEERS_ARGS)
 
 # Delta E against data reduction per LOD policy, both datasets (docs/TRADEOFF.md).
 tradeoff: deps

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Installs the Debian packages lodcast builds and tests with; does nothing when all are present.
+# Installs the Debian packages lodcast builds and tests with, or those named as arguments
+# (a benchmark's own: `deps.sh python3-vtk9 xvfb`); does nothing when all are present.
 set -euo pipefail
 
 packages=(
@@ -10,6 +11,7 @@ packages=(
   libteem-dev libnifti2-dev
   zstd
 )
+if [ $# -gt 0 ]; then packages=("$@"); fi
 
 missing=()
 for p in "${packages[@]}"; do
