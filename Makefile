@@ -31,7 +31,7 @@ LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all deps test demo install bench-prep bench-render bench-lod bench-stream tradeoff asan ubsan tsan clean
+.PHONY: all deps test demo install bench-prep bench-render bench-ceiling bench-lod bench-stream tradeoff asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -83,6 +83,20 @@ bench-prep: deps
 bench-render: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@$(BUILD)/lodcast scripts/bench_render.lua
+
+# lodcast's samples per second at L0 (NB) against the same samples taken by a
+# plain C loop on the same threads (docs in scripts/bench_ceiling.c); the loop
+# gets the compiler's best, -O3 -march=native, and the kernel's licence on floats
+# (it is built with -cl-fast-relaxed-math). BENCH_CEILING_ARGS: --frames=, --size=, --dir=.
+$(BUILD)/bench/bench_ceiling: scripts/bench_ceiling.c $(BUILD)/liblodcast.a
+	@mkdir -p $(dir $@)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) -O3 -march=native -ffast-math $(LINKDEPS) -Isrc $(LDFLAGS) $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
+bench-ceiling: deps
+	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast $(BUILD)/bench/bench_ceiling
+	@$(BUILD)/lodcast scripts/bench_ceiling.lua --lodcast=$(BUILD)/lodcast --ceiling=$(BUILD)/bench/bench_ceiling \
+	  $(BENCH_CEILING_ARGS)
 
 # LOD selection speed and histogram-bin deviation; BENCH_LOD_DIR keeps the brick files for reuse.
 # It times Lua policies through the lodcast module, so it links the Lua front end too.

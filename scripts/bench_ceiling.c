@@ -1,0 +1,450 @@
+/* The ceiling lodcast's ray caster is measured against (what `make
+ * bench-ceiling` runs beside it): one frame of kernels/raycast.cl at L0 with NB
+ * sampling, written as a plain C loop on the CPU's threads.
+ *
+ *   build/bench/bench_ceiling [--threads=2] FILE.lcv --tf=V,R,G,B,A[,V,R,G,B,A...]
+ *       --eye=X,Y,Z --target=X,Y,Z [--up=0,0,1] [--fov=30 | --ortho=H] [--size=512]
+ *       [--png=OUT.png]
+ *
+ * Same data, same samples: the volume's L0 is decoded into one flat array laid
+ * out as the blocks tile it (grid * B voxels per axis, edge blocks padded as
+ * their bricks are), so each sample clamps into its own block as NB does in the
+ * atlas; the TF is baked by lodcast's own code with lodcast's defaults (step
+ * 0.5, 1024 entries, ERT 0.99); the rays, the block walk, the skip of empty
+ * blocks and the compositing are the kernel's, in float. What differs is how
+ * the loop is compiled and run (PoCL's OpenCL against gcc and pthreads), which
+ * is what the benchmark measures: the Makefile builds it with -O3 -march=native
+ * -ffast-math, the licence the kernel has from -cl-fast-relaxed-math. Image rows
+ * are dealt to the threads in turn.
+ *
+ * Prints {"samples": N, "ms_render": T}: T is the ray loop's time (threads
+ * started and joined), taken on the second of two runs as lodcast's side does
+ * (the first pays page faults). u8 volumes only (both bundled datasets). */
+#include <math.h>
+#include <pthread.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "brickfile.h"
+#include "camera.h"
+#include "clock.h"
+#include "lodcast.h"
+#include "render.h"
+#include "tf.h"
+
+enum { MAX_THREADS = 64 };
+
+typedef struct Vec3 {
+  float x, y, z;
+} Vec3;
+
+static Vec3 v3(float x, float y, float z) { return (Vec3){x, y, z}; }
+static Vec3 add(Vec3 a, Vec3 b) { return v3(a.x + b.x, a.y + b.y, a.z + b.z); }
+static Vec3 scale(Vec3 a, float s) { return v3(a.x * s, a.y * s, a.z * s); }
+static Vec3 mul(Vec3 a, Vec3 b) { return v3(a.x * b.x, a.y * b.y, a.z * b.z); }
+static float clampf(float v, float lo, float hi) { return v < lo ? lo : v > hi ? hi : v; }
+static int clampi(int v, int lo, int hi) { return v < lo ? lo : v > hi ? hi : v; }
+static float mixf(float a, float b, float t) { return a + (b - a) * t; }
+
+/* Everything a ray needs: lc_FrameParams's fields that L0 NB uses, plus the
+   flat volume. */
+typedef struct Frame {
+  const uint8_t *voxels;       /* grid * B per axis, x fastest */
+  uint32_t row, slice;         /* strides of voxels */
+  const uint8_t *transparent;  /* per row-major block: skipped */
+  const float *tf;             /* tf_size RGBA entries */
+  uint32_t tf_size;
+  int grid[3], block;
+  Vec3 eye, forward, right, up, inv_spacing, box;
+  float tan_half_fov, half_height, aspect, step, ert, value_scale, value_bias;
+  int ortho;
+  uint32_t width, height;
+  uint8_t *rgba;               /* the image */
+} Frame;
+
+typedef struct Args {
+  const char *file, *png;
+  lc_TF tf;
+  lc_Camera camera;
+  uint32_t size;
+  int threads;
+} Args;
+
+/* ---- the ray loop: kernels/raycast.cl's raycast() at L0 with NB sampling ---- */
+
+/* brick_sample(): trilinear inside the block at `base`, u in its voxels,
+   clamped into [0.5, B - 0.5] per axis. */
+static float block_sample(const Frame *fr, uint32_t base, Vec3 u)
+{
+  const float hi = (float)fr->block - 0.5f;
+  float qx = clampf(u.x, 0.5f, hi) - 0.5f, qy = clampf(u.y, 0.5f, hi) - 0.5f, qz = clampf(u.z, 0.5f, hi) - 0.5f;
+  int ix = (int)qx, iy = (int)qy, iz = (int)qz;
+  ix = ix < fr->block - 2 ? ix : fr->block - 2;
+  iy = iy < fr->block - 2 ? iy : fr->block - 2;
+  iz = iz < fr->block - 2 ? iz : fr->block - 2;
+  float tx = qx - (float)ix, ty = qy - (float)iy, tz = qz - (float)iz;
+  const uint32_t row = fr->row, slice = fr->slice;
+  const uint8_t *p = fr->voxels + base + (uint32_t)ix + row * (uint32_t)iy + slice * (uint32_t)iz;
+  float c00 = mixf(p[0], p[1], tx), c10 = mixf(p[row], p[row + 1], tx);
+  float c01 = mixf(p[slice], p[slice + 1], tx), c11 = mixf(p[slice + row], p[slice + row + 1], tx);
+  return mixf(mixf(c00, c10, ty), mixf(c01, c11, ty), tz);
+}
+
+static void tf_lookup(const Frame *fr, float v, float c[4])
+{
+  float x = clampf(v, 0.0f, 1.0f) * (float)(fr->tf_size - 1);
+  uint32_t i = (uint32_t)x < fr->tf_size - 2 ? (uint32_t)x : fr->tf_size - 2;
+  const float *a = fr->tf + 4 * i;
+  const float t = x - (float)i;
+  for (int k = 0; k < 4; k++) c[k] = mixf(a[k], a[k + 4], t);
+}
+
+static float axis_exit(float lo, float B, float po, float pd)
+{
+  return pd != 0.0f ? ((pd > 0.0f ? lo + B : lo) - po) / pd : INFINITY;
+}
+
+/* Entry and exit of o + t d with the box [0, box]; 0 when it misses. */
+static int ray_box(Vec3 o, Vec3 d, Vec3 box, float *t0, float *t1)
+{
+  float lo = 0.0f, hi = INFINITY;
+  const float oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z}, ba[3] = {box.x, box.y, box.z};
+  for (int a = 0; a < 3; a++) {
+    if (fabsf(da[a]) < 1e-12f) {
+      if (oa[a] < 0.0f || oa[a] > ba[a]) return 0;
+      continue;
+    }
+    float inv = 1.0f / da[a];
+    float ta = (0.0f - oa[a]) * inv, tb = (ba[a] - oa[a]) * inv;
+    lo = fmaxf(lo, fminf(ta, tb));
+    hi = fminf(hi, fmaxf(ta, tb));
+  }
+  *t0 = lo;
+  *t1 = hi;
+  return hi > lo;
+}
+
+/* One pixel: the block walk of the kernel, with its jump past empty blocks to
+   the first sample beyond them. Returns the samples taken. */
+static uint32_t cast_ray(const Frame *fr, uint32_t x, uint32_t y)
+{
+  float sx = 2.0f * ((float)x + 0.5f) / (float)fr->width - 1.0f;
+  float sy = 1.0f - 2.0f * ((float)y + 0.5f) / (float)fr->height;
+  Vec3 o = fr->eye, d;
+  if (fr->ortho) {
+    o = add(o, add(scale(fr->right, sx * fr->half_height * fr->aspect), scale(fr->up, sy * fr->half_height)));
+    d = fr->forward;
+  } else {
+    d = add(add(fr->forward, scale(fr->right, sx * fr->tan_half_fov * fr->aspect)), scale(fr->up, sy * fr->tan_half_fov));
+    d = scale(d, 1.0f / sqrtf(d.x * d.x + d.y * d.y + d.z * d.z));
+  }
+  Vec3 po = mul(o, fr->inv_spacing), pd = mul(d, fr->inv_spacing);
+  const float B = (float)fr->block, step = fr->step;
+  float color[3] = {0, 0, 0}, alpha = 0.0f, t0, t1;
+  uint32_t samples = 0;
+  if (ray_box(o, d, fr->box, &t0, &t1)) {
+    uint32_t k = 0;
+    int opaque = 0;
+    while (!opaque) {
+      float t = t0 + ((float)k + 0.5f) * step;
+      if (t >= t1) break;
+      Vec3 p = add(po, scale(pd, t));
+      int bx = clampi((int)floorf(p.x * (1.0f / B)), 0, fr->grid[0] - 1);
+      int by = clampi((int)floorf(p.y * (1.0f / B)), 0, fr->grid[1] - 1);
+      int bz = clampi((int)floorf(p.z * (1.0f / B)), 0, fr->grid[2] - 1);
+      Vec3 origin = v3((float)bx * B, (float)by * B, (float)bz * B);
+      float exit = fminf(fminf(axis_exit(origin.x, B, po.x, pd.x), axis_exit(origin.y, B, po.y, pd.y)),
+                         axis_exit(origin.z, B, po.z, pd.z));
+      exit = fminf(exit, t1);
+      if (fr->transparent[bx + fr->grid[0] * (by + fr->grid[1] * bz)]) {
+        float next = ceilf((exit - t0) / step - 0.5f);
+        uint32_t jump = (uint32_t)fmaxf(next, 0.0f);
+        k = jump > k + 1 ? jump : k + 1;
+        continue;
+      }
+      uint32_t base = (uint32_t)fr->block * ((uint32_t)bx + fr->row * (uint32_t)by + fr->slice * (uint32_t)bz);
+      do { /* at least one sample, so rounding at a face cannot stall the ray */
+        float c[4];
+        tf_lookup(fr, block_sample(fr, base, v3(p.x - origin.x, p.y - origin.y, p.z - origin.z)) * fr->value_scale +
+                          fr->value_bias, c);
+        samples++;
+        for (int i = 0; i < 3; i++) color[i] += (1.0f - alpha) * c[3] * c[i];
+        alpha += (1.0f - alpha) * c[3];
+        opaque = alpha >= fr->ert;
+        k++;
+        t = t0 + ((float)k + 0.5f) * step;
+        p = add(po, scale(pd, t));
+      } while (!opaque && t < exit);
+    }
+  }
+  uint8_t *px = fr->rgba + 4 * ((size_t)y * fr->width + x);
+  for (int i = 0; i < 3; i++) px[i] = (uint8_t)lrintf(clampf(color[i], 0.0f, 1.0f) * 255.0f); /* black background */
+  px[3] = 255;
+  return samples;
+}
+
+typedef struct Worker {
+  pthread_t thread;
+  const Frame *frame;
+  uint32_t first, stride;
+  uint64_t samples;
+} Worker;
+
+static void *render_rows(void *arg)
+{
+  Worker *w = arg;
+  uint64_t samples = 0;
+  for (uint32_t y = w->first; y < w->frame->height; y += w->stride)
+    for (uint32_t x = 0; x < w->frame->width; x++) samples += cast_ray(w->frame, x, y);
+  w->samples = samples;
+  return NULL;
+}
+
+/* Renders the frame on nthreads threads: LC_OK with the samples and the time. */
+static int render(const Frame *fr, int nthreads, uint64_t *samples, double *ms, lc_Err *err)
+{
+  Worker w[MAX_THREADS];
+  int started = 0, rc = LC_OK;
+  double t = lc_now();
+  for (; started < nthreads; started++) {
+    w[started] = (Worker){.frame = fr, .first = (uint32_t)started, .stride = (uint32_t)nthreads};
+    if (pthread_create(&w[started].thread, NULL, render_rows, &w[started]) != 0) {
+      rc = lc_fail(err, LC_E_NOMEM, "cannot start thread %d", started + 1);
+      break;
+    }
+  }
+  *samples = 0;
+  for (int i = 0; i < started; i++) {
+    pthread_join(w[i].thread, NULL);
+    *samples += w[i].samples;
+  }
+  *ms = 1000.0 * (lc_now() - t);
+  return rc;
+}
+
+/* ---- the frame's inputs ---- */
+
+/* L0 of every block, copied whole (padding included) to where it tiles the
+   flat volume. *out is the caller's to free. */
+static int load_voxels(const lc_Brick *b, uint8_t **out, lc_Err *err)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const uint64_t B = h->block, X = h->grid[0] * B, Y = h->grid[1] * B, Z = h->grid[2] * B;
+  *out = NULL;
+  if (h->stored_type != LC_U8)
+    return lc_fail(err, LC_E_UNSUPPORTED, "%s: stored as %s; the ceiling loop reads u8 only", lc_brick_path(b),
+                   lc_voxel_name(h->stored_type));
+  if (X * Y * Z > UINT32_MAX) return lc_fail(err, LC_E_RANGE, "%s: too large for 32-bit offsets", lc_brick_path(b));
+  uint8_t *voxels = malloc(X * Y * Z), *brick = malloc(B * B * B);
+  lc_BrickReader *rd = lc_brick_reader_new();
+  int rc = voxels && brick && rd ? LC_OK : lc_fail(err, LC_E_NOMEM, "out of memory");
+  for (uint32_t e = 0; e < h->nblocks && rc == LC_OK; e++) {
+    const uint32_t *pos = lc_brick_block(b, e)->pos;
+    if ((rc = lc_brick_read_level(b, rd, e, 0, brick, err)) != LC_OK) break;
+    for (uint64_t z = 0; z < B; z++)
+      for (uint64_t y = 0; y < B; y++)
+        memcpy(voxels + pos[0] * B + X * (pos[1] * B + y + Y * (pos[2] * B + z)), brick + B * (y + B * z), B);
+  }
+  free(brick);
+  lc_brick_reader_free(rd);
+  if (rc != LC_OK) free(voxels);
+  else *out = voxels;
+  return rc;
+}
+
+/* raycast.c's classify_transparent: block i is skipped when every table entry
+   a value of it or of its 26 neighbours can reach (one entry of slack each side
+   for the interpolation) has zero opacity. */
+static void mark_transparent(const lc_Brick *b, const float *table, uint32_t size, uint8_t *transparent)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
+  for (int z = 0, i = 0; z < g[2]; z++)
+    for (int y = 0; y < g[1]; y++)
+      for (int x = 0; x < g[0]; x++, i++) {
+        uint32_t lo = UINT32_MAX, hi = 0;
+        for (int nz = z - 1; nz <= z + 1; nz++)
+          for (int ny = y - 1; ny <= y + 1; ny++)
+            for (int nx = x - 1; nx <= x + 1; nx++) {
+              if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
+              const lc_BlockMeta *m = lc_brick_block(b, lc_brick_entry_of(b, (uint32_t)(nx + g[0] * (ny + g[1] * nz))));
+              lo = m->min < lo ? m->min : lo;
+              hi = m->max > hi ? m->max : hi;
+            }
+        int first = (int)floor(lc_brick_normalise(h, lo) * (size - 1)) - 1;
+        int last = (int)ceil(lc_brick_normalise(h, hi) * (size - 1)) + 1;
+        first = first < 0 ? 0 : first;
+        last = last > (int)size - 1 ? (int)size - 1 : last;
+        int clear = 1;
+        for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
+        transparent[i] = (uint8_t)clear;
+      }
+}
+
+/* raycast.c's fill_params, for the fields used here. */
+static void frame_setup(Frame *fr, const lc_BrickHeader *h, const lc_RenderOptions *opt, const lc_CameraBasis *c)
+{
+  fr->eye = v3((float)c->eye[0], (float)c->eye[1], (float)c->eye[2]);
+  fr->forward = v3((float)c->f[0], (float)c->f[1], (float)c->f[2]);
+  fr->right = v3((float)c->r[0], (float)c->r[1], (float)c->r[2]);
+  fr->up = v3((float)c->u[0], (float)c->u[1], (float)c->u[2]);
+  fr->inv_spacing = v3((float)(1.0 / h->spacing[0]), (float)(1.0 / h->spacing[1]), (float)(1.0 / h->spacing[2]));
+  fr->box = v3((float)(h->dims[0] * h->spacing[0]), (float)(h->dims[1] * h->spacing[1]),
+               (float)(h->dims[2] * h->spacing[2]));
+  for (int a = 0; a < 3; a++) fr->grid[a] = (int)h->grid[a];
+  fr->block = (int)h->block;
+  fr->row = h->grid[0] * h->block;
+  fr->slice = fr->row * h->grid[1] * h->block;
+  fr->tan_half_fov = (float)c->tan_half_fov;
+  fr->half_height = (float)c->half_height;
+  fr->ortho = c->ortho;
+  fr->aspect = (float)opt->width / (float)opt->height;
+  fr->step = (float)lc_render_step_world(opt, h);
+  fr->ert = (float)opt->ert;
+  double s, bias;
+  lc_brick_normalise_coeffs(h, &s, &bias);
+  fr->value_scale = (float)s;
+  fr->value_bias = (float)bias;
+  fr->tf_size = opt->tf_size;
+  fr->width = opt->width;
+  fr->height = opt->height;
+}
+
+/* ---- command line ---- */
+
+static int parse_numbers(const char *text, double *out, int max)
+{
+  int n = 0;
+  for (const char *s = text; n < max; s++) {
+    char *end;
+    out[n++] = strtod(s, &end);
+    if (end == s) return -1;
+    if (*end == '\0') return n;
+    if (*end != ',') return -1;
+    s = end;
+  }
+  return -1;
+}
+
+static int parse_triple(const char *text, double v[3]) { return parse_numbers(text, v, 3) == 3 ? 0 : -1; }
+
+/* The value of argument s when it is `name=VALUE`, else NULL. */
+static const char *value_of(const char *s, const char *name)
+{
+  size_t n = strlen(name);
+  return strncmp(s, name, n) == 0 && s[n] == '=' ? s + n + 1 : NULL;
+}
+
+/* One argument into *a (TF points into points, 5 a point): 0, or -1 when it is
+   unknown or malformed. */
+static int parse_arg(const char *s, Args *a, double *points, int *npoints)
+{
+  const char *v;
+  if ((v = value_of(s, "--tf"))) {
+    int n = parse_numbers(v, points, 5 * LC_TF_MAX_POINTS);
+    *npoints = n / 5;
+    return n > 0 && n % 5 == 0 ? 0 : -1;
+  }
+  if ((v = value_of(s, "--eye"))) return parse_triple(v, a->camera.eye);
+  if ((v = value_of(s, "--target"))) return parse_triple(v, a->camera.target);
+  if ((v = value_of(s, "--up"))) return parse_triple(v, a->camera.up);
+  if ((v = value_of(s, "--fov"))) {
+    a->camera.ortho = 0;
+    return sscanf(v, "%lf", &a->camera.fov) == 1 ? 0 : -1;
+  }
+  if ((v = value_of(s, "--ortho"))) {
+    a->camera.ortho = 1;
+    return sscanf(v, "%lf", &a->camera.ortho_height) == 1 ? 0 : -1;
+  }
+  if ((v = value_of(s, "--size"))) return sscanf(v, "%u", &a->size) == 1 ? 0 : -1;
+  if ((v = value_of(s, "--threads")))
+    return sscanf(v, "%d", &a->threads) == 1 && a->threads >= 1 && a->threads <= MAX_THREADS ? 0 : -1;
+  if ((v = value_of(s, "--png"))) {
+    a->png = v;
+    return 0;
+  }
+  return -1;
+}
+
+/* Fills *a from argv: 0, or -1 after a message. */
+static int parse_args(int argc, char **argv, Args *a)
+{
+  static double points[LC_TF_MAX_POINTS][5];
+  int npoints = 0, ok = 1;
+  lc_Err err = {0};
+  *a = (Args){.camera = {.eye = {NAN}, .target = {NAN}, .up = {0, 0, 1}, .fov = 30}, .size = 512, .threads = 2};
+  for (int i = 1; i < argc && ok; i++) {
+    if (strncmp(argv[i], "--", 2) != 0 && !a->file) a->file = argv[i];
+    else if (parse_arg(argv[i], a, &points[0][0], &npoints) != 0) {
+      fprintf(stderr, "bench_ceiling: bad argument %s\n", argv[i]);
+      ok = 0;
+    }
+  }
+  if (ok && (!a->file || !npoints || isnan(a->camera.eye[0]) || isnan(a->camera.target[0]))) {
+    fprintf(stderr, "bench_ceiling: FILE.lcv, --tf, --eye and --target are required\n");
+    ok = 0;
+  }
+  if (ok && lc_tf_init(&a->tf, (const double (*)[5])points, npoints, 0, &err) != LC_OK) {
+    fprintf(stderr, "bench_ceiling: %s\n", err.msg);
+    ok = 0;
+  }
+  if (!ok)
+    fprintf(stderr, "usage: bench_ceiling [--threads=N] FILE.lcv --tf=V,R,G,B,A[,...] --eye=X,Y,Z --target=X,Y,Z "
+                    "[--up=X,Y,Z] [--fov=DEG | --ortho=H] [--size=N] [--png=OUT.png]\n");
+  return ok ? 0 : -1;
+}
+
+int main(int argc, char **argv)
+{
+  Args a;
+  if (parse_args(argc, argv, &a) != 0) return 2;
+  lc_Err err = {0};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = a.size;
+  opt.camera = a.camera;
+  opt.tf = &a.tf;
+  opt.sampling = LC_NB;
+  Frame fr = {0};
+  lc_CameraBasis cam;
+  uint8_t *voxels = NULL, *transparent = NULL;
+  float *table = NULL;
+  lc_Image *img = NULL;
+  lc_Brick *b = NULL;
+  uint64_t samples = 0;
+  double ms = 0;
+  int rc = lc_render_check_options(&opt, &err);
+  if (rc == LC_OK) rc = lc_camera_basis(&opt.camera, &cam, &err);
+  if (rc == LC_OK && !(b = lc_brick_open(a.file, &err))) rc = err.code;
+  if (rc == LC_OK) rc = load_voxels(b, &voxels, &err);
+  if (rc != LC_OK) goto done;
+  const lc_BrickHeader *h = lc_brick_header(b);
+  table = malloc(sizeof *table * 4 * opt.tf_size);
+  transparent = malloc(h->nblocks);
+  if (!table || !transparent) {
+    rc = lc_fail(&err, LC_E_NOMEM, "out of memory");
+    goto done;
+  }
+  if (!(img = lc_image_new(opt.width, opt.height, &err))) {
+    rc = err.code;
+    goto done;
+  }
+  lc_tf_bake(opt.tf, h->value_min, h->value_max, opt.step, opt.tf_size, table);
+  mark_transparent(b, table, opt.tf_size, transparent);
+  frame_setup(&fr, h, &opt, &cam);
+  fr.voxels = voxels;
+  fr.transparent = transparent;
+  fr.tf = table;
+  fr.rgba = img->rgba;
+  for (int run = 0; run < 2 && rc == LC_OK; run++) rc = render(&fr, a.threads, &samples, &ms, &err);
+  if (rc == LC_OK && a.png) rc = lc_image_save_png(img, a.png, &err);
+  if (rc == LC_OK) printf("{\"samples\": %llu, \"ms_render\": %.3f}\n", (unsigned long long)samples, ms);
+done:
+  if (rc != LC_OK) fprintf(stderr, "bench_ceiling: %s\n", err.msg);
+  lc_image_free(img);
+  free(table);
+  free(transparent);
+  free(voxels);
+  lc_brick_close(b);
+  return rc == LC_OK ? 0 : 1;
+}
