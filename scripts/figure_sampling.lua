@@ -23,7 +23,7 @@ for _, a in ipairs(arg) do
   opt[key] = tonumber(value) or value
 end
 local lodcast_bin = opt.lodcast or os.getenv("LODCAST") or "build/lodcast"
-assert(files.mkdir(opt.out))
+files.mkdir(opt.out)
 
 local BONSAI_TF = lodcast.tf{{0.00, 0, 0, 0, 0}, {0.12, 0.2, 0.5, 0.1, 0}, {0.25, 0.3, 0.7, 0.2, 0.1},
                              {0.45, 0.7, 0.5, 0.3, 0.5}, {1.00, 1, 1, 1, 0.9}}
