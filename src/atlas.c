@@ -198,9 +198,11 @@ static int by_from(const void *pa, const void *pb)
   return a->from < b->from ? -1 : a->from > b->from;
 }
 
+void lc_atlas_sort_moves(lc_AtlasMove *moves, uint32_t n) { qsort(moves, n, sizeof *moves, by_from); }
+
 int lc_atlas_compact(lc_Atlas *a, lc_AtlasMove *moves, uint32_t n)
 {
-  qsort(moves, n, sizeof *moves, by_from);
+  lc_atlas_sort_moves(moves, n);
   if (reset(a) != 0) return -1;
   /* In address order each brick takes the lowest free node of its level. The
      bricks before it sit below its old place, so that place is free, hence so

@@ -40,6 +40,10 @@ typedef struct lc_AtlasMove {
   uint32_t id;
 } lc_AtlasMove;
 
+/* Sorts moves by `from`: address order, in which compaction plans and uploads
+   write the atlas. */
+void lc_atlas_sort_moves(lc_AtlasMove *moves, uint32_t n);
+
 /* Packs the n bricks in use (every one of them, each listed once) towards the
    start of the atlas: sorts moves by `from` and sets each `to`, never above its
    `from`, so copying the bricks in that order overwrites only bricks already

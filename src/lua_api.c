@@ -520,6 +520,12 @@ static void set_integer(lua_State *L, const char *key, uint64_t v)
   lua_setfield(L, -2, key);
 }
 
+static void set_boolean(lua_State *L, const char *key, int v)
+{
+  lua_pushboolean(L, v);
+  lua_setfield(L, -2, key);
+}
+
 /* Pushes img.stats.stream: what the frame read, found cached, uploaded and waited for. */
 static void push_stream_stats(lua_State *L, const lc_StreamFrameStats *s)
 {
@@ -554,12 +560,9 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   set_integer(L, "samples", st->samples);
   set_integer(L, "samples_blended", st->samples_blended);
   set_integer(L, "atlas_bytes", st->atlas_bytes);
-  lua_pushboolean(L, st->atlas_reused);
-  lua_setfield(L, -2, "atlas_reused");
-  lua_pushboolean(L, st->atlas_rebuilt);
-  lua_setfield(L, -2, "atlas_rebuilt");
-  lua_pushboolean(L, st->atlas_compacted);
-  lua_setfield(L, -2, "atlas_compacted");
+  set_boolean(L, "atlas_reused", st->atlas_reused);
+  set_boolean(L, "atlas_rebuilt", st->atlas_rebuilt);
+  set_boolean(L, "atlas_compacted", st->atlas_compacted);
   push_stream_stats(L, &st->stream);
   lua_setfield(L, -2, "stream");
   set_integer(L, "culled", st->culled);

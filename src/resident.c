@@ -374,12 +374,6 @@ static int finish_stage(lc_Resident *res, Stage *sg, lc_ResidentStats *st, lc_Er
   return rc != LC_OK ? rc : lc_cl_check(done, "writing bricks", err);
 }
 
-static int by_offset(const void *pa, const void *pb)
-{
-  const lc_AtlasMove *a = pa, *b = pb;
-  return a->from < b->from ? -1 : a->from > b->from;
-}
-
 /* Writes the changed blocks' bricks in atlas order, runs of neighbours
    through the stage in one write; a brick not cached yet is waited for (its
    request was queued by the caller, so the workers are on it already). */
@@ -389,7 +383,7 @@ static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, 
   const size_t elem = lc_voxel_size(res->h.stored_type);
   for (uint32_t c = 0; c < nchanged; c++)
     res->moves[c] = (lc_AtlasMove){.from = res->refs[res->changed[c]].offset, .id = res->changed[c]};
-  qsort(res->moves, nchanged, sizeof *res->moves, by_offset);
+  lc_atlas_sort_moves(res->moves, nchanged);
   Stage sg = {0};
   int rc = LC_OK;
   for (uint32_t c = 0; c < nchanged && rc == LC_OK; c++) {
