@@ -49,12 +49,24 @@ typedef struct lc_FrameParams {
 /* Where one block's selected level lives in the atlas. */
 typedef struct lc_BrickRef {
   lc_u32 offset;          /* first voxel in the atlas (culled blocks keep their coarsest level) */
-  lc_u32 level;           /* LOD level: (B >> level)^3 voxels, x fastest */
+  lc_u32 level;           /* bits 0-7: the LOD level, (B >> level)^3 voxels, x fastest; bits 8-15:
+                             the level whose half voxel II's weights take for the block (the same
+                             level, but 0 for a culled block's stand-in, so that it blends like a
+                             block at L0 and never widens a neighbour's margin) */
   lc_u32 margin_levels;   /* per axis a (bits 8a..8a+7) a level l: II weighs this block alone
                              where, along every axis, the sample is at least half a voxel of
                              level l (2^l / 2B of the block) inside it (src/resident.c) */
   lc_u32 uniform;         /* 1 when this block and its 26 neighbours share one level, where II
                              is plain trilinear on that level */
 } lc_BrickRef;
+
+#define LC_REF_LEVEL(level) ((level) & 0xffu)
+#define LC_REF_BLEND_LEVEL(level) (((level) >> 8) & 0xffu)
+
+/* Empty-space skipping works on cells: each block is cut in half along every
+   axis, cell c = cx + 2 cy + 4 cz (0 for the lower half along that axis). Per
+   block the kernel gets a mask: bit c set when no sample in cell c can see
+   anything (src/raycast.c); 0xff skips the whole block. */
+#define LC_CELLS 8u
 
 #endif

@@ -27,14 +27,16 @@ static float block_sample(global const LC_ATLAS_T *atlas, global const lc_BrickR
 {
   uint index = (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
   lc_BrickRef ref = bricks[index];
-  int n = (int)(fp->block >> ref.level);
-  float3 in_brick = (p - convert_float3(b * (int)fp->block)) / (float)(1u << ref.level);
-  return brick_sample(atlas, ref.offset, n, in_brick);
+  uint level = LC_REF_LEVEL(ref.level);
+  float3 in_brick = (p - convert_float3(b * (int)fp->block)) / (float)(1u << level);
+  return brick_sample(atlas, ref.offset, (int)(fp->block >> level), in_brick);
 }
 
-static int brick_edge(global const lc_BrickRef *bricks, constant lc_FrameParams *fp, int3 b)
+/* Half a voxel, in block widths, of the level II's weights take for block b. */
+static float blend_delta(global const lc_BrickRef *bricks, constant lc_FrameParams *fp, int3 b)
 {
-  return (int)(fp->block >> bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)].level);
+  uint level = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)].level;
+  return 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(level));
 }
 
 /* e_ij for the face between lower block i and upper block j (thesis eq. 3.11-3.25). */
@@ -58,14 +60,14 @@ static BlockView block_view(constant lc_FrameParams *fp, lc_BrickRef ref, int3 o
 {
   BlockView v;
   v.origin = convert_float3(own) * (float)fp->block;
-  v.inv_scale = 1.0f / (float)(1u << ref.level);
+  v.level = LC_REF_LEVEL(ref.level);
+  v.inv_scale = 1.0f / (float)(1u << v.level);
   /* Half a voxel of level l is 2^l / (2 B) of the block. */
   uint3 l = (uint3)(ref.margin_levels, ref.margin_levels >> 8, ref.margin_levels >> 16) & 0xffu;
   v.margin = convert_float3((uint3)(1u) << l) * (0.5f / (float)fp->block);
   v.offset = ref.offset;
-  v.n = (int)(fp->block >> ref.level);
+  v.n = (int)(fp->block >> v.level);
   v.uniform = ref.uniform;
-  v.level = ref.level;
   return v;
 }
 
@@ -114,7 +116,7 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   float psi[8], delta[8];
   for (int k = 0; k < 8; k++) {
     int3 b = clamp(corner - 1 + (int3)(k & 1, (k >> 1) & 1, k >> 2), (int3)(0), gmax);
-    delta[k] = 0.5f / (float)brick_edge(bricks, fp, b);
+    delta[k] = blend_delta(bricks, fp, b);
     psi[k] = block_sample(atlas, bricks, fp, b, p);
   }
   /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
@@ -141,10 +143,9 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   return wsum > 0.0f ? sum / wsum : psi[0];
 }
 
-/* Ray parameter where the ray po + t pd (voxel space) leaves block b. */
-static float block_exit(float3 po, float3 pd, int3 b, float B)
+/* Ray parameter where the ray po + t pd (voxel space) leaves the box [lo, hi]. */
+static float box_exit(float3 po, float3 pd, float3 lo, float3 hi)
 {
-  float3 lo = convert_float3(b) * B, hi = lo + B;
   float3 face = select(lo, hi, isgreater(pd, (float3)(0.0f)));
   float tx = pd.x != 0.0f ? (face.x - po.x) / pd.x : INFINITY;
   float ty = pd.y != 0.0f ? (face.y - po.y) / pd.y : INFINITY;
@@ -193,14 +194,14 @@ static uint adaptive_shift(uint level, float exit, float t, float step)
   return j;
 }
 
-/* transparent[i]: block i is culled, or it and its neighbours hold only values
-   the TF makes fully transparent, so its samples would add nothing: the ray
-   jumps to the first sample past it (the same sample positions as without the
-   jump).
+/* skip[i] bit c: cell c of block i (lc_shared.h) is culled, or every value
+   reconstruction there can mix is fully transparent under the TF, so its
+   samples would add nothing: the ray jumps to the first sample past it (the
+   same sample positions as without the jump). 0xff skips the whole block.
    row_samples[y] counts row y's samples, row_samples[height + y] those of them
    that weighed all 8 blocks. */
 kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                    global const lc_BrickRef *bricks, global const uchar *transparent,
+                    global const lc_BrickRef *bricks, global const uchar *skip,
                     global const float4 *tf, global uchar4 *image, global uint *row_samples)
 {
   uint x = get_global_id(0), y = get_global_id(1);
@@ -227,24 +228,32 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     const float step = fp->step_world;
     uint k = 0;
     int opaque = 0;
-    /* One pass of the outer loop per block the ray crosses. */
+    /* One pass of the outer loop per block the ray crosses (per cell where
+       some of the block's cells are skipped). */
     while (!opaque) {
       float t = t0 + ((float)k + 0.5f) * step;
       if (t >= t1) break;
       float3 p = po + t * pd;
       int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
       uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
-      float exit = fmin(block_exit(po, pd, own, B), t1);
-      if (transparent[index]) {
-        float next = ceil((exit - t0) / step - 0.5f);
-        k = max(k + 1, (uint)fmax(next, 0.0f));
-        continue;
+      float3 lo = convert_float3(own) * B;
+      float block_end = fmin(box_exit(po, pd, lo, lo + B), t1), exit = block_end;
+      uint mask = skip[index];
+      if (mask) {
+        int3 cell = clamp(convert_int3(floor((p - lo) * (2.0f / B))), (int3)(0), (int3)(1));
+        float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
+        if (mask != 0xffu) exit = fmin(box_exit(po, pd, cell_lo, cell_lo + 0.5f * B), t1);
+        if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
+          float next = ceil((exit - t0) / step - 0.5f);
+          k = max(k + 1, (uint)fmax(next, 0.0f));
+          continue;
+        }
       }
       BlockView v = block_view(fp, bricks[index], own);
       do { /* at least one sample, so rounding at a face cannot stall the ray */
         float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, &v, p, &blended)
                                                    : brick_sample(atlas, v.offset, v.n, (p - v.origin) * v.inv_scale);
-        uint j = fp->adaptive ? adaptive_shift(v.level, exit, t, step) : 0u;
+        uint j = fp->adaptive ? adaptive_shift(v.level, block_end, t, step) : 0u;
         float4 c = tf_lookup(tf + j * fp->tf_size, fp->tf_size, raw * fp->value_scale + fp->value_bias);
         samples++;
         color += (1.0f - alpha) * c.w * c.xyz;

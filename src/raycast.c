@@ -173,26 +173,29 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->adaptive = opt->adaptive != 0;
 }
 
-/* transparent[i] = 1 when every baked TF entry that a value of block i or of its
-   26 neighbours can reach (reconstruction only mixes those) has zero opacity;
-   one entry of slack on each side covers the table's interpolation. A running
-   count of the visible entries answers each block's range in O(1). Returns
+/* skip[i] bit c = 1 when every baked TF entry that a value reconstruction in
+   cell c of block i can mix (lc_resident_cell_reach) has zero opacity; one
+   entry of slack on each side covers the table's interpolation. A running
+   count of the visible entries answers each range in O(1). Returns
    LC_E_NOMEM when the count cannot be had. */
-static int classify_transparent(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
-                                uint8_t *transparent, lc_Err *err)
+static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
+                          uint8_t *skip, lc_Err *err)
 {
   uint32_t *visible = malloc(sizeof *visible * ((size_t)size + 1)); /* visible[e]: entries < e with alpha > 0 */
   if (!visible) return lc_fail(err, LC_E_NOMEM, "out of memory");
   visible[0] = 0;
   for (uint32_t e = 0; e < size; e++) visible[e + 1] = visible[e] + (table[4 * e + 3] != 0.0f);
-  const uint32_t *lo, *hi;
-  lc_resident_value_ranges(res, &lo, &hi);
+  const lc_CellRanges *reach = lc_resident_cell_reach(res);
   for (uint32_t i = 0; i < h->nblocks; i++) {
-    double vlo = lc_brick_normalise(h, lo[i]), vhi = lc_brick_normalise(h, hi[i]);
-    int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
-    first = first < 0 ? 0 : first;
-    last = last > (int)size - 1 ? (int)size - 1 : last;
-    transparent[i] = (uint8_t)(first > last || visible[last + 1] == visible[first]);
+    uint8_t mask = 0;
+    for (uint32_t c = 0; c < LC_CELLS; c++) {
+      double vlo = lc_brick_normalise(h, reach[i].lo[c]), vhi = lc_brick_normalise(h, reach[i].hi[c]);
+      int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
+      first = first < 0 ? 0 : first;
+      last = last > (int)size - 1 ? (int)size - 1 : last;
+      mask |= (uint8_t)((first > last || visible[last + 1] == visible[first]) << c);
+    }
+    skip[i] = mask;
   }
   free(visible);
   return LC_OK;
@@ -202,7 +205,7 @@ static int classify_transparent(const lc_BrickHeader *h, const lc_Resident *res,
    (2 * height: all samples, then the II samples that weighed 8 blocks) come
    back in out and row_samples. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
-                      uint32_t tf_tables, const uint8_t *transparent, uint32_t nblocks, lc_Image *out, uint32_t *row_samples,
+                      uint32_t tf_tables, const uint8_t *skip, uint32_t nblocks, lc_Image *out, uint32_t *row_samples,
                       double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
@@ -215,12 +218,12 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
                                                  sizeof(uint32_t) * 2 * fp->height, row_samples, &st) : NULL;
-  cl_mem skip = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, nblocks,
-                                                 (void *)transparent, &st) : NULL;
-  all[0] = params, all[1] = tf, all[2] = image, all[3] = rows, all[4] = skip;
+  cl_mem skip_buf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, nblocks,
+                                                 (void *)skip, &st) : NULL;
+  all[0] = params, all[1] = tf, all[2] = image, all[3] = rows, all[4] = skip_buf;
   int rc = lc_cl_check(st, "frame buffers", err);
   if (rc != LC_OK) goto done;
-  cl_mem args[7] = {params, lc_resident_atlas(r->resident), lc_resident_table(r->resident), skip, tf, image, rows};
+  cl_mem args[7] = {params, lc_resident_atlas(r->resident), lc_resident_table(r->resident), skip_buf, tf, image, rows};
   for (cl_uint i = 0; i < 7 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
   if ((rc = lc_cl_check(st, "clSetKernelArg", err)) != LC_OK) goto done;
   size_t global[2] = {fp->width, fp->height};
@@ -322,7 +325,7 @@ static void stream_frame_stats(lc_Renderer *r, const lc_ResidentStats *rs, uint3
 
 /* Makes the frame's levels resident, reading through the stream. */
 static int make_resident(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, const lc_CameraBasis *cam,
-                         const uint8_t *levels, lc_RenderStats *st, lc_Err *err)
+                         const uint8_t *levels, const uint8_t *culled, lc_RenderStats *st, lc_Err *err)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
   double *priority = malloc(sizeof *priority * h->nblocks), *scratch = malloc(sizeof *scratch * h->nblocks);
@@ -334,7 +337,7 @@ static int make_resident(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *op
   if (nahead == UINT32_MAX) rc = err ? err->code : LC_E_USAGE;
   if (rc == LC_OK) {
     block_priorities(h, cam, priority);
-    const lc_ResidentFrame frame = {.wanted = levels, .priority = priority, .progressive = opt->mode == LC_PROGRESSIVE,
+    const lc_ResidentFrame frame = {.wanted = levels, .culled = culled, .priority = priority, .progressive = opt->mode == LC_PROGRESSIVE,
                                     .prefetch = ahead, .nprefetch = nahead,
                                     .atlas_cap = opt->atlas_mb > 0 ? (uint64_t)(opt->atlas_mb * 1048576.0) : 0};
     rc = lc_resident_update(r->resident, b, r->stream, &frame, &rs, err);
@@ -357,7 +360,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   const lc_BrickHeader *h = lc_brick_header(b);
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
-  uint8_t *levels = NULL, *transparent = NULL, *culled = NULL;
+  uint8_t *levels = NULL, *skip = NULL, *culled = NULL;
   float *tf_table = NULL;
   uint32_t *row_samples = NULL;
   lc_Image *img = NULL;
@@ -371,17 +374,18 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
 
   levels = malloc(h->nblocks);
   culled = malloc(h->nblocks);
-  transparent = malloc(h->nblocks);
+  skip = malloc(h->nblocks);
   const int tables = opt->adaptive ? (int)h->levels : 1;
   tf_table = malloc(sizeof(float) * 4 * opt->tf_size * (size_t)tables);
   row_samples = calloc(2 * (size_t)opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
-  if (!levels || !culled || !transparent || !tf_table || !row_samples || !img) {
+  if (!levels || !culled || !skip || !tf_table || !row_samples || !img) {
     rc = img ? lc_fail(err, LC_E_NOMEM, "out of memory") : (err ? err->code : LC_E_NOMEM);
     goto done;
   }
   /* Culled blocks keep their coarsest level (one voxel) in the atlas, so II next
-     to them reads a real value, and are skipped like transparent ones. */
+     to them reads a real value (blending as a block at L0 would), and are
+     skipped like transparent ones. */
   for (uint32_t i = 0; i < h->nblocks; i++) {
     int level;
     if ((rc = lc_render_block_level(opt, b, i, &level, err)) != LC_OK) goto done;
@@ -393,20 +397,20 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   st.ms_select = ms_since(t);
 
   t = lc_now();
-  if ((rc = make_resident(r, b, opt, &cam, levels, &st, err)) != LC_OK) goto done;
+  if ((rc = make_resident(r, b, opt, &cam, levels, culled, &st, err)) != LC_OK) goto done;
   /* Adaptive steps of 2^j base steps take table j, baked for that length. */
   for (int j = 0; j < tables; j++)
     lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step * (double)(1 << j), opt->tf_size,
                tf_table + (size_t)j * 4 * opt->tf_size);
-  if (r->no_shortcuts) memset(transparent, 0, h->nblocks);
-  else if ((rc = classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent, err)) != LC_OK) goto done;
-  for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];
+  if (r->no_shortcuts) memset(skip, 0, h->nblocks);
+  else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size, skip, err)) != LC_OK) goto done;
+  for (uint32_t i = 0; i < h->nblocks; i++) skip[i] |= culled[i] ? 0xff : 0;
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
-  rc = run_kernel(r, k, &fp, tf_table, (uint32_t)tables, transparent, h->nblocks, img, row_samples, &st.ms_render,
+  rc = run_kernel(r, k, &fp, tf_table, (uint32_t)tables, skip, h->nblocks, img, row_samples, &st.ms_render,
                   &st.ms_readback, err);
   for (uint32_t y = 0; y < opt->height; y++) {
     st.samples += row_samples[y];
@@ -416,7 +420,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
 done:
   free(levels);
   free(culled);
-  free(transparent);
+  free(skip);
   free(tf_table);
   free(row_samples);
   if (rc != LC_OK) {

@@ -31,7 +31,9 @@ struct lc_Resident {
   lc_BrickHeader h;
   uint8_t *levels;              /* per block: the level in the atlas */
   lc_BrickRef *refs;            /* host copy of the device table */
-  uint32_t *lo, *hi;            /* per block: value range over its 27-neighbourhood */
+  uint8_t *culled;              /* per block: 1 when it is not drawn (its brick is a stand-in) */
+  lc_CellRanges *cells;         /* per block: its brick's value range per cell, apron included */
+  lc_CellRanges *reach;         /* per block: per cell, the range that reconstruction there mixes */
   uint8_t *dirty;               /* per block: table entry to rewrite (scratch) */
   uint8_t *placed;              /* per block: the level this update places (scratch) */
   uint32_t *changed;            /* blocks this update moves, highest priority first (scratch) */
@@ -62,8 +64,9 @@ static void clear(lc_Resident *res)
   lc_atlas_free(res->atlas);
   free(res->levels);
   free(res->refs);
-  free(res->lo);
-  free(res->hi);
+  free(res->culled);
+  free(res->cells);
+  free(res->reach);
   free(res->dirty);
   free(res->placed);
   free(res->changed);
@@ -87,10 +90,33 @@ void lc_resident_free(lc_Resident *res)
 cl_mem lc_resident_atlas(const lc_Resident *res) { return res->atlas_buf; }
 cl_mem lc_resident_table(const lc_Resident *res) { return res->table_buf; }
 
-void lc_resident_value_ranges(const lc_Resident *res, const uint32_t **lo, const uint32_t **hi)
+const lc_CellRanges *lc_resident_cell_reach(const lc_Resident *res) { return res->reach; }
+
+/* The stored values of each cell of an n^3 brick with a one-voxel apron
+   (clamped into the brick): all that NB sampling there reads (it mixes the
+   two voxels around a position clamped to [0.5, n - 0.5]). */
+static void brick_cell_ranges(const void *data, int n, lc_VoxelType stored, lc_CellRanges *out)
 {
-  *lo = res->lo;
-  *hi = res->hi;
+  const int half = n / 2 > 0 ? n / 2 : 1;
+  for (uint32_t c = 0; c < LC_CELLS; c++) {
+    int lo[3], hi[3];
+    for (int a = 0; a < 3; a++) {
+      const int side = (int)(c >> a) & 1;
+      lo[a] = side * half - 1 < 0 ? 0 : side * half - 1;
+      hi[a] = (side + 1) * half > n - 1 ? n - 1 : (side + 1) * half;
+    }
+    uint32_t vmin = UINT32_MAX, vmax = 0;
+    for (int z = lo[2]; z <= hi[2]; z++)
+      for (int y = lo[1]; y <= hi[1]; y++)
+        for (int x = lo[0]; x <= hi[0]; x++) {
+          const size_t v = ((size_t)z * (size_t)n + (size_t)y) * (size_t)n + (size_t)x;
+          const uint32_t s = stored == LC_U8 ? ((const uint8_t *)data)[v] : ((const uint16_t *)data)[v];
+          vmin = s < vmin ? s : vmin;
+          vmax = s > vmax ? s : vmax;
+        }
+    out->lo[c] = (uint16_t)vmin;
+    out->hi[c] = (uint16_t)vmax;
+  }
 }
 
 /* The II margins of a block from its neighbourhood's levels lv[dz][dy][dx]
@@ -127,16 +153,48 @@ static void ii_margins(const int lv[3][3][3], int out[3])
     }
 }
 
-/* One pass over the 27-neighbourhood of block (x, y, z) gives both what II needs
-   (its margins, and whether all 27 share one level, where II is plain
-   trilinear) and what empty-space skipping needs (the value range
-   reconstruction can mix there). */
-static void refresh_neighbourhood(lc_Resident *res, const lc_Brick *b, int x, int y, int z)
+/* Per cell of block i at (x, y, z), the value range of what a sample there can
+   mix: II weighs the 2x2x2 blocks around the block corner nearest to it,
+   which is the corner the cell lies in, and each of the seven others is
+   sampled clamped to its face, edge or corner there: the neighbour's cell
+   across from this one (apron included). Plain trilinear across faces reads
+   no further. Neighbours outside the volume are clamped to blocks already in
+   the set. */
+static void cell_reach(lc_Resident *res, const int g[3], int x, int y, int z, lc_CellRanges *out)
+{
+  const int pos[3] = {x, y, z};
+  for (uint32_t c = 0; c < LC_CELLS; c++) {
+    uint32_t lo = UINT32_MAX, hi = 0;
+    for (uint32_t m = 0; m < 8; m++) { /* m's bit a: the neighbour across cell c's side along a */
+      int q[3], inside = 1;
+      uint32_t nc = 0;
+      for (int a = 0; a < 3; a++) {
+        const int side = (int)(c >> a) & 1, across = (int)(m >> a) & 1;
+        q[a] = pos[a] + (across ? 2 * side - 1 : 0);
+        inside &= q[a] >= 0 && q[a] < g[a];
+        nc |= (uint32_t)(across ? 1 - side : side) << a;
+      }
+      if (!inside) continue;
+      const lc_CellRanges *r = &res->cells[(uint32_t)q[0] + (uint32_t)g[0] * ((uint32_t)q[1] + (uint32_t)g[1] * (uint32_t)q[2])];
+      lo = r->lo[nc] < lo ? r->lo[nc] : lo;
+      hi = r->hi[nc] > hi ? r->hi[nc] : hi;
+    }
+    out->lo[c] = (uint16_t)lo;
+    out->hi[c] = (uint16_t)hi;
+  }
+}
+
+/* The level whose half voxel DESIGN's II weights take for block n. */
+static int blend_level(const lc_Resident *res, uint32_t n) { return res->culled[n] ? 0 : res->levels[n]; }
+
+/* One pass over the 27-neighbourhood of block (x, y, z) gives what II needs (its
+   margins, and whether all 27 share one level and blend as that level, where
+   II is plain trilinear); then the cells' reach for empty-space skipping. */
+static void refresh_neighbourhood(lc_Resident *res, int x, int y, int z)
 {
   const lc_BrickHeader *h = &res->h;
   const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
   int coarsest = 0, finest = LC_MAX_LEVELS, lv[3][3][3];
-  uint32_t lo = UINT32_MAX, hi = 0;
   for (int nz = z - 1; nz <= z + 1; nz++)
     for (int ny = y - 1; ny <= y + 1; ny++)
       for (int nx = x - 1; nx <= x + 1; nx++) {
@@ -144,20 +202,20 @@ static void refresh_neighbourhood(lc_Resident *res, const lc_Brick *b, int x, in
         *l = -1;
         if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
         uint32_t n = (uint32_t)(nx + g[0] * (ny + g[1] * nz));
-        *l = res->levels[n];
-        coarsest = *l > coarsest ? *l : coarsest;
-        finest = *l < finest ? *l : finest;
-        const lc_BlockMeta *m = lc_brick_block(b, lc_brick_entry_of(b, n));
-        lo = m->min < lo ? m->min : lo;
-        hi = m->max > hi ? m->max : hi;
+        *l = blend_level(res, n);
+        const int both[2] = {*l, res->levels[n]};
+        for (int k = 0; k < 2; k++) {
+          coarsest = both[k] > coarsest ? both[k] : coarsest;
+          finest = both[k] < finest ? both[k] : finest;
+        }
       }
   int margin[3];
   ii_margins(lv, margin);
   uint32_t i = (uint32_t)(x + g[0] * (y + g[1] * z));
+  res->refs[i].level = (lc_u32)res->levels[i] | (lc_u32)blend_level(res, i) << 8;
   res->refs[i].margin_levels = (lc_u32)margin[0] | (lc_u32)margin[1] << 8 | (lc_u32)margin[2] << 16;
   res->refs[i].uniform = coarsest == finest;
-  res->lo[i] = lo;
-  res->hi[i] = hi;
+  cell_reach(res, g, x, y, z, &res->reach[i]);
 }
 
 /* Marks block i and its 26 neighbours for a table rewrite. */
@@ -189,8 +247,9 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   res->h = *h;
   res->levels = malloc(h->nblocks);
   res->refs = calloc(h->nblocks, sizeof *res->refs);
-  res->lo = malloc(sizeof *res->lo * h->nblocks);
-  res->hi = malloc(sizeof *res->hi * h->nblocks);
+  res->culled = calloc(h->nblocks, 1);
+  res->cells = malloc(sizeof *res->cells * h->nblocks);
+  res->reach = malloc(sizeof *res->reach * h->nblocks);
   res->dirty = calloc(h->nblocks, 1);
   res->placed = malloc(h->nblocks);
   res->changed = malloc(sizeof *res->changed * h->nblocks);
@@ -199,7 +258,7 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   res->stage = malloc(STAGE_BYTES);
   res->probed = calloc(h->nblocks, sizeof *res->probed);
   res->moves = malloc(sizeof *res->moves * h->nblocks);
-  if (!res->levels || !res->refs || !res->lo || !res->hi || !res->dirty || !res->placed || !res->changed ||
+  if (!res->levels || !res->refs || !res->culled || !res->cells || !res->reach || !res->dirty || !res->placed || !res->changed ||
       !res->pending || !res->requests || !res->stage || !res->probed || !res->moves)
     return lc_fail(err, LC_E_NOMEM, "out of memory for the tables of %u blocks", h->nblocks);
   memset(res->levels, LC_LEVEL_CULLED, h->nblocks);
@@ -302,8 +361,7 @@ static int place_bricks(lc_Resident *res, const uint8_t *placed, uint32_t nchang
         unplace_changed(res, nchanged);
         return -1;
       }
-      res->refs[i].offset = (lc_u32)offset;
-      res->refs[i].level = (lc_u32)k;
+      res->refs[i].offset = (lc_u32)offset; /* the rest of the entry when the table is written */
       res->levels[i] = (uint8_t)k;
     }
   return 0;
@@ -398,6 +456,7 @@ static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, 
     else if (sg.run > 0 && sg.at + sg.run != to) rc = write_run(res, &sg, st, err);
     if (sg.run == 0) sg.at = to;
     memcpy(res->stage + sg.used + sg.run, data, n);
+    brick_cell_ranges(data, (int)(res->h.block >> key.level), res->h.stored_type, &res->cells[i]);
     sg.run += n;
     lc_stream_release(stream, key);
     st->blocks_uploaded++;
@@ -408,12 +467,12 @@ static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, 
 }
 
 /* Refreshes the marked table entries and writes each run of consecutive ones. */
-static int write_table(lc_Resident *res, const lc_Brick *b, lc_ResidentStats *st, lc_Err *err)
+static int write_table(lc_Resident *res, lc_ResidentStats *st, lc_Err *err)
 {
   const lc_BrickHeader *h = &res->h;
   for (uint32_t i = 0; i < h->nblocks; i++)
     if (res->dirty[i])
-      refresh_neighbourhood(res, b, (int)(i % h->grid[0]), (int)(i / h->grid[0] % h->grid[1]),
+      refresh_neighbourhood(res, (int)(i % h->grid[0]), (int)(i / h->grid[0] % h->grid[1]),
                             (int)(i / h->grid[0] / h->grid[1]));
   cl_int status = CL_SUCCESS;
   for (uint32_t i = 0; i < h->nblocks && status == CL_SUCCESS;) {
@@ -500,7 +559,7 @@ static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
   request_levels(res, b, stream, nchanged, f);
   for (uint32_t c = 0; c < nchanged; c++) mark_neighbourhood(res, res->changed[c]);
   int rc = write_bricks(res, b, stream, nchanged, st, err);
-  return rc == LC_OK ? write_table(res, b, st, err) : rc;
+  return rc == LC_OK ? write_table(res, st, err) : rc;
 }
 
 int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, const lc_ResidentFrame *f,
@@ -513,6 +572,12 @@ int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
     if ((rc = allocate_tables(res, b, err)) == LC_OK) res->brick_id = lc_brick_id(b);
   }
   const uint32_t n = res->h.nblocks;
+  for (uint32_t i = 0; i < n && rc == LC_OK; i++) {
+    const uint8_t culled = f->culled && f->culled[i];
+    if (culled == res->culled[i]) continue;
+    res->culled[i] = culled; /* the neighbours' II weights change */
+    mark_neighbourhood(res, i);
+  }
   if (rc == LC_OK) {
     for (uint32_t i = 0; i < n; i++)
       res->placed[i] = f->wanted[i] == res->levels[i]

@@ -1,7 +1,8 @@
 /* What of a volume is on the device across frames: the packed brick atlas (its
    octree buddy allocator and the device buffer), the block -> (offset, level)
-   table with each block's II neighbourhood edges, and the neighbourhood value
-   ranges that empty-space skipping reads. When a new selection changes only
+   table with each block's II neighbourhood edges, and the value ranges per cell
+   (half a block along each axis) that empty-space skipping reads, taken from
+   the resident bricks as they are uploaded. When a new selection changes only
    some blocks' levels, only those bricks are freed, placed and written (from
    the block cache through a bounded stage, one clEnqueueWriteBuffer per run of
    atlas neighbours), and only the table entries of those blocks and their 26
@@ -15,6 +16,7 @@
 
 #include <stdint.h>
 
+#include "../kernels/lc_shared.h"
 #include "brickfile.h"
 #include "clcontext.h"
 #include "stream.h"
@@ -25,6 +27,8 @@ typedef struct lc_Resident lc_Resident;
 /* What one frame wants resident. */
 typedef struct lc_ResidentFrame {
   const uint8_t *wanted;            /* per row-major block: a level (no culled marks) */
+  const uint8_t *culled;            /* per block: 1 when it is not drawn, its wanted level (the
+                                       coarsest) only standing in for II's neighbours; NULL: none */
   const double *priority;           /* per block: larger is uploaded (and read) first */
   int progressive;                  /* place what is cached now (coarser where the wanted level is
                                        not) instead of waiting for the wanted levels */
@@ -77,8 +81,14 @@ int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
 cl_mem lc_resident_atlas(const lc_Resident *res);
 cl_mem lc_resident_table(const lc_Resident *res);
 
-/* Per row-major block, the smallest and largest stored value among the block
-   and its 26 neighbours (what reconstruction near it can mix): lo[i], hi[i]. */
-void lc_resident_value_ranges(const lc_Resident *res, const uint32_t **lo, const uint32_t **hi);
+/* Stored values per cell of a block (LC_CELLS, lc_shared.h). */
+typedef struct lc_CellRanges {
+  uint16_t lo[LC_CELLS], hi[LC_CELLS];
+} lc_CellRanges;
+
+/* Per row-major block and cell, the smallest and largest stored value that
+   reconstruction in that cell can mix (the resident levels of the block and
+   of the neighbours II weighs there). */
+const lc_CellRanges *lc_resident_cell_reach(const lc_Resident *res);
 
 #endif

@@ -220,6 +220,60 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
   free(board);
 }
 
+/* Empty-space skipping by cells: in a 32^3 volume of zeros with one 4^3 cube
+   of 200 in a corner, every block neighbours the cube's, so skipping whole
+   blocks would skip nothing; by cells (half a block per axis) only the cube's
+   cell is sampled. The image is the general path's, and it takes less than a
+   tenth of its samples. */
+static void test_cell_skipping(const char *dir)
+{
+  char path[1200];
+  snprintf(path, sizeof path, "%s/corner-cube.nrrd", dir);
+  FILE *f = fopen(path, "wb");
+  CHECK(f != NULL, "%s: cannot write", path);
+  if (!f) return;
+  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 32 32 32\nencoding: raw\n\n");
+  for (int z = 0; z < 32; z++)
+    for (int y = 0; y < 32; y++)
+      for (int x = 0; x < 32; x++) fputc(x < 4 && y < 4 && z < 4 ? 200 : 0, f);
+  fclose(f);
+  lc_Brick *b = prep_file(path, "corner-cube", 16);
+  if (!b) return;
+  lc_TF tf;
+  const double points[3][5] = {{0, 0, 0, 0, 0}, {0.3, 1, 0.5, 0.2, 0}, {1, 1, 0.9, 0.8, 0.6}};
+  lc_Err err = {0};
+  lc_tf_init(&tf, points, 3, 0, &err);
+  const double dir3[3] = {0.6, -0.64, 0.48};
+  for (int sampling = LC_NB; sampling <= LC_II; sampling++) {
+    lc_RenderOptions opt = options_for(b, &tf, dir3, 4.0, 96);
+    opt.sampling = (lc_Sampling)sampling;
+    lc_Image *fast = NULL, *general = NULL;
+    lc_RenderStats sf, sg;
+    int rc = lc_render(renderer, b, &opt, &fast, &sf, &err);
+    lc_renderer_set_shortcuts(renderer, 0);
+    if (rc == LC_OK) rc = lc_render(renderer, b, &opt, &general, &sg, &err);
+    lc_renderer_set_shortcuts(renderer, 1);
+    lc_DiffStats d;
+    if (rc == LC_OK) rc = lc_image_diff(fast, general, &d, NULL, &err);
+    CHECK(rc == LC_OK, "corner cube: %s", err.msg);
+    if (rc == LC_OK) {
+      printf("  corner cube, %s: %llu samples skipping cells, %llu without; max dE76 %.3f, mean %.3f\n",
+             sampling == LC_II ? "II" : "NB", (unsigned long long)sf.samples, (unsigned long long)sg.samples,
+             d.de76_max, d.de76_mean);
+      int lit = 0;
+      for (size_t px = 0; px < (size_t)opt.width * opt.height; px++) lit += fast->rgba[4 * px] > 20;
+      printf("  corner cube, %s: %d pixels show the cube\n", sampling == LC_II ? "II" : "NB", lit);
+      CHECK(lit >= 20 && d.de76_max <= 0.5, "corner cube: %d pixels lit; skipping moves a pixel by %.3f", lit,
+            d.de76_max);
+      CHECK(sf.samples > 0 && sf.samples * 10 < sg.samples, "corner cube: %llu samples of %llu", (unsigned long long)sf.samples,
+            (unsigned long long)sg.samples);
+    }
+    lc_image_free(fast);
+    lc_image_free(general);
+  }
+  lc_brick_close(b);
+}
+
 /* Adaptive sampling: at L0 it is fixed sampling bit for bit; at a uniform L1
    it takes about half the samples and stays within a stated Delta E of fixed
    sampling at L1 (make figure-sampling compares mixed levels with the
@@ -264,17 +318,21 @@ static void test_adaptive(lc_Brick *b, const char *name, const lc_TF *tf, const 
 
 typedef struct Decoded {
   const lc_BrickHeader *h;
-  const uint8_t *levels;
-  double **data; /* per row-major block: its selected level as doubles */
+  uint8_t *levels;  /* per block its level in the atlas (culled blocks: the coarsest) */
+  const uint8_t *selection; /* what was asked for, culled marks included */
+  double **data;    /* per row-major block: that level as doubles */
 } Decoded;
 
+/* Culled blocks (LC_LEVEL_CULLED in levels) stand in with their coarsest level. */
 static Decoded decode_selection(lc_Brick *b, const uint8_t *levels)
 {
-  Decoded d = {.h = lc_brick_header(b), .levels = levels, .data = calloc(lc_brick_header(b)->nblocks, sizeof(double *))};
+  const lc_BrickHeader *h = lc_brick_header(b);
+  Decoded d = {.h = h, .levels = malloc(h->nblocks), .selection = levels, .data = calloc(h->nblocks, sizeof(double *))};
   uint16_t *buf = malloc((size_t)lc_brick_level_bytes(lc_brick_header(b), 0));
   lc_Err err;
   for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
-    int k = levels[i];
+    int k = levels[i] == LC_LEVEL_CULLED ? (int)h->levels - 1 : levels[i];
+    d.levels[i] = (uint8_t)k;
     size_t n = lc_level_cells(lc_brick_header(b)->block, k);
     d.data[i] = malloc(n * sizeof(double));
     lc_brick_read_level(b, NULL, lc_brick_entry_of(b, i), k, buf, &err);
@@ -289,6 +347,7 @@ static void free_decoded(Decoded *d)
 {
   for (uint32_t i = 0; i < d->h->nblocks; i++) free(d->data[i]);
   free(d->data);
+  free(d->levels);
 }
 
 static int clampi(int v, int lo, int hi) { return v < lo ? lo : (v > hi ? hi : v); }
@@ -317,7 +376,8 @@ static double cpu_nb(const Decoded *d, const int g[3], const double p[3])
 
 static double edge(double rho, double di, double dj) { return fmin(fmax((rho + di) / (di + dj), 0), 1); }
 
-/* II, Maximum Distance (eq. 3.11-3.25), always the full 8-block formula. */
+/* II, Maximum Distance (eq. 3.11-3.25), always the full 8-block formula; a
+   culled block's stand-in weighs as a block at L0. */
 static double cpu_ii(const Decoded *d, const double p[3])
 {
   const double B = d->h->block;
@@ -331,7 +391,7 @@ static double cpu_ii(const Decoded *d, const double p[3])
     int g[3];
     for (int a = 0; a < 3; a++) g[a] = clampi(corner[a] - 1 + ((m >> a) & 1), 0, (int)d->h->grid[a] - 1);
     uint32_t i = (uint32_t)g[0] + d->h->grid[0] * ((uint32_t)g[1] + d->h->grid[1] * (uint32_t)g[2]);
-    delta[m] = 0.5 / (double)(d->h->block >> d->levels[i]);
+    delta[m] = 0.5 / (double)(d->h->block >> (d->selection[i] == LC_LEVEL_CULLED ? 0 : d->levels[i]));
     psi[m] = cpu_nb(d, g, p);
   }
   /* thesis numbering: block m+1 here is index m */
@@ -416,6 +476,8 @@ static void check_slice_values(lc_Brick *b, const uint8_t *levels, lc_Sampling s
       if (!inside) continue;
       int g[3];
       for (int a = 0; a < 3; a++) g[a] = clampi((int)floor(p[a] / h->block), 0, (int)h->grid[a] - 1);
+      if (levels[(uint32_t)g[0] + h->grid[0] * ((uint32_t)g[1] + h->grid[1] * (uint32_t)g[2])] == LC_LEVEL_CULLED)
+        continue; /* the ray skips culled blocks */
       double v = predict == PREDICT_NB ? cpu_nb(&d, g, p)
                  : predict == PREDICT_II ? cpu_ii(&d, p) : cpu_level_trilinear(&d, 1, p);
       int expect = (int)lround(255.0 * (v - h->stored_min) / range);
@@ -433,18 +495,22 @@ static void check_slice_values(lc_Brick *b, const uint8_t *levels, lc_Sampling s
 
 static void test_sample_values(lc_Brick *b)
 {
-  uint8_t *mixed = malloc(lc_brick_header(b)->nblocks), *uniform = malloc(lc_brick_header(b)->nblocks);
+  const uint32_t n = lc_brick_header(b)->nblocks;
+  uint8_t *mixed = malloc(n), *uniform = malloc(n), *culled = malloc(n);
   for (uint32_t z = 0, i = 0; z < lc_brick_header(b)->grid[2]; z++)
     for (uint32_t y = 0; y < lc_brick_header(b)->grid[1]; y++)
       for (uint32_t x = 0; x < lc_brick_header(b)->grid[0]; x++, i++) {
         mixed[i] = (uint8_t)((x * 7 + y * 3 + z * 5) % lc_brick_header(b)->levels); /* every mix of levels occurs */
         uniform[i] = 1;
+        culled[i] = (x + 2 * y + z) % 4 == 0 ? LC_LEVEL_CULLED : mixed[i];
       }
   check_slice_values(b, mixed, LC_NB, PREDICT_NB, "NB, mixed levels");
   check_slice_values(b, mixed, LC_II, PREDICT_II, "II, mixed levels");
+  check_slice_values(b, culled, LC_II, PREDICT_II, "II, mixed levels beside culled blocks");
   check_slice_values(b, uniform, LC_II, PREDICT_TRILINEAR_L1, "II at uniform L1 = trilinear on L1");
   free(mixed);
   free(uniform);
+  free(culled);
 }
 
 static void test_determinism(lc_Brick *b, const lc_TF *tf)
@@ -729,6 +795,7 @@ int main(void)
   if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
+  test_cell_skipping(tmpdir);
   if (chest) test_adaptive(chest, "chest", &skin_bone, oblique, 2.0);
   if (head) test_adaptive(head, "head", &bone, oblique, 2.0);
   if (head) test_sample_values(head);
