@@ -2,13 +2,13 @@
 /* Ray casting through the packed brick atlas (lc_shared.h is prepended by the
    host). Built with -DLC_ATLAS_T=uchar or ushort. One work item per pixel. */
 
-/* Trilinear fetch inside one brick of n^3 voxels at `base`; u is the position in
-   the brick's own voxel units (cell centres at i + 0.5), clamped into
-   [0.5, n - 0.5] per axis: NB sampling (thesis eq. 3.9-3.10). */
-static float brick_sample(global const LC_ATLAS_T *atlas, uint base, int n, float3 u)
+/* Trilinear fetch inside one brick of n^3 voxels at `base`; q is the position in
+   the brick's own voxel units less half a voxel (voxel i's centre at q = i),
+   clamped into [0, n - 1] per axis: NB sampling (thesis eq. 3.9-3.10). */
+static float brick_fetch(global const LC_ATLAS_T *atlas, uint base, int n, float3 q)
 {
   if (n == 1) return (float)atlas[base];
-  float3 q = clamp(u, 0.5f, (float)n - 0.5f) - 0.5f;
+  q = clamp(q, 0.0f, (float)(n - 1));
   int3 i0 = min(convert_int3(q), (int3)(n - 2));
   float3 t = q - convert_float3(i0);
   uint row = (uint)n, slice = (uint)(n * n);
@@ -21,15 +21,30 @@ static float brick_sample(global const LC_ATLAS_T *atlas, uint base, int n, floa
   return mix(mix(c00, c10, t.y), mix(c01, c11, t.y), t.z);
 }
 
-/* NB sample of block b (grid coordinates) at p (L0 voxels). */
+/* A ray's samples in a brick's coordinates (brick_fetch's q): sample k is
+   at first + k step. Block b, level l; the ray's sample k at p_first + k
+   p_step (L0 voxels). Every NB sample is taken this way, whichever path asks
+   for it, so the shortcuts and the general path fetch the same values. */
+typedef struct BrickRay {
+  float3 first, step;
+} BrickRay;
+
+static BrickRay brick_ray(constant lc_FrameParams *fp, int3 b, uint level, float3 p_first, float3 p_step)
+{
+  float inv_scale = 1.0f / (float)(1u << level);
+  BrickRay r = {(p_first - convert_float3(b * (int)fp->block)) * inv_scale - 0.5f, p_step * inv_scale};
+  return r;
+}
+
+/* NB sample of block b (grid coordinates) at the ray's sample k. */
 static float block_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                          constant lc_FrameParams *fp, int3 b, float3 p)
+                          constant lc_FrameParams *fp, int3 b, float3 p_first, float3 p_step, float k)
 {
   uint index = (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
   lc_BrickRef ref = bricks[index];
   uint level = LC_REF_LEVEL(ref.level);
-  float3 in_brick = (p - convert_float3(b * (int)fp->block)) / (float)(1u << level);
-  return brick_sample(atlas, ref.offset, (int)(fp->block >> level), in_brick);
+  BrickRay r = brick_ray(fp, b, level, p_first, p_step);
+  return brick_fetch(atlas, ref.offset, (int)(fp->block >> level), r.first + k * r.step);
 }
 
 /* Half a voxel, in block widths, of the level II's weights take for block b. */
@@ -45,26 +60,32 @@ static float edge_weight(float rho, float delta_i, float delta_j)
   return clamp((rho + delta_i) / (delta_i + delta_j), 0.0f, 1.0f);
 }
 
-/* The block a ray is in, with what sampling it needs. */
+/* The block a ray is in, with what sampling it needs; what stays the same
+   for its samples is worked out once here. */
 typedef struct BlockView {
-  float3 origin;      /* the block's first L0 voxel corner */
-  float inv_scale;    /* L0 voxels -> brick voxels: 1 / 2^level */
-  float3 margin;      /* II: inside [margin, 1 - margin] per axis its own NB sample is exact */
+  BrickRay ray;       /* the ray in the block's brick */
+  float3 fast_lo;     /* II: inside [fast_lo, fast_hi] (L0 voxels) its own NB sample is exact */
+  float3 fast_hi;
   uint offset;
   int n;              /* brick edge */
   int uniform;        /* the 26 neighbours share this block's level */
   uint level;
 } BlockView;
 
-static BlockView block_view(constant lc_FrameParams *fp, lc_BrickRef ref, int3 own)
+/* Block `own` with table entry ref, for the ray whose sample k lies at
+   p_first + k p_step (L0 voxels). */
+static BlockView block_view(constant lc_FrameParams *fp, lc_BrickRef ref, int3 own, float3 p_first, float3 p_step)
 {
   BlockView v;
-  v.origin = convert_float3(own) * (float)fp->block;
+  float B = (float)fp->block;
+  float3 origin = convert_float3(own) * B;
   v.level = LC_REF_LEVEL(ref.level);
-  v.inv_scale = 1.0f / (float)(1u << v.level);
-  /* Half a voxel of level l is 2^l / (2 B) of the block. */
+  v.ray = brick_ray(fp, own, v.level, p_first, p_step);
+  /* Half a voxel of level l is 2^(l-1) L0 voxels. */
   uint3 l = (uint3)(ref.margin_levels, ref.margin_levels >> 8, ref.margin_levels >> 16) & 0xffu;
-  v.margin = convert_float3((uint3)(1u) << l) * (0.5f / (float)fp->block);
+  float3 margin = convert_float3((uint3)(1u) << l) * 0.5f;
+  v.fast_lo = origin + margin;
+  v.fast_hi = origin + B - margin;
   v.offset = ref.offset;
   v.n = (int)(fp->block >> v.level);
   v.uniform = ref.uniform;
@@ -101,12 +122,13 @@ static float cross_block_trilinear(global const LC_ATLAS_T *atlas, global const 
    sample is the answer; where the neighbourhood shares one level, trilinear
    on that level is. *blended counts the samples that weighed all 8. */
 static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                       constant lc_FrameParams *fp, const BlockView *v, float3 p, uint *blended)
+                       constant lc_FrameParams *fp, const BlockView *v, float3 p_first, float3 p_step, float k,
+                       uint *blended)
 {
   float B = (float)fp->block;
-  float3 in_own = (p - v->origin) * (1.0f / B); /* block-normalised */
-  if (fp->shortcuts && all(in_own >= v->margin) && all(in_own <= 1.0f - v->margin))
-    return brick_sample(atlas, v->offset, v->n, (p - v->origin) * v->inv_scale);
+  float3 p = p_first + k * p_step;
+  if (fp->shortcuts && all(p >= v->fast_lo) && all(p <= v->fast_hi))
+    return brick_fetch(atlas, v->offset, v->n, v->ray.first + k * v->ray.step);
   if (fp->shortcuts && v->uniform) return cross_block_trilinear(atlas, bricks, fp, v->level, p);
   (*blended)++;
 
@@ -114,10 +136,10 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   int3 corner = convert_int3(floor(p / B + 0.5f));
   float3 rho = (p - convert_float3(corner) * B) / B;
   float psi[8], delta[8];
-  for (int k = 0; k < 8; k++) {
-    int3 b = clamp(corner - 1 + (int3)(k & 1, (k >> 1) & 1, k >> 2), (int3)(0), gmax);
-    delta[k] = blend_delta(bricks, fp, b);
-    psi[k] = block_sample(atlas, bricks, fp, b, p);
+  for (int m = 0; m < 8; m++) {
+    int3 b = clamp(corner - 1 + (int3)(m & 1, (m >> 1) & 1, m >> 2), (int3)(0), gmax);
+    delta[m] = blend_delta(bricks, fp, b);
+    psi[m] = block_sample(atlas, bricks, fp, b, p_first, p_step, k);
   }
   /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
   float e12 = edge_weight(rho.x, delta[0], delta[1]), e34 = edge_weight(rho.x, delta[2], delta[3]);
@@ -136,9 +158,9 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   w[6] = (1 - e78) * e57 * e37;
   w[7] = e78 * e68 * e48;
   float sum = 0.0f, wsum = 0.0f;
-  for (int k = 0; k < 8; k++) {
-    sum += w[k] * psi[k];
-    wsum += w[k];
+  for (int m = 0; m < 8; m++) {
+    sum += w[m] * psi[m];
+    wsum += w[m];
   }
   return wsum > 0.0f ? sum / wsum : psi[0];
 }
@@ -181,14 +203,20 @@ static float4 tf_lookup(global const float4 *tf, uint size, float v)
   return mix(tf[i], tf[i + 1], x - (float)i);
 }
 
+/* The first k whose sample t0 + (k + 1/2) step is at or past t. */
+static uint first_sample_past(float t, float t0, float step)
+{
+  return (uint)fmax(ceil((t - t0) / step - 0.5f), 0.0f);
+}
+
 /* Adaptive sampling (thesis eq. 3.26-3.27): in a block of level l the next
    sample is 2^l base steps on (eta = step * B / (B >> l)), but never more than
    one base step past the block's exit, so the step halves near it; samples stay
    on the base grid. tf holds one table per step 2^j base steps, each with the
    opacity corrected for its length: alpha' = 1 - (1 - alpha)^(2^j). */
-static uint adaptive_shift(uint level, float exit, float t, float step)
+static uint adaptive_shift(uint level, float k_exit, uint k)
 {
-  float room = (exit - t) / step + 1.0f;
+  float room = k_exit - (float)k + 1.0f; /* base steps to the block's exit, and one */
   uint j = level;
   while (j > 0 && (float)(1u << j) > room) j--;
   return j;
@@ -226,6 +254,8 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   float t0, t1;
   if (ray_box(o, d, vload3(0, fp->box), &t0, &t1)) {
     const float step = fp->step_world;
+    /* Sample k lies at t0 + (k + 1/2) step. */
+    float3 p_first = po + (t0 + 0.5f * step) * pd, p_step = step * pd;
     uint k = 0;
     int opaque = 0;
     /* One pass of the outer loop per block the ray crosses (per cell where
@@ -233,7 +263,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     while (!opaque) {
       float t = t0 + ((float)k + 0.5f) * step;
       if (t >= t1) break;
-      float3 p = po + t * pd;
+      float3 p = p_first + (float)k * p_step;
       int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
       uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
       float3 lo = convert_float3(own) * B;
@@ -244,25 +274,25 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
         float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
         if (mask != 0xffu) exit = fmin(box_exit(po, pd, cell_lo, cell_lo + 0.5f * B), t1);
         if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
-          float next = ceil((exit - t0) / step - 0.5f);
-          k = max(k + 1, (uint)fmax(next, 0.0f));
+          k = max(k + 1, first_sample_past(exit, t0, step));
           continue;
         }
       }
-      BlockView v = block_view(fp, bricks[index], own);
+      BlockView v = block_view(fp, bricks[index], own, p_first, p_step);
+      uint k_end = first_sample_past(exit, t0, step);
+      float k_block_exit = (block_end - t0) / step - 0.5f;
       do { /* at least one sample, so rounding at a face cannot stall the ray */
-        float raw = fp->sampling == LC_SAMPLING_II ? ii_sample(atlas, bricks, fp, &v, p, &blended)
-                                                   : brick_sample(atlas, v.offset, v.n, (p - v.origin) * v.inv_scale);
-        uint j = fp->adaptive ? adaptive_shift(v.level, block_end, t, step) : 0u;
+        float raw = fp->sampling == LC_SAMPLING_II
+                        ? ii_sample(atlas, bricks, fp, &v, p_first, p_step, (float)k, &blended)
+                        : brick_fetch(atlas, v.offset, v.n, v.ray.first + (float)k * v.ray.step);
+        uint j = fp->adaptive ? adaptive_shift(v.level, k_block_exit, k) : 0u;
         float4 c = tf_lookup(tf + j * fp->tf_size, fp->tf_size, raw * fp->value_scale + fp->value_bias);
         samples++;
         color += (1.0f - alpha) * c.w * c.xyz;
         alpha += (1.0f - alpha) * c.w;
         opaque = alpha >= fp->ert;
         k += 1u << j;
-        t = t0 + ((float)k + 0.5f) * step;
-        p = po + t * pd;
-      } while (!opaque && t < exit);
+      } while (!opaque && k < k_end);
     }
   }
   float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
