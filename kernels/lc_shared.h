@@ -16,15 +16,15 @@ typedef float lc_f32;
 #define LC_SAMPLING_NB 0u
 #define LC_SAMPLING_II 1u
 
-/* Everything one frame's kernel needs besides the buffers. World units are
-   voxel units times spacing; positions inside the volume are in L0 voxels. */
+/* Everything one frame's kernel needs besides the buffers. The rays are set
+   up in L0 voxel units, where the volume is [0, dims]; the ray parameter t
+   counts world units (voxel units times spacing) along the ray. */
 typedef struct lc_FrameParams {
-  lc_f32 eye[4];          /* camera origin (perspective) or centre of the view plane */
-  lc_f32 forward[4];      /* f, unit */
-  lc_f32 right[4];        /* r, unit */
-  lc_f32 up[4];           /* u, unit */
-  lc_f32 inv_spacing[4];  /* voxels per world unit, per axis */
-  lc_f32 box[4];          /* the volume's extent in world units, dims * spacing */
+  lc_f32 start[4];        /* where rays start (below), voxel units */
+  lc_f32 forward[4];      /* f, a world unit vector in voxel units */
+  lc_f32 right[4];        /* r, likewise */
+  lc_f32 up[4];           /* u, likewise */
+  lc_f32 normal[4];       /* forward made a unit vector in voxel units */
   lc_f32 background[4];   /* RGB; w unused */
   lc_f32 tan_half_fov;    /* perspective: tan(fov / 2) */
   lc_f32 half_height;     /* orthographic: h / 2 */
@@ -33,7 +33,13 @@ typedef struct lc_FrameParams {
   lc_f32 ert;             /* early ray termination threshold on opacity */
   lc_f32 value_scale;     /* normalised value = stored * value_scale + value_bias */
   lc_f32 value_bias;
-  lc_f32 pad0;
+  lc_f32 start_dist;      /* 0: rays start at the eye (perspective) or on the view plane through it
+                             (orthographic), start being the eye. > 0: the eye is further than R
+                             from the volume's centre along normal (R: the volume's half diagonal
+                             and a voxel); start is where the line through the eye along normal
+                             crosses the plane R before the centre, normal to it, each ray starts
+                             where it crosses that plane, and start_dist is the eye's distance to
+                             it. So positions keep the volume's own precision however far the eye */
   lc_u32 dims[4];         /* volume voxels per axis; w unused */
   lc_u32 grid[4];         /* blocks per axis; w unused */
   lc_u32 width, height;

@@ -236,23 +236,25 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   if (x >= fp->width || y >= fp->height) return;
   float sx = 2.0f * ((float)x + 0.5f) / (float)fp->width - 1.0f;
   float sy = 1.0f - 2.0f * ((float)y + 0.5f) / (float)fp->height;
-  float3 f = vload3(0, fp->forward), r = vload3(0, fp->right), u = vload3(0, fp->up);
-  float3 o = vload3(0, fp->eye), d;
-  if (fp->ortho) {
-    o += sx * fp->half_height * fp->aspect * r + sy * fp->half_height * u;
-    d = f;
-  } else {
-    d = normalize(f + sx * fp->tan_half_fov * fp->aspect * r + sy * fp->tan_half_fov * u);
+  /* The ray po + t pd in voxel units, t in world units (lc_shared.h). */
+  float3 f = vload3(0, fp->forward), n = vload3(0, fp->normal);
+  float a = sx * fp->aspect * (fp->ortho ? fp->half_height : fp->tan_half_fov);
+  float b = sy * (fp->ortho ? fp->half_height : fp->tan_half_fov);
+  float3 lateral = a * vload3(0, fp->right) + b * vload3(0, fp->up);
+  float3 pd = fp->ortho ? f : (f + lateral) * rsqrt(1.0f + a * a + b * b), po = vload3(0, fp->start);
+  if (fp->start_dist > 0.0f) { /* from the eye to the plane: along the axis, and aside */
+    float reach = fp->ortho ? 1.0f : fp->start_dist / dot(f + lateral, n);
+    po += reach * (lateral - dot(lateral, n) * n);
+  } else if (fp->ortho) {
+    po += lateral;
   }
-  float3 inv_spacing = vload3(0, fp->inv_spacing);
-  float3 po = o * inv_spacing, pd = d * inv_spacing; /* the ray in voxel units */
   float B = (float)fp->block;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   float3 color = (float3)(0.0f);
   float alpha = 0.0f;
   uint samples = 0, blended = 0;
   float t0, t1;
-  if (ray_box(o, d, vload3(0, fp->box), &t0, &t1)) {
+  if (ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &t0, &t1)) {
     const float step = fp->step_world;
     /* Sample k lies at t0 + (k + 1/2) step. */
     float3 p_first = po + (t0 + 0.5f * step) * pd, p_step = step * pd;

@@ -21,9 +21,9 @@
 #include "stream.h"
 #include "tf.h"
 
-_Static_assert(sizeof(lc_FrameParams) == 7 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
-_Static_assert(offsetof(lc_FrameParams, dims) == 144, "lc_FrameParams.dims offset");
-_Static_assert(offsetof(lc_FrameParams, width) == 176, "lc_FrameParams.width offset");
+_Static_assert(sizeof(lc_FrameParams) == 6 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
+_Static_assert(offsetof(lc_FrameParams, dims) == 128, "lc_FrameParams.dims offset");
+_Static_assert(offsetof(lc_FrameParams, width) == 160, "lc_FrameParams.width offset");
 
 struct lc_Renderer {
   lc_CLContext cl;
@@ -139,17 +139,42 @@ static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, lc_Err *err)
 
 static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
 
+static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
+
+/* The camera in voxel units, worked out in double (lc_shared.h, start_dist):
+   a far eye is replaced by a start near the volume, so the kernel's float
+   positions are as exact at 1e12 voxels as beside the volume. */
+static void fill_rays(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_CameraBasis *cam)
+{
+  double f[3], n[3], eye[3], centre[3], half_diagonal = 0;
+  for (int a = 0; a < 3; a++) {
+    f[a] = cam->f[a] / h->spacing[a];
+    fp->forward[a] = (float)f[a];
+    fp->right[a] = (float)(cam->r[a] / h->spacing[a]);
+    fp->up[a] = (float)(cam->u[a] / h->spacing[a]);
+    eye[a] = cam->eye[a] / h->spacing[a];
+    centre[a] = 0.5 * h->dims[a];
+    half_diagonal += centre[a] * centre[a];
+  }
+  const double fn = sqrt(dot3(f, f)), R = sqrt(half_diagonal) + 1.0;
+  double from_centre[3];
+  for (int a = 0; a < 3; a++) {
+    n[a] = f[a] / fn;
+    fp->normal[a] = (float)n[a];
+    from_centre[a] = eye[a] - centre[a];
+  }
+  const double dist = -dot3(from_centre, n); /* the eye's distance before the centre, along n */
+  for (int a = 0; a < 3; a++)
+    fp->start[a] = (float)(dist > R ? centre[a] + (from_centre[a] + dist * n[a]) - R * n[a] : eye[a]);
+  fp->start_dist = dist > R ? (float)(dist - R) : 0.0f;
+}
+
 static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_RenderOptions *opt,
                         const lc_CameraBasis *cam)
 {
   memset(fp, 0, sizeof *fp);
+  fill_rays(fp, h, cam);
   for (int a = 0; a < 3; a++) {
-    fp->eye[a] = (float)cam->eye[a];
-    fp->forward[a] = (float)cam->f[a];
-    fp->right[a] = (float)cam->r[a];
-    fp->up[a] = (float)cam->u[a];
-    fp->inv_spacing[a] = (float)(1.0 / h->spacing[a]);
-    fp->box[a] = (float)(h->dims[a] * h->spacing[a]);
     fp->background[a] = (float)opt->background[a];
     fp->dims[a] = h->dims[a];
     fp->grid[a] = h->grid[a];

@@ -42,6 +42,23 @@ static lc_Brick *prep_data(const char *rel, const char *name, uint32_t block)
   return prep_file(path, name, block);
 }
 
+/* Preps a 32^3 u8 volume of value(x, y, z) with the given NRRD spacings, written
+   to tmpdir/NAME.nrrd first. */
+static lc_Brick *prep_made(const char *name, const char *spacings, uint8_t (*value)(int, int, int))
+{
+  char path[1200];
+  snprintf(path, sizeof path, "%s/%s.nrrd", tmpdir, name);
+  FILE *f = fopen(path, "wb");
+  CHECK(f != NULL, "%s: cannot write", path);
+  if (!f) return NULL;
+  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 32 32 32\nspacings: %s\nencoding: raw\n\n", spacings);
+  for (int z = 0; z < 32; z++)
+    for (int y = 0; y < 32; y++)
+      for (int x = 0; x < 32; x++) fputc(value(x, y, z), f);
+  fclose(f);
+  return prep_file(path, name, 16);
+}
+
 /* A camera looking at the volume's centre from direction dir (unit), at
    `dist` times the box's half diagonal. */
 static lc_Camera view(const lc_BrickHeader *h, const double dir[3], double dist, int ortho)
@@ -132,6 +149,88 @@ static void test_l0_against_reference(lc_Brick *b, const char *name, const lc_TF
   if (compare(b, ref, &opt, NULL, &c) == LC_OK)
     CHECK(c.d.de76_max < 3, "%s, grazing rays on a face: max dE76 %.3f", name, c.d.de76_max);
   lc_reference_free(ref);
+}
+
+/* A far eye: the kernel's float positions must not lose the volume's own
+   precision. Orthographic views from 1e2 to 1e12 voxels before the volume's
+   bounding sphere are one image
+   (the distance does not matter there), and it is the reference's;
+   perspective views framed to the volume (the fov shrinking with distance)
+   agree with the reference up to 1e8 voxels away. */
+static void test_far_eye(lc_Brick *b, const char *name, const lc_TF *tf)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  lc_Err err = {0};
+  lc_Reference *ref = lc_reference_new(b, &err);
+  CHECK(ref != NULL, "reference volume: %s", err.msg);
+  if (!ref) return;
+  const double dir[3] = {0.6, -0.64, 0.48};
+  double radius = 0; /* the box's half diagonal, world units */
+  for (int a = 0; a < 3; a++) radius += 0.25 * h->dims[a] * h->spacing[a] * h->dims[a] * h->spacing[a];
+  radius = sqrt(radius);
+  const double voxel = fmin(h->spacing[0], fmin(h->spacing[1], h->spacing[2]));
+  lc_Image *near = NULL;
+  for (int e = 2; e <= 12; e++) {
+    lc_RenderOptions opt = options_for(b, tf, dir, 1, 96);
+    opt.camera = view(h, dir, (radius + pow(10.0, e) * voxel) / radius, 1);
+    lc_Image *img = NULL;
+    if (lc_render(renderer, b, &opt, &img, NULL, &err) != LC_OK) {
+      CHECK(0, "%s, orthographic at 1e%d voxels: %s", name, e, err.msg);
+      break;
+    }
+    lc_DiffStats d = {0};
+    if (near && lc_image_diff(img, near, &d, NULL, &err) == LC_OK)
+      CHECK(d.de76_max < 1, "%s, orthographic at 1e%d voxels against 1e2: mean dE76 %.3f max %.3f", name, e,
+            d.de76_mean, d.de76_max);
+    if (e == 12) {
+      Compare c;
+      if (compare(b, ref, &opt, NULL, &c) == LC_OK)
+        CHECK(c.d.de76_mean < 0.5 && c.d.de76_max < 3, "%s, orthographic at 1e12 voxels: kernel vs reference mean "
+              "dE76 %.3f max %.3f", name, c.d.de76_mean, c.d.de76_max);
+    }
+    if (near) lc_image_free(img);
+    else near = img;
+  }
+  lc_image_free(near);
+  for (int e = 2; e <= 8; e += 2) {
+    lc_RenderOptions opt = options_for(b, tf, dir, 1, 96);
+    const double dist = radius + pow(10.0, e) * voxel;
+    opt.camera = view(h, dir, dist / radius, 0);
+    opt.camera.fov = 2.2 * atan(radius / dist) * 180 / M_PI;
+    Compare c;
+    if (compare(b, ref, &opt, NULL, &c) == LC_OK)
+      CHECK(c.d.de76_mean < 0.5 && c.d.de76_max < 3, "%s, perspective at 1e%d voxels (fov %.3g): kernel vs "
+            "reference mean dE76 %.3f max %.3f", name, e, opt.camera.fov, c.d.de76_mean, c.d.de76_max);
+  }
+  lc_reference_free(ref);
+}
+
+static uint8_t ball(int x, int y, int z)
+{
+  const double r = sqrt((x - 15.5) * (x - 15.5) + (y - 15.5) * (y - 15.5) + (z - 15.5) * (z - 15.5));
+  return (uint8_t)(r < 15 ? 255 * (1 - r / 15) : 0);
+}
+
+/* Spacing (1e-6, 1, 1) mm: in world units the volume is a sheet, in voxels a
+   cube; the kernel, which works in voxels, shows the reference's image. */
+static void test_anisotropic_spacing(const lc_TF *tf)
+{
+  lc_Brick *b = prep_made("sheet", "1e-6 1 1", ball);
+  lc_Reference *ref = NULL;
+  lc_Err err = {0};
+  if (b) ref = lc_reference_new(b, &err);
+  CHECK(!b || ref != NULL, "reference volume: %s", err.msg);
+  const double dir[3] = {0.6, -0.64, 0.48};
+  for (int ortho = 0; ortho < 2 && ref; ortho++) {
+    lc_RenderOptions opt = options_for(b, tf, dir, 2.5, 96);
+    opt.camera = view(lc_brick_header(b), dir, 2.5, ortho);
+    Compare c;
+    if (compare(b, ref, &opt, NULL, &c) == LC_OK)
+      CHECK(c.d.de76_mean < 0.5 && c.d.de76_max < 3, "spacing 1e-6 x 1 x 1, %s: kernel vs reference mean dE76 %.3f "
+            "max %.3f", ortho ? "orthographic" : "perspective", c.d.de76_mean, c.d.de76_max);
+  }
+  lc_reference_free(ref);
+  lc_brick_close(b);
 }
 
 /* Levels alternating 0 and `coarse` like a 3D checkerboard. */
@@ -225,19 +324,11 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
    blocks would skip nothing; by cells (half a block per axis) only the cube's
    cell is sampled. The image is the general path's, and it takes less than a
    tenth of its samples. */
-static void test_cell_skipping(const char *dir)
+static uint8_t corner_cube(int x, int y, int z) { return x < 4 && y < 4 && z < 4 ? 200 : 0; }
+
+static void test_cell_skipping(void)
 {
-  char path[1200];
-  snprintf(path, sizeof path, "%s/corner-cube.nrrd", dir);
-  FILE *f = fopen(path, "wb");
-  CHECK(f != NULL, "%s: cannot write", path);
-  if (!f) return;
-  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 32 32 32\nencoding: raw\n\n");
-  for (int z = 0; z < 32; z++)
-    for (int y = 0; y < 32; y++)
-      for (int x = 0; x < 32; x++) fputc(x < 4 && y < 4 && z < 4 ? 200 : 0, f);
-  fclose(f);
-  lc_Brick *b = prep_file(path, "corner-cube", 16);
+  lc_Brick *b = prep_made("corner-cube", "1 1 1", corner_cube);
   if (!b) return;
   lc_TF tf;
   const double points[3][5] = {{0, 0, 0, 0, 0}, {0.3, 1, 0.5, 0.2, 0}, {1, 1, 0.9, 0.8, 0.6}};
@@ -791,11 +882,13 @@ int main(void)
   lc_Brick *aneurism = prep_data("aneurism-256-u8/aneurism.nhdr", "aneurism", 16);
   if (head) test_l0_against_reference(head, "CT head (u16)", &bone);
   if (chest) test_l0_against_reference(chest, "CT chest (u8)", &skin_bone);
+  if (head) test_far_eye(head, "CT head (u16)", &bone);
   const double oblique[3] = {0.6, -0.64, 0.48};
   if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
-  test_cell_skipping(tmpdir);
+  test_cell_skipping();
+  test_anisotropic_spacing(&vessels);
   if (chest) test_adaptive(chest, "chest", &skin_bone, oblique, 2.0);
   if (head) test_adaptive(head, "head", &bone, oblique, 2.0);
   if (head) test_sample_values(head);
