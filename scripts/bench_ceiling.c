@@ -10,12 +10,21 @@
  * out as the blocks tile it (grid * B voxels per axis, edge blocks padded as
  * their bricks are), so each sample clamps into its own block as NB does in the
  * atlas; the TF is baked by lodcast's own code with lodcast's defaults (step
- * 0.5, 1024 entries, ERT 0.99); the rays, the block walk, the skip of empty
- * blocks and the compositing are the kernel's, in float. What differs is how
- * the loop is compiled and run (PoCL's OpenCL against gcc and pthreads), which
- * is what the benchmark measures: the Makefile builds it with -O3 -march=native
- * -ffast-math, the licence the kernel has from -cl-fast-relaxed-math. Image rows
- * are dealt to the threads in turn.
+ * 0.5, 1024 entries, ERT 0.99). Empty space is skipped by cells as lodcast
+ * does (half a block per axis, cell c = cx + 2 cy + 4 cz): each cell's value
+ * range over its block's L0 brick with a one-voxel apron clamped into the
+ * brick (src/resident.c's brick_cell_ranges), widened by the cells across from
+ * it of the 7 neighbours in its corner's direction (cell_reach), and the cell
+ * skipped when no TF entry that range reaches, one entry of slack each side,
+ * is visible (src/raycast.c's classify_cells); a block whose 8 cells all go is
+ * skipped whole. The rays, the block and cell walk with its jumps to the first
+ * sample past a skipped cell, the sample positions (sample k at p_first + k
+ * p_step, in the brick's coordinates first + k step, clamped into [0, B - 1]),
+ * the inner loop's bound k_end and the compositing are the kernel's, in float.
+ * What differs is how the loop is compiled and run (PoCL's OpenCL against gcc
+ * and pthreads), which is what the benchmark measures: the Makefile builds it
+ * with -O3 -march=native -ffast-math, the licence the kernel has from
+ * -cl-fast-relaxed-math. Image rows are dealt to the threads in turn.
  *
  * Prints {"samples": N, "ms_render": T}: T is the ray loop's time (threads
  * started and joined), taken on the second of two runs as lodcast's side does
@@ -33,7 +42,9 @@
 #include "render.h"
 #include "tf.h"
 
-enum { MAX_THREADS = 64 };
+/* LC_CELLS (kernels/lc_shared.h): the cells a block is cut into for
+   empty-space skipping, half a block per axis. */
+enum { MAX_THREADS = 64, CELLS = 8 };
 
 typedef struct Vec3 {
   float x, y, z;
@@ -52,7 +63,7 @@ static float mixf(float a, float b, float t) { return a + (b - a) * t; }
 typedef struct Frame {
   const uint8_t *voxels;       /* grid * B per axis, x fastest */
   uint32_t row, slice;         /* strides of voxels */
-  const uint8_t *transparent;  /* per row-major block: skipped */
+  const uint8_t *skip;         /* per row-major block: bit c set when cell c is skipped */
   const float *tf;             /* tf_size RGBA entries */
   uint32_t tf_size;
   int grid[3], block;
@@ -73,12 +84,13 @@ typedef struct Args {
 
 /* ---- the ray loop: kernels/raycast.cl's raycast() at L0 with NB sampling ---- */
 
-/* brick_sample(): trilinear inside the block at `base`, u in its voxels,
-   clamped into [0.5, B - 0.5] per axis. */
-static float block_sample(const Frame *fr, uint32_t base, Vec3 u)
+/* brick_fetch(): trilinear inside the block at `base`; q is the position in
+   its voxels less half a voxel (voxel i's centre at q = i), clamped into
+   [0, B - 1] per axis. */
+static float block_fetch(const Frame *fr, uint32_t base, Vec3 q)
 {
-  const float hi = (float)fr->block - 0.5f;
-  float qx = clampf(u.x, 0.5f, hi) - 0.5f, qy = clampf(u.y, 0.5f, hi) - 0.5f, qz = clampf(u.z, 0.5f, hi) - 0.5f;
+  const float hi = (float)(fr->block - 1);
+  float qx = clampf(q.x, 0.0f, hi), qy = clampf(q.y, 0.0f, hi), qz = clampf(q.z, 0.0f, hi);
   int ix = (int)qx, iy = (int)qy, iz = (int)qz;
   ix = ix < fr->block - 2 ? ix : fr->block - 2;
   iy = iy < fr->block - 2 ? iy : fr->block - 2;
@@ -100,9 +112,23 @@ static void tf_lookup(const Frame *fr, float v, float c[4])
   for (int k = 0; k < 4; k++) c[k] = mixf(a[k], a[k + 4], t);
 }
 
-static float axis_exit(float lo, float B, float po, float pd)
+static float axis_exit(float lo, float size, float po, float pd)
 {
-  return pd != 0.0f ? ((pd > 0.0f ? lo + B : lo) - po) / pd : INFINITY;
+  return pd != 0.0f ? ((pd > 0.0f ? lo + size : lo) - po) / pd : INFINITY;
+}
+
+/* box_exit(): where po + t pd leaves the cube [lo, lo + size]. */
+static float box_exit(Vec3 po, Vec3 pd, Vec3 lo, float size)
+{
+  return fminf(fminf(axis_exit(lo.x, size, po.x, pd.x), axis_exit(lo.y, size, po.y, pd.y)),
+               axis_exit(lo.z, size, po.z, pd.z));
+}
+
+/* first_sample_past(): the first k whose sample t0 + (k + 1/2) step is at or
+   past t. */
+static uint32_t first_sample_past(float t, float t0, float step)
+{
+  return (uint32_t)fmaxf(ceilf((t - t0) / step - 0.5f), 0.0f);
 }
 
 /* Entry and exit of o + t d with the box [0, box]; 0 when it misses. */
@@ -125,8 +151,9 @@ static int ray_box(Vec3 o, Vec3 d, Vec3 box, float *t0, float *t1)
   return hi > lo;
 }
 
-/* One pixel: the block walk of the kernel, with its jump past empty blocks to
-   the first sample beyond them. Returns the samples taken. */
+/* One pixel: the block and cell walk of the kernel, with its jump past a
+   skipped cell (or block) to the first sample beyond it. Returns the samples
+   taken. */
 static uint32_t cast_ray(const Frame *fr, uint32_t x, uint32_t y)
 {
   float sx = 2.0f * ((float)x + 0.5f) / (float)fr->width - 1.0f;
@@ -144,38 +171,46 @@ static uint32_t cast_ray(const Frame *fr, uint32_t x, uint32_t y)
   float color[3] = {0, 0, 0}, alpha = 0.0f, t0, t1;
   uint32_t samples = 0;
   if (ray_box(o, d, fr->box, &t0, &t1)) {
+    /* Sample k lies at t0 + (k + 1/2) step. */
+    const Vec3 p_first = add(po, scale(pd, t0 + 0.5f * step)), p_step = scale(pd, step);
     uint32_t k = 0;
     int opaque = 0;
     while (!opaque) {
       float t = t0 + ((float)k + 0.5f) * step;
       if (t >= t1) break;
-      Vec3 p = add(po, scale(pd, t));
+      Vec3 p = add(p_first, scale(p_step, (float)k));
       int bx = clampi((int)floorf(p.x * (1.0f / B)), 0, fr->grid[0] - 1);
       int by = clampi((int)floorf(p.y * (1.0f / B)), 0, fr->grid[1] - 1);
       int bz = clampi((int)floorf(p.z * (1.0f / B)), 0, fr->grid[2] - 1);
       Vec3 origin = v3((float)bx * B, (float)by * B, (float)bz * B);
-      float exit = fminf(fminf(axis_exit(origin.x, B, po.x, pd.x), axis_exit(origin.y, B, po.y, pd.y)),
-                         axis_exit(origin.z, B, po.z, pd.z));
-      exit = fminf(exit, t1);
-      if (fr->transparent[bx + fr->grid[0] * (by + fr->grid[1] * bz)]) {
-        float next = ceilf((exit - t0) / step - 0.5f);
-        uint32_t jump = (uint32_t)fmaxf(next, 0.0f);
-        k = jump > k + 1 ? jump : k + 1;
-        continue;
+      float exit = fminf(box_exit(po, pd, origin, B), t1);
+      uint32_t mask = fr->skip[bx + fr->grid[0] * (by + fr->grid[1] * bz)];
+      if (mask) {
+        int cx = clampi((int)floorf((p.x - origin.x) * (2.0f / B)), 0, 1);
+        int cy = clampi((int)floorf((p.y - origin.y) * (2.0f / B)), 0, 1);
+        int cz = clampi((int)floorf((p.z - origin.z) * (2.0f / B)), 0, 1);
+        Vec3 cell_lo = add(origin, scale(v3((float)cx, (float)cy, (float)cz), 0.5f * B));
+        if (mask != 0xffu) exit = fminf(box_exit(po, pd, cell_lo, 0.5f * B), t1);
+        if ((mask >> (cx + 2 * cy + 4 * cz)) & 1u) {
+          uint32_t jump = first_sample_past(exit, t0, step);
+          k = jump > k + 1 ? jump : k + 1;
+          continue;
+        }
       }
+      /* brick_ray() at L0 (inv_scale 1): sample k at first + k p_step in the
+         block's brick coordinates. */
+      const Vec3 first = v3(p_first.x - origin.x - 0.5f, p_first.y - origin.y - 0.5f, p_first.z - origin.z - 0.5f);
       uint32_t base = (uint32_t)fr->block * ((uint32_t)bx + fr->row * (uint32_t)by + fr->slice * (uint32_t)bz);
+      const uint32_t k_end = first_sample_past(exit, t0, step);
       do { /* at least one sample, so rounding at a face cannot stall the ray */
         float c[4];
-        tf_lookup(fr, block_sample(fr, base, v3(p.x - origin.x, p.y - origin.y, p.z - origin.z)) * fr->value_scale +
-                          fr->value_bias, c);
+        tf_lookup(fr, block_fetch(fr, base, add(first, scale(p_step, (float)k))) * fr->value_scale + fr->value_bias, c);
         samples++;
         for (int i = 0; i < 3; i++) color[i] += (1.0f - alpha) * c[3] * c[i];
         alpha += (1.0f - alpha) * c[3];
         opaque = alpha >= fr->ert;
         k++;
-        t = t0 + ((float)k + 0.5f) * step;
-        p = add(po, scale(pd, t));
-      } while (!opaque && t < exit);
+      } while (!opaque && k < k_end);
     }
   }
   uint8_t *px = fr->rgba + 4 * ((size_t)y * fr->width + x);
@@ -253,33 +288,92 @@ static int load_voxels(const lc_Brick *b, uint8_t **out, lc_Err *err)
   return rc;
 }
 
-/* raycast.c's classify_transparent: block i is skipped when every table entry
-   a value of it or of its 26 neighbours can reach (one entry of slack each side
-   for the interpolation) has zero opacity. */
-static void mark_transparent(const lc_Brick *b, const float *table, uint32_t size, uint8_t *transparent)
+/* Per block, its L0 brick's stored value range per cell with a one-voxel
+   apron clamped into the brick (resident.c's brick_cell_ranges, on the flat
+   volume), then the range each cell can mix: its own and, for each of the 7
+   neighbours in the direction of the block corner it lies in (those inside
+   the volume), the neighbour's cell across from it (cell_reach). Fills
+   reach[CELLS * i + c] for row-major block i. */
+static int cell_reach(const lc_BrickHeader *h, const uint8_t *voxels, uint8_t (*reach)[2], lc_Err *err)
 {
-  const lc_BrickHeader *h = lc_brick_header(b);
-  const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]};
+  const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]}, n = (int)h->block;
+  const int half = n / 2 > 0 ? n / 2 : 1;
+  const uint32_t row = h->grid[0] * h->block, slice = row * h->grid[1] * h->block;
+  uint8_t (*own)[2] = malloc(sizeof *own * CELLS * h->nblocks);
+  if (!own) return lc_fail(err, LC_E_NOMEM, "out of memory");
   for (int z = 0, i = 0; z < g[2]; z++)
     for (int y = 0; y < g[1]; y++)
       for (int x = 0; x < g[0]; x++, i++) {
-        uint32_t lo = UINT32_MAX, hi = 0;
-        for (int nz = z - 1; nz <= z + 1; nz++)
-          for (int ny = y - 1; ny <= y + 1; ny++)
-            for (int nx = x - 1; nx <= x + 1; nx++) {
-              if (nx < 0 || ny < 0 || nz < 0 || nx >= g[0] || ny >= g[1] || nz >= g[2]) continue;
-              const lc_BlockMeta *m = lc_brick_block(b, lc_brick_entry_of(b, (uint32_t)(nx + g[0] * (ny + g[1] * nz))));
-              lo = m->min < lo ? m->min : lo;
-              hi = m->max > hi ? m->max : hi;
-            }
-        int first = (int)floor(lc_brick_normalise(h, lo) * (size - 1)) - 1;
-        int last = (int)ceil(lc_brick_normalise(h, hi) * (size - 1)) + 1;
-        first = first < 0 ? 0 : first;
-        last = last > (int)size - 1 ? (int)size - 1 : last;
-        int clear = 1;
-        for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
-        transparent[i] = (uint8_t)clear;
+        const uint8_t *brick = voxels + (uint32_t)n * ((uint32_t)x + row * (uint32_t)y + slice * (uint32_t)z);
+        for (int c = 0; c < CELLS; c++) {
+          int lo[3], hi[3];
+          for (int a = 0; a < 3; a++) {
+            const int side = (c >> a) & 1;
+            lo[a] = clampi(side * half - 1, 0, n - 1);
+            hi[a] = clampi((side + 1) * half, 0, n - 1);
+          }
+          uint8_t vmin = UINT8_MAX, vmax = 0;
+          for (int vz = lo[2]; vz <= hi[2]; vz++)
+            for (int vy = lo[1]; vy <= hi[1]; vy++)
+              for (int vx = lo[0]; vx <= hi[0]; vx++) {
+                const uint8_t v = brick[(uint32_t)vx + row * (uint32_t)vy + slice * (uint32_t)vz];
+                vmin = v < vmin ? v : vmin;
+                vmax = v > vmax ? v : vmax;
+              }
+          own[CELLS * i + c][0] = vmin;
+          own[CELLS * i + c][1] = vmax;
+        }
       }
+  for (int z = 0, i = 0; z < g[2]; z++)
+    for (int y = 0; y < g[1]; y++)
+      for (int x = 0; x < g[0]; x++, i++) {
+        const int pos[3] = {x, y, z};
+        for (int c = 0; c < CELLS; c++) {
+          uint8_t vmin = UINT8_MAX, vmax = 0;
+          for (int m = 0; m < 8; m++) { /* m's bit a: the neighbour across cell c's side along a */
+            int q[3], inside = 1, nc = 0;
+            for (int a = 0; a < 3; a++) {
+              const int side = (c >> a) & 1, across = (m >> a) & 1;
+              q[a] = pos[a] + (across ? 2 * side - 1 : 0);
+              inside &= q[a] >= 0 && q[a] < g[a];
+              nc |= (across ? 1 - side : side) << a;
+            }
+            if (!inside) continue;
+            const uint8_t *r = own[CELLS * (q[0] + g[0] * (q[1] + g[1] * q[2])) + nc];
+            vmin = r[0] < vmin ? r[0] : vmin;
+            vmax = r[1] > vmax ? r[1] : vmax;
+          }
+          reach[CELLS * i + c][0] = vmin;
+          reach[CELLS * i + c][1] = vmax;
+        }
+      }
+  free(own);
+  return LC_OK;
+}
+
+/* raycast.c's classify_cells: bit c of skip[i] is set when every table entry
+   the reach of cell c of block i covers (one entry of slack each side for the
+   interpolation) has zero opacity. */
+static int mark_cells(const lc_BrickHeader *h, const uint8_t *voxels, const float *table, uint32_t size,
+                      uint8_t *skip, lc_Err *err)
+{
+  uint8_t (*reach)[2] = malloc(sizeof *reach * CELLS * h->nblocks);
+  int rc = reach ? cell_reach(h, voxels, reach, err) : lc_fail(err, LC_E_NOMEM, "out of memory");
+  for (uint32_t i = 0; i < h->nblocks && rc == LC_OK; i++) {
+    uint8_t mask = 0;
+    for (uint32_t c = 0; c < CELLS; c++) {
+      int first = (int)floor(lc_brick_normalise(h, reach[CELLS * i + c][0]) * (size - 1)) - 1;
+      int last = (int)ceil(lc_brick_normalise(h, reach[CELLS * i + c][1]) * (size - 1)) + 1;
+      first = first < 0 ? 0 : first;
+      last = last > (int)size - 1 ? (int)size - 1 : last;
+      int clear = 1;
+      for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
+      mask |= (uint8_t)(clear << c);
+    }
+    skip[i] = mask;
+  }
+  free(reach);
+  return rc;
 }
 
 /* raycast.c's fill_params, for the fields used here. */
@@ -407,7 +501,7 @@ int main(int argc, char **argv)
   opt.sampling = LC_NB;
   Frame fr = {0};
   lc_CameraBasis cam;
-  uint8_t *voxels = NULL, *transparent = NULL;
+  uint8_t *voxels = NULL, *skip = NULL;
   float *table = NULL;
   lc_Image *img = NULL;
   lc_Brick *b = NULL;
@@ -420,8 +514,8 @@ int main(int argc, char **argv)
   if (rc != LC_OK) goto done;
   const lc_BrickHeader *h = lc_brick_header(b);
   table = malloc(sizeof *table * 4 * opt.tf_size);
-  transparent = malloc(h->nblocks);
-  if (!table || !transparent) {
+  skip = malloc(h->nblocks);
+  if (!table || !skip) {
     rc = lc_fail(&err, LC_E_NOMEM, "out of memory");
     goto done;
   }
@@ -430,10 +524,10 @@ int main(int argc, char **argv)
     goto done;
   }
   lc_tf_bake(opt.tf, h->value_min, h->value_max, opt.step, opt.tf_size, table);
-  mark_transparent(b, table, opt.tf_size, transparent);
+  if ((rc = mark_cells(h, voxels, table, opt.tf_size, skip, &err)) != LC_OK) goto done;
   frame_setup(&fr, h, &opt, &cam);
   fr.voxels = voxels;
-  fr.transparent = transparent;
+  fr.skip = skip;
   fr.tf = table;
   fr.rgba = img->rgba;
   for (int run = 0; run < 2 && rc == LC_OK; run++) rc = render(&fr, a.threads, &samples, &ms, &err);
@@ -443,7 +537,7 @@ done:
   if (rc != LC_OK) fprintf(stderr, "bench_ceiling: %s\n", err.msg);
   lc_image_free(img);
   free(table);
-  free(transparent);
+  free(skip);
   free(voxels);
   lc_brick_close(b);
   return rc == LC_OK ? 0 : 1;

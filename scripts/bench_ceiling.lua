@@ -8,7 +8,7 @@
 -- Per frame lodcast (scripts/bench_ceiling_frame.lua) and the C loop each run as a
 -- process of their own, one after the other and first in turn, so load on the machine
 -- falls on both alike. Per dataset it prints both loops' samples over the orbit (they
--- should agree: same rays, same empty blocks skipped, same early termination), the
+-- should agree: same rays, same empty cells skipped, same early termination), the
 -- median over frames of each one's Msamples/s (samples over the time of the ray loop:
 -- lodcast's img.stats.ms.render), lodcast's fraction of the C loop's rate (the target
 -- is 1 or more), and the largest mean Delta E (CIE76) between the two images of one
