@@ -15,11 +15,15 @@
 #define IMAGE "lodcast.Image"
 #define TF "lodcast.TF"
 #define CAMERA "lodcast.Camera"
+#define HOLD "lodcast.Hold"
 
 /* A NULL handle is a closed object: each constructor makes the userdata
-   closed first and opens it last, so an error in between leaks nothing. */
-typedef struct LVolume { lc_Brick *brick; lc_Reference *reference; } LVolume;
-typedef struct LRenderer { lc_Renderer *renderer; uint32_t width, height; lc_RenderMode mode; } LRenderer;
+   closed first and opens it last, so an error in between leaks nothing.
+   busy counts the calls using the object (hold), during which close is an
+   error: Lua code they run (a LOD policy, an options table's __index) could
+   otherwise free what they are using. */
+typedef struct LVolume { lc_Brick *brick; lc_Reference *reference; int busy; } LVolume;
+typedef struct LRenderer { lc_Renderer *renderer; uint32_t width, height; lc_RenderMode mode; int busy; } LRenderer;
 typedef struct LImage { lc_Image *image; } LImage;
 
 #define tovolume(L, i) ((LVolume *)luaL_checkudata(L, i, VOLUME))
@@ -55,6 +59,33 @@ static lc_Image *checkimage(lua_State *L, int i)
 }
 
 static const lc_BrickHeader *volume_header(lua_State *L) { return lc_brick_header(checkvolume(L, 1)); }
+
+/* The object's calls in progress: one hold per call, ended when the calling C
+   function returns or raises (a to-be-closed slot on its stack). */
+typedef struct Hold { int *busy; } Hold;
+
+static int hold_end(lua_State *L)
+{
+  Hold *h = luaL_checkudata(L, 1, HOLD);
+  if (h->busy) (*h->busy)--;
+  h->busy = NULL;
+  return 0;
+}
+
+static void hold(lua_State *L, int *busy)
+{
+  Hold *h = lua_newuserdatauv(L, sizeof *h, 0);
+  h->busy = NULL;
+  luaL_setmetatable(L, HOLD);
+  lua_toclose(L, -1);
+  (*busy)++;
+  h->busy = busy;
+}
+
+static int busy_error(lua_State *L, const char *type)
+{
+  return luaL_error(L, "cannot close a %s while a call is using it", type);
+}
 
 /* ---- small helpers ---- */
 
@@ -110,6 +141,7 @@ static void set_number(lua_State *L, const char *key, double v)
 static int volume_close(lua_State *L)
 {
   LVolume *v = tovolume(L, 1);
+  if (v->busy) return busy_error(L, VOLUME);
   lc_reference_free(v->reference);
   lc_brick_close(v->brick);
   v->reference = NULL;
@@ -185,8 +217,7 @@ static int l_open(lua_State *L)
 {
   const char *path = luaL_checkstring(L, 1);
   LVolume *v = lua_newuserdatauv(L, sizeof *v, 0);
-  v->brick = NULL;
-  v->reference = NULL;
+  *v = (LVolume){0};
   luaL_setmetatable(L, VOLUME);
   lc_Err err = {0};
   if (!(v->brick = lc_brick_open(path, &err))) return lc_lua_fail(L, err.code, &err);
@@ -625,9 +656,11 @@ static int image_blit(lua_State *L)
   return 0;
 }
 
+/* The drawing calls read their colour table (whose __index could close the
+   image) before they take the image's pixels. */
 static int image_text(lua_State *L)
 {
-  lc_Image *img = checkimage(L, 1);
+  toimage(L, 1);
   int x = (int)luaL_checkinteger(L, 2), y = (int)luaL_checkinteger(L, 3);
   const char *text = luaL_checkstring(L, 4);
   int scale = (int)luaL_optinteger(L, 5, 1);
@@ -635,14 +668,14 @@ static int image_text(lua_State *L)
   uint8_t rgba[4];
   read_color(L, 6, rgba);
   if (lua_isnoneornil(L, 6)) rgba[0] = rgba[1] = rgba[2] = 255;
-  lua_pushinteger(L, lc_image_draw_text(img, x, y, text, scale, rgba));
+  lua_pushinteger(L, lc_image_draw_text(checkimage(L, 1), x, y, text, scale, rgba));
   return 1;
 }
 
 /* img:fill(x, y, w, h, {r,g,b}): a filled rectangle, clipped to the image. */
 static int image_fill(lua_State *L)
 {
-  lc_Image *img = checkimage(L, 1);
+  toimage(L, 1);
   lua_Integer x = luaL_checkinteger(L, 2), y = luaL_checkinteger(L, 3);
   lua_Integer w = luaL_checkinteger(L, 4), h = luaL_checkinteger(L, 5);
   luaL_argcheck(L, x >= INT32_MIN && x <= INT32_MAX, 2, "x out of range");
@@ -652,14 +685,14 @@ static int image_fill(lua_State *L)
   luaL_checktype(L, 6, LUA_TTABLE);
   uint8_t rgba[4];
   read_color(L, 6, rgba);
-  lc_image_fill_rect(img, (int)x, (int)y, (int)w, (int)h, rgba);
+  lc_image_fill_rect(checkimage(L, 1), (int)x, (int)y, (int)w, (int)h, rgba);
   return 0;
 }
 
 /* img:line(x0, y0, x1, y1, {r,g,b}): a one-pixel line, both ends included, clipped. */
 static int image_line(lua_State *L)
 {
-  lc_Image *img = checkimage(L, 1);
+  toimage(L, 1);
   int c[4];
   for (int i = 0; i < 4; i++) {
     lua_Integer v = luaL_checkinteger(L, i + 2);
@@ -669,7 +702,7 @@ static int image_line(lua_State *L)
   luaL_checktype(L, 6, LUA_TTABLE);
   uint8_t rgba[4];
   read_color(L, 6, rgba);
-  lc_image_draw_line(img, c[0], c[1], c[2], c[3], rgba);
+  lc_image_draw_line(checkimage(L, 1), c[0], c[1], c[2], c[3], rgba);
   return 0;
 }
 
@@ -733,6 +766,7 @@ static int l_diff(lua_State *L)
 static int renderer_close(lua_State *L)
 {
   LRenderer *r = torenderer(L, 1);
+  if (r->busy) return busy_error(L, RENDERER);
   lc_renderer_free(r->renderer);
   r->renderer = NULL;
   return 0;
@@ -767,10 +801,7 @@ static int l_renderer(lua_State *L)
   int io_threads = (int)lc_lua_opt_integer(L, 1, "io_threads", 0, 0, 256);
   lc_RenderMode mode = read_mode(L, 1, LC_COMPLETE);
   LRenderer *r = lua_newuserdatauv(L, sizeof *r, 0);
-  r->renderer = NULL;
-  r->width = (uint32_t)w;
-  r->height = (uint32_t)h;
-  r->mode = mode;
+  *r = (LRenderer){.width = (uint32_t)w, .height = (uint32_t)h, .mode = mode};
   luaL_setmetatable(L, RENDERER);
   lc_Err err = {0};
   lc_RendererConfig cfg;
@@ -791,6 +822,8 @@ static int renderer_render(lua_State *L)
   lc_Brick *b = checkvolume(L, 2);
   luaL_checktype(L, 3, LUA_TTABLE);
   lua_settop(L, 3);
+  hold(L, &r->busy);
+  hold(L, &tovolume(L, 2)->busy);
   lc_lua_check_options(L, 3, "render", options, 0);
   lc_RenderOptions opt = lc_render_defaults();
   opt.width = r->width;
@@ -849,6 +882,7 @@ static int l_reference(lua_State *L)
   lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   lua_settop(L, 2);
+  hold(L, &v->busy);
   lc_lua_check_options(L, 2, "reference", options, 0);
   lc_RenderOptions opt = lc_render_defaults();
   read_size(L, 2, &opt);
@@ -875,6 +909,7 @@ static int l_select(lua_State *L)
   lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   lua_settop(L, 2);
+  hold(L, &tovolume(L, 1)->busy);
   lc_lua_check_options(L, 2, "select", options, 0);
   lc_RenderOptions ro = lc_render_defaults();
   read_size(L, 2, &ro);
@@ -961,6 +996,10 @@ static void new_types(lua_State *L)
   new_type(L, IMAGE, image_meta, image_methods, image_properties);
   new_type(L, TF, none, none, tf_properties);
   new_type(L, CAMERA, none, none, camera_properties);
+  luaL_newmetatable(L, HOLD);
+  lua_pushcfunction(L, hold_end);
+  lua_setfield(L, -2, "__close");
+  lua_pop(L, 1);
 }
 
 int luaopen_lodcast(lua_State *L)

@@ -609,4 +609,35 @@ test("sheet misuse names the entry", function()
   expect_error(sheet{images = {big, big, big}, columns = 3}, "over the 8192x8192 limit", "too wide")
 end)
 
+-- Lua code that a call runs (a LOD policy, an options table's __index) cannot
+-- close what the call is using: close is an error until the call ends, by
+-- returning or by raising, and the objects work again after it.
+test("closing an object a call is using is an error, not a crash", function()
+  local v = assert(lodcast.open(HEAD_LCV))
+  local r = assert(lodcast.renderer{width = 16, height = 16})
+  local tf = lodcast.tf.preset("ct-bone")
+  expect_error(function()
+    r:render(v, {camera = head_camera(), tf = tf, lod = {policy = function() v:close(); return 0 end}})
+  end, {"policy function failed", "cannot close a lodcast.Volume while a call is using it"}, "policy closes the volume")
+  expect_error(function()
+    lodcast.select(v, {camera = head_camera(), tf = tf, width = 16, height = 16,
+                       policy = function() v:close(); return 0 end})
+  end, "cannot close a lodcast.Volume while a call is using it", "select's policy closes the volume")
+  local closes_renderer = setmetatable({camera = head_camera(), level = 0},
+    {__index = function(_, k) if k == "tf" then r:close() end end})
+  expect_error(function() r:render(v, closes_renderer) end, "cannot close a lodcast.Renderer while a call is using it",
+    "__index closes the renderer")
+  local closes_volume = setmetatable({camera = head_camera(), width = 16, height = 16},
+    {__index = function(_, k) if k == "tf" then v:close() end end})
+  expect_error(function() lodcast.reference(v, closes_volume) end, "cannot close a lodcast.Volume while a call",
+    "__index closes the volume under reference")
+  local img = assert(r:render(v, {camera = head_camera(), tf = tf, level = 0}))
+  expect(img.width == 16, "the renderer and volume work after the failed calls")
+  local colour = setmetatable({}, {__index = function() img:close(); return 0.5 end})
+  expect_error(function() img:fill(0, 0, 4, 4, colour) end, "attempt to use a closed lodcast.Image", "fill's colour")
+  v:close()
+  r:close()
+  expect_error(function() return v.dims end, "attempt to use a closed lodcast.Volume", "closed once the calls ended")
+end)
+
 harness.finish()
