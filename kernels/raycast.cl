@@ -36,22 +36,13 @@ static BrickRay brick_ray(constant lc_FrameParams *fp, int3 b, uint level, float
   return r;
 }
 
-/* NB sample of block b (grid coordinates) at the ray's sample k. */
-static float block_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                          constant lc_FrameParams *fp, int3 b, float3 p_first, float3 p_step, float k)
+/* NB sample of block b (grid coordinates, table entry ref) at the ray's sample k. */
+static float block_sample(global const LC_ATLAS_T *atlas, constant lc_FrameParams *fp, int3 b, lc_BrickRef ref,
+                          float3 p_first, float3 p_step, float k)
 {
-  uint index = (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
-  lc_BrickRef ref = bricks[index];
   uint level = LC_REF_LEVEL(ref.level);
   BrickRay r = brick_ray(fp, b, level, p_first, p_step);
   return brick_fetch(atlas, ref.offset, (int)(fp->block >> level), r.first + k * r.step);
-}
-
-/* Half a voxel, in block widths, of the level II's weights take for block b. */
-static float blend_delta(global const lc_BrickRef *bricks, constant lc_FrameParams *fp, int3 b)
-{
-  uint level = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)].level;
-  return 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(level));
 }
 
 /* e_ij for the face between lower block i and upper block j (thesis eq. 3.11-3.25). */
@@ -138,8 +129,9 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   float psi[8], delta[8];
   for (int m = 0; m < 8; m++) {
     int3 b = clamp(corner - 1 + (int3)(m & 1, (m >> 1) & 1, m >> 2), (int3)(0), gmax);
-    delta[m] = blend_delta(bricks, fp, b);
-    psi[m] = block_sample(atlas, bricks, fp, b, p_first, p_step, k);
+    lc_BrickRef ref = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)];
+    delta[m] = 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(ref.level));
+    psi[m] = block_sample(atlas, fp, b, ref, p_first, p_step, k);
   }
   /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
   float e12 = edge_weight(rho.x, delta[0], delta[1]), e34 = edge_weight(rho.x, delta[2], delta[3]);
