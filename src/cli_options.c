@@ -60,28 +60,31 @@ static const Shape shapes[] = {
   [LC_CLI_SIZE] = {2, 'x', 1},
 };
 
-/* One number at s, whole or not, finite and in [lo, hi]; *end is where it stops.
-   strtod and strtoll would skip leading blanks and take "inf": a value starts
-   with a digit, a sign or a point. */
-static int parse_number(const char *s, int whole, double lo, double hi, double *out, const char **end)
+/* One number at s, whole or not, finite and in o's range; *end is where it
+   stops. strtod and strtoll would skip leading blanks and take "inf" or hex
+   ("0x10"): a value starts with a digit, a sign or a point, and is decimal.
+   Whole numbers are range-checked as long long before any narrowing, so
+   "4294967297" is out of range for a uint32_t row rather than 1. */
+static int parse_number(const char *s, int whole, const lc_CliOption *o, double *out, const char **end)
 {
   char *stop;
   const char *digits = s + (*s == '-' || *s == '+');
   if (!isdigit((unsigned char)*digits) && (whole || *digits != '.')) return -1;
+  if (digits[0] == '0' && (digits[1] == 'x' || digits[1] == 'X') && !whole) return -1;
   errno = 0;
   double v = whole ? (double)strtoll(s, &stop, 10) : strtod(s, &stop);
-  if (errno || !isfinite(v) || v < lo || v > hi) return -1;
+  if (errno || !isfinite(v) || v < o->lo || v > o->hi || (o->hi_open && v >= o->hi)) return -1;
   *out = v;
   *end = stop;
   return 0;
 }
 
 /* The shape's numbers at s, nothing after them; 0 or -1. */
-static int parse_numbers(const char *s, const Shape *shape, double lo, double hi, double out[3])
+static int parse_numbers(const char *s, const Shape *shape, const lc_CliOption *o, double out[3])
 {
   for (int n = 0; n < shape->count; n++) {
     const char *end;
-    if (parse_number(s, shape->whole, lo, hi, &out[n], &end) != 0) return -1;
+    if (parse_number(s, shape->whole, o, &out[n], &end) != 0) return -1;
     char want = n + 1 < shape->count ? shape->sep : '\0';
     if (*end != want) return -1;
     s = end + 1;
@@ -124,28 +127,41 @@ static int store(const lc_CliOption *o, const char *value, void *dest)
     *(int *)dest = choice;
     return 0;
   default:
-    if (parse_numbers(value, &shapes[o->kind], o->lo, o->hi, v) != 0) return -1;
+    if (parse_numbers(value, &shapes[o->kind], o, v) != 0) return -1;
     store_numbers(o->kind, v, shapes[o->kind].count, dest);
     return 0;
   }
 }
 
-/* "in 1..8192", "> 0", ...: the range of a numeric row, for messages. */
+/* A bound as the user would type it: whole numbers in full ("1048576", not
+   "1.04858e+06", which reads as a different number), others shortest. */
+static void format_bound(double v, char *buf, size_t size)
+{
+  if (v == floor(v) && fabs(v) < 1e15) snprintf(buf, size, "%.0f", v);
+  else snprintf(buf, size, "%g", v);
+}
+
+/* "in 1..8192", "> 0", "in (0, 180)", ...: the range of a numeric row, for messages. */
 static void describe_range(const lc_CliOption *o, char *buf, size_t size)
 {
   int low = o->lo > -LC_CLI_UNBOUNDED, high = o->hi < LC_CLI_UNBOUNDED;
+  char lo[32], hi[32];
+  format_bound(o->lo, lo, sizeof lo);
+  format_bound(o->hi, hi, sizeof hi);
+  char close = o->hi_open ? ')' : ']';
   if (o->lo == LC_CLI_POSITIVE && !high) snprintf(buf, size, " > 0");
-  else if (o->lo == LC_CLI_POSITIVE) snprintf(buf, size, " in (0, %g]", o->hi);
-  else if (low && high) snprintf(buf, size, " in %g..%g", o->lo, o->hi);
-  else if (low) snprintf(buf, size, " >= %g", o->lo);
-  else if (high) snprintf(buf, size, " <= %g", o->hi);
+  else if (o->lo == LC_CLI_POSITIVE) snprintf(buf, size, " in (0, %s%c", hi, close);
+  else if (low && high && o->hi_open) snprintf(buf, size, " in [%s, %s)", lo, hi);
+  else if (low && high) snprintf(buf, size, " in %s..%s", lo, hi);
+  else if (low) snprintf(buf, size, " >= %s", lo);
+  else if (high) snprintf(buf, size, " %s %s", o->hi_open ? "<" : "<=", hi);
   else buf[0] = '\0';
 }
 
 /* What a row's value must look like, for the message about a bad one. */
 static void describe_value(const lc_CliOption *o, char *buf, size_t size)
 {
-  char range[64];
+  char range[96]; /* two bounds of up to 31 characters each and the words around them */
   describe_range(o, range, sizeof range);
   switch (o->kind) {
   case LC_CLI_U64: snprintf(buf, size, "a whole number >= 0"); break;

@@ -25,7 +25,9 @@ typedef enum lc_CliKind {
 } lc_CliKind;
 
 /* Bounds for numeric rows: lo = LC_CLI_POSITIVE means "greater than zero";
-   +-LC_CLI_UNBOUNDED means no bound on that side. */
+   +-LC_CLI_UNBOUNDED means no bound on that side; a row's hi_open makes hi
+   itself out of range. Whole kinds store only values in [lo, hi], so a word
+   too large for the type is out of range, never wrapped. */
 #define LC_CLI_POSITIVE DBL_MIN
 #define LC_CLI_UNBOUNDED DBL_MAX
 
@@ -38,6 +40,7 @@ typedef struct lc_CliOption {
   const char *value; /* the value's name in usage: "N", "x,y,z", "nb|ii"; NULL for flags */
   const char *help;  /* one line for `lodcast help COMMAND` */
   double lo, hi;     /* numeric kinds: the range of each component */
+  int hi_open;       /* the value must be below hi: [lo, hi) or (0, hi) */
   int (*parse)(const char *word, int *out); /* LC_CLI_ENUM: 0 and *out, or -1 */
   int required;      /* the command cannot run without it */
 } lc_CliOption;

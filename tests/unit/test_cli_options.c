@@ -11,9 +11,9 @@
 typedef struct Args {
   const char *out;
   int flag, i, colour;
-  uint32_t u, dims[3], size[2];
+  uint32_t u, dims[3], size[2], count;
   uint64_t big;
-  double real, vec[3];
+  double real, vec[3], angle;
 } Args;
 
 static int parse_colour(const char *word, int *out)
@@ -39,6 +39,10 @@ static const lc_CliOption options[] = {
    .hi = 100},
   {.name = "--size", .kind = LC_CLI_SIZE, .offset = offsetof(Args, size), .value = "WxH", .help = "a size", .lo = 1,
    .hi = 64},
+  {.name = "--angle", .kind = LC_CLI_DOUBLE, .offset = offsetof(Args, angle), .value = "DEG", .help = "an angle",
+   .lo = LC_CLI_POSITIVE, .hi = 180, .hi_open = 1},
+  {.name = "--count", .kind = LC_CLI_U32, .offset = offsetof(Args, count), .value = "N", .help = "a count", .lo = 0,
+   .hi = UINT32_MAX},
   {.name = "--colour", .kind = LC_CLI_ENUM, .offset = offsetof(Args, colour), .value = "red|blue", .help = "a colour",
    .parse = parse_colour},
   {NULL},
@@ -105,7 +109,8 @@ static void test_every_kind_stores(void)
   lc_CliParsed p;
   const char *words[] = {"in", "-o", "x.png", "--flag", "--int", "-5", "--u32", "10", "--big",
                          "18446744073709551615", "--real", "1e-300", "--vec", "-1,0.5,1", "--dims", "1,2,100",
-                         "--size", "64x3", "--colour", "blue", "-", NULL};
+                         "--size", "64x3", "--colour", "blue", "--angle", "179.5", "--count", "4294967295", "-",
+                         NULL};
   int status = parse(&a, &p, words);
   CHECK(status == LC_CLI_PROCEED, "a full parse proceeds: %d, %s", status, captured_err);
   CHECK(captured_err[0] == '\0' && captured_out[0] == '\0', "nothing printed: %s", captured_err);
@@ -114,6 +119,7 @@ static void test_every_kind_stores(void)
   CHECK(a.vec[0] == -1 && a.vec[1] == 0.5 && a.vec[2] == 1, "triple");
   CHECK(a.dims[0] == 1 && a.dims[1] == 2 && a.dims[2] == 100 && a.size[0] == 64 && a.size[1] == 3, "dims, size");
   CHECK(a.colour == 2, "enum");
+  CHECK(a.angle == 179.5 && a.count == UINT32_MAX, "below an open bound; a u32's whole range");
   CHECK(p.noperands == 2 && strcmp(p.operands[0], "in") == 0 && strcmp(p.operands[1], "-") == 0,
         "operands, \"-\" among them");
   CHECK(lc_cli_given(&cmd, &p, "--flag") > 0 && lc_cli_given(&cmd, &p, "--colour") > lc_cli_given(&cmd, &p, "--int"),
@@ -127,6 +133,7 @@ static void test_every_kind_stores(void)
 static int same_values(const Args *a, const Args *b)
 {
   return a->i == b->i && a->u == b->u && a->big == b->big && a->real == b->real && a->colour == b->colour &&
+         a->angle == b->angle && a->count == b->count &&
          memcmp(a->vec, b->vec, sizeof a->vec) == 0 && memcmp(a->dims, b->dims, sizeof a->dims) == 0 &&
          memcmp(a->size, b->size, sizeof a->size) == 0;
 }
@@ -141,9 +148,18 @@ static void test_bad_values(void)
     {"--real", "nan"},     {"--real", "1e999"},    {"--real", "2,3"},   {"--vec", "1,0"},      {"--vec", "0,0,0,0"},
     {"--vec", "2,0,0"},    {"--vec", "0,,0"},      {"--dims", "1,1"},   {"--dims", "1,1.5,1"}, {"--dims", "0,1,1"},
     {"--size", "10"},      {"--size", "10x0"},     {"--size", "10x10x"}, {"--size", "65x1"},   {"--colour", "green"},
+    /* too large for the type: out of range, not wrapped (2^32 + 1 would be 1, 2^32 + 10 would be 10) */
+    {"--size", "4294967297x1"}, {"--size", "1x4294967297"}, {"--size", "18446744073709551617x1"},
+    {"--u32", "4294967297"}, {"--u32", "4294967306"}, {"--count", "4294967296"}, {"--int", "4294967296"},
+    {"--int", "-4294967296"}, {"--int", "9223372036854775808"}, {"--dims", "4294967297,1,1"},
+    /* hex is not a decimal number (strtod would take it) */
+    {"--real", "0x10"}, {"--real", "-0X1p3"}, {"--vec", "0x1,0,0"}, {"--angle", "0x10"},
+    /* an open bound: hi itself is out */
+    {"--angle", "180"}, {"--angle", "0"}, {"--angle", "180.0000001"},
   };
   for (size_t k = 0; k < sizeof bad / sizeof bad[0]; k++) {
-    Args a = {.i = 4, .u = 7, .big = 9, .real = 3, .vec = {9, 9, 9}, .dims = {7, 7, 7}, .size = {5, 5}, .colour = 1};
+    Args a = {.i = 4, .u = 7, .big = 9, .real = 3, .vec = {9, 9, 9}, .dims = {7, 7, 7}, .size = {5, 5}, .colour = 1,
+              .angle = 30, .count = 3};
     Args before = a;
     lc_CliParsed p;
     const char *words[] = {"in", "-o", "x", bad[k][0], bad[k][1], NULL};
@@ -153,6 +169,28 @@ static void test_bad_values(void)
               strstr(captured_err, bad[k][0]),
           "one line naming %s: %s", bad[k][0], captured_err);
     CHECK(same_values(&a, &before), "%s '%s' leaves the fields alone", bad[k][0], bad[k][1]);
+  }
+}
+
+/* The message for a bad value states the row's range as it is checked, whole
+   bounds in full ("1..4294967295", not "4.29497e+09"). */
+static void test_range_messages(void)
+{
+  static const char *const cases[][3] = {
+    {"--angle", "180", "(a number in (0, 180))"},
+    {"--count", "4294967296", "(a whole number in 0..4294967295)"},
+    {"--u32", "4294967297", "(a whole number in 1..10)"},
+    {"--int", "6", "(a whole number in -5..5)"},
+    {"--size", "4294967297x1", "(WxH, whole numbers in 1..64)"},
+    {"--real", "0x10", "(a number > 0)"},
+    {"--vec", "2,0,0", "(x,y,z, numbers in -1..1)"},
+  };
+  for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+    Args a = {0};
+    lc_CliParsed p;
+    int status = parse(&a, &p, (const char *[]){"in", "-o", "x", cases[k][0], cases[k][1], NULL});
+    CHECK(status == 2 && one_line(captured_err) && strstr(captured_err, cases[k][2]), "%s %s says %s: %s",
+          cases[k][0], cases[k][1], cases[k][2], captured_err);
   }
 }
 
@@ -218,6 +256,7 @@ int main(void)
 {
   test_every_kind_stores();
   test_bad_values();
+  test_range_messages();
   test_usage_errors();
   test_help_and_usage();
   test_messages();
