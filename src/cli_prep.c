@@ -31,19 +31,19 @@ static int parse_endian(const char *word, int *out)
   return 0;
 }
 
-/* The library checks the meaningful ranges (lc_prep_check_options, the readers);
-   these bounds only keep each value inside its type. */
+/* The bounds are lc_prep_check_options's, so a bad value gets its range in one
+   message; the library checks again (and that --block is a power of two). */
 static const lc_CliOption options[] = {
   {.name = "-o", .kind = LC_CLI_STRING, .offset = offsetof(PrepArgs, output), .value = "OUT.lcv",
    .help = "the brick file to write", .required = 1},
   {.name = "--block", .kind = LC_CLI_U32, .offset = offsetof(PrepArgs, opt.block), .value = "B",
-   .help = "block edge: 8, 16, 32 or 64 (default 16)", .lo = 1, .hi = 1024},
+   .help = "block edge: 8, 16, 32 or 64 (default 16)", .lo = 8, .hi = 64},
   {.name = "--bins", .kind = LC_CLI_U32, .offset = offsetof(PrepArgs, opt.bins), .value = "N",
-   .help = "histogram bins per block (default 32)", .lo = 1, .hi = 1 << 20},
+   .help = "histogram bins per block (default 32)", .lo = LC_MIN_BINS, .hi = LC_MAX_BINS},
   {.name = "--zstd", .kind = LC_CLI_INT, .offset = offsetof(PrepArgs, opt.zstd_level), .value = "L",
-   .help = "zstd level, 1..19 (default 3)", .lo = 0, .hi = 99},
+   .help = "zstd level, 1..19 (default 3)", .lo = 1, .hi = 19},
   {.name = "--threads", .kind = LC_CLI_INT, .offset = offsetof(PrepArgs, opt.threads), .value = "N",
-   .help = "compression threads (default: one per CPU)", .lo = 1, .hi = 4096},
+   .help = "compression threads (default: one per CPU)", .lo = 1, .hi = 256},
   {.name = "--quiet", .kind = LC_CLI_FLAG, .offset = offsetof(PrepArgs, quiet), .help = "no progress bars"},
   {.name = "--dims", .kind = LC_CLI_DIMS, .offset = offsetof(PrepArgs, raw.dims), .value = "X,Y,Z",
    .help = "raw input: voxels per axis", .lo = 1, .hi = LC_MAX_AXIS},

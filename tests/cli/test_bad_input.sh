@@ -299,7 +299,7 @@ NAMED=--frobnicate expect_error cli-unknown-option-last "$T/out/a.lcv" 'unknown|
   "$LC" prep "$GOOD" -o "$T/out/a.lcv" --quiet --frobnicate
 NAMED=--block expect_error cli-block-12 "$T/out/a.lcv" '8, 16, 32 or 64' -- \
   "$LC" prep "$GOOD" -o "$T/out/a.lcv" --block 12 --quiet
-NAMED=--bins expect_error cli-bins-4 "$T/out/a.lcv" 'must be in' -- \
+NAMED=--bins expect_error cli-bins-4 "$T/out/a.lcv" 'must be in|in 8\.\.256' -- \
   "$LC" prep "$GOOD" -o "$T/out/a.lcv" --bins 4 --quiet
 NAMED=--type expect_error cli-raw-dims-without-type "$T/out/a.lcv" 'needs' -- \
   "$LC" prep "$T/small.raw" --dims 10,10,10 -o "$T/out/a.lcv" --quiet
