@@ -36,8 +36,10 @@ static int parse_policy(const char *word, int *out)
   return 0;
 }
 
-/* Ranges the renderer checks again (lc_render_check_options) are given here
-   too, so a bad value is bad usage before any file is opened. */
+/* The ranges are those the engine enforces (lc_render_check_options,
+   lc_camera_check, lc_lod_select), given here too so a bad value is bad usage,
+   with its range, before any file is opened. --level's upper end depends on
+   the file: run_render checks it once the file is open. */
 static const lc_CliOption options[] = {
   {.name = "-o", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, output), .value = "OUT.png",
    .help = "the image to write", .required = 1},
@@ -53,9 +55,11 @@ static const lc_CliOption options[] = {
   {.name = "--up", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.up), .value = "x,y,z",
    .help = "the up direction (default 0,0,1)", .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
   {.name = "--fov", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.camera.fov), .value = "DEG",
-   .help = "perspective, vertical field of view in degrees (default 30)", .lo = 1e-3, .hi = 179.9},
+   .help = "perspective, vertical field of view in degrees (default 30)", .lo = LC_CLI_POSITIVE, .hi = 180,
+   .hi_open = 1},
   {.name = "--ortho", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.camera.ortho_height), .value = "H",
-   .help = "orthographic, view height H mm (the later of --fov and --ortho wins)", .lo = 1e-9, .hi = 1e12},
+   .help = "orthographic, view height H mm (the later of --fov and --ortho wins)", .lo = LC_CLI_POSITIVE,
+   .hi = LC_CLI_UNBOUNDED},
   {.name = "--step", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.step), .value = "S",
    .help = "ray step in voxels of the smallest spacing (default 0.5)", .lo = 1e-3, .hi = 1e3},
   {.name = "--sampling", .kind = LC_CLI_ENUM, .offset = offsetof(RenderArgs, sampling), .value = "nb|ii",
@@ -76,7 +80,7 @@ static const lc_CliOption options[] = {
   {.name = "--background", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.background), .value = "r,g,b",
    .help = "background colour (default 0,0,0)", .lo = 0, .hi = 1},
   {.name = "--ert", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.ert), .value = "A",
-   .help = "early ray termination at opacity A (default 0.99)", .lo = 1e-6, .hi = 1},
+   .help = "early ray termination at opacity A (default 0.99)", .lo = LC_CLI_POSITIVE, .hi = 1},
   {.name = "--device", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, device), .value = "SEL",
    .help = "OpenCL device: index or name substring (default $LODCAST_DEVICE, else the first)"},
   {.name = "--reference", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, reference),
@@ -94,10 +98,10 @@ static int given(const lc_CliParsed *p, const char *name) { return lc_cli_given(
 static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
 {
   a->lod = given(p, "--lod") || given(p, "--threshold") || given(p, "--budget");
+  if (a->reference && (a->lod || given(p, "--level")))
+    return lc_cli_usage_error(NAME, "--reference draws every block at L0: no --level, --lod, --threshold or --budget");
   if (!a->lod) return LC_CLI_PROCEED;
   if (!given(p, "--lod")) a->policy = LC_LOD_HYBRID; /* Lua's opts.lod default */
-  if (a->reference)
-    return lc_cli_usage_error(NAME, "--reference draws every block at L0: no --lod, --threshold or --budget");
   if (given(p, "--level") && a->policy != LC_LOD_FIXED)
     return lc_cli_usage_error(NAME, "--level goes with --lod fixed, not with --lod %s (it chooses the levels)",
                               lc_lod_policy_name(a->policy));
@@ -233,6 +237,11 @@ static int run_render(int argc, char **argv)
   status = 1;
   lc_Brick *b = lc_brick_open(input, &err);
   if (!b) goto fail;
+  uint32_t levels = lc_brick_header(b)->levels;
+  if ((uint32_t)a.opt.level >= levels) {
+    lc_fail(&err, LC_E_RANGE, "--level %d: %s has levels 0..%u", a.opt.level, input, levels - 1);
+    goto fail;
+  }
   default_camera(lc_brick_header(b), &p, &a.opt.camera);
   if (lc_camera_check(&a.opt.camera, &err) != LC_OK) {
     status = 2;
