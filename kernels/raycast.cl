@@ -126,12 +126,13 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   int3 corner = convert_int3(floor(p / B + 0.5f));
   float3 rho = (p - convert_float3(corner) * B) / B;
-  float psi[8], delta[8];
+  int3 b[8];
+  lc_BrickRef ref[8];
+  float delta[8];
   for (int m = 0; m < 8; m++) {
-    int3 b = clamp(corner - 1 + (int3)(m & 1, (m >> 1) & 1, m >> 2), (int3)(0), gmax);
-    lc_BrickRef ref = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)];
-    delta[m] = 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(ref.level));
-    psi[m] = block_sample(atlas, fp, b, ref, p_first, p_step, k);
+    b[m] = clamp(corner - 1 + (int3)(m & 1, (m >> 1) & 1, m >> 2), (int3)(0), gmax);
+    ref[m] = bricks[(uint)b[m].x + fp->grid[0] * ((uint)b[m].y + fp->grid[1] * (uint)b[m].z)];
+    delta[m] = 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(ref[m].level));
   }
   /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
   float e12 = edge_weight(rho.x, delta[0], delta[1]), e34 = edge_weight(rho.x, delta[2], delta[3]);
@@ -149,12 +150,15 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   w[5] = e56 * (1 - e68) * e26;
   w[6] = (1 - e78) * e57 * e37;
   w[7] = e78 * e68 * e48;
+  /* A block of weight 0 adds exactly nothing, so only the others are sampled
+     (near one face that is two of the eight); the general path samples all. */
   float sum = 0.0f, wsum = 0.0f;
-  for (int m = 0; m < 8; m++) {
-    sum += w[m] * psi[m];
-    wsum += w[m];
-  }
-  return wsum > 0.0f ? sum / wsum : psi[0];
+  for (int m = 0; m < 8; m++)
+    if (w[m] > 0.0f || !fp->shortcuts) {
+      sum += w[m] * block_sample(atlas, fp, b[m], ref[m], p_first, p_step, k);
+      wsum += w[m];
+    }
+  return wsum > 0.0f ? sum / wsum : block_sample(atlas, fp, b[0], ref[0], p_first, p_step, k);
 }
 
 /* Ray parameter where the ray po + t pd (voxel space) leaves the box [lo, hi]. */
