@@ -1,8 +1,13 @@
-/* Writing a file all or nothing: the bytes go to PATH.tmp beside it, which
-   replaces PATH (flushed, fsync'ed, renamed) only when the writer commits, so
-   PATH is always the old file or the whole new one. On any failure, and on an
-   abort, PATH.tmp is removed and a file already at PATH is untouched. Names are
-   allocated, so a path of any length the system takes works. */
+/* Writing a file all or nothing: the bytes go to a temporary file beside PATH,
+   named PATH.tmp.XXXXXX (six random characters) and created with O_EXCL, so
+   two writers of the same PATH never share one and a planted file or symlink
+   is never opened. It replaces PATH (flushed, fsync'ed, renamed in the same
+   directory, so atomically) only when the writer commits, so PATH is always the
+   old file or a whole new one. On any failure, and on an abort, the temporary
+   file is removed and a file already at PATH is untouched. The temporary files
+   still open are listed where lc_remove_temp_files (lodcast.h) finds them from
+   a signal handler. Names are allocated, and files are reached through their
+   directory's descriptor, so any PATH the system takes works. */
 #ifndef LC_ATOMIC_FILE_H
 #define LC_ATOMIC_FILE_H
 
@@ -10,33 +15,46 @@
 
 #include "lodcast.h"
 
-/* A file being written under PATH.tmp; ended by lc_atomic_commit or
+/* A file being written under its temporary name; ended by lc_atomic_commit or
    lc_atomic_abort, which free it. */
 typedef struct lc_AtomicFile lc_AtomicFile;
 
-/* path followed by suffix (".tmp", ".tmp.data"), malloc'ed; the caller frees
-   it. NULL when out of memory. */
-char *lc_atomic_name(const char *path, const char *suffix);
-
-/* Creates PATH.tmp (truncating a stale one) for writing and reading back, and
-   sets *out. On failure *out is NULL, nothing is created and err says why:
-   LC_E_IO naming PATH.tmp, or LC_E_NOMEM. */
+/* Creates a new temporary file beside path for writing and reading back, with
+   the permissions a new file at path would get (0666 less the umask), and sets
+   *out. On failure *out is NULL, nothing is created and err says why: LC_E_IO
+   naming the temporary file (or path's directory), or LC_E_NOMEM. */
 int lc_atomic_open(const char *path, lc_AtomicFile **out, lc_Err *err);
 
-/* The stream on PATH.tmp; af keeps it, until commit or abort close it. Writing
-   by pwrite on its fileno() is fine too. */
+/* The stream on the temporary file; af keeps it, until commit or abort close
+   it. Writing by pwrite on its fileno() is fine too. */
 FILE *lc_atomic_stream(const lc_AtomicFile *af);
 
-/* "PATH.tmp", for messages about the writes; valid until commit or abort. */
+/* The temporary file's path, for messages about the writes; valid until commit
+   or abort. */
 const char *lc_atomic_temp_path(const lc_AtomicFile *af);
 
-/* Flushes, fsyncs and closes PATH.tmp, then renames it to PATH; frees af
-   whatever happens. A stream whose error flag is set (a write to it failed)
-   fails too. On failure (LC_E_IO, err naming the file) PATH.tmp is removed and a
-   file at PATH is untouched. */
+/* Flushes, fsyncs and closes the temporary file, then renames it to path;
+   frees af whatever happens. A stream whose error flag is set (a write to it
+   failed) fails too. On failure (LC_E_IO, err naming the file) the temporary
+   file is removed and a file at path is untouched. */
 int lc_atomic_commit(lc_AtomicFile *af, lc_Err *err);
 
-/* Closes and removes PATH.tmp and frees af; PATH is untouched. NULL is fine. */
+/* Closes and removes the temporary file and frees af; path is untouched. NULL
+   is fine. */
 void lc_atomic_abort(lc_AtomicFile *af);
+
+/* A scratch file beside path for a writer's intermediate bytes: created like a
+   temporary file (PATH.tmp.XXXXXX.data, O_EXCL) and unlinked at once, so it
+   takes no name and vanishes when closed, however the process ends. Sets *out
+   to the stream (the caller fcloses it) and *name to its former path,
+   malloc'ed, for messages (the caller frees it). On failure both are NULL,
+   nothing is left and err says why (LC_E_IO naming the file, or LC_E_NOMEM). */
+int lc_atomic_scratch(const char *path, FILE **out, char **name, lc_Err *err);
+
+/* LC_OK when out_path may be written while in_path is read: they are neither
+   the same string nor, when both exist, the same file (device and inode: a
+   hard or symbolic link to the input counts). Else LC_E_USAGE, err naming
+   out_path. */
+int lc_atomic_check_not_input(const char *out_path, const char *in_path, lc_Err *err);
 
 #endif

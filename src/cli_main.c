@@ -1,5 +1,6 @@
 /* The lodcast program: dispatches to the commands of cli_commands.h by name,
    runs Lua scripts, and prints usage, the version and the data paths. */
+#include <signal.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -94,9 +95,31 @@ static int dispatch(int argc, char **argv)
   return cmd->run(argc - 1, argv + 1);
 }
 
+/* An interrupted prep, export or PNG save leaves no temporary file: remove
+   them, then die of the signal as if there were no handler (SA_RESETHAND put
+   the default back; the signal stays blocked until this returns). */
+static void remove_temp_files_and_die(int sig)
+{
+  lc_remove_temp_files();
+  raise(sig);
+}
+
+static void install_signal_handlers(void)
+{
+  struct sigaction sa = {.sa_handler = remove_temp_files_and_die, .sa_flags = SA_RESETHAND};
+  sigemptyset(&sa.sa_mask);
+  const int signals[] = {SIGINT, SIGTERM};
+  for (size_t i = 0; i < sizeof signals / sizeof signals[0]; i++) {
+    struct sigaction old;
+    /* An ignored signal (nohup, a shell's background job) stays ignored. */
+    if (sigaction(signals[i], NULL, &old) == 0 && old.sa_handler != SIG_IGN) sigaction(signals[i], &sa, NULL);
+  }
+}
+
 int main(int argc, char **argv)
 {
   if (argc < 2) return lc_cli_usage_error(NULL, "no command");
+  install_signal_handlers();
   int status = dispatch(argc - 1, argv + 1);
   /* Results are on stdout: a full disk or a closed pipe is a failure too. */
   if (fflush(stdout) != 0 && status == 0) status = lc_cli_failure(NULL, "cannot write the results to stdout");

@@ -60,6 +60,8 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
   const lc_BrickHeader *h = lc_brick_header(b);
   if (level < 0 || (uint32_t)level >= h->levels)
     return lc_fail(err, LC_E_USAGE, "--level %d: %s has levels 0..%u", level, lc_brick_path(b), h->levels - 1);
+  int rc = lc_atomic_check_not_input(out_path, lc_brick_path(b), err);
+  if (rc != LC_OK) return rc;
   uint32_t d[3];
   lc_brick_level_dims(h, level, d);
   const uint32_t n = h->block >> level;
@@ -69,8 +71,7 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err)
   uint8_t *block = malloc((size_t)lc_brick_level_bytes(h, level));
   lc_BrickReader *rd = lc_brick_reader_new();
   lc_AtomicFile *af = NULL;
-  int rc = lc_atomic_open(out_path, &af, err);
-  if (rc != LC_OK) goto done;
+  if ((rc = lc_atomic_open(out_path, &af, err)) != LC_OK) goto done;
   FILE *f = lc_atomic_stream(af);
   if (!slab || !block || !rd) {
     rc = lc_fail(err, LC_E_NOMEM, "out of memory exporting %s", lc_brick_path(b));

@@ -70,6 +70,14 @@ int lc_fail(lc_Err *err, int code, const char *fmt, ...)
 #endif
     ;
 
+/* Removes every temporary file that lodcast's writers (lc_prep,
+   lc_export_nrrd, lc_image_save_png) have created and not yet renamed into
+   place or removed: at most 64 at once are known, the rest are left. For a
+   SIGINT or SIGTERM handler that then ends the process (by re-raising the
+   signal): async-signal-safe, keeps errno, takes no lock. The writers whose
+   files it removed fail, and leak their state, if the process goes on. */
+void lc_remove_temp_files(void);
+
 /* An 8-bit RGBA image (defined under Images below). */
 typedef struct lc_Image lc_Image;
 
@@ -170,8 +178,10 @@ int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err);
 /* Preprocesses src into the brick file out_path, reading the source twice (its
    value range first; NaN or Inf is LC_E_RANGE naming the voxel). Memory grows
    with dims[0] * dims[1] * B, never with dims[2]. The file is written under a
-   temporary name and renamed when complete: on failure nothing at out_path is
-   created or changed and no temporary file remains. stats may be NULL. */
+   unique temporary name beside it and renamed when complete: on failure nothing
+   at out_path is created or changed and no temporary file remains. An out_path
+   that is the input file (the same path or, by device and inode, the same
+   file) is LC_E_USAGE. stats may be NULL. */
 int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_PrepStats *stats,
             lc_Err *err);
 
@@ -269,7 +279,8 @@ void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3]);
    NRRD (little-endian, the stored type, spacing scaled by 2^level, the
    quantisation as key/value pairs); at L0 these are the input's voxels after the
    stored-type mapping. Streams one row of blocks at a time. Written under a
-   temporary name and renamed: on failure nothing is left at out_path. */
+   unique temporary name beside it and renamed: on failure nothing is left at
+   out_path. An out_path that is b's own file is LC_E_USAGE. */
 int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err);
 
 /* ==== Transfer functions ==== */
@@ -553,7 +564,7 @@ void lc_image_free(lc_Image *img);
    NULL and *len 0. */
 int lc_image_encode_png(const lc_Image *img, uint8_t **out, size_t *len, lc_Err *err);
 
-/* Writes img as a PNG to path, through a temporary file renamed into place: on
+/* Writes img as a PNG to path, through a unique temporary file beside it renamed into place: on
    failure neither path nor its temporary is left (an older file at path is
    untouched). */
 int lc_image_save_png(const lc_Image *img, const char *path, lc_Err *err);

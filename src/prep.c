@@ -86,10 +86,10 @@ typedef struct Prep {
   uint32_t *zindex;              /* row-major block index -> its place in Z-order */
   uint32_t *slab_order;          /* one slab's row-major block indices in Z-order */
   uint8_t *entries;              /* ENTRY_RUN encoded table entries */
-  lc_AtomicFile *file;           /* the brick file, under OUT.tmp until committed; then NULL */
-  const char *tmp_path;          /* OUT.tmp, for messages */
+  lc_AtomicFile *file;           /* the brick file, under OUT.tmp.XXXXXX until committed; then NULL */
+  const char *tmp_path;          /* OUT.tmp.XXXXXX, for messages */
   int out;                       /* file's descriptor: table and frames go by pwrite at their offsets */
-  char *data_path;               /* OUT.tmp.data */
+  char *data_path;               /* OUT.tmp.XXXXXX.data, unlinked once open; for messages */
   FILE *data;                    /* frames slab after slab, before they are put in Z-order */
   uint64_t data_bytes;
 } Prep;
@@ -407,10 +407,7 @@ static void teardown(Prep *p)
   free(p->zindex);
   free(p->slab_order);
   free(p->entries);
-  if (p->data) {
-    fclose(p->data);
-    remove(p->data_path);
-  }
+  if (p->data) fclose(p->data);
   free(p->data_path);
   lc_atomic_abort(p->file);
 }
@@ -595,11 +592,7 @@ static int open_outputs(Prep *p, const char *out_path, lc_Err *err)
   if (rc != LC_OK) return rc;
   p->tmp_path = lc_atomic_temp_path(p->file);
   p->out = fileno(lc_atomic_stream(p->file));
-  if (!(p->data_path = lc_atomic_name(out_path, ".tmp.data")))
-    return lc_fail(err, LC_E_NOMEM, "%s: out of memory", out_path);
-  p->data = fopen(p->data_path, "w+b");
-  if (!p->data) return lc_fail(err, LC_E_IO, "%s: cannot create: %s", p->data_path, strerror(errno));
-  return LC_OK;
+  return lc_atomic_scratch(out_path, &p->data, &p->data_path, err);
 }
 
 int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_PrepStats *stats,
@@ -609,6 +602,8 @@ int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_
   Prep p = {.opt = opt, .src = src, .q = &q};
   lc_Pool *pool = NULL;
   int rc = lc_prep_check_options(opt, err);
+  if (rc == LC_OK && strcmp(src->info.format, "generator") != 0)
+    rc = lc_atomic_check_not_input(out_path, src->info.name, err);
   if (rc != LC_OK) return rc;
   double t0 = lc_now(), t_scan = 0;
   if ((rc = setup_slab_buffers(&p, err)) != LC_OK) goto done;

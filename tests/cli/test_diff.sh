@@ -118,7 +118,7 @@ else fail text-matches-json "text '$mean_text' vs json '$mean_json'"; fi
 # --heatmap writes a PNG wider than the images (the legend), and leaves no .tmp.
 rm -f "$T/heat.png"
 run heat "$LC" diff "$T/a.png" "$T/b.png" --heatmap "$T/heat.png" --max 5
-if [ "$(rc_of heat)" -eq 0 ] && [ -s "$T/heat.png" ] && [ ! -e "$T/heat.png.tmp" ] && "$PY" -c '
+if [ "$(rc_of heat)" -eq 0 ] && [ -s "$T/heat.png" ] && [ -z "$(find "$T" -maxdepth 1 -name 'heat.png.tmp*')" ] && "$PY" -c '
 import struct, sys
 b = open(sys.argv[1], "rb").read()
 assert b[:8] == b"\x89PNG\r\n\x1a\n" and b[12:16] == b"IHDR"

@@ -26,10 +26,12 @@ sleep 1
 kill -9 "$pid" 2>/dev/null
 wait "$pid" 2>/dev/null
 check "killed-prep-leaves-no-output" test ! -e "$work/killed.lcv"
-if [ -e "$work/killed.lcv.tmp" ]; then
-  if "$LODCAST" info "$work/killed.lcv.tmp" >/dev/null 2>&1; then
-    fail "killed-prep-temp-does-not-open" "the temporary file opens as a brick file"
-  else ok "killed-prep-temp-does-not-open"; fi
+# SIGKILL leaves the temporary (no handler runs), but not one that opens.
+opens=""
+for t in "$work"/killed.lcv.tmp*; do
+  [ -e "$t" ] && "$LODCAST" info "$t" >/dev/null 2>&1 && opens="$opens $t"
+done
+if [ -n "$opens" ]; then fail "killed-prep-temp-does-not-open" "the temporary file opens as a brick file:$opens"
 else ok "killed-prep-temp-does-not-open"; fi
 
 # Progress bar only on a terminal, and --quiet silences it.

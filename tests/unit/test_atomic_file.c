@@ -1,13 +1,19 @@
 /* All-or-nothing writes (atomic_file.c) and their three users (PNG save, prep,
    export): a path longer than the old fixed name buffers works, and a failed
    write (a real EFBIG from RLIMIT_FSIZE), an abort or a failed rename leaves
-   neither the target nor PATH.tmp, with an older target untouched. */
+   neither the target nor a PATH.tmp* file, with an older target untouched.
+   Temporary names are unique, symlinks planted at the old fixed names are not
+   followed, the final file has the umask's permissions, the scratch file has no
+   name, lc_remove_temp_files removes what is open, and an output that is the
+   input is refused. */
+#include <dirent.h>
 #include <signal.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "atomic_file.h"
@@ -25,18 +31,32 @@ static int exists(const char *path) { return access(path, F_OK) == 0; }
 /* path + suffix, which the test frees; aborts when out of memory. */
 static char *with_suffix(const char *path, const char *suffix)
 {
-  char *name = lc_atomic_name(path, suffix);
+  size_t n = strlen(path), m = strlen(suffix);
+  char *name = malloc(n + m + 1);
   if (!name) abort();
+  memcpy(name, path, n);
+  memcpy(name + n, suffix, m + 1);
   return name;
 }
 
-static int temp_exists(const char *path, const char *suffix)
+/* How many entries of path's directory are named like path's temporaries
+   (its last component followed by ".tmp"). */
+static int temp_count(const char *path)
 {
-  char *name = with_suffix(path, suffix);
-  int e = exists(name);
-  free(name);
-  return e;
+  const char *slash = strrchr(path, '/');
+  char *dir = strndup(path, (size_t)(slash - path));
+  char *prefix = with_suffix(slash + 1, ".tmp");
+  DIR *d = opendir(dir);
+  if (!d) abort();
+  int n = 0;
+  for (struct dirent *e; (e = readdir(d));) n += strncmp(e->d_name, prefix, strlen(prefix)) == 0;
+  closedir(d);
+  free(prefix);
+  free(dir);
+  return n;
 }
+
+static int temp_exists(const char *path) { return temp_count(path) > 0; }
 
 static void write_text(const char *path, const char *text)
 {
@@ -105,14 +125,17 @@ static void check_commit(const char *dir)
   CHECK(strlen(path) > 1100, "the path is long (%zu characters)", strlen(path));
   CHECK(lc_atomic_open(path, &af, &err) == LC_OK && af, "open: %s", err.msg);
   if (!af) goto done;
-  char *temp = with_suffix(path, ".tmp");
-  CHECK(strcmp(lc_atomic_temp_path(af), temp) == 0, "the temporary is PATH.tmp, not truncated");
+  char *temp = with_suffix(path, ".tmp.");
+  const char *t = lc_atomic_temp_path(af);
+  CHECK(strncmp(t, temp, strlen(temp)) == 0 && strlen(t) == strlen(temp) + 6,
+        "the temporary is PATH.tmp.XXXXXX, not truncated: %s", t + strlen(dir));
   free(temp);
+  CHECK(exists(t) && temp_count(path) == 1, "the temporary is there while writing");
   CHECK(fputs("new", lc_atomic_stream(af)) >= 0, "write");
   CHECK(!exists(path), "nothing at the target before the commit");
   CHECK(lc_atomic_commit(af, &err) == LC_OK, "commit: %s", err.msg);
   CHECK(holds(path, "new"), "the target holds what was written");
-  CHECK(!temp_exists(path, ".tmp"), "no temporary after the commit");
+  CHECK(!temp_exists(path), "no temporary after the commit");
 
   /* Replacing: the old file stays until the commit. */
   CHECK(lc_atomic_open(path, &af, &err) == LC_OK && af, "reopen: %s", err.msg);
@@ -151,7 +174,7 @@ static void check_failures(const char *dir)
     limit_file_size(0);
     CHECK(rc == LC_E_IO && strstr(err.msg, "write failed"), "%zu bytes: EFBIG fails the commit: %d %s", bytes, rc,
           err.msg);
-    CHECK(!temp_exists(path, ".tmp"), "no temporary after a failed write");
+    CHECK(!temp_exists(path), "no temporary after a failed write");
     if (existing)
       CHECK(holds(path, "old"), "the existing target is untouched after a failed write");
     else
@@ -163,7 +186,7 @@ static void check_failures(const char *dir)
   fputs("discarded", lc_atomic_stream(af));
   lc_atomic_abort(af);
   lc_atomic_abort(NULL);
-  CHECK(holds(path, "old") && !temp_exists(path, ".tmp"), "abort: target untouched, no temporary");
+  CHECK(holds(path, "old") && !temp_exists(path), "abort: target untouched, no temporary");
 
   /* A failed rename: the target is a directory that is not empty. */
   char *blocked = in_dir(dir, "blocked");
@@ -173,12 +196,15 @@ static void check_failures(const char *dir)
   CHECK(lc_atomic_open(blocked, &af, &err) == LC_OK, "open: %s", err.msg);
   int rc = lc_atomic_commit(af, &err);
   CHECK(rc == LC_E_IO && strstr(err.msg, "cannot rename"), "a failed rename fails the commit: %s", err.msg);
-  CHECK(holds(inside, "x") && !temp_exists(blocked, ".tmp"), "rename failure: target untouched, no temporary");
+  CHECK(holds(inside, "x") && !temp_exists(blocked), "rename failure: target untouched, no temporary");
 
   /* A temporary that cannot be created: nothing is made. */
   char *nowhere = in_dir(dir, "missing/out.bin");
   rc = lc_atomic_open(nowhere, &af, &err);
-  CHECK(rc == LC_E_IO && !af && strstr(err.msg, "out.bin.tmp"), "open fails naming PATH.tmp: %s", err.msg);
+  CHECK(rc == LC_E_IO && !af && strstr(err.msg, "missing/out.bin"), "open fails naming the path: %s", err.msg);
+  char *slashed = with_suffix(dir, "/");
+  CHECK(lc_atomic_open(slashed, &af, &err) == LC_E_IO && !af, "a path with a trailing slash is refused: %s", err.msg);
+  free(slashed);
   free(nowhere);
   free(inside);
   free(blocked);
@@ -202,7 +228,7 @@ static void check_png(const char *dir)
   lc_Image *back = lc_image_load_png(path, &err);
   CHECK(back && memcmp(back->rgba, img->rgba, (size_t)64 * 64 * 4) == 0, "the PNG loads back: %s", err.msg);
   lc_image_free(back);
-  CHECK(!temp_exists(path, ".tmp"), "no temporary after saving");
+  CHECK(!temp_exists(path), "no temporary after saving");
 
   /* 16 KiB of noise does not fit under the limit */
   write_text(path, "old");
@@ -210,7 +236,7 @@ static void check_png(const char *dir)
   int rc = lc_image_save_png(img, path, &err);
   limit_file_size(0);
   CHECK(rc == LC_E_IO, "a failed PNG write is LC_E_IO: %s", err.msg);
-  CHECK(holds(path, "old") && !temp_exists(path, ".tmp"), "failed save: old PNG untouched, no temporary");
+  CHECK(holds(path, "old") && !temp_exists(path), "failed save: old PNG untouched, no temporary");
   lc_image_free(img);
   free(path);
 }
@@ -227,12 +253,12 @@ static void check_prep_export(const char *dir)
   CHECK(src != NULL, "generator: %s", err.msg);
   if (!src) goto done;
   CHECK(lc_prep(src, lcv, &opt, NULL, &err) == LC_OK, "prep at a long path: %s", err.msg);
-  CHECK(!temp_exists(lcv, ".tmp") && !temp_exists(lcv, ".tmp.data"), "prep leaves no temporaries");
+  CHECK(!temp_exists(lcv), "prep leaves no temporaries");
   lc_Brick *b = lc_brick_open(lcv, &err);
   CHECK(b != NULL, "the brick file opens: %s", err.msg);
   if (b) {
     CHECK(lc_export_nrrd(b, 0, nrrd, &err) == LC_OK, "export at a long path: %s", err.msg);
-    CHECK(!temp_exists(nrrd, ".tmp"), "export leaves no temporary");
+    CHECK(!temp_exists(nrrd), "export leaves no temporary");
     struct stat st;
     CHECK(stat(nrrd, &st) == 0 && st.st_size > 40 * 40 * 40, "the export holds the voxels");
 
@@ -241,7 +267,7 @@ static void check_prep_export(const char *dir)
     int rc = lc_export_nrrd(b, 0, nrrd, &err);
     limit_file_size(0);
     CHECK(rc == LC_E_IO, "a failed export is LC_E_IO: %s", err.msg);
-    CHECK(holds(nrrd, "old") && !temp_exists(nrrd, ".tmp"), "failed export: old file untouched, no temporary");
+    CHECK(holds(nrrd, "old") && !temp_exists(nrrd), "failed export: old file untouched, no temporary");
     lc_brick_close(b);
   }
 
@@ -251,12 +277,174 @@ static void check_prep_export(const char *dir)
   int rc = lc_prep(src, lcv, &opt, NULL, &err);
   limit_file_size(0);
   CHECK(rc == LC_E_IO, "a failed prep is LC_E_IO: %s", err.msg);
-  CHECK(holds(lcv, "old") && !temp_exists(lcv, ".tmp") && !temp_exists(lcv, ".tmp.data"),
+  CHECK(holds(lcv, "old") && !temp_exists(lcv),
         "failed prep: old file untouched, no temporaries");
   lc_source_close(src);
 done:
   free(lcv);
   free(nrrd);
+}
+
+/* Two writers of one path get two temporaries, each commit is whole, the last
+   one wins; more writers at once than the signal table holds still work; the
+   file gets 0666 less the umask, as a plain fopen would. */
+static void check_unique(const char *dir)
+{
+  char *path = in_dir(dir, "shared.txt");
+  lc_AtomicFile *a = NULL, *b = NULL;
+  lc_Err err = {0};
+  CHECK(lc_atomic_open(path, &a, &err) == LC_OK && lc_atomic_open(path, &b, &err) == LC_OK, "open twice: %s",
+        err.msg);
+  if (!a || !b) goto done;
+  CHECK(strcmp(lc_atomic_temp_path(a), lc_atomic_temp_path(b)) != 0 && temp_count(path) == 2,
+        "two writers, two temporaries: %s %s", lc_atomic_temp_path(a), lc_atomic_temp_path(b));
+  fputs("first", lc_atomic_stream(a));
+  fputs("second", lc_atomic_stream(b));
+  CHECK(lc_atomic_commit(a, &err) == LC_OK && holds(path, "first"), "the first commit: %s", err.msg);
+  CHECK(lc_atomic_commit(b, &err) == LC_OK && holds(path, "second"), "the second commit: %s", err.msg);
+  CHECK(!temp_exists(path), "no temporaries after both commits");
+
+  enum { MANY = 80 };
+  lc_AtomicFile *many[MANY] = {0};
+  int opened = 0;
+  for (int i = 0; i < MANY; i++) opened += lc_atomic_open(path, &many[i], &err) == LC_OK;
+  CHECK(opened == MANY && temp_count(path) == MANY, "%d writers at once: %d opened (%s)", MANY, opened, err.msg);
+  for (int i = 0; i < MANY; i++) lc_atomic_abort(many[i]);
+  CHECK(!temp_exists(path) && holds(path, "second"), "aborted: no temporaries, the target untouched");
+
+  mode_t old_mask = umask(027);
+  remove(path);
+  CHECK(lc_atomic_open(path, &a, &err) == LC_OK && lc_atomic_commit(a, &err) == LC_OK, "umask 027: %s", err.msg);
+  struct stat st;
+  CHECK(stat(path, &st) == 0 && (st.st_mode & 0777) == 0640, "umask 027 gives 0640, not %o", st.st_mode & 0777);
+  umask(old_mask);
+done:
+  free(path);
+}
+
+/* Symlinks at the names the writers used before (OUT.tmp, OUT.tmp.data) are
+   neither followed nor disturbed. */
+static void check_planted_symlinks(const char *dir)
+{
+  char *victim = in_dir(dir, "victim"), *lcv = in_dir(dir, "planted.lcv"), *png = in_dir(dir, "planted.png");
+  char *links[3] = {with_suffix(lcv, ".tmp"), with_suffix(lcv, ".tmp.data"), with_suffix(png, ".tmp")};
+  write_text(victim, "precious");
+  for (int i = 0; i < 3; i++)
+    if (symlink(victim, links[i]) != 0) abort();
+  lc_PrepOptions opt = lc_prep_defaults();
+  opt.threads = 1;
+  opt.progress = 0;
+  lc_Err err = {0};
+  lc_Source *src = lc_source_open("gen:noise:20,20,20", NULL, &err);
+  CHECK(src && lc_prep(src, lcv, &opt, NULL, &err) == LC_OK, "prep beside planted links: %s", err.msg);
+  lc_source_close(src);
+  lc_Brick *b = lc_brick_open(lcv, &err);
+  CHECK(b != NULL, "the brick file opens: %s", err.msg);
+  lc_brick_close(b);
+  lc_Image *img = lc_image_new(4, 4, NULL);
+  CHECK(img && lc_image_save_png(img, png, &err) == LC_OK, "PNG beside a planted link: %s", err.msg);
+  lc_image_free(img);
+  struct stat st;
+  CHECK(holds(victim, "precious"), "the links' target is untouched");
+  for (int i = 0; i < 3; i++) {
+    CHECK(lstat(links[i], &st) == 0 && S_ISLNK(st.st_mode), "%s is still the planted link", links[i] + strlen(dir));
+    remove(links[i]);
+    free(links[i]);
+  }
+  CHECK(lstat(lcv, &st) == 0 && S_ISREG(st.st_mode), "the brick file is a plain file");
+  free(victim);
+  free(lcv);
+  free(png);
+}
+
+/* The scratch file has no name once open, and holds what is written. */
+static void check_scratch(const char *dir)
+{
+  char *path = in_dir(dir, "scratch.lcv"), *name = NULL, back[8] = {0};
+  FILE *f = NULL;
+  lc_Err err = {0};
+  CHECK(lc_atomic_scratch(path, &f, &name, &err) == LC_OK && f && name, "scratch: %s", err.msg);
+  if (!f) goto done;
+  CHECK(strncmp(name, path, strlen(path)) == 0 && strcmp(name + strlen(name) - 5, ".data") == 0,
+        "named PATH.tmp.XXXXXX.data: %s", name + strlen(dir));
+  CHECK(!exists(name) && !temp_exists(path), "unlinked at once");
+  CHECK(fputs("frames", f) >= 0 && fflush(f) == 0 && pread(fileno(f), back, 6, 0) == 6 && strcmp(back, "frames") == 0,
+        "writes read back");
+  fclose(f);
+  char *nowhere = in_dir(dir, "missing/scratch.lcv");
+  CHECK(lc_atomic_scratch(nowhere, &f, &name, &err) == LC_E_IO && !f && !name, "no directory: %s", err.msg);
+  free(nowhere);
+done:
+  free(name);
+  free(path);
+}
+
+/* lc_remove_temp_files, as a signal handler calls it, in a child: it leaves
+   the writers' state alone for good, which this process must not. */
+static void check_remove_temp_files(const char *dir)
+{
+  char *a = in_dir(dir, "signalled-a"), *b = in_dir(dir, "signalled-b");
+  pid_t pid = fork();
+  if (pid == 0) {
+    lc_AtomicFile *fa = NULL, *fb = NULL;
+    lc_Err err = {0};
+    if (lc_atomic_open(a, &fa, &err) != LC_OK || lc_atomic_open(b, &fb, &err) != LC_OK) _exit(2);
+    if (temp_count(a) != 1 || temp_count(b) != 1) _exit(3);
+    lc_remove_temp_files();
+    _exit(temp_exists(a) || temp_exists(b) ? 4 : 0);
+  }
+  int status = -1;
+  CHECK(pid > 0 && waitpid(pid, &status, 0) == pid && WIFEXITED(status) && WEXITSTATUS(status) == 0,
+        "the child removed its temporaries (status %d)", status);
+  CHECK(!temp_exists(a) && !temp_exists(b) && !exists(a) && !exists(b), "nothing left by the child");
+  free(a);
+  free(b);
+}
+
+/* An output that is the input: the same string, a hard link, a symlink. */
+static void check_not_input(const char *dir)
+{
+  char *in = in_dir(dir, "input.raw"), *hard = in_dir(dir, "hard.raw"), *soft = in_dir(dir, "soft.raw"),
+       *other = in_dir(dir, "other.raw"), *absent = in_dir(dir, "absent.raw");
+  write_text(in, "voxels");
+  write_text(other, "voxels");
+  if (link(in, hard) != 0 || symlink(in, soft) != 0) abort();
+  lc_Err err = {0};
+  CHECK(lc_atomic_check_not_input(in, in, &err) == LC_E_USAGE && strstr(err.msg, "replace the input"),
+        "the same path: %s", err.msg);
+  CHECK(lc_atomic_check_not_input(hard, in, &err) == LC_E_USAGE && strstr(err.msg, "same file"), "a hard link: %s",
+        err.msg);
+  CHECK(lc_atomic_check_not_input(soft, in, &err) == LC_E_USAGE, "a symlink to the input: %s", err.msg);
+  CHECK(lc_atomic_check_not_input(other, in, &err) == LC_OK, "another file with the same bytes is fine");
+  CHECK(lc_atomic_check_not_input(absent, in, &err) == LC_OK, "a new file is fine");
+  CHECK(lc_atomic_check_not_input(other, "gen:noise:8,8,8", &err) == LC_OK, "a generator is no file");
+
+  /* Through prep and export. */
+  lc_Err perr = {0};
+  lc_RawOptions raw = {.has_dims = 1, .dims = {6, 1, 1}, .type = LC_U8, .spacing = {1, 1, 1}};
+  lc_Source *src = lc_source_open(in, &raw, &perr);
+  lc_PrepOptions opt = lc_prep_defaults();
+  opt.progress = 0;
+  CHECK(src && lc_prep(src, hard, &opt, NULL, &perr) == LC_E_USAGE && holds(in, "voxels") && !temp_exists(hard),
+        "prep onto its input is refused, the input whole: %s", perr.msg);
+  lc_source_close(src);
+  char *lcv = in_dir(dir, "self.lcv");
+  src = lc_source_open(in, &raw, &perr);
+  CHECK(src && lc_prep(src, lcv, &opt, NULL, &perr) == LC_OK, "prep: %s", perr.msg);
+  lc_source_close(src);
+  lc_Brick *b = lc_brick_open(lcv, &perr);
+  CHECK(b && lc_export_nrrd(b, 0, lcv, &perr) == LC_E_USAGE && !temp_exists(lcv), "export onto its input: %s",
+        perr.msg);
+  lc_brick_close(b);
+  b = lc_brick_open(lcv, &perr);
+  CHECK(b != NULL, "the brick file is whole after the refused export: %s", perr.msg);
+  lc_brick_close(b);
+  free(lcv);
+  free(in);
+  free(hard);
+  free(soft);
+  free(other);
+  free(absent);
 }
 
 int main(void)
@@ -271,6 +459,11 @@ int main(void)
   check_failures(tmpdir);
   check_png(dir);
   check_prep_export(dir);
+  check_unique(dir);
+  check_planted_symlinks(dir);
+  check_scratch(dir);
+  check_remove_temp_files(dir);
+  check_not_input(tmpdir);
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd) != 0) return 1;
