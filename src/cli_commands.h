@@ -11,7 +11,7 @@
 #include "cli_options.h"
 
 /* `prep INPUT -o OUT.lcv [options]`: preprocesses a volume into a brick file and
-   prints one summary line. On failure nothing is left at OUT.lcv (nor its .tmp files). */
+   prints one summary line. On failure nothing is left at OUT.lcv (nor its OUT.lcv.tmp.XXXXXX). */
 extern const lc_CliCommand lc_cli_prep;
 
 /* `info FILE.lcv [--json] [--block I]`: prints a brick file's header and sizes per

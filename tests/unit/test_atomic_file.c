@@ -371,6 +371,7 @@ static void check_scratch(const char *dir)
   CHECK(fputs("frames", f) >= 0 && fflush(f) == 0 && pread(fileno(f), back, 6, 0) == 6 && strcmp(back, "frames") == 0,
         "writes read back");
   fclose(f);
+  free(name);
   char *nowhere = in_dir(dir, "missing/scratch.lcv");
   CHECK(lc_atomic_scratch(nowhere, &f, &name, &err) == LC_E_IO && !f && !name, "no directory: %s", err.msg);
   free(nowhere);
