@@ -392,6 +392,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   double t_start = lc_now(), t = t_start;
   *out = NULL;
   int rc = lc_render_check_options(opt, err);
+  if (rc == LC_OK) rc = lc_render_check_step(opt, h, err);
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &cam, err);
   if (rc != LC_OK) return rc;
   cl_kernel k = kernel_for(r, h->stored_type, err);

@@ -157,10 +157,11 @@ int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image
   double t_start = lc_now();
   *out = NULL;
   Frame f = {.ref = ref, .opt = opt};
+  const lc_BrickHeader *h = &ref->h;
   int rc = lc_render_check_options(opt, err);
+  if (rc == LC_OK) rc = lc_render_check_step(opt, h, err);
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &f.cam, err);
   if (rc != LC_OK) return rc;
-  const lc_BrickHeader *h = &ref->h;
   lc_brick_normalise_coeffs(h, &f.value_scale, &f.value_bias);
   f.step_world = lc_render_step_world(opt, h);
   for (int a = 0; a < 3; a++) f.box[a] = h->dims[a] * h->spacing[a];

@@ -47,3 +47,15 @@ double lc_render_step_world(const lc_RenderOptions *opt, const lc_BrickHeader *h
   double s = fmin(h->spacing[0], fmin(h->spacing[1], h->spacing[2]));
   return opt->step * s;
 }
+
+int lc_render_check_step(const lc_RenderOptions *opt, const lc_BrickHeader *h, lc_Err *err)
+{
+  double diagonal = 0; /* in voxels of the smallest spacing, the step's unit */
+  const double voxel = lc_render_step_world(opt, h) / opt->step;
+  for (int a = 0; a < 3; a++) diagonal += pow(h->dims[a] * h->spacing[a] / voxel, 2);
+  diagonal = sqrt(diagonal);
+  if (opt->step > diagonal)
+    return lc_fail(err, LC_E_USAGE, "step %g voxels is longer than the volume's diagonal (%.4g voxels of the "
+                   "smallest spacing)", opt->step, diagonal);
+  return LC_OK;
+}

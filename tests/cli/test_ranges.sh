@@ -83,8 +83,13 @@ expect_range diff-max-0 2 "bad value for --max: 0 (a number > 0)" "$work/h.png" 
 expect_range diff-max-hex 2 "bad value for --max: 0x10" "$work/h.png" \
   "$LODCAST" diff "$work/a.png" "$work/a.png" --heatmap "$work/h.png" --max 0x10
 
+# A step longer than the volume's diagonal would pass between samples: refused, naming it.
+expect_range step-past-diagonal 1 "step 215 voxels is longer than the volume's diagonal (214.3 voxels" "$o" $R --step 215
+expect_range step-past-diagonal-kernel 1 "longer than the volume's diagonal" "$o" \
+  "$LODCAST" render "$work/head.lcv" -o "$o" --step 215
+
 # The ends of the ranges themselves are fine.
-$R --size 8x1 --fov 179.9 --step 1000 --ert 1 >/dev/null
+$R --size 8x1 --fov 179.9 --step 214 --ert 1 >/dev/null
 check "render-at-range-ends" test -s "$o"
 rm -f "$o"
 "$LODCAST" render "$work/head.lcv" -o "$o" --size 8x8 --level 4 --ortho 1e-3 --ert 1e-9 >/dev/null
