@@ -1,5 +1,6 @@
 /* `lodcast info`: a brick file's header and sizes per level, or one block's
    metadata, as text or JSON. */
+#include <math.h>
 #include <stddef.h>
 #include <stdio.h>
 #include <string.h>
@@ -64,25 +65,38 @@ static void print_json_string(FILE *out, const char *s)
   fputc('"', out);
 }
 
+/* A number as JSON has it: JSON has no inf or nan, so those are null (a
+   header value can be infinite: only value_min <= value_max is checked). */
+static void print_json_number(FILE *out, const char *before, double v, const char *fmt)
+{
+  fputs(before, out);
+  if (isfinite(v)) fprintf(out, fmt, v);
+  else fputs("null", out);
+}
+
 static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
   fprintf(out, "{\"file\": ");
   print_json_string(out, lc_brick_path(b));
-  fprintf(out, ", \"file_bytes\": %llu, \"dims\": [%u, %u, %u], \"spacing\": [%.17g, %.17g, %.17g], ",
-          (unsigned long long)(h->data_offset + h->data_bytes), h->dims[0], h->dims[1], h->dims[2],
-          h->spacing[0], h->spacing[1], h->spacing[2]);
-  fprintf(out, "\"input_type\": \"%s\", \"stored_type\": \"%s\", \"range\": [%.17g, %.17g], ",
-          lc_voxel_name(h->input_type), lc_voxel_name(h->stored_type), h->value_min, h->value_max);
-  fprintf(out, "\"quant_offset\": %.17g, \"quant_step\": %.17g, \"stored_range\": [%u, %u], ",
-          h->quant_offset, h->quant_scale, h->stored_min, h->stored_max);
+  fprintf(out, ", \"file_bytes\": %llu, \"dims\": [%u, %u, %u], ",
+          (unsigned long long)(h->data_offset + h->data_bytes), h->dims[0], h->dims[1], h->dims[2]);
+  for (int a = 0; a < 3; a++) print_json_number(out, a ? ", " : "\"spacing\": [", h->spacing[a], "%.17g");
+  fprintf(out, "], \"input_type\": \"%s\", \"stored_type\": \"%s\", ", lc_voxel_name(h->input_type),
+          lc_voxel_name(h->stored_type));
+  print_json_number(out, "\"range\": [", h->value_min, "%.17g");
+  print_json_number(out, ", ", h->value_max, "%.17g");
+  print_json_number(out, "], \"quant_offset\": ", h->quant_offset, "%.17g");
+  print_json_number(out, ", \"quant_step\": ", h->quant_scale, "%.17g");
+  fprintf(out, ", \"stored_range\": [%u, %u], ", h->stored_min, h->stored_max);
   fprintf(out, "\"block\": %u, \"levels\": %u, \"bins\": %u, \"grid\": [%u, %u, %u], \"blocks\": %u, ",
           h->block, h->levels, h->bins, h->grid[0], h->grid[1], h->grid[2], h->nblocks);
   fprintf(out, "\"input_bytes\": %llu, \"level_bytes\": [", (unsigned long long)h->input_bytes);
   for (uint32_t k = 0; k < h->levels; k++)
     fprintf(out, "%s{\"level\": %u, \"raw\": %llu, \"compressed\": %llu}", k ? ", " : "", k,
             (unsigned long long)t->raw[k], (unsigned long long)t->compressed[k]);
-  fprintf(out, "], \"compression_ratio\": %.6g}\n", (double)t->raw_all / (double)t->compressed_all);
+  print_json_number(out, "], \"compression_ratio\": ", (double)t->raw_all / (double)t->compressed_all, "%.6g");
+  fprintf(out, "}\n");
 }
 
 /* The summary of b, as text or as one JSON object. */
@@ -105,9 +119,9 @@ static void print_block(FILE *out, const lc_Brick *b, uint32_t block, int json)
   lc_brick_block_extent(h, m->pos, ext);
   if (json) {
     fprintf(out, "{\"block\": %u, \"grid\": [%u, %u, %u], \"extent\": [%u, %u, %u], \"min\": %u, "
-            "\"max\": %u, \"mean\": %.9g, \"rms\": [", block, m->pos[0], m->pos[1], m->pos[2],
-            ext[0], ext[1], ext[2], m->min, m->max, m->mean);
-    for (uint32_t k = 0; k < h->levels; k++) fprintf(out, "%s%.9g", k ? ", " : "", m->rms[k]);
+            "\"max\": %u", block, m->pos[0], m->pos[1], m->pos[2], ext[0], ext[1], ext[2], m->min, m->max);
+    print_json_number(out, ", \"mean\": ", m->mean, "%.9g");
+    for (uint32_t k = 0; k < h->levels; k++) print_json_number(out, k ? ", " : ", \"rms\": [", m->rms[k], "%.9g");
     fprintf(out, "], \"frame_bytes\": [");
     for (uint32_t k = 0; k < h->levels; k++) fprintf(out, "%s%u", k ? ", " : "", m->csize[k]);
     fprintf(out, "], \"histogram\": [");

@@ -11,13 +11,22 @@ size_t lc_source_slice_bytes(const lc_SourceInfo *info)
   return (size_t)info->dims[0] * info->dims[1] * lc_voxel_size(info->type);
 }
 
+int lc_check_spacing(const char *path, const char *field, const double spacing[3], lc_Err *err)
+{
+  for (int a = 0; a < 3; a++)
+    if (!(spacing[a] >= LC_SPACING_MIN && spacing[a] <= LC_SPACING_MAX))
+      return lc_fail(err, LC_E_RANGE, "%s: %s along %c is %g; it must be a finite number of mm per voxel in "
+                     "%g..%g", path, field, "xyz"[a], spacing[a], LC_SPACING_MIN, LC_SPACING_MAX);
+  return LC_OK;
+}
+
 static int ends_with(const char *s, const char *suffix)
 {
   size_t n = strlen(s), m = strlen(suffix);
   return n >= m && strcmp(s + n - m, suffix) == 0;
 }
 
-lc_Source *lc_source_open(const char *spec, const lc_RawOptions *raw, lc_Err *err)
+static lc_Source *open_by_kind(const char *spec, const lc_RawOptions *raw, lc_Err *err)
 {
   if (strncmp(spec, "gen:", 4) == 0) return lc_source_open_generator(spec, err);
   if (raw && raw->has_dims) return lc_source_open_raw(spec, raw, err);
@@ -28,6 +37,19 @@ lc_Source *lc_source_open(const char *spec, const lc_RawOptions *raw, lc_Err *er
           "%s: unknown input format (expected .nrrd, .nhdr, .nii, .nii.gz, .mha, .mhd, "
           "gen:..., or raw with --dims)", spec);
   return NULL;
+}
+
+/* The readers check spacing where they know its header field; this check covers
+   every source (raw --spacing, gen:upscale's scaled spacing too), so that no input
+   gives a brick file that lc_brick_open would refuse. */
+lc_Source *lc_source_open(const char *spec, const lc_RawOptions *raw, lc_Err *err)
+{
+  lc_Source *s = open_by_kind(spec, raw, err);
+  if (s && lc_check_spacing(s->info.name, "spacing", s->info.spacing, err) != LC_OK) {
+    lc_source_close(s);
+    return NULL;
+  }
+  return s;
 }
 
 int lc_source_read(lc_Source *s, void *dst, uint32_t nz, lc_Err *err)

@@ -38,6 +38,17 @@ int lc_source_rewind(lc_Source *s, lc_Err *err);
 /* Bytes of one z-slice. */
 size_t lc_source_slice_bytes(const lc_SourceInfo *info);
 
+/* Spacing (mm per voxel) every input must have along each axis. The bounds keep
+   the volume's extent (up to LC_MAX_AXIS voxels) and its square finite and
+   normal in the kernels' float, and a brick file that prep writes always opens. */
+#define LC_SPACING_MIN 1e-9
+#define LC_SPACING_MAX 1e9
+
+/* Checks that each spacing[a] is finite and in [LC_SPACING_MIN, LC_SPACING_MAX]:
+   LC_OK, or LC_E_RANGE with err naming path, field (the header field the values
+   came from, e.g. "ElementSpacing"), the axis and the value. */
+int lc_check_spacing(const char *path, const char *field, const double spacing[3], lc_Err *err);
+
 /* ---- constructors used by lc_source_open, one per reader module ---- */
 
 /* A source reading the voxels of info from a byte stream; swaps bytes when the

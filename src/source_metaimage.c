@@ -75,6 +75,8 @@ static int parse_field(const char *path, MetaHeader *h, const char *key, char *v
     h->have_dims = 1;
   } else if (strcasecmp(key, "ElementSpacing") == 0) {
     if (parse_numbers(value, nums) != 3) return lc_fail(err, LC_E_FORMAT, "%s: ElementSpacing needs 3 values", path);
+    int rc = lc_check_spacing(path, "ElementSpacing", nums, err);
+    if (rc != LC_OK) return rc;
     memcpy(h->spacing, nums, sizeof nums);
   } else if (strcasecmp(key, "ElementType") == 0) {
     if (meta_voxel_type(value, &h->type) != 0)

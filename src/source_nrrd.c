@@ -1,5 +1,7 @@
 /* NRRD input: teem's nrrd parses the header (attached or detached, every field
-   the format allows); the voxels are streamed by lc_source_from_stream. */
+   the format allows), after lodcast's own scan has kept from it what teem cannot
+   survive; the voxels are streamed by lc_source_from_stream. */
+#include <ctype.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -8,7 +10,19 @@
 #include "bytestream.h"
 #include "source.h"
 
-enum { MAX_DATA_FILES = 1 << 20 };
+enum {
+  MAX_DATA_FILES = 1 << 20,
+  /* teem 1.12 copies a line it cannot parse into a message buffer of about
+     1,000 bytes (glibc's fortify check aborts on a longer one): lines teem
+     parses are held to this length. */
+  MAX_PARSED_LINE = 900,
+  /* No attached header is this long; the scan stops there. */
+  MAX_HEADER_BYTES = 1 << 20,
+  /* Data file numbers within +-1e9 keep teem's int loops over them from overflowing. */
+  MAX_FILE_NUMBER = 1000000000,
+  /* Width digits of the %d in a data file pattern (%03d): the names stay short. */
+  MAX_PATTERN_WIDTH_DIGITS = 3,
+};
 
 static int nrrd_voxel_type(int t, lc_VoxelType *out)
 {
@@ -39,6 +53,126 @@ static void fail_with_biff(const char *path, lc_Err *err)
   free(msg);
 }
 
+/* ---- the scan before teem ----
+   teem passes a data file pattern to sprintf as it stands (a %s in it crashes
+   the process) and aborts on a long line it cannot parse. So before nrrdLoad
+   sees a file, lodcast checks the magic (so that teem's readers of other
+   formats never run), every line teem parses (at most MAX_PARSED_LINE bytes;
+   comments, "content:" and "key:=value" lines, which teem only stores, may be
+   longer) and the data file pattern. */
+
+/* Reads one line of f (without its "\n", "\r\n" or "\r") into line[size];
+   returns its full length (more than size - 1 when cut), or -1 at end of file. */
+static long read_line(FILE *f, char *line, size_t size, uint64_t *consumed)
+{
+  long n = 0;
+  int c;
+  while ((c = getc(f)) != EOF && c != '\n' && c != '\r') {
+    if ((size_t)n + 1 < size) line[n] = (char)c;
+    n++;
+  }
+  line[(size_t)n + 1 < size ? (size_t)n : size - 1] = '\0';
+  *consumed += (uint64_t)n + (c != EOF);
+  if (c == '\r') {
+    int next = getc(f);
+    if (next == '\n') (*consumed)++;
+    else if (next != EOF) ungetc(next, f);
+  }
+  return c == EOF && n == 0 ? -1 : n;
+}
+
+/* Checks a "data file:" value. One with an unescaped '%' is a pattern,
+   "FORMAT MIN MAX STEP [DIM]": FORMAT must hold exactly one %d (up to
+   MAX_PATTERN_WIDTH_DIGITS width digits, "%%" for a percent sign) and the
+   numbers must be within +-MAX_FILE_NUMBER, naming at most MAX_DATA_FILES files.
+   Anything else is a file name, or LIST, which teem reads as it is. */
+static int check_data_file(const char *path, unsigned lineno, const char *value, lc_Err *err)
+{
+  size_t format_len = strcspn(value, " \t");
+  int conversions = 0, others = 0;
+  for (const char *c = value; *c; c++) {
+    if (*c != '%') continue;
+    if (c[1] == '%') {
+      c++;
+      continue;
+    }
+    size_t width = strspn(c + 1, "0123456789");
+    if (c[1 + width] == 'd' && width <= MAX_PATTERN_WIDTH_DIGITS && c + 1 + width < value + format_len) {
+      conversions++;
+      c += 1 + width;
+    } else {
+      others++;
+    }
+  }
+  if (conversions == 0 && others == 0) return LC_OK;
+  if (conversions != 1 || others != 0)
+    return lc_fail(err, LC_E_FORMAT, "%s: line %u: data file pattern '%.*s%s' must hold exactly one "
+                   "integer conversion (%%d or %%0Nd) and no other '%%' (write %%%% for a percent sign)",
+                   path, lineno, format_len > 80 ? 80 : (int)format_len, value, format_len > 80 ? "..." : "");
+  long long num[3];
+  const char *at = value + format_len;
+  for (int k = 0; k < 3; k++) {
+    char *end;
+    num[k] = strtoll(at, &end, 10);
+    if (end == at) return LC_OK; /* teem reports the missing numbers */
+    if (num[k] < -MAX_FILE_NUMBER || num[k] > MAX_FILE_NUMBER)
+      return lc_fail(err, LC_E_RANGE, "%s: line %u: data file number %lld is outside -%d..%d", path,
+                     lineno, num[k], MAX_FILE_NUMBER, MAX_FILE_NUMBER);
+    at = end;
+  }
+  long long span = num[1] - num[0], step = num[2];
+  if (step != 0 && span / step >= MAX_DATA_FILES)
+    return lc_fail(err, LC_E_RANGE, "%s: line %u: data files %lld..%lld step %lld are more than %d files",
+                   path, lineno, num[0], num[1], step, MAX_DATA_FILES);
+  return LC_OK;
+}
+
+/* A line teem stores without parsing it, so that its length does not matter. */
+static int is_free_text(const char *line)
+{
+  return line[0] == '#' || strncmp(line, "content: ", 9) == 0 || strstr(line, ":=") != NULL;
+}
+
+/* The scan described above: LC_OK, or the first problem in err. */
+static int check_header(const char *path, lc_Err *err)
+{
+  FILE *f = fopen(path, "rb");
+  if (!f) return lc_fail(err, LC_E_IO, "%s: cannot open: no such file or unreadable", path);
+  char line[MAX_PARSED_LINE + 2];
+  uint64_t consumed = 0;
+  int rc = LC_OK, in_list = 0;
+  long n = read_line(f, line, sizeof line, &consumed);
+  if (n < 4 || strncmp(line, "NRRD", 4) != 0) {
+    rc = lc_fail(err, LC_E_FORMAT, "%s: not a NRRD file (it does not start with NRRD000N)", path);
+    goto done;
+  }
+  for (unsigned lineno = 2; (n = read_line(f, line, sizeof line, &consumed)) > 0; lineno++) {
+    if (n > MAX_PARSED_LINE && (in_list || !is_free_text(line))) {
+      rc = lc_fail(err, LC_E_FORMAT, "%s: line %u of the NRRD header is %ld bytes long; lodcast reads "
+                   "header lines of up to %d bytes (comments, content and key:=value lines may be longer)",
+                   path, lineno, n, MAX_PARSED_LINE);
+      goto done;
+    }
+    if (consumed > MAX_HEADER_BYTES) {
+      rc = lc_fail(err, LC_E_FORMAT, "%s: the NRRD header does not end (with an empty line) in its first %d "
+                   "bytes", path, MAX_HEADER_BYTES);
+      goto done;
+    }
+    const char *value = NULL;
+    if (!in_list && strncmp(line, "data file: ", 11) == 0) value = line + 11;
+    else if (!in_list && strncmp(line, "datafile: ", 10) == 0) value = line + 10;
+    if (value) {
+      while (isspace((unsigned char)*value)) value++;
+      in_list = strncmp(value, "LIST", 4) == 0;
+      rc = check_data_file(path, lineno, value, err);
+      if (rc != LC_OK) goto done;
+    }
+  }
+done:
+  fclose(f);
+  return rc;
+}
+
 /* A data file name in the header is relative to the header's folder; -1 when too long. */
 static int data_path(char *out, size_t size, const NrrdIoState *nio, const char *name)
 {
@@ -63,10 +197,12 @@ static int64_t offset_after_lines(const char *path, uint64_t start, unsigned lin
   return pos;
 }
 
+/* The stream parts of the data: one per data file, or the attached data. On
+   failure *out is untouched and nothing is left to free. */
 static int collect_parts(const char *path, const NrrdIoState *nio, uint64_t attached_offset,
                          uint64_t total_bytes, lc_StreamPart **out, int *nout, lc_Err *err)
 {
-  int n = 0;
+  int n = 0, rc = LC_OK;
   if (nio->dataFNFormat) {
     if (nio->dataFNStep == 0) return lc_fail(err, LC_E_FORMAT, "%s: data file step is 0", path);
     long count = ((long)nio->dataFNMax - nio->dataFNMin) / nio->dataFNStep + 1;
@@ -88,7 +224,9 @@ static int collect_parts(const char *path, const NrrdIoState *nio, uint64_t atta
     char name[1024];
     int too_long = 0;
     if (nio->dataFNFormat) {
-      int len = snprintf(name, sizeof name, nio->dataFNFormat, nio->dataFNMin + i * nio->dataFNStep);
+      /* check_header let through only patterns with one %d, numbers within +-1e9. */
+      int number = (int)((long long)nio->dataFNMin + (long long)i * nio->dataFNStep);
+      int len = snprintf(name, sizeof name, nio->dataFNFormat, number);
       too_long = len < 0 || (size_t)len >= sizeof name || data_path(p->path, sizeof p->path, nio, name);
     } else if (nio->dataFNArr && nio->dataFNArr->len > 0) {
       too_long = data_path(p->path, sizeof p->path, nio, nio->dataFN[i]);
@@ -97,27 +235,25 @@ static int collect_parts(const char *path, const NrrdIoState *nio, uint64_t atta
       p->file_offset = attached_offset;
     }
     if (too_long) {
-      free(parts);
-      return lc_fail(err, LC_E_RANGE, "%s: data file name %d is too long", path, i + 1);
+      rc = lc_fail(err, LC_E_RANGE, "%s: data file name %d is too long", path, i + 1);
+      goto fail;
     }
     p->bytes = total_bytes / (uint64_t)n;
     p->encoding = gzip ? LC_ENC_DEFLATE : LC_ENC_RAW;
     if (nio->lineSkip > 0) {
       int64_t off = offset_after_lines(p->path, p->file_offset, nio->lineSkip);
       if (off < 0) {
-        lc_fail(err, LC_E_TRUNCATED, "%s: cannot skip %u lines", p->path, nio->lineSkip);
-        free(parts); /* after the message: p points into parts */
-        return LC_E_TRUNCATED;
+        rc = lc_fail(err, LC_E_TRUNCATED, "%s: cannot skip %u lines", p->path, nio->lineSkip);
+        goto fail;
       }
       p->file_offset = (uint64_t)off;
     }
     if (nio->byteSkip == -1) {
       int64_t size = lc_file_size(p->path);
       if (gzip || size < 0 || (uint64_t)size < p->bytes) {
-        lc_fail(err, LC_E_FORMAT, "%s: byte skip -1 needs a raw file of at least %llu bytes", p->path,
-                (unsigned long long)p->bytes);
-        free(parts); /* after the message: p points into parts */
-        return LC_E_FORMAT;
+        rc = lc_fail(err, LC_E_FORMAT, "%s: byte skip -1 needs a raw file of at least %llu bytes",
+                     p->path, (unsigned long long)p->bytes);
+        goto fail;
       }
       p->file_offset = (uint64_t)size - p->bytes;
     } else if (nio->byteSkip > 0) {
@@ -128,16 +264,27 @@ static int collect_parts(const char *path, const NrrdIoState *nio, uint64_t atta
   *out = parts;
   *nout = n;
   return LC_OK;
+fail: /* every message above is written before parts (which p points into) is freed */
+  free(parts);
+  return rc;
 }
 
-static double axis_spacing(const Nrrd *nrrd, unsigned ax)
+/* The spacing of axis ax: its "spacings" value or the norm of its "space
+   directions" vector, checked; 1 when the header gives none. */
+static int axis_spacing(const char *path, const Nrrd *nrrd, unsigned ax, double *out, lc_Err *err)
 {
   double spacing, vec[NRRD_SPACE_DIM_MAX];
   int kind = nrrdSpacingCalculate(nrrd, ax, &spacing, vec);
-  if ((kind == nrrdSpacingStatusScalarNoSpace || kind == nrrdSpacingStatusScalarWithSpace ||
-       kind == nrrdSpacingStatusDirection) && spacing > 0)
-    return spacing;
-  return 1.0;
+  *out = 1.0;
+  if (kind != nrrdSpacingStatusScalarNoSpace && kind != nrrdSpacingStatusScalarWithSpace &&
+      kind != nrrdSpacingStatusDirection)
+    return LC_OK;
+  double all[3] = {1.0, 1.0, 1.0};
+  all[ax] = spacing;
+  int rc = lc_check_spacing(path, kind == nrrdSpacingStatusDirection ? "the norm of the space direction"
+                                                                     : "the spacings value", all, err);
+  if (rc == LC_OK) *out = spacing;
+  return rc;
 }
 
 lc_Source *lc_source_open_nrrd(const char *path, lc_Err *err)
@@ -155,6 +302,7 @@ lc_Source *lc_source_open_nrrd(const char *path, lc_Err *err)
     lc_fail(err, LC_E_IO, "%s: cannot open: no such file", path);
     goto done;
   }
+  if (check_header(path, err) != LC_OK) goto done;
   nio->skipData = AIR_TRUE;
   nio->keepNrrdDataFileOpen = AIR_TRUE;
   if (nrrdLoad(nrrd, path, nio) != 0) {
@@ -182,7 +330,7 @@ lc_Source *lc_source_open_nrrd(const char *path, lc_Err *err)
   uint64_t dims[3], voxels;
   for (unsigned a = 0; a < 3; a++) {
     dims[a] = nrrd->axis[a].size;
-    info.spacing[a] = axis_spacing(nrrd, a);
+    if (axis_spacing(path, nrrd, a, &info.spacing[a], err) != LC_OK) goto done;
   }
   if (lc_check_dims(path, dims, err) != LC_OK) goto done;
   lc_mul3_checked(dims[0], dims[1], dims[2], LC_MAX_VOXELS, &voxels);

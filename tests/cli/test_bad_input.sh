@@ -391,4 +391,136 @@ NAMED=--level expect_error cli-export-needs-level "$T/out/nolevel.nrrd" 'needs' 
   "$LC" export "$X" -o "$T/out/nolevel.nrrd"
 NAMED=extra.lcv expect_error cli-info-one-file - 'unexpected' -- "$LC" info "$X" "$T/extra.lcv"
 
+# ---------------------------------------------------------------- hostile headers
+# Headers built to break the readers (issue 10): teem once crashed or aborted on
+# several; every one must end in one message, like the cases above.
+
+H=$T/hostile
+mkdir -p "$H"
+head -c 16 /dev/zero >"$H/x1.raw"
+head -c 16 /dev/zero >"$H/x2.raw"
+head -c 64 /dev/zero >"$H/x.raw"
+# pattern_nhdr NAME VALUE: a detached 4x4x2 u8 header whose data file line is VALUE.
+pattern_nhdr() {
+  printf 'NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4 2\nencoding: raw\ndata file: %s\n' "$2" >"$H/$1.nhdr"
+}
+# A %s after the %d made teem's sprintf read pointers that are not there (a segfault).
+pattern_nhdr pattern-s 'x%d%s%s%s.raw 1 2 1'
+NAMED=pattern-s.nhdr expect_error nrrd-data-file-pattern-with-s "$T/out/a.lcv" 'exactly one integer conversion' -- \
+  "$LC" prep "$H/pattern-s.nhdr" -o "$T/out/a.lcv" --quiet
+pattern_nhdr pattern-n 'x%n%d.raw 1 2 1'
+NAMED=pattern-n.nhdr expect_error nrrd-data-file-pattern-with-n "$T/out/a.lcv" 'exactly one integer conversion' -- \
+  "$LC" prep "$H/pattern-n.nhdr" -o "$T/out/a.lcv" --quiet
+pattern_nhdr pattern-dd 'x%d%d.raw 1 2 1'
+NAMED=pattern-dd.nhdr expect_error nrrd-data-file-pattern-two-conversions "$T/out/a.lcv" 'exactly one integer conversion' -- \
+  "$LC" prep "$H/pattern-dd.nhdr" -o "$T/out/a.lcv" --quiet
+pattern_nhdr pattern-wide 'x%0999999d.raw 1 2 1'
+NAMED=pattern-wide.nhdr expect_error nrrd-data-file-pattern-width "$T/out/a.lcv" 'exactly one integer conversion' -- \
+  "$LC" prep "$H/pattern-wide.nhdr" -o "$T/out/a.lcv" --quiet
+pattern_nhdr pattern-numbers 'x%d.raw 2147483000 2147483647 600'
+NAMED=pattern-numbers.nhdr expect_error nrrd-data-file-numbers-out-of-range "$T/out/a.lcv" 'outside' -- \
+  "$LC" prep "$H/pattern-numbers.nhdr" -o "$T/out/a.lcv" --quiet
+pattern_nhdr pattern-many 'x%d.raw -1000000000 1000000000 1'
+NAMED=pattern-many.nhdr expect_error nrrd-data-file-too-many-files "$T/out/a.lcv" 'more than' -- \
+  "$LC" prep "$H/pattern-many.nhdr" -o "$T/out/a.lcv" --quiet
+# The same header with a good pattern reads (x1.raw, x2.raw), and so does %% in a name.
+pattern_nhdr pattern-good 'x%d.raw 1 2 1'
+check nrrd-data-file-pattern-good "$LC" prep "$H/pattern-good.nhdr" -o "$T/out/pattern-good.lcv" --quiet
+# (teem takes a name with only "%%" in it as it stands.)
+cp "$H/x.raw" "$H/100%%.raw"
+printf 'NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: 100%%%%.raw\n' >"$H/percent.nhdr"
+check nrrd-data-file-name-with-percent "$LC" prep "$H/percent.nhdr" -o "$T/out/percent.lcv" --quiet
+
+# Lines over ~1,000 bytes that teem parses made it abort (glibc's buffer overflow check).
+# long_line_nrrd NAME LINE: an attached 4x4x4 u8 NRRD with LINE added to its header.
+long_line_nrrd() {
+  "$PY" - "$H/$1.nrrd" "$2" <<'EOF'
+import sys
+head = "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: raw\n" + sys.argv[2] + "\n\n"
+open(sys.argv[1], "wb").write(head.encode() + bytes(64))
+EOF
+}
+pad=$(printf '%01200d' 0 | tr 0 ' ')
+long_line_nrrd long-sizes "sizes: 4 4 4$pad"
+long_line_nrrd long-spacings "spacings: 1 1 1$(printf ' 1%.0s' $(seq 600))"
+long_line_nrrd long-kinds "kinds: domain domain $(printf 'a%.0s' $(seq 1200))"
+long_line_nrrd long-datafile "data file: $(printf 'a%.0s' $(seq 1200)).raw"
+long_line_nrrd long-unknown "$(printf 'z%.0s' $(seq 1200)): 1"
+for f in sizes spacings kinds datafile unknown; do
+  NAMED=long-$f.nrrd expect_error "nrrd-long-$f-line" "$T/out/a.lcv" 'bytes long' -- \
+    "$LC" prep "$H/long-$f.nrrd" -o "$T/out/a.lcv" --quiet
+done
+# The free-text lines teem only stores may be long.
+long_line_nrrd long-content "content: $(printf 'c%.0s' $(seq 5000))"
+check nrrd-long-content-line-reads "$LC" prep "$H/long-content.nrrd" -o "$T/out/long-content.lcv" --quiet
+long_line_nrrd long-comment "#$(printf 'c%.0s' $(seq 5000))"
+check nrrd-long-comment-line-reads "$LC" prep "$H/long-comment.nrrd" -o "$T/out/long-comment.lcv" --quiet
+long_line_nrrd long-keyvalue "note:=$(printf 'c%.0s' $(seq 5000))"
+check nrrd-long-keyvalue-line-reads "$LC" prep "$H/long-keyvalue.nrrd" -o "$T/out/long-keyvalue.lcv" --quiet
+# A file name after "data file: LIST" is parsed (and quoted in teem's messages).
+printf 'NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: raw\ndata file: LIST\n#%s\n' \
+  "$(printf 'a%.0s' $(seq 1200))" >"$H/long-list.nhdr"
+NAMED=long-list.nhdr expect_error nrrd-long-list-file-name "$T/out/a.lcv" 'bytes long' -- \
+  "$LC" prep "$H/long-list.nhdr" -o "$T/out/a.lcv" --quiet
+# Not a NRRD at all (teem would read a PNM or a VTK file under a .nrrd name).
+printf 'P5\n4 4\n255\n' >"$H/pnm.nrrd"
+head -c 16 /dev/zero >>"$H/pnm.nrrd"
+NAMED=pnm.nrrd expect_error nrrd-magic-missing "$T/out/a.lcv" 'not a NRRD file' -- \
+  "$LC" prep "$H/pnm.nrrd" -o "$T/out/a.lcv" --quiet
+
+# Spacing: 0, negative, too small, a space direction of norm 0 or one whose norm overflows.
+long_line_nrrd spacing-zero "spacings: 1 0 1"
+long_line_nrrd spacing-negative "spacings: 1 -1 1"
+long_line_nrrd spacing-tiny "spacings: 1 1e-12 1"
+long_line_nrrd spacing-huge "spacings: 1 1e400 1"
+long_line_nrrd direction-zero "$(printf 'space dimension: 3\nspace directions: (1,0,0) (0,0,0) (0,0,1)')"
+long_line_nrrd direction-overflow "$(printf 'space dimension: 3\nspace directions: (1e200,1e200,0) (0,1,0) (0,0,1)')"
+for f in spacing-zero spacing-negative spacing-tiny spacing-huge direction-zero direction-overflow; do
+  NAMED=$f.nrrd expect_error "nrrd-$f" "$T/out/a.lcv" 'spacing|space direction' -- \
+    "$LC" prep "$H/$f.nrrd" -o "$T/out/a.lcv" --quiet
+done
+# NaN is how NRRD writes "no spacing": it reads as 1.
+long_line_nrrd spacing-nan "spacings: nan nan nan"
+check nrrd-spacing-nan-reads-as-1 "$LC" prep "$H/spacing-nan.nrrd" -o "$T/out/spacing-nan.lcv" --quiet
+
+for v in '1 0 1' '1 -2 1' '1 nan 1' '1 1e400 1' '1 inf 1'; do
+  name=mha-spacing-$(printf '%s' "$v" | tr ' .' '_p')
+  printf 'ObjectType = Image\nNDims = 3\nDimSize = 4 4 4\nElementSpacing = %s\nElementType = MET_UCHAR\nElementDataFile = x.raw\n' \
+    "$v" >"$H/$name.mhd"
+  NAMED=$name.mhd expect_error "$name" "$T/out/a.lcv" 'ElementSpacing along y' -- \
+    "$LC" prep "$H/$name.mhd" -o "$T/out/a.lcv" --quiet
+done
+
+# An error path of collect_parts (teem itself catches a line skip past the end).
+gzip -c "$H/x.raw" >"$H/x.raw.gz"
+printf 'NRRD0004\ntype: uchar\ndimension: 3\nsizes: 4 4 4\nencoding: gzip\nbyte skip: -1\ndata file: x.raw.gz\n' >"$H/byteskip.nhdr"
+NAMED=x.raw.gz expect_error nrrd-byte-skip-gzip "$T/out/a.lcv" 'byte skip -1' -- \
+  "$LC" prep "$H/byteskip.nhdr" -o "$T/out/a.lcv" --quiet
+
+# info --json writes JSON (no inf or nan) even for a header value that is not finite.
+lcv_variant value-inf
+fixture lcv-value-inf "$PY" - "$T/value-inf.lcv" <<'EOF'
+import struct, sys, zlib
+b = bytearray(open(sys.argv[1], "rb").read())
+struct.pack_into("<d", b, 96, float("inf"))  # value_max
+struct.pack_into("<I", b, 252, zlib.crc32(bytes(b[:252])))
+open(sys.argv[1], "wb").write(b)
+EOF
+# strict_json FILE: the file is one JSON object with no NaN or Infinity in it.
+strict_json() {
+  "$PY" - "$1" <<'EOF'
+import json, sys
+def refuse(name):
+    raise ValueError("not JSON: " + name)
+json.loads(open(sys.argv[1]).read(), parse_constant=refuse)
+EOF
+}
+if "$LC" info "$T/value-inf.lcv" --json >"$T/log/value-inf.json" 2>&1 || [ -s "$T/log/value-inf.json" ]; then
+  check lcv-info-json-not-finite-is-json strict_json "$T/log/value-inf.json"
+else
+  fail lcv-info-json-not-finite-is-json "info printed nothing"
+fi
+"$LC" info "$X" --json >"$T/log/x.json"
+check lcv-info-json-is-json strict_json "$T/log/x.json"
+
 finish
