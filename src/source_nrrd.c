@@ -127,10 +127,25 @@ static int check_data_file(const char *path, unsigned lineno, const char *value,
   return LC_OK;
 }
 
-/* A line teem stores without parsing it, so that its length does not matter. */
-static int is_free_text(const char *line)
+/* The field of a header line as teem sees it: a comment, a field named before
+   the first ": " (*value after it), or else a key:=value (nrrdField_unknown when
+   none of these). Only the first size - 1 bytes of a longer line are in line; the
+   answer for it errs towards a parsed field, whose length is checked. */
+static int header_field(const char *line, const char **value)
 {
-  return line[0] == '#' || strncmp(line, "content: ", 9) == 0 || strstr(line, ":=") != NULL;
+  *value = NULL;
+  if (line[0] == '#') return nrrdField_comment;
+  const char *colon = strstr(line, ": ");
+  if (colon) {
+    char name[MAX_PARSED_LINE + 2];
+    snprintf(name, sizeof name, "%.*s", (int)(colon - line), line);
+    int field = airEnumVal(nrrdField, name);
+    if (field != nrrdField_unknown) {
+      *value = colon + 2;
+      return field;
+    }
+  }
+  return strstr(line, ":=") ? nrrdField_keyvalue : nrrdField_unknown;
 }
 
 /* The scan described above: LC_OK, or the first problem in err. */
@@ -146,8 +161,19 @@ static int check_header(const char *path, lc_Err *err)
     rc = lc_fail(err, LC_E_FORMAT, "%s: not a NRRD file (it does not start with NRRD000N)", path);
     goto done;
   }
-  for (unsigned lineno = 2; (n = read_line(f, line, sizeof line, &consumed)) > 0; lineno++) {
-    if (n > MAX_PARSED_LINE && (in_list || !is_free_text(line))) {
+  for (unsigned lineno = 2; (n = read_line(f, line, sizeof line, &consumed)) >= 0; lineno++) {
+    /* An empty line ends the header, or the file names of a LIST: teem goes on
+       parsing fields after those. */
+    if (n == 0 && !in_list) break;
+    if (n == 0) {
+      in_list = 0;
+      continue;
+    }
+    const char *value;
+    int field = in_list ? nrrdField_unknown : header_field(line, &value);
+    /* teem only stores these: they may be long. */
+    int free_text = field == nrrdField_comment || field == nrrdField_content || field == nrrdField_keyvalue;
+    if (n > MAX_PARSED_LINE && !free_text) {
       rc = lc_fail(err, LC_E_FORMAT, "%s: line %u of the NRRD header is %ld bytes long; lodcast reads "
                    "header lines of up to %d bytes (comments, content and key:=value lines may be longer)",
                    path, lineno, n, MAX_PARSED_LINE);
@@ -158,10 +184,7 @@ static int check_header(const char *path, lc_Err *err)
                    "bytes", path, MAX_HEADER_BYTES);
       goto done;
     }
-    const char *value = NULL;
-    if (!in_list && strncmp(line, "data file: ", 11) == 0) value = line + 11;
-    else if (!in_list && strncmp(line, "datafile: ", 10) == 0) value = line + 10;
-    if (value) {
+    if (field == nrrdField_data_file) {
       while (isspace((unsigned char)*value)) value++;
       in_list = strncmp(value, "LIST", 4) == 0;
       rc = check_data_file(path, lineno, value, err);

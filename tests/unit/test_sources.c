@@ -1,8 +1,11 @@
 /* Every reader on the real test volumes (dims, spacing, type, min, max, mean
    and two voxels, as computed independently from the files), the raw reader,
-   and the generators. */
+   the generators, the spacing check, and mutated NRRD and MetaImage headers
+   (each opened and read in a child process, which must not die of a signal). */
+#include <signal.h>
 #include <stdint.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "check.h"
@@ -202,11 +205,179 @@ static void test_upscale(void)
   lc_source_close(up);
 }
 
+static void test_spacing_check(void)
+{
+  lc_Err err = {0};
+  const double good[3] = {LC_SPACING_MIN, 1.5, LC_SPACING_MAX};
+  CHECK(lc_check_spacing("v.mha", "ElementSpacing", good, &err) == LC_OK, "%s", err.msg);
+  const double bad[][3] = {{0, 1, 1}, {1, -1, 1}, {1, 1, NAN}, {INFINITY, 1, 1}, {1, 1e-12, 1}, {1, 1, 2e9}};
+  for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+    memset(&err, 0, sizeof err);
+    int rc = lc_check_spacing("v.mha", "ElementSpacing", bad[i], &err);
+    CHECK(rc == LC_E_RANGE && strstr(err.msg, "v.mha: ElementSpacing along"), "case %zu: %d %s", i, rc, err.msg);
+  }
+}
+
+/* ---- mutated headers ---- */
+
+/* Headers the mutations start from; the number says where the file goes:
+   0 .nrrd with 512 data bytes attached, 1 .nhdr, 2 .mha with 512 bytes attached,
+   3 .mhd. The detached ones name fz1.raw, fz2.raw, fz.raw (each 512 bytes). */
+static const struct { int kind; const char *text; } fuzz_seeds[] = {
+  {0, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 8 8 8\nencoding: raw\nspacings: 1 1 2\n\n"},
+  {0, "NRRD0005\ntype: short\ndimension: 3\nsizes: 4 8 8\nendian: big\nencoding: raw\nspace: RAS\n"
+      "space directions: (1,0,0) (0,1,0) (0,0,2)\nspace origin: (0,0,0)\nkinds: domain domain domain\n"
+      "content: x\nk:=v\n# c\n\n"},
+  {1, "NRRD0004\ntype: short\ndimension: 3\nsizes: 8 8 8\nendian: little\nencoding: raw\n"
+      "data file: fz%d.raw 1 2 1\n"},
+  {1, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 8 8 16\nencoding: raw\nline skip: 0\nbyte skip: 0\n"
+      "data file: LIST 2\nfz1.raw\nfz2.raw\n"},
+  {1, "NRRD0004\ntype: float\ndimension: 3\nsizes: 4 4 8\nencoding: raw\nbyte skip: -1\ndata file: fz.raw\n"},
+  {2, "ObjectType = Image\nNDims = 3\nDimSize = 8 8 8\nElementSpacing = 1 1 2\nElementType = MET_UCHAR\n"
+      "BinaryDataByteOrderMSB = False\nElementDataFile = LOCAL\n"},
+  {3, "ObjectType = Image\nNDims = 3\nDimSize = 4 8 8\nElementType = MET_SHORT\nHeaderSize = 0\n"
+      "ElementDataFile = fz.raw\n"},
+};
+
+/* Text a mutation inserts: format conversions, numbers at the edges, field names. */
+static const char *const fuzz_words[] = {
+  "%s", "%n", "%d", "%x", "%999999d", "%%", "%", "1e400", "-1", "0", "nan", "inf", "2147483647",
+  "-2147483648", "99999999999", "4294967297", "\n", "\n\n", ":=", ": ", "LIST", "data file: ",
+  "sizes: ", "spacings: ", "space directions: ", "space dimension: 4\n", "dimension: 16\n", "(", ")",
+  ",", "none", "encoding: gzip\n", "line skip: 99\n", "byte skip: -1\n", "type: double\n", "\r",
+  "ElementSpacing = ", "DimSize = ", "HeaderSize = -1\n", "CompressedData = True\n", " = ", "\t",
+};
+
+/* One mutation of buf (length *n, room for cap bytes). */
+static void fuzz_mutate(char *buf, size_t *n, size_t cap)
+{
+  size_t at = *n ? rng() % *n : 0;
+  switch (rng() % 5) {
+  case 0: /* a byte replaced */
+    if (*n) buf[at] = (char)(rng() % 4 ? " %d0:\n,.()-e#="[rng() % 15] : (int)(rng() % 256));
+    break;
+  case 1: /* a word inserted */
+  case 2: {
+    const char *w = fuzz_words[rng() % (sizeof fuzz_words / sizeof fuzz_words[0])];
+    size_t len = strlen(w);
+    if (*n + len > cap) break;
+    memmove(buf + at + len, buf + at, *n - at);
+    memcpy(buf + at, w, len);
+    *n += len;
+    break;
+  }
+  case 3: { /* a long run of one character (teem's line buffers) */
+    size_t len = 800 + rng() % 2400;
+    if (*n + len > cap) break;
+    memmove(buf + at + len, buf + at, *n - at);
+    memset(buf + at, "a 1%"[rng() % 4], len);
+    *n += len;
+    break;
+  }
+  default: { /* a range deleted */
+    size_t len = *n - at < 16 ? *n - at : rng() % 16;
+    memmove(buf + at, buf + at + len, *n - at - len);
+    *n -= len;
+  }
+  }
+}
+
+static int write_file(const char *path, const void *data, size_t n)
+{
+  FILE *f = fopen(path, "wb");
+  if (!f) return -1;
+  int rc = fwrite(data, 1, n, f) == n ? 0 : -1;
+  return fclose(f) == 0 ? rc : -1;
+}
+
+/* Opens and reads path in a child process; the child's wait status. */
+static int open_in_child(const char *path)
+{
+  fflush(NULL);
+  pid_t pid = fork();
+  if (pid == 0) {
+    alarm(10); /* a hang ends as SIGALRM */
+    if (!freopen("/dev/null", "w", stderr)) _exit(3);
+    lc_Err err = {0};
+    lc_Source *s = lc_source_open(path, NULL, &err);
+    if (!s) _exit(1);
+    const lc_SourceInfo *in = lc_source_info(s);
+    size_t bytes = lc_source_slice_bytes(in);
+    void *slice = bytes <= ((size_t)64 << 20) ? malloc(bytes) : NULL;
+    for (uint32_t z = 0; slice && z < in->dims[2]; z++)
+      if (lc_source_read(s, slice, 1, &err) != LC_OK) break;
+    free(slice);
+    lc_source_close(s);
+    _exit(0);
+  }
+  int status = -1;
+  if (pid < 0 || waitpid(pid, &status, 0) != pid) return -1;
+  return status;
+}
+
+enum { FUZZ_RUNS = 400, FUZZ_CAP = 1 << 16 };
+
+static void test_mutated_headers(void)
+{
+  char dir[] = "/tmp/lodcast-fuzz-XXXXXX";
+  const char *tmp = getenv("LODCAST_TMP");
+  char base[1024];
+  if (tmp && *tmp) snprintf(base, sizeof base, "%s/fuzz-XXXXXX", tmp);
+  else snprintf(base, sizeof base, "%s", dir);
+  if (!mkdtemp(base)) {
+    CHECK(0, "mkdtemp %s", base);
+    return;
+  }
+  static char buf[FUZZ_CAP + 512];
+  char data[512], path[1100];
+  for (size_t i = 0; i < sizeof data; i++) data[i] = (char)(i * 7 + (i >> 3));
+  const char *const names[] = {"fz1.raw", "fz2.raw", "fz.raw"};
+  for (int k = 0; k < 3; k++) {
+    snprintf(path, sizeof path, "%s/%s", base, names[k]);
+    CHECK(write_file(path, data, sizeof data) == 0, "cannot write %s", path);
+  }
+  static const char *const ext[] = {"nrrd", "nhdr", "mha", "mhd"};
+  CHECK_RNG_SEED(20261215);
+  int crashed = 0, opened = 0;
+  for (int run = 0; run < FUZZ_RUNS; run++) {
+    int seed = (int)(rng() % (sizeof fuzz_seeds / sizeof fuzz_seeds[0]));
+    int kind = fuzz_seeds[seed].kind;
+    size_t n = strlen(fuzz_seeds[seed].text);
+    memcpy(buf, fuzz_seeds[seed].text, n);
+    for (int m = 1 + (int)(rng() % 3); m > 0; m--) fuzz_mutate(buf, &n, FUZZ_CAP);
+    if (kind == 0 || kind == 2) {
+      memcpy(buf + n, data, sizeof data);
+      n += sizeof data;
+    }
+    snprintf(path, sizeof path, "%s/run%d.%s", base, run, ext[kind]);
+    if (write_file(path, buf, n) != 0) {
+      CHECK(0, "cannot write %s", path);
+      break;
+    }
+    int status = open_in_child(path);
+    int died = status == -1 || WIFSIGNALED(status);
+    CHECK(!died, "mutated header %s (seed %d) %s %d; the file is kept", path, seed,
+          status == -1 ? "fork/wait failed" : "killed by signal", status == -1 ? 0 : WTERMSIG(status));
+    if (died) crashed++;
+    else if (WEXITSTATUS(status) == 0) opened++;
+    if (!died) unlink(path);
+  }
+  /* The mutations must leave some inputs good, or the readers' paths past the header go untested. */
+  CHECK(opened > FUZZ_RUNS / 20, "only %d of %d mutated headers opened", opened, FUZZ_RUNS);
+  for (int k = 0; k < 3 && !crashed; k++) {
+    snprintf(path, sizeof path, "%s/%s", base, names[k]);
+    unlink(path);
+  }
+  if (!crashed) rmdir(base);
+}
+
 int main(void)
 {
   for (size_t i = 0; i < sizeof volumes / sizeof volumes[0]; i++) test_volume(&volumes[i]);
   test_raw();
   test_generators();
   test_upscale();
+  test_spacing_check();
+  test_mutated_headers();
   return check_summary();
 }
