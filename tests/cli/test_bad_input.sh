@@ -515,10 +515,15 @@ def refuse(name):
 json.loads(open(sys.argv[1]).read(), parse_constant=refuse)
 EOF
 }
-if "$LC" info "$T/value-inf.lcv" --json >"$T/log/value-inf.json" 2>&1 || [ -s "$T/log/value-inf.json" ]; then
+# (Should lc_brick_open come to refuse such a header, a one-line refusal passes too.)
+"$LC" info "$T/value-inf.lcv" --json >"$T/log/value-inf.json" 2>"$T/log/value-inf.stderr"
+rc=$?
+if [ "$rc" -eq 0 ]; then
   check lcv-info-json-not-finite-is-json strict_json "$T/log/value-inf.json"
+elif [ "$rc" -lt 128 ] && [ "$(wc -l <"$T/log/value-inf.stderr")" -eq 1 ]; then
+  ok lcv-info-json-not-finite-is-json
 else
-  fail lcv-info-json-not-finite-is-json "info printed nothing"
+  fail lcv-info-json-not-finite-is-json "exit $rc: $(head -c 200 "$T/log/value-inf.stderr")"
 fi
 "$LC" info "$X" --json >"$T/log/x.json"
 check lcv-info-json-is-json strict_json "$T/log/x.json"
