@@ -323,13 +323,9 @@ static int fit_budget(const Context *c, const double *errors, uint8_t *levels, u
   return LC_OK;
 }
 
-static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt, lc_Err *err)
+int lc_lod_check_options(const lc_Brick *b, const lc_LodOptions *opt, lc_Err *err)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
-  memset(c, 0, sizeof *c);
-  c->b = b;
-  c->opt = opt;
-  c->elem = lc_voxel_size(h->stored_type);
   if (!opt->tf) return lc_fail(err, LC_E_USAGE, "level-of-detail selection needs a transfer function");
   if (opt->width < 1 || opt->height < 1) return lc_fail(err, LC_E_USAGE, "selection needs the image size");
   if (opt->policy == LC_LOD_FIXED && (opt->level < 0 || (uint32_t)opt->level >= h->levels))
@@ -339,11 +335,22 @@ static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt
   if (!isfinite(opt->budget_mb))
     return lc_fail(err, LC_E_USAGE, "budget_mb must be a finite number (<= 0 for none), got %g", opt->budget_mb);
   if (opt->policy == LC_LOD_CALLBACK && !opt->callback) return lc_fail(err, LC_E_USAGE, "no policy function");
+  return lc_camera_check(&opt->camera, err);
+}
+
+static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt, lc_Err *err)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  memset(c, 0, sizeof *c);
+  c->b = b;
+  c->opt = opt;
+  c->elem = lc_voxel_size(h->stored_type);
+  int rc = lc_lod_check_options(b, opt, err);
+  if (rc != LC_OK) return rc;
   c->needs_view = opt->policy == LC_LOD_VIEW || opt->policy == LC_LOD_HYBRID || opt->policy == LC_LOD_CALLBACK;
   /* a fixed level needs nothing, unless a budget fit weighs it by the data error */
   c->needs_data = opt->policy != LC_LOD_VIEW && (opt->policy != LC_LOD_FIXED || opt->budget_mb > 0);
-  int rc = lc_camera_basis(&opt->camera, &c->cam, err);
-  if (rc != LC_OK) return rc;
+  if ((rc = lc_camera_basis(&opt->camera, &c->cam, err)) != LC_OK) return rc;
   frustum_planes(c);
   c->voxel_diameter = sqrt(h->spacing[0] * h->spacing[0] + h->spacing[1] * h->spacing[1] + h->spacing[2] * h->spacing[2]);
   c->pixels_per_radian = c->cam.ortho ? opt->height / (2 * c->cam.half_height) : opt->height / (2 * c->cam.tan_half_fov);

@@ -12,4 +12,8 @@
    from the TF opacity at each bin centre (bin_alpha) and at the block's mean. */
 double lc_lod_zeta(const uint32_t *hist, uint32_t bins, const double *bin_alpha, double mean_alpha);
 
+/* The checks lc_lod_select makes of opt before it reads any block: LC_OK, or
+   the status and message lc_lod_select would fail with. */
+int lc_lod_check_options(const lc_Brick *b, const lc_LodOptions *opt, lc_Err *err);
+
 #endif

@@ -369,6 +369,7 @@ typedef struct lc_Selection {
   uint64_t full_bytes;       /* every block at L0 */
   double data_reduction;     /* full_bytes / bytes (infinite when everything is culled) */
   double ms;                 /* time the selection took */
+  int cached;                /* 1 when an lc_LodCache gave it back from an earlier selection */
 } lc_Selection;
 
 /* Selects a level per block of b under opt, reading only block metadata. A
@@ -378,6 +379,30 @@ int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out
 
 /* Frees s->levels; safe twice. */
 void lc_selection_free(lc_Selection *s);
+
+/* The last LC_LOD_CACHE_ENTRIES selections made through it (an animation with
+   a few prefetched frames finds each frame's selection there), each with what
+   it was made from: the brick, the policy and its options, and of the TF, the
+   camera and the image size only what the policy reads (tf: not the camera or
+   the size; view: not the TF; fixed: only the TF, under a budget). Callback
+   policies are never cached: a function may read anything. One thread at a
+   time; it holds LC_LOD_CACHE_ENTRIES times nblocks bytes at most. */
+typedef struct lc_LodCache lc_LodCache;
+
+#define LC_LOD_CACHE_ENTRIES 8
+
+/* An empty cache (free with lc_lod_cache_free), or NULL when out of memory. */
+lc_LodCache *lc_lod_cache_new(void);
+
+/* Frees the cache and its selections; NULL is fine. */
+void lc_lod_cache_free(lc_LodCache *c);
+
+/* lc_lod_select through c: a copy of an earlier selection made from the same
+   inputs (out->cached = 1, out->ms the look-up's time), or a new one, which c
+   then remembers in place of the one used longest ago. Fails as lc_lod_select
+   does, for the same options; c may be NULL (no cache). */
+int lc_lod_select_cached(lc_LodCache *c, const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out,
+                         lc_Err *err);
 
 /* Parses "fixed", "tf", "view", "hybrid": 0 and *out set, or -1 for anything else. */
 int lc_lod_policy_parse(const char *name, lc_LodPolicy *out);

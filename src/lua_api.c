@@ -18,7 +18,7 @@
 
 /* A NULL handle is a closed object: each constructor makes the userdata
    closed first and opens it last, so an error in between leaks nothing. */
-typedef struct LVolume { lc_Brick *brick; lc_Reference *reference; } LVolume;
+typedef struct LVolume { lc_Brick *brick; lc_Reference *reference; lc_LodCache *lod_cache; } LVolume;
 typedef struct LRenderer { lc_Renderer *renderer; uint32_t width, height; lc_RenderMode mode; } LRenderer;
 typedef struct LImage { lc_Image *image; } LImage;
 
@@ -111,8 +111,10 @@ static int volume_close(lua_State *L)
 {
   LVolume *v = tovolume(L, 1);
   lc_reference_free(v->reference);
+  lc_lod_cache_free(v->lod_cache);
   lc_brick_close(v->brick);
   v->reference = NULL;
+  v->lod_cache = NULL;
   v->brick = NULL;
   return 0;
 }
@@ -187,9 +189,14 @@ static int l_open(lua_State *L)
   LVolume *v = lua_newuserdatauv(L, sizeof *v, 0);
   v->brick = NULL;
   v->reference = NULL;
+  v->lod_cache = NULL;
   luaL_setmetatable(L, VOLUME);
   lc_Err err = {0};
   if (!(v->brick = lc_brick_open(path, &err))) return lc_lua_fail(L, err.code, &err);
+  if (!(v->lod_cache = lc_lod_cache_new())) {
+    lc_fail(&err, LC_E_NOMEM, "out of memory");
+    return lc_lua_fail(L, err.code, &err);
+  }
   return 1;
 }
 
@@ -420,7 +427,7 @@ static void read_level_list(lua_State *L, int t, const lc_BrickHeader *h, lc_Ren
 /* opts.prefetch: the cameras of the frames to come (a list, or a function
    returning one), each given the frame's own lod options; their selections are
    read ahead at a lower priority. Leaves the selections' buffers on the stack. */
-static void apply_prefetch(lua_State *L, int t, const lc_Brick *b, lc_LodOptions lo, lc_RenderOptions *opt)
+static void apply_prefetch(lua_State *L, int t, const LVolume *v, lc_LodOptions lo, lc_RenderOptions *opt)
 {
   int type = lua_getfield(L, t, "prefetch");
   if (type == LUA_TFUNCTION) {
@@ -441,7 +448,7 @@ static void apply_prefetch(lua_State *L, int t, const lc_Brick *b, lc_LodOptions
     read_camera_at(L, lua_gettop(L), &lo.camera, "a prefetch camera");
     lua_pop(L, 1);
     lc_Selection sel;
-    lc_lua_lod_select(L, b, &lo, &sel);
+    lc_lua_lod_select(L, v->lod_cache, v->brick, &lo, &sel);
     ahead[k - 1] = (lc_Prefetch){.levels = sel.levels, .camera = lo.camera};
   }
   opt->prefetch = ahead;
@@ -451,8 +458,9 @@ static void apply_prefetch(lua_State *L, int t, const lc_Brick *b, lc_LodOptions
 /* Runs the selection that opts.lod (at index t) asks for and points opt->levels
    at it, and those of opts.prefetch; leaves their buffers and then its stats on
    the stack. */
-static void apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
+static void apply_lod(lua_State *L, int t, const LVolume *v, lc_RenderOptions *opt)
 {
+  const lc_Brick *b = v->brick;
   static const char *const options[] = {"policy", "threshold", "level", "budget_mb", NULL};
   if (lua_getfield(L, t, "lod") != LUA_TTABLE)
     luaL_error(L, "option 'lod' must be a table of lod options, got %s", luaL_typename(L, -1));
@@ -461,17 +469,18 @@ static void apply_lod(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *
   lc_LodOptions lo = {.tf = opt->tf, .camera = opt->camera, .width = opt->width, .height = opt->height};
   lc_lua_lod_options(L, lt, b, &lo);
   lc_Selection sel;
-  lc_lua_lod_select(L, b, &lo, &sel);
+  lc_lua_lod_select(L, v->lod_cache, b, &lo, &sel);
   opt->levels = sel.levels;
   opt->atlas_mb = lo.budget_mb;
-  apply_prefetch(L, t, b, lo, opt);
+  apply_prefetch(L, t, v, lo, opt);
   lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
 }
 
 /* sampling= and one of level=, levels=, lod=: which data render samples.
    Returns 1 when lod= left the selection's stats on top of the stack. */
-static int read_levels(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
+static int read_levels(lua_State *L, int t, const LVolume *v, lc_RenderOptions *opt)
 {
+  const lc_Brick *b = v->brick;
   const lc_BrickHeader *h = lc_brick_header(b);
   const char *sampling = lc_lua_opt_string(L, t, "sampling", "ii");
   if (strcmp(sampling, "ii") != 0 && strcmp(sampling, "nb") != 0)
@@ -492,7 +501,7 @@ static int read_levels(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions 
   if (has_prefetch && !given[2]) luaL_error(L, "render: prefetch needs lod= (the coming frames' selections use it)");
   opt->level = (int)lc_lua_opt_integer(L, t, "level", 0, 0, (lua_Integer)h->levels - 1);
   if (given[1]) read_level_list(L, t, h, opt);
-  if (given[2]) apply_lod(L, t, b, opt);
+  if (given[2]) apply_lod(L, t, v, opt);
   return given[2];
 }
 
@@ -798,7 +807,7 @@ static int renderer_render(lua_State *L)
   opt.mode = read_mode(L, 3, r->mode);
   read_view(L, 3, &opt);
   read_shading(L, 3, &opt);
-  int lod_stats = read_levels(L, 3, b, &opt) ? lua_gettop(L) : 0;
+  int lod_stats = read_levels(L, 3, tovolume(L, 2), &opt) ? lua_gettop(L) : 0;
   lc_Err err = {0};
   lc_RenderStats st;
   LImage *im = push_image(L);
@@ -882,7 +891,7 @@ static int l_select(lua_State *L)
   lc_LodOptions lo = {.tf = ro.tf, .camera = ro.camera, .width = ro.width, .height = ro.height};
   lc_lua_lod_options(L, 2, b, &lo);
   lc_Selection sel;
-  lc_lua_lod_select(L, b, &lo, &sel);
+  lc_lua_lod_select(L, tovolume(L, 1)->lod_cache, b, &lo, &sel);
   lc_lua_push_lod_stats(L, &sel, (int)lc_brick_header(b)->levels);
   lua_createtable(L, (int)sel.nblocks, 0);
   for (uint32_t i = 0; i < sel.nblocks; i++) {

@@ -191,11 +191,11 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
   o->callback_ctx = p;
 }
 
-void lc_lua_lod_select(lua_State *L, const lc_Brick *b, const lc_LodOptions *o, lc_Selection *sel)
+void lc_lua_lod_select(lua_State *L, lc_LodCache *cache, const lc_Brick *b, const lc_LodOptions *o, lc_Selection *sel)
 {
   lc_Err err = {0};
   int top = lua_gettop(L);
-  int rc = lc_lod_select(b, o, sel, &err);
+  int rc = lc_lod_select_cached(cache, b, o, sel, &err);
   lua_settop(L, top);
   if (rc != LC_OK && o->policy == LC_LOD_CALLBACK) {
     const LuaPolicy *p = o->callback_ctx;
@@ -231,4 +231,6 @@ void lc_lua_push_lod_stats(lua_State *L, const lc_Selection *sel, int nlevels)
   lua_setfield(L, -2, "data_reduction");
   lua_pushnumber(L, sel->ms);
   lua_setfield(L, -2, "ms");
+  lua_pushboolean(L, sel->cached);
+  lua_setfield(L, -2, "cached");
 }

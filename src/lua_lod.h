@@ -14,15 +14,15 @@
    where they must stay until the selection has run. Misuse raises a Lua error. */
 void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o);
 
-/* Runs lc_lod_select; raises a Lua error when it fails (a policy function's
-   error with its traceback). sel->levels then points into a userdata pushed on
-   the stack (do not free it). */
-void lc_lua_lod_select(lua_State *L, const lc_Brick *b, const lc_LodOptions *o, lc_Selection *sel);
+/* Runs lc_lod_select through cache (the volume's; NULL: none); raises a Lua
+   error when it fails (a policy function's error with its traceback).
+   sel->levels then points into a userdata pushed on the stack (do not free it). */
+void lc_lua_lod_select(lua_State *L, lc_LodCache *cache, const lc_Brick *b, const lc_LodOptions *o, lc_Selection *sel);
 
 /* Pushes a table of block counts keyed by level from 0: {[0] = counts[0], ...}. */
 void lc_lua_push_level_counts(lua_State *L, const uint32_t *counts, int nlevels);
 
-/* Pushes {blocks_per_level = {[0] = blocks at L0, ...}, bytes, culled, data_reduction, ms}. */
+/* Pushes {blocks_per_level = {[0] = blocks at L0, ...}, bytes, culled, data_reduction, ms, cached}. */
 void lc_lua_push_lod_stats(lua_State *L, const lc_Selection *sel, int nlevels);
 
 #endif

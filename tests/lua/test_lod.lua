@@ -341,6 +341,30 @@ test("an error inside the policy is reported with the block", function()
   expect(#select{policy = "tf"}.levels == 96, "select works after a failed policy")
 end)
 
+test("an unchanged selection comes from the volume's cache", function()
+  local lod = {policy = "hybrid", threshold = 1e-3, budget_mb = 0.2}
+  local a = select(lod)
+  local b = select(lod)
+  expect(a.cached == false and b.cached == true, "select: first made (%s), then cached (%s)", tostring(a.cached),
+         tostring(b.cached))
+  expect(same_levels(a.levels, b.levels) and a.bytes == b.bytes, "the cached selection is the first one")
+  local moved = select{policy = "hybrid", threshold = 1e-3, budget_mb = 0.2,
+                       camera = {eye = {102.4, -300, 10}, target = {102.4, 102.4, 70}, up = {0, 0, -1}, fov = 30}}
+  expect(moved.cached == false, "a new camera: a new selection")
+  local frames = {}
+  for i = 1, 2 do
+    frames[i] = renderer:render(vol, {camera = head_camera(), tf = TF, lod = lod})
+  end
+  expect(frames[1].stats.lod.cached == true and frames[2].stats.lod.cached == true, "render's lod: from the cache")
+  local d = lodcast.diff(frames[1], frames[2])
+  expect(d.de76.max == 0, "an unchanged frame gives the same image (max Delta E %g)", d.de76.max)
+  local fn = select{policy = function() return 0 end}
+  expect(fn.cached == false and select{policy = function() return 0 end}.cached == false,
+         "a function policy is never cached")
+  local other <close> = assert(lodcast.open(vol.path))
+  expect(lodcast.select(other, select_opts(lod)).cached == false, "another volume has its own cache")
+end)
+
 test("bad policy names and option types are errors", function()
   expect_error(function() select{policy = "fastest"} end, {"unknown policy", "fastest"}, "unknown policy name")
   expect_error(function() select{policy = 42} end, "policy must be a name or a function", "policy 42")

@@ -845,6 +845,139 @@ static void test_callback_and_options(void)
   lc_brick_close(b);
 }
 
+/* ---- (h) the selection cache ---- */
+
+static int same_selection(const lc_Selection *a, const lc_Selection *b)
+{
+  return a->levels && b->levels && a->nblocks == b->nblocks && memcmp(a->levels, b->levels, a->nblocks) == 0 &&
+         a->bytes == b->bytes && a->full_bytes == b->full_bytes && a->culled == b->culled &&
+         memcmp(a->blocks_per_level, b->blocks_per_level, sizeof a->blocks_per_level) == 0 &&
+         a->data_reduction == b->data_reduction;
+}
+
+/* One selection through the cache, checked against a fresh lc_lod_select of the
+   same options: the same selection, from the cache or not as `want_cached` says.
+   Returns the fresh one (the caller frees it). */
+static lc_Selection cached_vs_fresh(lc_LodCache *c, const lc_Brick *b, const lc_LodOptions *o, int want_cached,
+                                    const char *what)
+{
+  lc_Selection s, fresh = run(b, o, what);
+  lc_Err err = {0};
+  int rc = lc_lod_select_cached(c, b, o, &s, &err);
+  CHECK(rc == LC_OK, "%s: %s", what, err.msg);
+  if (rc != LC_OK) return fresh;
+  CHECK(s.cached == want_cached, "%s: cached %d, want %d", what, s.cached, want_cached);
+  CHECK(same_selection(&s, &fresh), "%s: the cache's selection is a fresh one's", what);
+  check_stats(b, &s, what);
+  lc_selection_free(&s);
+  return fresh;
+}
+
+static void check_cache(lc_LodCache *c, const lc_Brick *b, const lc_LodOptions *o, int want_cached, const char *what)
+{
+  lc_Selection fresh = cached_vs_fresh(c, b, o, want_cached, what);
+  lc_selection_free(&fresh);
+}
+
+static void test_selection_cache(void)
+{
+  const uint32_t d[3] = {64, 64, 64};
+  lc_Brick *b = prep_volume("waves-cache", d, LC_U16, 8, 32, waves);
+  lc_LodCache *c = lc_lod_cache_new();
+  CHECK(c != NULL, "a new cache");
+  if (!b || !c) return;
+  lc_TF tf = tf_clear_below();
+  lc_Camera cam = perspective(32, -60, 40, 32, 32, 32, 40);
+  lc_LodOptions base = options(LC_LOD_HYBRID, 3e-3, &tf, cam); /* L0 to L3 */
+  lc_Selection first = cached_vs_fresh(c, b, &base, 0, "hybrid, first");
+  check_cache(c, b, &base, 1, "hybrid, unchanged");
+
+  /* each input the hybrid policy reads: a new selection, which a stale one would not equal */
+  lc_TF tf2 = tf;
+  tf2.rgba[2][3] = 0.3; /* opacity at 1 */
+  lc_LodOptions changed[5] = {base, base, base, base, base};
+  const char *names[5] = {"a TF point", "the camera", "the threshold", "the budget", "the image size"};
+  changed[0].tf = &tf2;
+  changed[1].camera.eye[0] += 40;
+  changed[2].threshold = 9e-3;
+  changed[3].budget_mb = 0.5 * first.bytes / 1048576.0;
+  changed[4].width = changed[4].height = 512;
+  for (int i = 0; i < 5; i++) {
+    char what[64];
+    snprintf(what, sizeof what, "hybrid, %s changed", names[i]);
+    lc_Selection fresh = cached_vs_fresh(c, b, &changed[i], 0, what);
+    CHECK(!same_selection(&fresh, &first), "%s: the selection changes (else the test proves nothing)", what);
+    lc_selection_free(&fresh);
+  }
+  /* the base is still among the last LC_LOD_CACHE_ENTRIES */
+  check_cache(c, b, &base, 1, "hybrid, back to the first");
+  lc_selection_free(&first);
+
+  /* what a policy does not read does not count: tf ignores the camera and the
+     size, view the TF, fixed (without a budget) both */
+  lc_LodOptions tf_only = options(LC_LOD_TF, 2e-4, &tf, cam), moved = tf_only;
+  moved.camera.eye[1] -= 100;
+  moved.width = 300;
+  check_cache(c, b, &tf_only, 0, "tf, first");
+  check_cache(c, b, &moved, 1, "tf, camera and size changed");
+  moved.tf = &tf2;
+  check_cache(c, b, &moved, 0, "tf, TF changed");
+  lc_LodOptions view = options(LC_LOD_VIEW, 1, &tf, cam), view_tf2 = view;
+  view_tf2.tf = &tf2;
+  check_cache(c, b, &view, 0, "view, first");
+  check_cache(c, b, &view_tf2, 1, "view, TF changed");
+  lc_LodOptions fixed = options(LC_LOD_FIXED, 0, &tf, cam), fixed_budget;
+  fixed.level = 1;
+  check_cache(c, b, &fixed, 0, "fixed, first");
+  fixed.tf = &tf2;
+  fixed.camera.eye[2] += 10;
+  check_cache(c, b, &fixed, 1, "fixed, TF and camera changed");
+  fixed.level = 2;
+  check_cache(c, b, &fixed, 0, "fixed, level changed");
+  fixed_budget = fixed;
+  fixed_budget.level = 0;
+  fixed_budget.budget_mb = 0.01;
+  check_cache(c, b, &fixed_budget, 0, "fixed under a budget, first");
+  fixed_budget.tf = &tf;
+  check_cache(c, b, &fixed_budget, 0, "fixed under a budget, TF changed");
+
+  /* a hit is no licence for bad options: the tf policy's key has no camera */
+  lc_Selection s;
+  lc_Err err = {0};
+  moved = tf_only;
+  moved.camera.target[0] = moved.camera.eye[0], moved.camera.target[1] = moved.camera.eye[1];
+  moved.camera.target[2] = moved.camera.eye[2];
+  CHECK(lc_lod_select_cached(c, b, &moved, &s, &err) == LC_E_USAGE && !s.levels && strstr(err.msg, "coincide"),
+        "a bad camera fails as without the cache: %s", err.msg);
+
+  /* the entry used longest ago goes first */
+  lc_LodOptions views[LC_LOD_CACHE_ENTRIES + 1];
+  for (int i = 0; i <= LC_LOD_CACHE_ENTRIES; i++) {
+    views[i] = view;
+    views[i].camera.eye[0] += 5.0 * (i + 1);
+    check_cache(c, b, &views[i], 0, "view, one of many cameras");
+  }
+  check_cache(c, b, &views[1], 1, "view, the oldest camera kept");
+  check_cache(c, b, &views[0], 0, "view, a camera pushed out");
+
+  /* another brick, even of the same file, is another key; callbacks are never cached */
+  lc_Brick *again = lc_brick_open(lc_brick_path(b), &err);
+  CHECK(again != NULL, "reopen: %s", err.msg);
+  if (again) check_cache(c, again, &view, 0, "view, the file opened again");
+  lc_brick_close(again);
+  Capture cap;
+  lc_BlockInfo *infos = capture(b, &tf, cam, 64, 64, &cap);
+  lc_LodOptions cb = options(LC_LOD_CALLBACK, 0, &tf, cam);
+  cb.callback = capture_policy;
+  cb.callback_ctx = &cap;
+  check_cache(c, b, &cb, 0, "callback, first");
+  check_cache(c, b, &cb, 0, "callback, again");
+  free(infos);
+  lc_lod_cache_free(c);
+  lc_lod_cache_free(NULL);
+  lc_brick_close(b);
+}
+
 int main(void)
 {
   CHECK_RNG_SEED(1234567ull);
@@ -861,6 +994,7 @@ int main(void)
   test_budget_coarsens_cheap_losses();
   test_u8_stats();
   test_callback_and_options();
+  test_selection_cache();
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd) != 0) return 1;
