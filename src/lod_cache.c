@@ -9,6 +9,7 @@
 #include "brickfile.h"
 #include "clock.h"
 #include "lod.h"
+#include "tf.h"
 
 /* What a selection was made from: only the inputs its policy reads. */
 typedef struct Key {
@@ -60,15 +61,7 @@ static Key key_of(const lc_Brick *b, const lc_LodOptions *o)
 
 static int same(const void *a, const void *b, size_t n) { return memcmp(a, b, n) == 0; }
 
-/* Bit for bit (so -0 and 0 differ, a needless miss at worst), field by field:
-   struct padding and the TF's unused points hold anything. */
-static int same_tf(const lc_TF *a, const lc_TF *b)
-{
-  return a->npoints == b->npoints && a->raw_units == b->raw_units &&
-         same(a->value, b->value, sizeof a->value[0] * (size_t)a->npoints) &&
-         same(a->rgba, b->rgba, sizeof a->rgba[0] * (size_t)a->npoints);
-}
-
+/* Bit for bit, field by field: struct padding holds anything. */
 static int same_camera(const lc_Camera *a, const lc_Camera *b)
 {
   return a->ortho == b->ortho && same(a->eye, b->eye, sizeof a->eye) && same(a->target, b->target, sizeof a->target) &&
@@ -80,7 +73,7 @@ static int same_key(const Key *a, const Key *b)
 {
   return a->brick == b->brick && a->policy == b->policy && same(&a->threshold, &b->threshold, sizeof a->threshold) &&
          same(&a->budget_mb, &b->budget_mb, sizeof a->budget_mb) && a->level == b->level &&
-         a->reads_tf == b->reads_tf && a->reads_view == b->reads_view && (!a->reads_tf || same_tf(&a->tf, &b->tf)) &&
+         a->reads_tf == b->reads_tf && a->reads_view == b->reads_view && (!a->reads_tf || lc_tf_same(&a->tf, &b->tf)) &&
          (!a->reads_view || (same_camera(&a->camera, &b->camera) && a->width == b->width && a->height == b->height));
 }
 

@@ -483,6 +483,7 @@ typedef struct lc_RenderStats {
   int atlas_rebuilt;         /* the atlas was made anew (new volume, or no room for the change) */
   int atlas_compacted;       /* its bricks were slid down to make room (fragmentation, not size) */
   int atlas_reused;          /* the atlas from the previous frame was kept as it was */
+  int tf_reused;             /* the previous frame's baked TF tables served (same TF, range, step, size) */
   lc_StreamFrameStats stream;
 } lc_RenderStats;
 

@@ -570,6 +570,7 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   set_integer(L, "samples_blended", st->samples_blended);
   set_integer(L, "atlas_bytes", st->atlas_bytes);
   set_boolean(L, "atlas_reused", st->atlas_reused);
+  set_boolean(L, "tf_reused", st->tf_reused);
   set_boolean(L, "atlas_rebuilt", st->atlas_rebuilt);
   set_boolean(L, "atlas_compacted", st->atlas_compacted);
   push_stream_stats(L, &st->stream);

@@ -37,9 +37,16 @@ struct lc_Renderer {
   lc_Brick *streamed;
   lc_StreamStats last;          /* the stream's counters after the previous frame */
   int no_shortcuts;             /* lc_renderer_set_shortcuts(r, 0): the general path (tests) */
+  /* what an unchanged frame reuses: the TF tables, and the blocks' upload priorities
+     (per row-major block) for the eye at priority_eye in the brick priority_brick */
+  lc_TfBake baked;
+  double *priority, priority_eye[3];
+  uint64_t priority_brick;      /* 0: none */
+  int no_caching;               /* lc_renderer_set_caching(r, 0): nothing reused (tests, benchmarks) */
 };
 
 void lc_renderer_set_shortcuts(lc_Renderer *r, int on) { r->no_shortcuts = !on; }
+void lc_renderer_set_caching(lc_Renderer *r, int on) { r->no_caching = !on; }
 
 static char *read_text(const char *path, lc_Err *err)
 {
@@ -112,6 +119,8 @@ void lc_renderer_free(lc_Renderer *r)
 {
   if (!r) return;
   lc_resident_free(r->resident);
+  lc_tf_bake_free(&r->baked);
+  free(r->priority);
   lc_stream_free(r->stream);
   lc_brick_close(r->streamed);
   for (int i = 0; i < 2; i++) {
@@ -275,6 +284,22 @@ static void block_priorities(const lc_BrickHeader *h, const lc_CameraBasis *cam,
       }
 }
 
+/* The priorities of the frame's blocks, computed when the brick or the eye
+   (all they depend on) changed; NULL when out of memory. */
+static const double *frame_priorities(lc_Renderer *r, const lc_Brick *b, const lc_CameraBasis *cam)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  if (!r->no_caching && r->priority_brick == lc_brick_id(b) && memcmp(r->priority_eye, cam->eye, sizeof cam->eye) == 0)
+    return r->priority;
+  free(r->priority);
+  r->priority_brick = 0;
+  if (!(r->priority = malloc(sizeof *r->priority * h->nblocks))) return NULL;
+  block_priorities(h, cam, r->priority);
+  r->priority_brick = lc_brick_id(b);
+  memcpy(r->priority_eye, cam->eye, sizeof cam->eye);
+  return r->priority;
+}
+
 /* Requests for the frames to come, each frame below the one before it and all
    below the current frame's (whose priorities are in (0, 1]); a level the
    current frame wants anyway is not asked for twice. At most nblocks. */
@@ -325,21 +350,20 @@ static int make_resident(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *op
                          const uint8_t *levels, lc_RenderStats *st, lc_Err *err)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
-  double *priority = malloc(sizeof *priority * h->nblocks), *scratch = malloc(sizeof *scratch * h->nblocks);
+  const double *priority = frame_priorities(r, b, cam);
+  double *scratch = opt->nprefetch ? malloc(sizeof *scratch * h->nblocks) : NULL;
   lc_StreamRequest *ahead = opt->nprefetch ? malloc(sizeof *ahead * h->nblocks) : NULL;
-  int rc = priority && scratch && (ahead || !opt->nprefetch) ? stream_for(r, b, err)
-                                                             : lc_fail(err, LC_E_NOMEM, "out of memory");
+  int rc = priority && ((scratch && ahead) || !opt->nprefetch) ? stream_for(r, b, err)
+                                                               : lc_fail(err, LC_E_NOMEM, "out of memory");
   uint32_t nahead = rc == LC_OK ? prefetch_requests(b, opt, levels, scratch, ahead, err) : 0;
   lc_ResidentStats rs = {0};
   if (nahead == UINT32_MAX) rc = err ? err->code : LC_E_USAGE;
   if (rc == LC_OK) {
-    block_priorities(h, cam, priority);
     const lc_ResidentFrame frame = {.wanted = levels, .priority = priority, .progressive = opt->mode == LC_PROGRESSIVE,
                                     .prefetch = ahead, .nprefetch = nahead,
                                     .atlas_cap = opt->atlas_mb > 0 ? (uint64_t)(opt->atlas_mb * 1048576.0) : 0};
     rc = lc_resident_update(r->resident, b, r->stream, &frame, &rs, err);
   }
-  free(priority);
   free(scratch);
   free(ahead);
   if (rc != LC_OK) return rc;
@@ -358,7 +382,6 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
   uint8_t *levels = NULL, *transparent = NULL, *culled = NULL;
-  float *tf_table = NULL;
   uint32_t *row_samples = NULL;
   lc_Image *img = NULL;
   double t_start = lc_now(), t = t_start;
@@ -373,31 +396,24 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image
   culled = malloc(h->nblocks);
   transparent = malloc(h->nblocks);
   const int tables = opt->adaptive ? (int)h->levels : 1;
-  tf_table = malloc(sizeof(float) * 4 * opt->tf_size * (size_t)tables);
   row_samples = calloc(2 * (size_t)opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
-  if (!levels || !culled || !transparent || !tf_table || !row_samples || !img) {
+  if (!levels || !culled || !transparent || !row_samples || !img) {
     rc = img ? lc_fail(err, LC_E_NOMEM, "out of memory") : (err ? err->code : LC_E_NOMEM);
     goto done;
   }
-  /* Culled blocks keep their coarsest level (one voxel) in the atlas, so II next
-     to them reads a real value, and are skipped like transparent ones. */
-  for (uint32_t i = 0; i < h->nblocks; i++) {
-    int level;
-    if ((rc = lc_render_block_level(opt, b, i, &level, err)) != LC_OK) goto done;
-    if (level < 0) st.culled++;
-    else st.blocks_per_level[level]++;
-    levels[i] = (uint8_t)(level < 0 ? (int)h->levels - 1 : level);
-    culled[i] = level < 0;
-  }
+  /* Culled blocks are skipped like transparent ones. */
+  if ((rc = lc_render_levels(opt, b, levels, culled, st.blocks_per_level, &st.culled, err)) != LC_OK) goto done;
   st.ms_select = ms_since(t);
 
   t = lc_now();
   if ((rc = make_resident(r, b, opt, &cam, levels, &st, err)) != LC_OK) goto done;
   /* Adaptive steps of 2^j base steps take table j, baked for that length. */
-  for (int j = 0; j < tables; j++)
-    lc_tf_bake(opt->tf, h->value_min, h->value_max, opt->step * (double)(1 << j), opt->tf_size,
-               tf_table + (size_t)j * 4 * opt->tf_size);
+  if (r->no_caching) lc_tf_bake_free(&r->baked);
+  if ((rc = lc_tf_bake_cached(&r->baked, opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size,
+                              (uint32_t)tables, &st.tf_reused, err)) != LC_OK)
+    goto done;
+  const float *tf_table = r->baked.table;
   if (r->no_shortcuts) memset(transparent, 0, h->nblocks);
   else if ((rc = classify_transparent(h, r->resident, tf_table, opt->tf_size, transparent, err)) != LC_OK) goto done;
   for (uint32_t i = 0; i < h->nblocks; i++) transparent[i] |= culled[i];
@@ -417,7 +433,6 @@ done:
   free(levels);
   free(culled);
   free(transparent);
-  free(tf_table);
   free(row_samples);
   if (rc != LC_OK) {
     lc_image_free(img);

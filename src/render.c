@@ -1,6 +1,7 @@
 #include "render.h"
 
 #include <math.h>
+#include <string.h>
 
 lc_RenderOptions lc_render_defaults(void)
 {
@@ -28,17 +29,27 @@ int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err)
   return LC_OK;
 }
 
-int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32_t index, int *level,
-                          lc_Err *err)
+int lc_render_levels(const lc_RenderOptions *opt, const lc_Brick *b, uint8_t *levels, uint8_t *culled,
+                     uint32_t *per_level, uint32_t *nculled, lc_Err *err)
 {
-  int l = opt->levels ? opt->levels[index] : opt->level;
-  if (opt->levels && opt->levels[index] == LC_LEVEL_CULLED) {
-    *level = -1;
-    return LC_OK;
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const uint8_t coarsest = (uint8_t)(h->levels - 1);
+  if (!opt->levels && (opt->level < 0 || (uint32_t)opt->level >= h->levels))
+    return lc_fail(err, LC_E_RANGE, "block 0: level %d is outside 0..%u", opt->level, h->levels - 1);
+  memset(per_level, 0, sizeof *per_level * LC_MAX_LEVELS);
+  *nculled = 0;
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    uint8_t l = opt->levels ? opt->levels[i] : (uint8_t)opt->level;
+    culled[i] = l == LC_LEVEL_CULLED;
+    if (culled[i]) {
+      levels[i] = coarsest;
+      ++*nculled;
+      continue;
+    }
+    if (l > coarsest) return lc_fail(err, LC_E_RANGE, "block %u: level %d is outside 0..%u", i, l, h->levels - 1);
+    levels[i] = l;
+    per_level[l]++;
   }
-  if (l < 0 || (uint32_t)l >= lc_brick_header(b)->levels)
-    return lc_fail(err, LC_E_RANGE, "block %u: level %d is outside 0..%u", index, l, lc_brick_header(b)->levels - 1);
-  *level = l;
   return LC_OK;
 }
 

@@ -7,16 +7,24 @@
 
 #include "lodcast.h"
 
-/* The level of block `index` (row-major) under opt, checked against b; -1 when
-   the block is culled. */
-int lc_render_block_level(const lc_RenderOptions *opt, const lc_Brick *b, uint32_t index, int *level,
-                          lc_Err *err);
+/* The level of each block (row-major) under opt, checked against b: culled[i]
+   is 1 when block i is culled, which keeps its coarsest level in levels[i] (one
+   voxel in the atlas, so II next to it reads a real value); per_level
+   (LC_MAX_LEVELS counts) and *nculled count the blocks. LC_E_RANGE names the
+   first block whose level b does not have. */
+int lc_render_levels(const lc_RenderOptions *opt, const lc_Brick *b, uint8_t *levels, uint8_t *culled,
+                     uint32_t *per_level, uint32_t *nculled, lc_Err *err);
 
 /* For tests: with on = 0, r takes every sample the general way (II weighs all 8
    blocks everywhere, only culled blocks are skipped), the path that the
    shortcuts (margins, uniform neighbourhoods, empty-space skipping) must agree
    with. On by default. */
 void lc_renderer_set_shortcuts(lc_Renderer *r, int on);
+
+/* For tests and benchmarks: with on = 0, r keeps nothing from frame to frame
+   but the atlas (the TF is baked and the blocks' priorities computed anew), the
+   path its reuse must agree with. On by default. */
+void lc_renderer_set_caching(lc_Renderer *r, int on);
 
 /* World length of one step: opt->step times the smallest spacing. */
 double lc_render_step_world(const lc_RenderOptions *opt, const lc_BrickHeader *h);

@@ -1,6 +1,7 @@
 #include "tf.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 int lc_tf_init(lc_TF *tf, const double (*points)[5], int n, int raw_units, lc_Err *err)
@@ -84,6 +85,37 @@ void lc_tf_bake(const lc_TF *tf, double vmin, double vmax, double step, uint32_t
     rgba[3] = 1.0 - pow(1.0 - rgba[3], step);
     for (int k = 0; k < 4; k++) table[4 * i + k] = (float)rgba[k];
   }
+}
+
+int lc_tf_same(const lc_TF *a, const lc_TF *b)
+{
+  return a->npoints == b->npoints && a->raw_units == b->raw_units &&
+         memcmp(a->value, b->value, sizeof a->value[0] * (size_t)a->npoints) == 0 &&
+         memcmp(a->rgba, b->rgba, sizeof a->rgba[0] * (size_t)a->npoints) == 0;
+}
+
+static int same_double(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
+
+int lc_tf_bake_cached(lc_TfBake *c, const lc_TF *tf, double vmin, double vmax, double step, uint32_t size,
+                      uint32_t tables, int *reused, lc_Err *err)
+{
+  *reused = c->table && lc_tf_same(&c->tf, tf) && same_double(c->vmin, vmin) && same_double(c->vmax, vmax) &&
+            same_double(c->step, step) && c->size == size && c->tables == tables;
+  if (*reused) return LC_OK;
+  lc_tf_bake_free(c);
+  if (!(c->table = malloc(sizeof(float) * 4 * size * (size_t)tables))) return lc_fail(err, LC_E_NOMEM, "out of memory");
+  for (uint32_t j = 0; j < tables; j++)
+    lc_tf_bake(tf, vmin, vmax, step * (double)(1u << j), size, c->table + (size_t)j * 4 * size);
+  c->tf = *tf;
+  c->vmin = vmin, c->vmax = vmax, c->step = step;
+  c->size = size, c->tables = tables;
+  return LC_OK;
+}
+
+void lc_tf_bake_free(lc_TfBake *c)
+{
+  free(c->table);
+  memset(c, 0, sizeof *c);
 }
 
 int lc_tf_transparent_over(const lc_TF *tf, double vmin, double vmax, double lo, double hi)

@@ -13,6 +13,27 @@
    with the opacity corrected for a step of `step` voxels: a' = 1 - (1 - a)^step. */
 void lc_tf_bake(const lc_TF *tf, double vmin, double vmax, double step, uint32_t size, float *table);
 
+/* 1 when a and b have the same points, bit for bit (so -0 and 0 differ: a
+   needless recomputation at worst); their unused point slots do not count. */
+int lc_tf_same(const lc_TF *a, const lc_TF *b);
+
+/* The baked tables of the last frame and what they were baked from. Zeroed: none. */
+typedef struct lc_TfBake {
+  lc_TF tf;
+  double vmin, vmax, step;
+  uint32_t size, tables;
+  float *table;              /* `tables` tables of `size` RGBA entries; NULL: none */
+} lc_TfBake;
+
+/* Fills c->table with `tables` tables, table j baked by lc_tf_bake for a step
+   of step * 2^j voxels, unless c holds them from the same inputs already (then
+   *reused = 1). LC_OK, or LC_E_NOMEM with c emptied. */
+int lc_tf_bake_cached(lc_TfBake *c, const lc_TF *tf, double vmin, double vmax, double step, uint32_t size,
+                      uint32_t tables, int *reused, lc_Err *err);
+
+/* Frees c's tables and empties it. */
+void lc_tf_bake_free(lc_TfBake *c);
+
 /* 1 when the TF's RGBA is the same everywhere on the normalised interval [lo, hi]. */
 int lc_tf_constant_over(const lc_TF *tf, double vmin, double vmax, double lo, double hi);
 

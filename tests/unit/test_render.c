@@ -549,6 +549,65 @@ static void test_incremental_atlas(lc_Brick *b, const lc_TF *tf)
   free(levels);
 }
 
+/* What a renderer keeps from frame to frame besides the atlas (the baked TF,
+   the blocks' priorities): an unchanged frame reuses it and draws the same
+   pixels; a change of any input it was made from makes it anew, and the image
+   is a fresh renderer's, which differs from the unchanged frame's. */
+static void test_frame_reuse(lc_Brick *b, const lc_TF *tf)
+{
+  const double dir[3] = {0.3, -0.9, 0.3};
+  lc_RenderOptions base = options_for(b, tf, dir, 2.0, 64);
+  uint8_t *levels = checkerboard(lc_brick_header(b), 1);
+  base.levels = levels;
+  base.adaptive = 1; /* a table per level */
+  lc_Err err = {0};
+  lc_Renderer *r = new_renderer(0, &err);
+  CHECK(r != NULL, "renderer: %s", err.msg);
+  lc_Image *first = NULL, *again = NULL;
+  lc_RenderStats s1, s2;
+  if (r && lc_render(r, b, &base, &first, &s1, &err) == LC_OK) lc_render(r, b, &base, &again, &s2, &err);
+  CHECK(first && again, "render: %s", err.msg);
+  if (!first || !again) goto done;
+  CHECK(!s1.tf_reused && s2.tf_reused, "the second frame reuses the TF tables (%d, %d)", s1.tf_reused, s2.tf_reused);
+  CHECK(memcmp(first->rgba, again->rgba, (size_t)64 * 64 * 4) == 0, "an unchanged frame draws the same pixels");
+
+  lc_TF tf2 = *tf;
+  tf2.rgba[tf2.npoints - 1][3] *= 0.5;
+  lc_RenderOptions changed[5] = {base, base, base, base, base};
+  const char *names[5] = {"a TF point", "the step", "the table size", "adaptive steps", "the camera"};
+  changed[0].tf = &tf2;
+  changed[1].step = 0.7;
+  changed[2].tf_size = 64;
+  changed[3].adaptive = 0;
+  changed[4].camera.eye[0] += 30;
+  for (int i = 0; i < 5; i++) {
+    lc_Image *img = NULL, *fresh = NULL;
+    lc_RenderStats st;
+    CHECK(lc_render(r, b, &changed[i], &img, &st, &err) == LC_OK, "%s changed: %s", names[i], err.msg);
+    if (img && (fresh = render_fresh(b, &changed[i]))) {
+      CHECK(memcmp(img->rgba, fresh->rgba, (size_t)64 * 64 * 4) == 0, "%s changed: a fresh renderer's image", names[i]);
+      CHECK(memcmp(img->rgba, first->rgba, (size_t)64 * 64 * 4) != 0, "%s changed: a new image", names[i]);
+      CHECK(st.tf_reused == (i == 4), "%s changed: TF tables reused %d", names[i], st.tf_reused);
+    }
+    lc_image_free(img);
+    lc_image_free(fresh);
+    /* back to the base frame, which must not find the changed one's tables or priorities */
+    CHECK(lc_render(r, b, &base, &img, &st, &err) == LC_OK, "back from %s: %s", names[i], err.msg);
+    if (img) CHECK(memcmp(img->rgba, first->rgba, (size_t)64 * 64 * 4) == 0, "back from %s: the first image", names[i]);
+    lc_image_free(img);
+  }
+  lc_renderer_set_caching(r, 0);
+  lc_Image *uncached = NULL;
+  CHECK(lc_render(r, b, &base, &uncached, &s2, &err) == LC_OK && !s2.tf_reused, "without caching: %s", err.msg);
+  if (uncached) CHECK(memcmp(first->rgba, uncached->rgba, (size_t)64 * 64 * 4) == 0, "without caching: the same image");
+  lc_image_free(uncached);
+done:
+  lc_image_free(first);
+  lc_image_free(again);
+  lc_renderer_free(r);
+  free(levels);
+}
+
 /* An atlas whose free space is there but in pieces: every block at L1 fills
    it to 4/5, dropping every other block to L3 frees half of each slot but no
    slot, and raising 100 of those to L0 needs more whole slots than the
@@ -735,6 +794,7 @@ int main(void)
   if (chest) test_sample_values(chest);
   if (chest) test_determinism(chest, &skin_bone);
   if (chest) test_incremental_atlas(chest, &skin_bone);
+  if (chest) test_frame_reuse(chest, &skin_bone);
   if (chest) test_compaction(chest, &skin_bone);
   if (chest) test_streaming_modes(chest, &skin_bone);
   test_truncated_while_streaming(&bone);
