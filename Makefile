@@ -31,7 +31,7 @@ LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
 
-.PHONY: all deps test demo install bench-prep bench-render bench-ceiling bench-lod bench-stream bench-peers tradeoff figure-sampling asan ubsan tsan clean
+.PHONY: all deps test demo install bench-prep bench-render bench-ceiling bench-lod bench-host bench-stream bench-peers tradeoff figure-sampling asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -109,6 +109,17 @@ $(BUILD)/bench/bench_lod: scripts/bench_lod.c $(BENCH_LOD_OBJ) $(BUILD)/liblodca
 bench-lod: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/bench/bench_lod
 	@$(BUILD)/bench/bench_lod $(BENCH_LOD_DIR)
+
+# Host work per frame (selection, residency, TF tables) with reuse across frames
+# against without, at 262,144 blocks; BENCH_HOST_FILE: a brick file to use instead.
+$(BUILD)/bench/bench_host: scripts/bench_host.c $(BUILD)/liblodcast.a
+	@mkdir -p $(dir $@)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc $(LDFLAGS) $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
+bench-host: deps
+	@$(MAKE) -s --no-print-directory $(BUILD)/bench/bench_host
+	@$(BUILD)/bench/bench_host $(BENCH_HOST_FILE)
 
 # Streaming at scale (docs/STREAMING.md): an 8 GiB volume and a 4x chest made on
 # disk under BENCH_STREAM_DIR (kept for reuse), fly-throughs per mode, a long orbit.
