@@ -10,8 +10,12 @@
  * between "fresh" (lc_lod_select, and lc_renderer_set_caching(r, 0): everything
  * recomputed) and "reused" (lc_lod_select_cached, caching on), $BENCH_HOST_RUNS
  * (default 9) of each, and the medians are printed, per scenario: an unchanged
- * frame under the view and the hybrid policies with a budget, and a camera that
- * moves every frame under the tf policy (which does not read the camera).
+ * frame under the view, hybrid and tf policies, and a camera that moves every
+ * frame under the tf policy (which does not read the camera) and the view policy,
+ * also with the selections of 4 frames to come prefetched, as bench-stream's
+ * fly-throughs do. Fresh and reused frames take turns along one orbit, so a
+ * reused frame finds 3 of its 5 selections made by the reused frame two steps
+ * before (in an animation of reused frames only it would find 4).
  *
  * It reports, it does not assert: the exit status is non-zero only when something
  * fails to run. */
@@ -25,7 +29,7 @@
 #include "lodcast.h"
 #include "render.h"
 
-enum { MAX_RUNS = 99, SIZE = 128 };
+enum { MAX_RUNS = 99, MAX_AHEAD = 4, SIZE = 128 };
 
 static double now_ms(void)
 {
@@ -67,37 +71,20 @@ typedef struct Bench {
   lc_Camera camera;
 } Bench;
 
-/* One frame under lo (its camera is the frame's), fresh or reusing. */
-static Frame frame(Bench *bn, const lc_LodOptions *lo, int reuse)
+static lc_Selection select_or_die(Bench *bn, const lc_LodOptions *lo, int reuse)
 {
   lc_Err err = {0};
   lc_Selection sel;
-  double t = now_ms();
   int rc = reuse ? lc_lod_select_cached(bn->cache, bn->b, lo, &sel, &err) : lc_lod_select(bn->b, lo, &sel, &err);
-  Frame f = {.select = now_ms() - t};
   if (rc != LC_OK) die("selection", &err);
-  lc_RenderOptions opt = lc_render_defaults();
-  opt.width = opt.height = SIZE;
-  opt.tf = lo->tf;
-  opt.camera = lo->camera;
-  opt.levels = sel.levels;
-  opt.atlas_mb = lo->budget_mb;
-  lc_renderer_set_caching(bn->r, reuse);
-  lc_Image *img = NULL;
-  lc_RenderStats st;
-  if (lc_render(bn->r, bn->b, &opt, &img, &st, &err) != LC_OK) die("render", &err);
-  f.render_host = st.ms_total - st.ms_render - st.ms_readback;
-  f.kernel = st.ms_render;
-  lc_image_free(img);
-  lc_selection_free(&sel);
-  return f;
+  return sel;
 }
 
-/* The camera on a circle around the volume's centre at angle a (radians). */
-static lc_Camera orbit(const lc_BrickHeader *h, double a)
+/* The camera on a circle around the volume's centre, at step i of an orbit. */
+static lc_Camera orbit(const lc_BrickHeader *h, int i)
 {
   lc_Camera c = {.up = {0, 0, 1}, .fov = 35};
-  double r = 0;
+  double r = 0, a = -1.2 + 0.01 * i;
   for (int k = 0; k < 3; k++) {
     c.target[k] = 0.5 * h->dims[k] * h->spacing[k];
     r += c.target[k] * c.target[k];
@@ -107,18 +94,50 @@ static lc_Camera orbit(const lc_BrickHeader *h, double a)
   return c;
 }
 
-static void scenario(Bench *bn, const char *label, lc_LodPolicy policy, double budget_mb, int moving, int runs)
+/* Frame i of an orbit under lo (moving: a new camera each frame), with `ahead`
+   frames prefetched, fresh or reusing. */
+static Frame frame(Bench *bn, lc_LodOptions lo, int i, int moving, int ahead, int reuse)
 {
   const lc_BrickHeader *h = lc_brick_header(bn->b);
+  lc_Selection sel[1 + MAX_AHEAD];
+  lc_Prefetch pre[MAX_AHEAD];
+  double t = now_ms();
+  for (int k = 0; k <= ahead; k++) {
+    lo.camera = orbit(h, moving ? i + k : 0);
+    sel[k] = select_or_die(bn, &lo, reuse);
+    if (k > 0) pre[k - 1] = (lc_Prefetch){.levels = sel[k].levels, .camera = lo.camera};
+  }
+  Frame f = {.select = now_ms() - t};
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = SIZE;
+  opt.tf = lo.tf;
+  opt.camera = orbit(h, moving ? i : 0);
+  opt.levels = sel[0].levels;
+  opt.atlas_mb = lo.budget_mb;
+  opt.prefetch = pre;
+  opt.nprefetch = (uint32_t)ahead;
+  lc_renderer_set_caching(bn->r, reuse);
+  lc_Image *img = NULL;
+  lc_RenderStats st;
+  lc_Err err = {0};
+  if (lc_render(bn->r, bn->b, &opt, &img, &st, &err) != LC_OK) die("render", &err);
+  f.render_host = st.ms_total - st.ms_render - st.ms_readback;
+  f.kernel = st.ms_render;
+  lc_image_free(img);
+  for (int k = 0; k <= ahead; k++) lc_selection_free(&sel[k]);
+  return f;
+}
+
+static void scenario(Bench *bn, const char *label, lc_LodPolicy policy, double budget_mb, int moving, int ahead,
+                     int runs)
+{
   lc_LodOptions lo = {.policy = policy, .threshold = lc_lod_default_threshold(policy), .budget_mb = budget_mb,
-                      .tf = &bn->tf, .camera = orbit(h, -1.2), .width = SIZE, .height = SIZE};
+                      .tf = &bn->tf, .width = SIZE, .height = SIZE};
   Frame fresh[MAX_RUNS], reused[MAX_RUNS];
-  frame(bn, &lo, 1); /* makes the selection resident, and cached */
+  frame(bn, lo, 0, moving, ahead, 1); /* makes the selection resident, and cached */
   for (int i = 0; i < runs; i++) {
-    if (moving) lo.camera = orbit(h, -1.2 + 0.01 * (2 * i + 1));
-    fresh[i] = frame(bn, &lo, 0);
-    if (moving) lo.camera = orbit(h, -1.2 + 0.01 * (2 * i + 2));
-    reused[i] = frame(bn, &lo, 1);
+    fresh[i] = frame(bn, lo, 2 * i + 1, moving, ahead, 0);
+    reused[i] = frame(bn, lo, 2 * i + 2, moving, ahead, 1);
   }
   double v[4][MAX_RUNS];
   for (int i = 0; i < runs; i++) {
@@ -189,11 +208,12 @@ int main(int argc, char **argv)
   printf("\n%-44s %19s  %19s  %19s  %8s\n", "", "host ms", "selection ms", "lc_render host ms", "kernel");
   printf("%-44s %9s %9s  %9s %9s  %9s %9s  %8s\n", "scenario", "fresh", "reused", "fresh", "reused", "fresh", "reused",
          "ms");
-  scenario(&bn, "unchanged frame, view, budget 64 MB", LC_LOD_VIEW, 64, 0, runs);
-  scenario(&bn, "unchanged frame, hybrid, budget 64 MB", LC_LOD_HYBRID, 64, 0, runs);
-  scenario(&bn, "unchanged frame, tf, no budget", LC_LOD_TF, 0, 0, runs);
-  scenario(&bn, "camera moving every frame, tf, no budget", LC_LOD_TF, 0, 1, runs);
-  scenario(&bn, "camera moving every frame, view, budget 64 MB", LC_LOD_VIEW, 64, 1, runs);
+  scenario(&bn, "unchanged frame, view, budget 64 MB", LC_LOD_VIEW, 64, 0, 0, runs);
+  scenario(&bn, "unchanged frame, hybrid, budget 64 MB", LC_LOD_HYBRID, 64, 0, 0, runs);
+  scenario(&bn, "unchanged frame, tf, no budget", LC_LOD_TF, 0, 0, 0, runs);
+  scenario(&bn, "camera moving every frame, tf, no budget", LC_LOD_TF, 0, 1, 0, runs);
+  scenario(&bn, "camera moving every frame, view, budget 64 MB", LC_LOD_VIEW, 64, 1, 0, runs);
+  scenario(&bn, "  the same, 4 frames prefetched", LC_LOD_VIEW, 64, 1, 4, runs);
 
   lc_lod_cache_free(bn.cache);
   lc_renderer_free(bn.r);
