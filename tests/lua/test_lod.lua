@@ -361,6 +361,14 @@ test("an unchanged selection comes from the volume's cache", function()
   local fn = select{policy = function() return 0 end}
   expect(fn.cached == false and select{policy = function() return 0 end}.cached == false,
          "a function policy is never cached")
+  -- prefetched selections are kept too: the next frames find theirs
+  local function cam_at(y) return {eye = {102.4, y, 10}, target = {102.4, 102.4, 70}, up = {0, 0, -1}, fov = 30} end
+  local img = renderer:render(vol, {camera = cam_at(-410), tf = TF, lod = lod, prefetch = {cam_at(-400), cam_at(-390)}})
+  expect(img.stats.lod.cached == false, "a new camera's frame is selected anew")
+  local nxt = renderer:render(vol, {camera = cam_at(-400), tf = TF, lod = lod, prefetch = {cam_at(-390), cam_at(-380)}})
+  expect(nxt.stats.lod.cached == true, "the next frame finds the selection prefetched for it")
+  expect(select{policy = "hybrid", threshold = 1e-3, budget_mb = 0.2, camera = cam_at(-380)}.cached == true,
+         "and so does the camera it prefetched")
   local other <close> = assert(lodcast.open(vol.path))
   expect(lodcast.select(other, select_opts(lod)).cached == false, "another volume has its own cache")
 end)
