@@ -78,6 +78,7 @@ typedef struct Context {
   double pixels_per_radian; /* perspective: H / (2 tan(fov / 2)); ortho: pixels per mm */
   double voxel_diameter;    /* world size of an L0 voxel's bounding sphere */
   double bin_alpha[LC_MAX_BINS];
+  const lc_LodTfPart *part;  /* each block's class and zeta under opt->tf, made before; NULL: computed here */
   size_t elem;
   int needs_view, needs_data; /* what the policy's choice and error read of a block */
 } Context;
@@ -136,27 +137,39 @@ static void describe_view(const Context *c, const lc_BlockMeta *m, lc_BlockInfo 
                                    : c->voxel_diameter / fmax(info->distance, c->voxel_diameter) * c->pixels_per_radian;
 }
 
-/* What the block holds under the TF: min, max, mean, rms, tf_class, zeta. */
-static void describe_data(const Context *c, const lc_BlockMeta *m, lc_BlockInfo *info)
+/* Block m's class under tf and, when varying, its zeta (else 0). */
+static void classify(const lc_BrickHeader *h, const lc_TF *tf, const double *bin_alpha, const lc_BlockMeta *m,
+                     const uint32_t *hist, lc_TfClass *tf_class, double *zeta)
+{
+  double min = lc_brick_normalise(h, m->min), max = lc_brick_normalise(h, m->max), rgba[4];
+  *zeta = 0;
+  if (lc_tf_transparent_over(tf, h->value_min, h->value_max, min, max)) {
+    *tf_class = LC_TF_TRANSPARENT;
+  } else if (lc_tf_constant_over(tf, h->value_min, h->value_max, min, max)) {
+    *tf_class = LC_TF_HOMOGENEOUS;
+  } else {
+    lc_tf_eval(tf, lc_brick_normalise(h, m->mean), h->value_min, h->value_max, rgba);
+    *tf_class = LC_TF_VARYING;
+    /* a block's voxels, so its histogram, lie between the bins of its min and max */
+    uint32_t first = lc_hist_bin(m->min, h->stored_min, h->stored_max, h->bins);
+    uint32_t last = lc_hist_bin(m->max, h->stored_min, h->stored_max, h->bins);
+    *zeta = zeta_over(hist, first, last, h->bins, bin_alpha, rgba[3]);
+  }
+}
+
+/* What block t holds under the TF: min, max, mean, rms, tf_class, zeta. */
+static void describe_data(const Context *c, uint32_t t, const lc_BlockMeta *m, lc_BlockInfo *info)
 {
   const lc_BrickHeader *h = lc_brick_header(c->b);
   info->min = lc_brick_normalise(h, m->min);
   info->max = lc_brick_normalise(h, m->max);
   info->mean = lc_brick_normalise(h, m->mean);
   for (int k = 0; k < LC_MAX_LEVELS; k++) info->rms[k] = k < info->levels ? lc_brick_normalise_delta(h, m->rms[k]) : 0;
-  const lc_TF *tf = c->opt->tf;
-  if (lc_tf_transparent_over(tf, h->value_min, h->value_max, info->min, info->max)) {
-    info->tf_class = LC_TF_TRANSPARENT;
-  } else if (lc_tf_constant_over(tf, h->value_min, h->value_max, info->min, info->max)) {
-    info->tf_class = LC_TF_HOMOGENEOUS;
+  if (c->part) {
+    info->tf_class = (lc_TfClass)c->part->tf_class[t];
+    info->zeta = c->part->zeta[t];
   } else {
-    double rgba[4];
-    lc_tf_eval(tf, info->mean, h->value_min, h->value_max, rgba);
-    info->tf_class = LC_TF_VARYING;
-    /* a block's voxels, so its histogram, lie between the bins of its min and max */
-    uint32_t first = lc_hist_bin(m->min, h->stored_min, h->stored_max, h->bins);
-    uint32_t last = lc_hist_bin(m->max, h->stored_min, h->stored_max, h->bins);
-    info->zeta = zeta_over(info->hist, first, last, h->bins, c->bin_alpha, rgba[3]);
+    classify(h, c->opt->tf, c->bin_alpha, m, info->hist, &info->tf_class, &info->zeta);
   }
 }
 
@@ -177,7 +190,7 @@ static void describe_block(const Context *c, uint32_t index, uint32_t t, lc_Bloc
   info->tf_class = LC_TF_VARYING;
   if (c->needs_view) describe_view(c, m, info);
   /* hybrid culls a block out of view whatever its data */
-  if (c->needs_data && (info->in_view || c->opt->policy != LC_LOD_HYBRID)) describe_data(c, m, info);
+  if (c->needs_data && (info->in_view || c->opt->policy != LC_LOD_HYBRID)) describe_data(c, t, m, info);
 }
 
 /* The error a policy attaches to showing the block at level k. */
@@ -323,6 +336,29 @@ static int fit_budget(const Context *c, const double *errors, uint8_t *levels, u
   return LC_OK;
 }
 
+/* Bins are the same for every block: the TF opacity at their centres once. */
+static void bin_alphas(const lc_BrickHeader *h, const lc_TF *tf, double *bin_alpha)
+{
+  double width = ((double)h->stored_max - h->stored_min + 1) / h->bins;
+  for (uint32_t i = 0; i < h->bins; i++) {
+    double rgba[4], centre = h->stored_min + (i + 0.5) * width - 0.5;
+    lc_tf_eval(tf, lc_brick_normalise(h, centre), h->value_min, h->value_max, rgba);
+    bin_alpha[i] = rgba[3];
+  }
+}
+
+void lc_lod_tf_part(const lc_Brick *b, const lc_TF *tf, lc_LodTfPart *part)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  double bin_alpha[LC_MAX_BINS];
+  bin_alphas(h, tf, bin_alpha);
+  for (uint32_t t = 0; t < h->nblocks; t++) {
+    lc_TfClass tf_class;
+    classify(h, tf, bin_alpha, lc_brick_block(b, t), lc_brick_histogram(b, t), &tf_class, &part->zeta[t]);
+    part->tf_class[t] = (uint8_t)tf_class;
+  }
+}
+
 int lc_lod_check_options(const lc_Brick *b, const lc_LodOptions *opt, lc_Err *err)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
@@ -354,17 +390,17 @@ static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt
   frustum_planes(c);
   c->voxel_diameter = sqrt(h->spacing[0] * h->spacing[0] + h->spacing[1] * h->spacing[1] + h->spacing[2] * h->spacing[2]);
   c->pixels_per_radian = c->cam.ortho ? opt->height / (2 * c->cam.half_height) : opt->height / (2 * c->cam.tan_half_fov);
-  /* Bins are the same for every block: the TF opacity at their centres once. */
-  double width = ((double)h->stored_max - h->stored_min + 1) / h->bins;
-  for (uint32_t i = 0; i < h->bins; i++) {
-    double rgba[4], centre = h->stored_min + (i + 0.5) * width - 0.5;
-    lc_tf_eval(opt->tf, lc_brick_normalise(h, centre), h->value_min, h->value_max, rgba);
-    c->bin_alpha[i] = rgba[3];
-  }
+  bin_alphas(h, opt->tf, c->bin_alpha);
   return LC_OK;
 }
 
 int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out, lc_Err *err)
+{
+  return lc_lod_select_part(b, opt, NULL, out, err);
+}
+
+int lc_lod_select_part(const lc_Brick *b, const lc_LodOptions *opt, const lc_LodTfPart *part, lc_Selection *out,
+                       lc_Err *err)
 {
   double t0 = lc_now();
   const lc_BrickHeader *h = lc_brick_header(b);
@@ -372,6 +408,7 @@ int lc_lod_select(const lc_Brick *b, const lc_LodOptions *opt, lc_Selection *out
   Context c;
   int rc = setup_context(&c, b, opt, err);
   if (rc != LC_OK) return rc;
+  c.part = opt->policy == LC_LOD_CALLBACK ? NULL : part;
   const int budgeted = opt->budget_mb > 0;
   uint8_t *levels = malloc(h->nblocks);
   double *errors = budgeted ? malloc(sizeof *errors * h->nblocks * h->levels) : NULL;

@@ -1,8 +1,9 @@
 /* A cache of level-of-detail selections: an unchanged frame, or a frame whose
    changes the policy does not read (a new camera under the tf policy), gets
-   the selection made before instead of walking every block again. Inputs are
-   compared bit for bit, so any change of what a policy reads makes a new
-   selection. */
+   the selection made before instead of walking every block again; a new
+   camera under the hybrid policy gets a new selection, but the blocks' TF
+   classes and zetas of the last TF. Inputs are compared bit for bit, so any
+   change of what a policy reads makes a new selection. */
 #include <stdlib.h>
 #include <string.h>
 
@@ -32,15 +33,47 @@ typedef struct Entry {
 struct lc_LodCache {
   Entry entries[LC_LOD_CACHE_ENTRIES];
   uint64_t clock;
+  /* each block's class and zeta under part_tf in brick part_brick (0: none):
+     a new camera under the hybrid policy needs a new selection, not these */
+  uint64_t part_brick;
+  lc_TF part_tf;
+  lc_LodTfPart part;
 };
 
 lc_LodCache *lc_lod_cache_new(void) { return calloc(1, sizeof(lc_LodCache)); }
+
+static void free_part(lc_LodCache *c)
+{
+  free(c->part.tf_class);
+  free(c->part.zeta);
+  c->part = (lc_LodTfPart){NULL, NULL};
+  c->part_brick = 0;
+}
 
 void lc_lod_cache_free(lc_LodCache *c)
 {
   if (!c) return;
   for (int i = 0; i < LC_LOD_CACHE_ENTRIES; i++) lc_selection_free(&c->entries[i].sel);
+  free_part(c);
   free(c);
+}
+
+/* The TF part for b and tf, made when either changed; NULL when out of memory. */
+static const lc_LodTfPart *tf_part(lc_LodCache *c, const lc_Brick *b, const lc_TF *tf)
+{
+  if (c->part_brick == lc_brick_id(b) && lc_tf_same(&c->part_tf, tf)) return &c->part;
+  free_part(c);
+  uint32_t n = lc_brick_header(b)->nblocks;
+  c->part.tf_class = malloc(n ? n : 1);
+  c->part.zeta = malloc(sizeof *c->part.zeta * (n ? n : 1));
+  if (!c->part.tf_class || !c->part.zeta) {
+    free_part(c);
+    return NULL;
+  }
+  lc_lod_tf_part(b, tf, &c->part);
+  c->part_brick = lc_brick_id(b);
+  c->part_tf = *tf;
+  return &c->part;
 }
 
 static Key key_of(const lc_Brick *b, const lc_LodOptions *o)
@@ -120,7 +153,8 @@ int lc_lod_select_cached(lc_LodCache *c, const lc_Brick *b, const lc_LodOptions 
     out->ms = 1000.0 * (lc_now() - t0);
     return LC_OK;
   }
-  if ((rc = lc_lod_select(b, opt, out, err)) != LC_OK) return rc;
+  if ((rc = lc_lod_select_part(b, opt, k.reads_tf ? tf_part(c, b, opt->tf) : NULL, out, err)) != LC_OK) return rc;
+  out->ms = 1000.0 * (lc_now() - t0); /* with the TF part, when it was made */
   remember(c, &k, out);
   return LC_OK;
 }

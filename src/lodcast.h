@@ -385,8 +385,11 @@ void lc_selection_free(lc_Selection *s);
    it was made from: the brick, the policy and its options, and of the TF, the
    camera and the image size only what the policy reads (tf: not the camera or
    the size; view: not the TF; fixed: only the TF, under a budget). Callback
-   policies are never cached: a function may read anything. One thread at a
-   time; it holds LC_LOD_CACHE_ENTRIES times nblocks bytes at most. */
+   policies are never cached: a function may read anything. A selection made
+   anew under a policy that reads the TF takes each block's TF class and zeta
+   (eq. 3.7) from the cache when the TF is the last one's, as a moving camera
+   under the hybrid policy does. One thread at a time; it holds
+   (LC_LOD_CACHE_ENTRIES + 9) times nblocks bytes at most. */
 typedef struct lc_LodCache lc_LodCache;
 
 #define LC_LOD_CACHE_ENTRIES 8

@@ -911,6 +911,13 @@ static void test_selection_cache(void)
   }
   /* the base is still among the last LC_LOD_CACHE_ENTRIES */
   check_cache(c, b, &base, 1, "hybrid, back to the first");
+  /* a moving camera under hybrid: new selections, from the blocks' TF classes
+     and zetas of the first */
+  for (int i = 1; i <= 3; i++) {
+    lc_LodOptions moving = base;
+    moving.camera.eye[2] += 7.0 * i;
+    check_cache(c, b, &moving, 0, "hybrid, a moving camera");
+  }
   lc_selection_free(&first);
 
   /* what a policy does not read does not count: tf ignores the camera and the
