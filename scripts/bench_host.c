@@ -11,7 +11,8 @@
  * recomputed) and "reused" (lc_lod_select_cached, caching on), $BENCH_HOST_RUNS
  * (default 9) of each, and the medians are printed, per scenario: an unchanged
  * frame under the view, hybrid and tf policies, and a camera that moves every
- * frame under the tf policy (which does not read the camera) and the view policy,
+ * frame under the tf policy (which does not read the camera), the hybrid policy
+ * (a new selection, from the blocks' TF classes and zetas kept) and the view policy,
  * also with the selections of 4 frames to come prefetched, as bench-stream's
  * fly-throughs do. Fresh and reused frames take turns along one orbit, so a
  * reused frame finds 3 of its 5 selections made by the reused frame two steps
@@ -212,6 +213,7 @@ int main(int argc, char **argv)
   scenario(&bn, "unchanged frame, hybrid, budget 64 MB", LC_LOD_HYBRID, 64, 0, 0, runs);
   scenario(&bn, "unchanged frame, tf, no budget", LC_LOD_TF, 0, 0, 0, runs);
   scenario(&bn, "camera moving every frame, tf, no budget", LC_LOD_TF, 0, 1, 0, runs);
+  scenario(&bn, "camera moving every frame, hybrid, no budget", LC_LOD_HYBRID, 0, 1, 0, runs);
   scenario(&bn, "camera moving every frame, view, budget 64 MB", LC_LOD_VIEW, 64, 1, 0, runs);
   scenario(&bn, "  the same, 4 frames prefetched", LC_LOD_VIEW, 64, 1, 4, runs);
 
