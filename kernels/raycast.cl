@@ -36,22 +36,13 @@ static BrickRay brick_ray(constant lc_FrameParams *fp, int3 b, uint level, float
   return r;
 }
 
-/* NB sample of block b (grid coordinates) at the ray's sample k. */
-static float block_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                          constant lc_FrameParams *fp, int3 b, float3 p_first, float3 p_step, float k)
+/* NB sample of block b (grid coordinates, table entry ref) at the ray's sample k. */
+static float block_sample(global const LC_ATLAS_T *atlas, constant lc_FrameParams *fp, int3 b, lc_BrickRef ref,
+                          float3 p_first, float3 p_step, float k)
 {
-  uint index = (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
-  lc_BrickRef ref = bricks[index];
   uint level = LC_REF_LEVEL(ref.level);
   BrickRay r = brick_ray(fp, b, level, p_first, p_step);
   return brick_fetch(atlas, ref.offset, (int)(fp->block >> level), r.first + k * r.step);
-}
-
-/* Half a voxel, in block widths, of the level II's weights take for block b. */
-static float blend_delta(global const lc_BrickRef *bricks, constant lc_FrameParams *fp, int3 b)
-{
-  uint level = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)].level;
-  return 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(level));
 }
 
 /* e_ij for the face between lower block i and upper block j (thesis eq. 3.11-3.25). */
@@ -138,8 +129,9 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   float psi[8], delta[8];
   for (int m = 0; m < 8; m++) {
     int3 b = clamp(corner - 1 + (int3)(m & 1, (m >> 1) & 1, m >> 2), (int3)(0), gmax);
-    delta[m] = blend_delta(bricks, fp, b);
-    psi[m] = block_sample(atlas, bricks, fp, b, p_first, p_step, k);
+    lc_BrickRef ref = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)];
+    delta[m] = 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(ref.level));
+    psi[m] = block_sample(atlas, fp, b, ref, p_first, p_step, k);
   }
   /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
   float e12 = edge_weight(rho.x, delta[0], delta[1]), e34 = edge_weight(rho.x, delta[2], delta[3]);
@@ -236,23 +228,25 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   if (x >= fp->width || y >= fp->height) return;
   float sx = 2.0f * ((float)x + 0.5f) / (float)fp->width - 1.0f;
   float sy = 1.0f - 2.0f * ((float)y + 0.5f) / (float)fp->height;
-  float3 f = vload3(0, fp->forward), r = vload3(0, fp->right), u = vload3(0, fp->up);
-  float3 o = vload3(0, fp->eye), d;
-  if (fp->ortho) {
-    o += sx * fp->half_height * fp->aspect * r + sy * fp->half_height * u;
-    d = f;
-  } else {
-    d = normalize(f + sx * fp->tan_half_fov * fp->aspect * r + sy * fp->tan_half_fov * u);
+  /* The ray po + t pd in voxel units, t in world units (lc_shared.h). */
+  float3 f = vload3(0, fp->forward), n = vload3(0, fp->normal);
+  float a = sx * fp->aspect * (fp->ortho ? fp->half_height : fp->tan_half_fov);
+  float b = sy * (fp->ortho ? fp->half_height : fp->tan_half_fov);
+  float3 lateral = a * vload3(0, fp->right) + b * vload3(0, fp->up);
+  float3 pd = fp->ortho ? f : (f + lateral) * rsqrt(1.0f + a * a + b * b), po = vload3(0, fp->start);
+  if (fp->start_dist > 0.0f) { /* from the eye to the plane: along the axis, and aside */
+    float reach = fp->ortho ? 1.0f : fp->start_dist / dot(f + lateral, n);
+    po += reach * (lateral - dot(lateral, n) * n);
+  } else if (fp->ortho) {
+    po += lateral;
   }
-  float3 inv_spacing = vload3(0, fp->inv_spacing);
-  float3 po = o * inv_spacing, pd = d * inv_spacing; /* the ray in voxel units */
   float B = (float)fp->block;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   float3 color = (float3)(0.0f);
   float alpha = 0.0f;
   uint samples = 0, blended = 0;
   float t0, t1;
-  if (ray_box(o, d, vload3(0, fp->box), &t0, &t1)) {
+  if (ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &t0, &t1)) {
     const float step = fp->step_world;
     /* Sample k lies at t0 + (k + 1/2) step. */
     float3 p_first = po + (t0 + 0.5f * step) * pd, p_step = step * pd;
