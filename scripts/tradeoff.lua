@@ -33,37 +33,18 @@
 
 local format = string.format
 
+local files = lodcast.files
+local shell_quote, exists = files.shell_quote, files.exists
+local common = dofile(files.dirname(arg[0]) .. "/tradeoff_common.lua")
+local plot = dofile(files.dirname(arg[0]) .. "/tradeoff_plot.lua")
+local DATASETS = common.DATASETS
+
 -- ---- options ----
 
 local USAGE = "usage: lodcast scripts/tradeoff.lua [ct-chest] [bonsai] [--size=N] [--step=S] [--out=DIR] [--lodcast=BIN]"
 local opt = {size = 256, step = 0.5, out = "out/tradeoff"}
-local wanted = {}
-for _, a in ipairs(arg) do
-  local key, value = a:match("^%-%-(%w+)=(.*)$")
-  if key == "size" and math.tointeger(tonumber(value)) and tonumber(value) >= 16 and tonumber(value) <= 4096 then
-    opt.size = math.tointeger(tonumber(value))
-  elseif key == "step" and tonumber(value) and tonumber(value) > 0 then
-    opt.step = tonumber(value)
-  elseif key == "out" and value ~= "" then
-    opt.out = value
-  elseif key == "lodcast" and value ~= "" then
-    opt.lodcast = value
-  elseif a == "-h" or a == "--help" then
-    print(USAGE)
-    os.exit(0)
-  elseif a:sub(1, 1) == "-" then
-    io.stderr:write("tradeoff: bad option " .. a .. "\n" .. USAGE .. "\n")
-    os.exit(2)
-  else
-    wanted[#wanted + 1] = a
-  end
-end
-if #wanted == 0 then wanted = {"ct-chest", "bonsai"} end
-
-local files = lodcast.files
-local shell_quote, exists = files.shell_quote, files.exists
-local script_dir = files.dirname(arg[0])
-local repo = script_dir == "scripts" and "." or script_dir:match("^(.*)/scripts$") or script_dir .. "/.."
+local wanted = common.parse_args(arg, "tradeoff", USAGE, opt, {size = common.integer_in(16, 4096),
+                                 step = common.positive, out = common.nonempty, lodcast = common.nonempty})
 
 -- The lodcast binary for `lodcast diff`: --lodcast=, $LODCAST, the running
 -- executable (Linux), else build/lodcast.
@@ -77,42 +58,10 @@ local function find_lodcast()
     p:close()
     if exe and exe:match("lodcast$") and exists(exe) then return exe end
   end
-  return repo .. "/build/lodcast"
+  return common.repo .. "/build/lodcast"
 end
 
--- ---- datasets: camera, TF and the sweeps ----
-
-local function centre_of(vol)
-  local c = {}
-  for i = 1, 3 do c[i] = vol.dims[i] * vol.spacing[i] / 2 end
-  return c
-end
-
-local DATASETS = {
-  ["ct-chest"] = {
-    input = repo .. "/samples/data/ct-chest-256x256x133-u8/LIDC2.mha",
-    tf = "ct-skin-bone",
-    tf_text = "preset ct-skin-bone",
-    -- As samples/levels.lua: from the front (+y; -z is the head), a little to
-    -- the side and above.
-    camera = function(c)
-      return lodcast.camera{eye = {c[1] + 300, c[2] + 820, c[3] - 160}, target = c, up = {0, 0, -1}, fov = 28}
-    end,
-    camera_text = "eye = centre + (300, 820, -160) mm, target = centre, up = (0, 0, -1), fov 28",
-  },
-  bonsai = {
-    input = repo .. "/tests/data/bonsai-256-u8/bonsai.nii.gz",
-    -- The TF of scripts/bench_render.lua: green leaves, light pot.
-    tf = lodcast.tf{{0.00, 0, 0, 0, 0}, {0.12, 0.2, 0.5, 0.1, 0}, {0.25, 0.3, 0.7, 0.2, 0.1},
-                    {0.45, 0.7, 0.5, 0.3, 0.5}, {1.00, 1, 1, 1, 0.9}},
-    tf_text = "{0, 0,0,0, 0} {0.12, 0.2,0.5,0.1, 0} {0.25, 0.3,0.7,0.2, 0.1} {0.45, 0.7,0.5,0.3, 0.5} {1, 1,1,1, 0.9}",
-    -- +z is up; from the side (+y, a little +x) and above.
-    camera = function(c)
-      return lodcast.camera{eye = {c[1] + 250, c[2] + 520, c[3] + 160}, target = c, up = {0, 0, 1}, fov = 30}
-    end,
-    camera_text = "eye = centre + (250, 520, 160) mm, target = centre, up = (0, 0, 1), fov 30",
-  },
-}
+-- ---- the sweeps (datasets, cameras and TFs: tradeoff_common.lua) ----
 
 -- Thresholds chosen with lodcast.select so that each policy runs from its
 -- finest selection to 50:1 or more on both datasets (at 256x256; the view
@@ -131,91 +80,18 @@ local POLICIES = {"tf", "view", "hybrid", "budget"}
 
 -- ---- plotting ----
 
-local WHITE, BLACK = {1, 1, 1}, {0, 0, 0}
-local GRID, GUIDE, AXIS_TEXT = {0.88, 0.88, 0.88}, {0.65, 0.65, 0.65}, {0.15, 0.15, 0.15}
-local COLOURS = {tf = {0.90, 0.45, 0.00}, view = {0.10, 0.35, 0.90}, hybrid = {0.10, 0.60, 0.15},
-                 budget = {0.65, 0.10, 0.70}}
+local WHITE, BLACK, GUIDE, AXIS_TEXT = plot.WHITE, plot.BLACK, plot.GUIDE, plot.AXIS_TEXT
+local text_w = plot.text_w
+local COLOURS = {tf = plot.ORANGE, view = plot.BLUE, hybrid = plot.GREEN, budget = plot.PURPLE}
 
-local ADVANCE, GLYPH_H = 6, 7
-local function text_w(s, scale) return #s * ADVANCE * scale - scale end
-
-local function thick_line(img, x0, y0, x1, y1, c)
-  img:line(x0, y0, x1, y1, c)
-  if math.abs(x1 - x0) >= math.abs(y1 - y0) then img:line(x0, y0 + 1, x1, y1 + 1, c)
-  else img:line(x0 + 1, y0, x1 + 1, y1, c) end
-end
-
--- A dashed segment: dash pixels on, gap off, continuing the pattern from
--- phase (pixels already walked); returns the new phase.
-local function dashed_line(img, x0, y0, x1, y1, c, phase, dash, gap)
-  local len = math.sqrt((x1 - x0) ^ 2 + (y1 - y0) ^ 2)
-  local period = dash + gap
-  local s = 0
-  while s < len do
-    local p = (phase + s) % period
-    local e = p < dash and math.min(len, s + dash - p) or math.min(len, s + period - p)
-    if p < dash then
-      local ax, ay = x0 + (x1 - x0) * s / len, y0 + (y1 - y0) * s / len
-      local bx, by = x0 + (x1 - x0) * e / len, y0 + (y1 - y0) * e / len
-      thick_line(img, math.floor(ax + 0.5), math.floor(ay + 0.5), math.floor(bx + 0.5), math.floor(by + 0.5), c)
-    end
-    s = e
-  end
-  return phase + len
-end
-
-local function marker(img, x, y, c, filled)
-  if filled then
-    img:fill(x - 3, y - 3, 7, 7, c)
-  else
-    img:fill(x - 3, y - 3, 7, 7, WHITE)
-    for d = 0, 1 do
-      img:line(x - 3 + d, y - 3, x - 3 + d, y + 3, c)
-      img:line(x + 3 - d, y - 3, x + 3 - d, y + 3, c)
-      img:line(x - 3, y - 3 + d, x + 3, y - 3 + d, c)
-      img:line(x - 3, y + 3 - d, x + 3, y + 3 - d, c)
-    end
-  end
-end
-
--- Legend entries, one line each: the series' line and marker, then its name.
-local LEGEND_ROW = 18
-local function legend_size(series)
-  local chars = 0
-  for _, s in ipairs(series) do chars = math.max(chars, #(s.policy .. " " .. s.sampling)) end
-  return 54 + text_w(string.rep("x", chars), 2) + 10, #series * LEGEND_ROW + 10
-end
-
-local function legend(img, series, x, y)
-  local w, h = legend_size(series)
-  img:fill(x, y, w, h, WHITE)
-  img:line(x, y, x + w, y, GUIDE)
-  img:line(x, y + h, x + w, y + h, GUIDE)
-  img:line(x, y, x, y + h, GUIDE)
-  img:line(x + w, y, x + w, y + h, GUIDE)
+-- nb dashed with hollow markers, ii solid with filled ones
+local function legend_entries(series)
+  local entries = {}
   for i, s in ipairs(series) do
-    local cy = y + 5 + (i - 1) * LEGEND_ROW + LEGEND_ROW // 2
-    local c = COLOURS[s.policy]
-    if s.sampling == "ii" then thick_line(img, x + 8, cy, x + 44, cy, c)
-    else dashed_line(img, x + 8, cy, x + 44, cy, c, 0, 6, 4) end
-    marker(img, x + 26, cy, c, s.sampling == "ii")
-    img:text(x + 54, cy - GLYPH_H, s.policy .. " " .. s.sampling, 2, AXIS_TEXT)
+    entries[i] = {label = s.policy .. " " .. s.sampling, colour = COLOURS[s.policy],
+                  line = s.sampling == "ii" and "solid" or "dashed", filled = s.sampling == "ii"}
   end
-end
-
--- A "nice" step for about n ticks over [0, hi].
-local function nice_step(hi, n)
-  local raw = hi / n
-  local mag = 10 ^ math.floor(math.log(raw, 10))
-  for _, m in ipairs{1, 2, 2.5, 5, 10} do
-    if raw <= m * mag then return m * mag end
-  end
-  return 10 * mag
-end
-
-local function tick_text(v)
-  if v == math.floor(v) then return format("%d", v) end
-  return (format("%.2f", v):gsub("0+$", ""))
+  return entries
 end
 
 -- One panel: metric (a row field) against data reduction, log2 x from 1:1 to
@@ -230,29 +106,17 @@ local function plot_panel(series, metric, ylabel, title, xmax, w, h)
       if r.data_reduction <= xmax then ymax = math.max(ymax, r[metric]) end
     end
   end
-  local ystep = nice_step(math.max(ymax, 1e-3), 6)
+  local ystep = plot.nice_step(math.max(ymax, 1e-3), 6)
   ymax = math.max(ystep, math.ceil(ymax / ystep - 1e-9) * ystep)
   local lx = math.log(xmax, 2)
   local function px(r) return left + math.floor(pw * math.log(math.max(r, 1), 2) / lx + 0.5) end
   local function py(v) return top + ph - math.floor(ph * v / ymax + 0.5) end
   -- grid and ticks: x at powers of two, y at a nice step
-  for e = 0, math.floor(lx + 1e-9) do
-    local x = px(2 ^ e)
-    img:line(x, top, x, top + ph, GRID)
-    img:line(x, top + ph, x, top + ph + 5, BLACK)
-    local label = format("%d:1", 2 ^ e)
-    img:text(x - text_w(label, 2) // 2, top + ph + 10, label, 2, AXIS_TEXT)
-  end
-  local k = 0
-  while k * ystep <= ymax + 1e-9 do
-    local v = k * ystep
-    local y = py(v)
-    img:line(left, y, left + pw, y, GRID)
-    img:line(left - 5, y, left, y, BLACK)
-    local label = tick_text(v)
-    img:text(left - 10 - text_w(label, 2), y - GLYPH_H, label, 2, AXIS_TEXT)
-    k = k + 1
-  end
+  local area = {left, top, pw, ph}
+  local xticks, yticks = {}, {}
+  for e = 0, math.floor(lx + 1e-9) do xticks[#xticks + 1] = {px(2 ^ e), format("%d:1", 2 ^ e)} end
+  for k = 0, math.floor(ymax / ystep + 1e-9) do yticks[#yticks + 1] = {py(k * ystep), plot.tick_text(k * ystep)} end
+  plot.axes(img, area, xticks, yticks)
   -- dotted guides at 4:1 and 8:1
   for _, g in ipairs{4, 8} do
     if g <= xmax then
@@ -272,16 +136,13 @@ local function plot_panel(series, metric, ylabel, title, xmax, w, h)
     local phase = 0
     for i = 2, #pts do
       local a, b = pts[i - 1], pts[i]
-      if s.sampling == "ii" then thick_line(img, a[1], a[2], b[1], b[2], c)
-      else phase = dashed_line(img, a[1], a[2], b[1], b[2], c, phase, 6, 4) end
+      if s.sampling == "ii" then plot.thick_line(img, a[1], a[2], b[1], b[2], c)
+      else phase = plot.dashed_line(img, a[1], a[2], b[1], b[2], c, phase, 6, 4) end
     end
-    for _, p in ipairs(pts) do marker(img, p[1], p[2], c, s.sampling == "ii") end
+    for _, p in ipairs(pts) do plot.marker(img, p[1], p[2], c, s.sampling == "ii") end
   end
   -- frame, axis labels (the y label above its axis), title
-  img:line(left, top, left, top + ph, BLACK)
-  img:line(left, top + ph, left + pw, top + ph, BLACK)
-  img:line(left, top, left + pw, top, BLACK)
-  img:line(left + pw, top, left + pw, top + ph, BLACK)
+  plot.frame(img, area)
   local xl = "data reduction (full / selected bytes), log scale"
   img:text(left + (pw - text_w(xl, 2)) // 2, top + ph + 34, xl, 2, AXIS_TEXT)
   local xl2 = "grey dotted lines: 4:1 and 8:1;  solid, filled: ii;  dashed, hollow: nb"
@@ -289,29 +150,12 @@ local function plot_panel(series, metric, ylabel, title, xmax, w, h)
   img:text(left - 50, top - 24, ylabel, 2, AXIS_TEXT)
   img:text(left + (pw - text_w(title, 2)) // 2, 12, title, 2, BLACK)
   -- the legend in the corner of the plot that hides the fewest curve pixels
-  local lw, lh = legend_size(series)
+  local entries = legend_entries(series)
+  local lw, lh = plot.legend_size(entries)
   local corners = {{left + pw - lw - 10, top + ph - lh - 10}, {left + 10, top + 10},
                    {left + pw - lw - 10, top + 10}, {left + 10, top + ph - lh - 10}}
-  local best, best_hidden
-  for _, c in ipairs(corners) do
-    local hidden = 0
-    local function inside(x, y) return x >= c[1] - 4 and x <= c[1] + lw + 4 and y >= c[2] - 4 and y <= c[2] + lh + 4 end
-    for _, pts in ipairs(all_pts) do
-      for i = 1, #pts do
-        if inside(pts[i][1], pts[i][2]) then hidden = hidden + 20 end
-        if i > 1 then
-          for k = 1, 40 do
-            local t = k / 41
-            if inside(pts[i - 1][1] + t * (pts[i][1] - pts[i - 1][1]), pts[i - 1][2] + t * (pts[i][2] - pts[i - 1][2])) then
-              hidden = hidden + 1
-            end
-          end
-        end
-      end
-    end
-    if not best_hidden or hidden < best_hidden then best, best_hidden = c, hidden end
-  end
-  legend(img, series, best[1], best[2])
+  local best = plot.best_corner(corners, all_pts, lw, lh)
+  plot.legend(img, entries, best[1], best[2])
   return img
 end
 
@@ -354,21 +198,8 @@ end
 local function run_dataset(name, lodcast_bin)
   local d = DATASETS[name]
   local out = opt.out
-  local brick = out .. "/" .. name .. ".lcv"
-  -- made afresh every run (it takes about a second), so the bricks always come
-  -- from the current preprocessor
-  print(format("preprocessing %s -> %s", d.input, brick))
-  assert(lodcast.preprocess{input = d.input, output = brick, quiet = true})
-  local vol = assert(lodcast.open(brick))
-  local centre = centre_of(vol)
-  local camera = d.camera(centre)
+  local vol, camera, full_mb = common.open_dataset(name, out)
   local size, step = opt.size, opt.step
-  local base = {camera = camera, tf = d.tf, step = step}
-  local full_mb = 0
-  do
-    local s = lodcast.select(vol, {camera = camera, tf = d.tf, width = size, height = size, policy = "fixed", level = 0})
-    full_mb = s.bytes / 1048576 -- every block at L0 (fixed L0 culls nothing)
-  end
 
   print(format("== %s: %dx%dx%d voxels, %d blocks of %d^3, %d levels; %dx%d, step %g; full resolution %.2f MB",
                name, vol.dims[1], vol.dims[2], vol.dims[3], vol.nblocks, vol.block, vol.nlevels, size, size, step, full_mb))
@@ -559,12 +390,6 @@ local function run_dataset(name, lodcast_bin)
   vol:close()
 end
 
-for _, name in ipairs(wanted) do
-  if not DATASETS[name] then
-    io.stderr:write(format("tradeoff: unknown dataset %s (ct-chest, bonsai)\n", name))
-    os.exit(2)
-  end
-end
 assert(os.execute("mkdir -p " .. shell_quote(opt.out)), "cannot create " .. opt.out)
 local lodcast_bin = find_lodcast()
 local t0 = os.time()
