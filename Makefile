@@ -129,10 +129,12 @@ bench-peers: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@$(BUILD)/lodcast scripts/bench_peers.lua --lodcast=$(BUILD)/lodcast $(BENCH_PEERS_ARGS)
 
-# Delta E against data reduction per LOD policy, both datasets (docs/TRADEOFF.md).
+# Delta E against data reduction per LOD policy, then ms per frame against
+# Delta E over the renderer's settings, both datasets (docs/TRADEOFF.md).
 tradeoff: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/lodcast
 	@$(BUILD)/lodcast scripts/tradeoff.lua --lodcast=$(BUILD)/lodcast
+	@$(BUILD)/lodcast scripts/tradeoff_settings.lua
 
 # The thesis's figure 5.5: full, native and adaptive sampling (out/figure-sampling).
 figure-sampling: deps
