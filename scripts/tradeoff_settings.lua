@@ -52,7 +52,7 @@ local STEPS = {0.25, 0.5, 1, 2, 4}
 local SAMPLINGS = {"nb", "ii"}
 local BUDGETS = {1, 4, 8, 16} -- R:1; 1 is "full", hybrid at threshold 0 with no budget
 local BASE = {size = 512, step = 0.5, sampling = "ii", adaptive = false, budget = 1}
--- the 512x512 one-factor changes: a 512 render takes 4 to 8 times a 256 one here
+-- the 512x512 one-factor changes (a 512 render takes 3 to 5 times a 256 one)
 local BASE_STEPS, BASE_BUDGETS = {1, 2, 4}, {8}
 
 local function budget_text(b) return b == 1 and "full" or format("%d:1", b) end
