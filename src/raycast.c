@@ -207,31 +207,50 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->adaptive = opt->adaptive != 0;
 }
 
+/* Stored value v's index among the header's values, clamped (a damaged brick
+   may hold values outside them). */
+static uint32_t value_index(const lc_BrickHeader *h, uint32_t values, uint32_t v)
+{
+  return v <= h->stored_min ? 0 : (v - h->stored_min < values ? v - h->stored_min : values - 1);
+}
+
 /* skip[i] bit c = 1 when every baked TF entry that a value reconstruction in
    cell c of block i can mix (lc_resident_cell_reach) has zero opacity; one
-   entry of slack on each side covers the table's interpolation. A running
-   count of the visible entries answers each range in O(1). Returns
-   LC_E_NOMEM when the count cannot be had. */
+   entry of slack on each side covers the table's interpolation. Per stored
+   value, the count of visible entries below the first entry a range from it
+   reaches and up to the last one a range to it reaches make each cell two
+   lookups. Returns LC_E_NOMEM when the counts cannot be had. */
 static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
                           uint8_t *skip, lc_Err *err)
 {
+  const uint32_t values = h->stored_max - h->stored_min + 1;
   uint32_t *visible = malloc(sizeof *visible * ((size_t)size + 1)); /* visible[e]: entries < e with alpha > 0 */
-  if (!visible) return lc_fail(err, LC_E_NOMEM, "out of memory");
+  uint32_t *below = malloc(sizeof *below * values), *upto = malloc(sizeof *upto * values);
+  if (!visible || !below || !upto) {
+    free(visible);
+    free(below);
+    free(upto);
+    return lc_fail(err, LC_E_NOMEM, "out of memory");
+  }
   visible[0] = 0;
   for (uint32_t e = 0; e < size; e++) visible[e + 1] = visible[e] + (table[4 * e + 3] != 0.0f);
+  for (uint32_t v = 0; v < values; v++) {
+    const double x = lc_brick_normalise(h, h->stored_min + v) * (size - 1);
+    const int first = (int)floor(x) - 1, last = (int)ceil(x) + 1;
+    below[v] = visible[first < 0 ? 0 : first];
+    upto[v] = visible[(last > (int)size - 1 ? (int)size - 1 : last) + 1];
+  }
   const lc_CellRanges *reach = lc_resident_cell_reach(res);
   for (uint32_t i = 0; i < h->nblocks; i++) {
     uint8_t mask = 0;
-    for (uint32_t c = 0; c < LC_CELLS; c++) {
-      double vlo = lc_brick_normalise(h, reach[i].lo[c]), vhi = lc_brick_normalise(h, reach[i].hi[c]);
-      int first = (int)floor(vlo * (size - 1)) - 1, last = (int)ceil(vhi * (size - 1)) + 1;
-      first = first < 0 ? 0 : first;
-      last = last > (int)size - 1 ? (int)size - 1 : last;
-      mask |= (uint8_t)((first > last || visible[last + 1] == visible[first]) << c);
-    }
+    for (uint32_t c = 0; c < LC_CELLS; c++)
+      mask |= (uint8_t)((upto[value_index(h, values, reach[i].hi[c])] <= below[value_index(h, values, reach[i].lo[c])])
+                        << c);
     skip[i] = mask;
   }
   free(visible);
+  free(below);
+  free(upto);
   return LC_OK;
 }
 
