@@ -29,6 +29,7 @@
 
 #include "lodcast.h"
 #include "render.h"
+#include "bench_cpu.h"
 
 enum { MAX_RUNS = 99, MAX_AHEAD = 4, SIZE = 128 };
 
@@ -150,19 +151,6 @@ static void scenario(Bench *bn, const char *label, lc_LodPolicy policy, double b
                                  kernel[i] = reused[i].kernel;
   printf("%-44s %9.2f %9.2f  %9.2f %9.2f  %9.2f %9.2f  %8.1f\n", label, median(v[0], runs), median(v[1], runs),
          median(v[2], runs), median(v[3], runs), median(rh[0], runs), median(rh[1], runs), median(kernel, runs));
-}
-
-static void print_cpu(void)
-{
-  FILE *f = fopen("/proc/cpuinfo", "r");
-  char line[512];
-  while (f && fgets(line, sizeof line, f))
-    if (strncmp(line, "model name", 10) == 0) {
-      char *v = strchr(line, ':');
-      printf("CPU: %s", v ? v + 2 : line);
-      break;
-    }
-  if (f) fclose(f);
 }
 
 int main(int argc, char **argv)

@@ -26,6 +26,7 @@
 
 #include "lodcast.h"
 #include "lua_api.h"
+#include "bench_cpu.h"
 
 /* Monotonic seconds: only differences are used. */
 static double now_s(void)
@@ -270,19 +271,6 @@ static void print_deviation(const char *label, const Deviation *d, int levels)
   printf("  %-34s %6.2f %%  ", label, d->differ_pct);
   for (int k = 0; k < levels; k++) printf(" L%d %+6ld", k, d->per_level[k]);
   printf("  culled %+6ld\n", d->per_level[levels]);
-}
-
-static void print_cpu(void)
-{
-  FILE *f = fopen("/proc/cpuinfo", "r");
-  char line[512];
-  while (f && fgets(line, sizeof line, f))
-    if (strncmp(line, "model name", 10) == 0) {
-      char *v = strchr(line, ':');
-      printf("CPU: %s", v ? v + 2 : line);
-      break;
-    }
-  if (f) fclose(f);
 }
 
 static const char *verdict(int met) { return met ? "met" : "MISSED"; }

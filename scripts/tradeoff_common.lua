@@ -100,4 +100,11 @@ function common.open_dataset(name, out)
   return vol, camera, full.bytes / 1048576
 end
 
+-- The median of a list of numbers (sorts the list).
+function common.median(list)
+  table.sort(list)
+  local n = #list
+  return n % 2 == 1 and list[(n + 1) // 2] or 0.5 * (list[n // 2] + list[n // 2 + 1])
+end
+
 return common

@@ -40,6 +40,7 @@
 local format = string.format
 local files = lodcast.files
 local common = dofile(files.dirname(arg[0]) .. "/tradeoff_common.lua")
+local median = common.median
 local plot = dofile(files.dirname(arg[0]) .. "/tradeoff_plot.lua")
 
 local USAGE = "usage: lodcast scripts/tradeoff_settings.lua [ct-chest] [bonsai] [--runs=N] [--out=DIR]"
@@ -84,12 +85,6 @@ local function design()
   from_base("adaptive", true)
   for _, b in ipairs(BASE_BUDGETS) do from_base("budget", b) end
   return points
-end
-
-local function median(list)
-  table.sort(list)
-  local n = #list
-  return n % 2 == 1 and list[(n + 1) // 2] or 0.5 * (list[n // 2] + list[n // 2 + 1])
 end
 
 -- Marks key = true on the rows (of those for which keep(row) holds) that no

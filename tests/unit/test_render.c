@@ -268,6 +268,17 @@ static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, con
   lc_reference_free(ref);
 }
 
+/* The image with the shortcuts and on the general path, and how far apart they are. */
+static int render_fast_and_general(lc_Brick *b, const lc_RenderOptions *opt, lc_Image **fast, lc_Image **general,
+                                   lc_RenderStats *sf, lc_RenderStats *sg, lc_DiffStats *d, lc_Err *err)
+{
+  int rc = lc_render(renderer, b, opt, fast, sf, err);
+  lc_renderer_set_shortcuts(renderer, 0);
+  if (rc == LC_OK) rc = lc_render(renderer, b, opt, general, sg, err);
+  lc_renderer_set_shortcuts(renderer, 1);
+  return rc == LC_OK ? lc_image_diff(*fast, *general, d, NULL, err) : rc;
+}
+
 /* The shortcuts (II's margins and uniform neighbourhoods, empty-space
    skipping) against the general path that weighs all 8 blocks everywhere and
    skips nothing: for a checkerboard of levels and for hybrid selections with
@@ -295,12 +306,8 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
     opt.levels = levels[k];
     lc_Image *fast = NULL, *general = NULL;
     lc_RenderStats sf, sg;
-    int rc = lc_render(renderer, b, &opt, &fast, &sf, &err);
-    lc_renderer_set_shortcuts(renderer, 0);
-    if (rc == LC_OK) rc = lc_render(renderer, b, &opt, &general, &sg, &err);
-    lc_renderer_set_shortcuts(renderer, 1);
     lc_DiffStats d;
-    if (rc == LC_OK) rc = lc_image_diff(fast, general, &d, NULL, &err);
+    int rc = render_fast_and_general(b, &opt, &fast, &general, &sf, &sg, &d, &err);
     CHECK(rc == LC_OK, "%s, %s: %s", name, what[k], err.msg);
     if (rc == LC_OK) {
       printf("  %s %s: shortcuts vs general path max dE76 %.3f; %.1f %% of %llu samples blended 8 blocks "
@@ -340,12 +347,8 @@ static void test_cell_skipping(void)
     opt.sampling = (lc_Sampling)sampling;
     lc_Image *fast = NULL, *general = NULL;
     lc_RenderStats sf, sg;
-    int rc = lc_render(renderer, b, &opt, &fast, &sf, &err);
-    lc_renderer_set_shortcuts(renderer, 0);
-    if (rc == LC_OK) rc = lc_render(renderer, b, &opt, &general, &sg, &err);
-    lc_renderer_set_shortcuts(renderer, 1);
     lc_DiffStats d;
-    if (rc == LC_OK) rc = lc_image_diff(fast, general, &d, NULL, &err);
+    int rc = render_fast_and_general(b, &opt, &fast, &general, &sf, &sg, &d, &err);
     CHECK(rc == LC_OK, "corner cube: %s", err.msg);
     if (rc == LC_OK) {
       printf("  corner cube, %s: %llu samples skipping cells, %llu without; max dE76 %.3f, mean %.3f\n",
