@@ -56,23 +56,25 @@ int lc_tf_preset(lc_TF *tf, const char *name, lc_Err *err)
   return lc_fail(err, LC_E_USAGE, "unknown transfer function preset '%s' (known: %s)", name, lc_tf_preset_names());
 }
 
-/* A point's value on the normalised scale. */
-static double normalised(const lc_TF *tf, int i, double vmin, double vmax)
+/* Normalised value v on the TF's own scale: a raw-unit TF is evaluated at the
+   value itself (so a constant volume, where every value normalises to 0,
+   shows the TF at that value), never through the normalisation. */
+static double on_tf_scale(const lc_TF *tf, double v, double vmin, double vmax)
 {
-  if (!tf->raw_units) return tf->value[i];
-  return vmax > vmin ? (tf->value[i] - vmin) / (vmax - vmin) : 0.0;
+  return tf->raw_units ? vmin + v * (vmax - vmin) : v;
 }
 
 void lc_tf_eval(const lc_TF *tf, double v, double vmin, double vmax, double rgba[4])
 {
   int n = tf->npoints, hi = 0;
-  while (hi < n && normalised(tf, hi, vmin, vmax) <= v) hi++;
+  v = on_tf_scale(tf, v, vmin, vmax);
+  while (hi < n && tf->value[hi] <= v) hi++;
   if (hi == 0 || hi == n) {
     const double *c = tf->rgba[hi == 0 ? 0 : n - 1];
     for (int k = 0; k < 4; k++) rgba[k] = c[k];
     return;
   }
-  double x0 = normalised(tf, hi - 1, vmin, vmax), x1 = normalised(tf, hi, vmin, vmax);
+  double x0 = tf->value[hi - 1], x1 = tf->value[hi];
   double t = x1 > x0 ? (v - x0) / (x1 - x0) : 1.0;
   for (int k = 0; k < 4; k++) rgba[k] = tf->rgba[hi - 1][k] + t * (tf->rgba[hi][k] - tf->rgba[hi - 1][k]);
 }
@@ -125,10 +127,9 @@ int lc_tf_transparent_over(const lc_TF *tf, double vmin, double vmax, double lo,
   if (rgba[3] > 0) return 0;
   lc_tf_eval(tf, hi, vmin, vmax, rgba);
   if (rgba[3] > 0) return 0;
-  for (int i = 0; i < tf->npoints; i++) {
-    double x = normalised(tf, i, vmin, vmax);
-    if (x > lo && x < hi && tf->rgba[i][3] > 0) return 0;
-  }
+  const double from = on_tf_scale(tf, lo, vmin, vmax), to = on_tf_scale(tf, hi, vmin, vmax);
+  for (int i = 0; i < tf->npoints; i++)
+    if (tf->value[i] > from && tf->value[i] < to && tf->rgba[i][3] > 0) return 0;
   return 1;
 }
 
@@ -139,9 +140,8 @@ int lc_tf_constant_over(const lc_TF *tf, double vmin, double vmax, double lo, do
   lc_tf_eval(tf, hi, vmin, vmax, b);
   if (memcmp(a, b, sizeof a) != 0) return 0;
   /* piecewise linear: constant when every control point inside agrees too */
-  for (int i = 0; i < tf->npoints; i++) {
-    double x = normalised(tf, i, vmin, vmax);
-    if (x > lo && x < hi && memcmp(tf->rgba[i], a, sizeof a) != 0) return 0;
-  }
+  const double from = on_tf_scale(tf, lo, vmin, vmax), to = on_tf_scale(tf, hi, vmin, vmax);
+  for (int i = 0; i < tf->npoints; i++)
+    if (tf->value[i] > from && tf->value[i] < to && memcmp(tf->rgba[i], a, sizeof a) != 0) return 0;
   return 1;
 }

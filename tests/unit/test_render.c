@@ -42,19 +42,20 @@ static lc_Brick *prep_data(const char *rel, const char *name, uint32_t block)
   return prep_file(path, name, block);
 }
 
-/* Preps a 32^3 u8 volume of value(x, y, z) with the given NRRD spacings, written
+/* Preps an n^3 u8 volume of value(x, y, z) with the given NRRD spacings, written
    to tmpdir/NAME.nrrd first. */
-static lc_Brick *prep_made(const char *name, const char *spacings, uint8_t (*value)(int, int, int))
+static lc_Brick *prep_made(const char *name, int n, const char *spacings, uint8_t (*value)(int, int, int))
 {
   char path[1200];
   snprintf(path, sizeof path, "%s/%s.nrrd", tmpdir, name);
   FILE *f = fopen(path, "wb");
   CHECK(f != NULL, "%s: cannot write", path);
   if (!f) return NULL;
-  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 32 32 32\nspacings: %s\nencoding: raw\n\n", spacings);
-  for (int z = 0; z < 32; z++)
-    for (int y = 0; y < 32; y++)
-      for (int x = 0; x < 32; x++) fputc(value(x, y, z), f);
+  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: %d %d %d\nspacings: %s\nencoding: raw\n\n", n, n, n,
+          spacings);
+  for (int z = 0; z < n; z++)
+    for (int y = 0; y < n; y++)
+      for (int x = 0; x < n; x++) fputc(value(x, y, z), f);
   fclose(f);
   return prep_file(path, name, 16);
 }
@@ -215,7 +216,7 @@ static uint8_t ball(int x, int y, int z)
    cube; the kernel, which works in voxels, shows the reference's image. */
 static void test_anisotropic_spacing(const lc_TF *tf)
 {
-  lc_Brick *b = prep_made("sheet", "1e-6 1 1", ball);
+  lc_Brick *b = prep_made("sheet", 32, "1e-6 1 1", ball);
   lc_Reference *ref = NULL;
   lc_Err err = {0};
   if (b) ref = lc_reference_new(b, &err);
@@ -231,6 +232,56 @@ static void test_anisotropic_spacing(const lc_TF *tf)
   }
   lc_reference_free(ref);
   lc_brick_close(b);
+}
+
+static uint8_t hundred(int x, int y, int z)
+{
+  (void)x, (void)y, (void)z;
+  return 100;
+}
+
+/* Constant volumes (8^3 and 1^3 of 100): every value normalises to 0, and a
+   raw-unit TF is evaluated at the value itself. An orthographic ray along y
+   through the middle crosses n voxels, so with opacity a per voxel the pixel
+   is colour * (1 - (1 - a)^n) on black, from the kernel and the reference. */
+static void test_constant_volume(void)
+{
+  const double raw[3][5] = {{0, 0, 0, 0, 0}, {100, 1, 0.5, 0, 0.3}, {200, 1, 1, 1, 1}};
+  const double normalised[2][5] = {{0, 1, 0.5, 0, 0.5}, {1, 1, 1, 1, 1}};
+  lc_TF tfs[2];
+  lc_Err err = {0};
+  lc_tf_init(&tfs[0], raw, 3, 1, &err);
+  lc_tf_init(&tfs[1], normalised, 2, 0, &err);
+  const double alpha[2] = {0.3, 0.5};
+  for (int n = 1; n <= 8; n += 7) {
+    char name[32];
+    snprintf(name, sizeof name, "constant-%d", n);
+    lc_Brick *b = prep_made(name, n, "1 1 1", hundred);
+    lc_Reference *ref = b ? lc_reference_new(b, &err) : NULL;
+    for (int t = 0; t < 2 && ref; t++) {
+      lc_RenderOptions opt = lc_render_defaults();
+      opt.width = opt.height = 9;
+      opt.tf = &tfs[t];
+      opt.camera = (lc_Camera){.eye = {0.5 * n, -50, 0.5 * n}, .target = {0.5 * n, 0.5 * n, 0.5 * n}, .up = {0, 0, 1},
+                               .ortho = 1, .ortho_height = 1.5 * n};
+      const double cover = 1 - pow(1 - alpha[t], n);
+      const int want[3] = {(int)lround(255 * cover), (int)lround(127.5 * cover), 0};
+      lc_Image *img[2] = {NULL, NULL};
+      int rc = lc_render(renderer, b, &opt, &img[0], NULL, &err);
+      if (rc == LC_OK) rc = lc_reference_render(ref, &opt, &img[1], NULL, &err);
+      CHECK(rc == LC_OK, "constant %d^3: %s", n, err.msg);
+      for (int k = 0; k < 2 && rc == LC_OK; k++) {
+        const uint8_t *px = img[k]->rgba + 4 * (4 * 9 + 4);
+        CHECK(abs(px[0] - want[0]) <= 1 && abs(px[1] - want[1]) <= 1 && px[2] <= 1,
+              "constant %d^3, %s TF, %s: pixel %d,%d,%d, want %d,%d,%d", n, t ? "normalised" : "raw-unit",
+              k ? "reference" : "kernel", px[0], px[1], px[2], want[0], want[1], want[2]);
+      }
+      lc_image_free(img[0]);
+      lc_image_free(img[1]);
+    }
+    lc_reference_free(ref);
+    lc_brick_close(b);
+  }
 }
 
 /* Levels alternating 0 and `coarse` like a 3D checkerboard. */
@@ -335,7 +386,7 @@ static uint8_t corner_cube(int x, int y, int z) { return x < 4 && y < 4 && z < 4
 
 static void test_cell_skipping(void)
 {
-  lc_Brick *b = prep_made("corner-cube", "1 1 1", corner_cube);
+  lc_Brick *b = prep_made("corner-cube", 32, "1 1 1", corner_cube);
   if (!b) return;
   lc_TF tf;
   const double points[3][5] = {{0, 0, 0, 0, 0}, {0.3, 1, 0.5, 0.2, 0}, {1, 1, 0.9, 0.8, 0.6}};
@@ -950,6 +1001,7 @@ int main(void)
   if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
   test_cell_skipping();
+  test_constant_volume();
   test_anisotropic_spacing(&vessels);
   if (chest) test_adaptive(chest, "chest", &skin_bone, oblique, 2.0);
   if (head) test_adaptive(head, "head", &bone, oblique, 2.0);
