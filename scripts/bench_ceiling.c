@@ -10,7 +10,7 @@
  * out as the blocks tile it (grid * B voxels per axis, edge blocks padded as
  * their bricks are), so each sample clamps into its own block as NB does in the
  * atlas; the TF is baked by lodcast's own code with lodcast's defaults (step
- * 0.5, 1024 entries, ERT 0.99). Empty space is skipped by cells as lodcast
+ * 0.5, the table size lc_render_tf_size gives, ERT 0.99). Empty space is skipped by cells as lodcast
  * does (half a block per axis, cell c = cx + 2 cy + 4 cz): each cell's value
  * range over its block's L0 brick with a one-voxel apron clamped into the
  * brick (src/resident.c's brick_cell_ranges), widened by the cells across from
@@ -513,6 +513,7 @@ int main(int argc, char **argv)
   if (rc == LC_OK) rc = load_voxels(b, &voxels, &err);
   if (rc != LC_OK) goto done;
   const lc_BrickHeader *h = lc_brick_header(b);
+  opt.tf_size = lc_render_tf_size(&opt, h); /* the kernel's table for this volume */
   table = malloc(sizeof *table * 4 * opt.tf_size);
   skip = malloc(h->nblocks);
   if (!table || !skip) {

@@ -286,7 +286,8 @@ int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err);
 /* ==== Transfer functions ==== */
 
 #define LC_TF_MAX_POINTS 256
-#define LC_TF_DEFAULT_SIZE 1024
+#define LC_TF_DEFAULT_SIZE 1024   /* the least table lc_RenderOptions.tf_size = 0 makes */
+#define LC_TF_MAX_SIZE 65536
 
 /* Piecewise-linear RGBA over the value normalised to [0, 1] between the data's
    minimum and maximum (or over raw input units), held constant beyond the end
@@ -448,7 +449,9 @@ typedef struct lc_RenderOptions {
   uint32_t width, height;
   lc_Camera camera;
   const lc_TF *tf;
-  uint32_t tf_size;          /* baked table entries, 2..65536 */
+  uint32_t tf_size;          /* baked table entries, 2..LC_TF_MAX_SIZE; 0 (the default): 8 per
+                                narrowest gap between the TF's points, at least LC_TF_DEFAULT_SIZE and
+                                at most LC_TF_MAX_SIZE (lc_render_tf_size) */
   double step;               /* voxels of the smallest spacing, 0.001..1000 */
   lc_Sampling sampling;      /* NB, or II across blocks of different levels */
   int level;                 /* uniform level when levels is NULL */

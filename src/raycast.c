@@ -422,10 +422,13 @@ static int make_resident(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *op
   return LC_OK;
 }
 
-int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *opt, lc_Image **out,
+int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Image **out,
               lc_RenderStats *stats, lc_Err *err)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
+  lc_RenderOptions sized = *asked; /* with the TF table's size for this volume */
+  sized.tf_size = asked->tf ? lc_render_tf_size(asked, h) : asked->tf_size;
+  const lc_RenderOptions *opt = &sized;
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
   uint8_t *levels = NULL, *skip = NULL, *culled = NULL;

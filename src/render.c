@@ -5,7 +5,7 @@
 
 lc_RenderOptions lc_render_defaults(void)
 {
-  return (lc_RenderOptions){.width = 512, .height = 512, .tf_size = LC_TF_DEFAULT_SIZE, .step = 0.5,
+  return (lc_RenderOptions){.width = 512, .height = 512, .tf_size = 0, .step = 0.5,
                             .sampling = LC_II, .ert = 0.99};
 }
 
@@ -19,8 +19,9 @@ int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err)
   if (!(opt->ert > 0 && opt->ert <= 1))
     return lc_fail(err, LC_E_USAGE, "early termination threshold %g is outside (0, 1]", opt->ert);
   if (!opt->tf) return lc_fail(err, LC_E_USAGE, "no transfer function");
-  if (opt->tf_size < 2 || opt->tf_size > 65536)
-    return lc_fail(err, LC_E_USAGE, "transfer function table size %u is outside 2..65536", opt->tf_size);
+  if (opt->tf_size == 1 || opt->tf_size > LC_TF_MAX_SIZE)
+    return lc_fail(err, LC_E_USAGE, "transfer function table size %u is outside 2..%u (or 0: sized for the TF)",
+                   opt->tf_size, LC_TF_MAX_SIZE);
   if (opt->sampling != LC_NB && opt->sampling != LC_II) return lc_fail(err, LC_E_USAGE, "unknown sampling");
   if (opt->mode != LC_COMPLETE && opt->mode != LC_PROGRESSIVE) return lc_fail(err, LC_E_USAGE, "unknown mode");
   for (int c = 0; c < 3; c++)
@@ -69,4 +70,18 @@ int lc_render_check_step(const lc_RenderOptions *opt, const lc_BrickHeader *h, l
     return lc_fail(err, LC_E_USAGE, "step %g voxels is longer than the volume's diagonal (%.4g voxels of the "
                    "smallest spacing)", opt->step, diagonal);
   return LC_OK;
+}
+
+uint32_t lc_render_tf_size(const lc_RenderOptions *opt, const lc_BrickHeader *h)
+{
+  if (opt->tf_size) return opt->tf_size;
+  /* The narrowest gap between two of the TF's points, normalised; 0 for a step.
+     Entries hold opacity corrected for the step, which is not linear between
+     two points, so even a gap of one stored value needs several. */
+  const lc_TF *tf = opt->tf;
+  const double unit = tf->raw_units ? (h->value_max > h->value_min ? h->value_max - h->value_min : 1.0) : 1.0;
+  double gap = 1.0;
+  for (int i = 1; i < tf->npoints; i++) gap = fmin(gap, (tf->value[i] - tf->value[i - 1]) / unit);
+  const double wanted = gap > 0 ? ceil(8.0 / gap) + 1 : LC_TF_MAX_SIZE;
+  return (uint32_t)fmin(LC_TF_MAX_SIZE, fmax(LC_TF_DEFAULT_SIZE, wanted));
 }

@@ -29,6 +29,10 @@ void lc_renderer_set_caching(lc_Renderer *r, int on);
 /* World length of one step: opt->step times the smallest spacing. */
 double lc_render_step_world(const lc_RenderOptions *opt, const lc_BrickHeader *h);
 
+/* The TF table size a frame of h takes: opt->tf_size, or when that is 0 the
+   size lodcast.h describes. */
+uint32_t lc_render_tf_size(const lc_RenderOptions *opt, const lc_BrickHeader *h);
+
 /* LC_E_USAGE when a step is longer than the volume's diagonal (every ray
    could then pass between two samples), naming that length. */
 int lc_render_check_step(const lc_RenderOptions *opt, const lc_BrickHeader *h, lc_Err *err);

@@ -284,6 +284,32 @@ static void test_constant_volume(void)
   }
 }
 
+/* A sharp TF on u16 data (raw units: transparent to 1000, opaque from 1001):
+   the default table, one entry per stored value here, matches the reference,
+   which evaluates the TF itself; 1024 entries (3.8 values each) smear it. */
+static void test_sharp_tf(lc_Brick *b)
+{
+  const double points[4][5] = {{0, 0, 0, 0, 0}, {1000, 0, 0, 0, 0}, {1001, 1, 0.9, 0.8, 1}, {4000, 1, 0.9, 0.8, 1}};
+  lc_TF tf;
+  lc_Err err = {0};
+  lc_tf_init(&tf, points, 4, 1, &err);
+  lc_Reference *ref = lc_reference_new(b, &err);
+  CHECK(ref != NULL, "reference volume: %s", err.msg);
+  const double dir[3] = {0.6, -0.64, 0.48};
+  for (int coarse = 0; coarse < 2 && ref; coarse++) {
+    lc_RenderOptions opt = options_for(b, &tf, dir, 2.5, 96);
+    opt.tf_size = coarse ? 1024 : 0;
+    Compare c;
+    if (compare(b, ref, &opt, NULL, &c) != LC_OK) continue;
+    printf("  sharp raw TF on u16, %s table: kernel vs reference mean dE76 %.3f p99 %.3f max %.3f\n",
+           coarse ? "a 1024-entry" : "the default", c.d.de76_mean, c.d.de76_p99, c.d.de76_max);
+    if (coarse) CHECK(c.d.de76_max > 3, "a 1024-entry table smears the step: max dE76 %.3f", c.d.de76_max);
+    else CHECK(c.d.de76_mean < 0.5 && c.d.de76_max < 3, "sharp TF, default table: mean dE76 %.3f max %.3f",
+               c.d.de76_mean, c.d.de76_max);
+  }
+  lc_reference_free(ref);
+}
+
 /* Levels alternating 0 and `coarse` like a 3D checkerboard. */
 static uint8_t *checkerboard(const lc_BrickHeader *h, int coarse)
 {
@@ -996,6 +1022,7 @@ int main(void)
   if (head) test_l0_against_reference(head, "CT head (u16)", &bone);
   if (chest) test_l0_against_reference(chest, "CT chest (u8)", &skin_bone);
   if (head) test_far_eye(head, "CT head (u16)", &bone);
+  if (head) test_sharp_tf(head);
   const double oblique[3] = {0.6, -0.64, 0.48};
   if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
