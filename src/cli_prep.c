@@ -41,7 +41,7 @@ static const lc_CliOption options[] = {
   {.name = "--bins", .kind = LC_CLI_U32, .offset = offsetof(PrepArgs, opt.bins), .value = "N",
    .help = "histogram bins per block (default 32)", .lo = 1, .hi = 1 << 20},
   {.name = "--zstd", .kind = LC_CLI_INT, .offset = offsetof(PrepArgs, opt.zstd_level), .value = "L",
-   .help = "zstd level, 1..19 (default 3)", .lo = 0, .hi = 99},
+   .help = "zstd level, 1..19 (default 2)", .lo = 0, .hi = 99},
   {.name = "--threads", .kind = LC_CLI_INT, .offset = offsetof(PrepArgs, opt.threads), .value = "N",
    .help = "compression threads (default: one per CPU)", .lo = 1, .hi = 4096},
   {.name = "--quiet", .kind = LC_CLI_FLAG, .offset = offsetof(PrepArgs, quiet), .help = "no progress bars"},

@@ -161,7 +161,7 @@ typedef struct lc_PrepStats {
   lc_Quant quant;
 } lc_PrepStats;
 
-/* The defaults: B = 16, 32 bins, zstd level 3, one thread per CPU, progress on. */
+/* The defaults: B = 16, 32 bins, zstd level 2, one thread per CPU, progress on. */
 lc_PrepOptions lc_prep_defaults(void);
 
 /* LC_OK, or LC_E_USAGE with a message naming the bad option. */

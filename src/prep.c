@@ -96,7 +96,9 @@ typedef struct Prep {
 
 lc_PrepOptions lc_prep_defaults(void)
 {
-  return (lc_PrepOptions){.block = 16, .bins = 32, .zstd_level = 3, .threads = 0, .progress = 1};
+  /* zstd level 2: on frames of 8 KiB and less, level 3 spends about 40 % more
+     time for files about 0.5 % smaller (measured on 512^3 u16 and bonsai u8). */
+  return (lc_PrepOptions){.block = 16, .bins = 32, .zstd_level = 2, .threads = 0, .progress = 1};
 }
 
 int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err)
