@@ -1,8 +1,9 @@
 /* Preprocessing: streams a source slab by slab (B z-slices at a time), cuts
    each slab into B^3 blocks, builds every block's pyramid and metadata and
-   compresses each level on worker threads, then writes the brick file in
-   Z-order under a temporary name and renames it into place. Memory grows with
-   Nx*Ny*B, never with Nz. */
+   compresses each level on worker threads, and writes each slab's frames at
+   their final place as soon as it is done (the block table in Z-order), under
+   a temporary name renamed into place at the end. Memory grows with Nx*Ny*B,
+   never with Nz. */
 #define _GNU_SOURCE /* sync_file_range, where there is one */
 #include "lodcast.h"
 
@@ -12,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/uio.h>
 #include <unistd.h>
 #include <zlib.h>
 #include <zstd.h>
@@ -27,21 +29,22 @@
 #include "zorder.h"
 
 enum {
-  COPY_GROUP_BYTES = 256 << 10, /* frames one assembly job gathers for one write */
-  TABLE_RUN = 2048,             /* table entries read, re-pointed and written back at once */
-  ENTRY_RUN = 64                /* at most this many entries of a slab written at once */
+  TABLE_RUN = 2048, /* table entries read back at once for its CRC */
+  ENTRY_RUN = 64,   /* at most this many entries of a slab written at once */
+  IOV_BATCH = 256   /* blocks' frames gathered into one write */
 };
 
 /* What one block of a slab contributes: metadata, and where its frames are. */
 typedef struct BlockOutput {
   size_t at;                     /* its frames' offset in the slab's frames */
+  uint64_t offset;               /* and in the file's data, once placed (place_slab_frames) */
   uint32_t csize[LC_MAX_LEVELS];
   lc_BlockStats stats;
 } BlockOutput;
 
 /* The compressed pyramids of one slab. Frames are packed in the order blocks
-   finish (each block's levels together), so the slab is one write and only
-   the memory they fill is touched. */
+   finish (each block's levels together), so only the memory they fill is
+   touched; they are gathered into Z-order as they are written. */
 typedef struct SlabOutput {
   uint8_t *frames;               /* capacity: blocks * frames_capacity */
   atomic_size_t used;
@@ -62,7 +65,6 @@ typedef struct WorkerScratch {
   uint32_t constant_value;
   uint8_t *constant_frames;
   uint32_t constant_csize[LC_MAX_LEVELS];
-  uint8_t *copy_buffer;          /* assembly: COPY_GROUP_BYTES, or one block's frames if more */
 } WorkerScratch;
 
 typedef struct Prep {
@@ -86,12 +88,11 @@ typedef struct Prep {
   uint32_t *zindex;              /* row-major block index -> its place in Z-order */
   uint32_t *slab_order;          /* one slab's row-major block indices in Z-order */
   uint8_t *entries;              /* ENTRY_RUN encoded table entries */
+  struct iovec *iov;             /* IOV_BATCH pieces of one slab's frames */
   lc_AtomicFile *file;           /* the brick file, under OUT.tmp until committed; then NULL */
   const char *tmp_path;          /* OUT.tmp, for messages */
   int out;                       /* file's descriptor: table and frames go by pwrite at their offsets */
-  char *data_path;               /* OUT.tmp.data */
-  FILE *data;                    /* frames slab after slab, before they are put in Z-order */
-  uint64_t data_bytes;
+  uint64_t data_bytes;           /* frames written so far */
 } Prep;
 
 lc_PrepOptions lc_prep_defaults(void)
@@ -201,15 +202,14 @@ static void compress_block(void *ctx, int worker, size_t index)
   memcpy(p->filling->frames + out->at, frames, total);
 }
 
-/* Encodes the table entry of block i of a slab, with frame offsets into the
-   data file for now. */
+/* Encodes the table entry of block i of a slab, pointing at its placed frames. */
 static void encode_slab_entry(const Prep *p, const SlabOutput *slab, size_t i, uint32_t slab_z, uint8_t *buf)
 {
   const lc_BrickHeader *h = &p->h;
   const BlockOutput *out = &slab->blocks[i];
   lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), slab_z / h->block},
                     .min = out->stats.min, .max = out->stats.max, .mean = (float)out->stats.mean};
-  uint64_t at = p->data_bytes + out->at;
+  uint64_t at = out->offset;
   for (uint32_t k = 0; k < h->levels; k++) {
     m.rms[k] = (float)out->stats.rms[k];
     m.offset[k] = at;
@@ -230,16 +230,63 @@ static int write_entries(const Prep *p, uint32_t place, size_t n, lc_Err *err)
   return LC_OK;
 }
 
-/* Appends a slab's frames to the data file and writes each block's table
-   entry at its Z-order place, entries that are neighbours there in one piece. */
+/* 0 when a read or write moved all `want` bytes, else an errno value. */
+static int io_status(ssize_t done, size_t want)
+{
+  return done == (ssize_t)want ? 0 : done < 0 ? errno : EIO;
+}
+
+/* Writes the first n pieces, `bytes` in all, at data offset `at`; 0 or an errno value. */
+static int write_pieces(const Prep *p, int n, size_t bytes, uint64_t at)
+{
+  return io_status(pwritev(p->out, p->iov, n, (off_t)(p->h.data_offset + at)), bytes);
+}
+
+/* Writes a slab's frames after those of the slabs before it, its blocks in
+   Z-order whichever worker finished first (so the file does not depend on the
+   thread count), and records where each block's frames went. */
+static int place_slab_frames(Prep *p, SlabOutput *slab, lc_Err *err)
+{
+  const lc_BrickHeader *h = &p->h;
+  const size_t row = (size_t)h->grid[0] * h->grid[1];
+  const uint64_t start = p->data_bytes;
+  uint64_t at = start, batch_at = start;
+  int n = 0, e = 0;
+  for (size_t j = 0; j < row && !e; j++) {
+    BlockOutput *out = &slab->blocks[p->slab_order[j]];
+    const size_t size = frames_bytes(h, out->csize);
+    uint8_t *frames = slab->frames + out->at;
+    out->offset = at;
+    at += size;
+    if (n > 0 && (uint8_t *)p->iov[n - 1].iov_base + p->iov[n - 1].iov_len == frames) {
+      p->iov[n - 1].iov_len += size; /* blocks that finished one after the other: one piece */
+      continue;
+    }
+    if (n == IOV_BATCH) {
+      e = write_pieces(p, n, (size_t)(out->offset - batch_at), batch_at);
+      n = 0;
+      batch_at = out->offset;
+    }
+    p->iov[n++] = (struct iovec){.iov_base = frames, .iov_len = size};
+  }
+  if (!e) e = write_pieces(p, n, (size_t)(at - batch_at), batch_at);
+  if (e) return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(e));
+#ifdef SYNC_FILE_RANGE_WRITE
+  /* Start writing the slab's frames to disk, so that the final fsync waits less. */
+  sync_file_range(p->out, (off_t)(h->data_offset + start), (off_t)(at - start), SYNC_FILE_RANGE_WRITE);
+#endif
+  p->data_bytes = at;
+  return LC_OK;
+}
+
+/* Writes a slab's frames, then each block's table entry at its Z-order place,
+   entries that are neighbours there in one piece. */
 static int write_slab_outputs(Prep *p, SlabOutput *slab, uint32_t slab_z, lc_Err *err)
 {
   const lc_BrickHeader *h = &p->h;
   const size_t entry_bytes = (size_t)lc_brick_entry_bytes(h->levels, h->bins);
   const size_t row = (size_t)h->grid[0] * h->grid[1], first = (size_t)(slab_z / h->block) * row;
-  const size_t used = atomic_load(&slab->used);
-  if (fwrite(slab->frames, 1, used, p->data) != used)
-    return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->data_path, strerror(errno));
+  if (place_slab_frames(p, slab, err) != LC_OK) return LC_E_IO;
   uint32_t place = 0;
   size_t pending = 0; /* entries encoded for places place.. */
   int rc = LC_OK;
@@ -254,7 +301,6 @@ static int write_slab_outputs(Prep *p, SlabOutput *slab, uint32_t slab_z, lc_Err
     encode_slab_entry(p, slab, i, slab_z, p->entries + pending++ * entry_bytes);
   }
   if (rc == LC_OK) rc = write_entries(p, place, pending, err);
-  p->data_bytes += used;
   atomic_store(&slab->used, 0);
   return rc;
 }
@@ -314,8 +360,7 @@ static int setup_workers(Prep *p, lc_Err *err)
     s->pyramid = lc_pyramid_scratch_new(h->block);
     s->frames = malloc(p->frames_capacity);
     s->constant_frames = malloc(p->frames_capacity);
-    s->copy_buffer = malloc(p->frames_capacity > COPY_GROUP_BYTES ? p->frames_capacity : COPY_GROUP_BYTES);
-    if (!s->pyramid || !s->frames || !s->constant_frames || !s->copy_buffer)
+    if (!s->pyramid || !s->frames || !s->constant_frames)
       return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
     for (uint32_t k = 0; k < h->levels; k++) {
       s->cctx[k] = ZSTD_createCCtx();
@@ -360,6 +405,10 @@ static int setup(Prep *p, lc_Err *err)
   if (lc_mul3_checked(h->grid[0], h->grid[1], h->grid[2], UINT32_MAX, &nblocks) != 0)
     return lc_fail(err, LC_E_RANGE, "%s: too many blocks for block size %u", in->name, h->block);
   h->nblocks = (uint32_t)nblocks;
+  /* The table's size is known now, so frames can go straight to their place after it. */
+  h->table_offset = LC_BRICK_HEADER_BYTES;
+  h->table_bytes = lc_brick_entry_bytes(h->levels, h->bins) * h->nblocks;
+  h->data_offset = h->table_offset + h->table_bytes;
   p->bytes = (int)lc_voxel_size(p->q->stored);
   p->identity = lc_quant_is_identity(p->q, in);
   for (uint32_t k = 0; k < h->levels; k++)
@@ -378,8 +427,9 @@ static int setup(Prep *p, lc_Err *err)
   p->zindex = malloc(sizeof *p->zindex * h->nblocks);
   p->slab_order = malloc(sizeof *p->slab_order * row);
   p->entries = malloc((size_t)lc_brick_entry_bytes(h->levels, h->bins) * ENTRY_RUN);
-  if ((!p->identity && !p->converted) || !have_outputs || !p->zindex ||
-      !p->slab_order || !p->entries || zorder_index(h, p->zindex, p->slab_order) != 0)
+  p->iov = malloc(sizeof *p->iov * IOV_BATCH);
+  if ((!p->identity && !p->converted) || !have_outputs || !p->zindex || !p->slab_order || !p->entries ||
+      !p->iov || zorder_index(h, p->zindex, p->slab_order) != 0)
     return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
   return setup_workers(p, err);
 }
@@ -396,7 +446,6 @@ static void teardown(Prep *p)
       lc_pyramid_scratch_free(p->scratch[w].pyramid);
       free(p->scratch[w].frames);
       free(p->scratch[w].constant_frames);
-      free(p->scratch[w].copy_buffer);
       for (int k = 0; k < LC_MAX_LEVELS; k++) {
         ZSTD_freeCCtx(p->scratch[w].cctx[k]);
         free(p->scratch[w].levels[k]);
@@ -409,11 +458,7 @@ static void teardown(Prep *p)
   free(p->zindex);
   free(p->slab_order);
   free(p->entries);
-  if (p->data) {
-    fclose(p->data);
-    remove(p->data_path);
-  }
-  free(p->data_path);
+  free(p->iov);
   lc_atomic_abort(p->file);
 }
 
@@ -444,151 +489,32 @@ static int process_slabs(Prep *p, lc_Pool *pool, lc_Err *err)
   }
   if (rc == LC_OK) rc = write_slab_outputs(p, &p->outputs[(s - 1) % 2], (s - 1) * B, err);
   lc_progress_end(&bar, p->h.input_bytes);
-  if (rc == LC_OK && fflush(p->data) != 0)
-    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", p->data_path, strerror(errno));
   return rc;
 }
 
-/* Assembly copies the frames of a run of table entries in groups of about
-   COPY_GROUP_BYTES, one group per job, so both the reads and the writes run
-   on every worker. */
-typedef struct FrameMove {
-  uint64_t from;                 /* the block's frames in the data file */
-  uint32_t size;
-} FrameMove;
-
-typedef struct CopyGroup {
-  uint32_t first, count;         /* blocks of the run */
-  uint64_t to;                   /* where the first one goes in the brick file */
-} CopyGroup;
-
-typedef struct Assembly {
-  Prep *p;
-  FrameMove moves[TABLE_RUN];
-  CopyGroup groups[TABLE_RUN];
-  atomic_int failed_errno;       /* the first copy failure's errno, 0 if none */
-  uint64_t next_offset;          /* offset from the data offset of the next block's frames */
-  uint32_t crc;                  /* of the table so far */
-} Assembly;
-
-/* 0 when a pread or pwrite moved all `want` bytes, else an errno value. */
-static int io_status(ssize_t done, size_t want)
-{
-  return done == (ssize_t)want ? 0 : done < 0 ? errno : EIO;
-}
-
-/* Job: copies one group, reading blocks that lie back to back in the data
-   file in one piece. */
-static void copy_group(void *ctx, int worker, size_t index)
-{
-  Assembly *a = ctx;
-  const CopyGroup *g = &a->groups[index];
-  const int data = fileno(a->p->data);
-  uint8_t *buf = a->p->scratch[worker].copy_buffer;
-  uint64_t from = a->moves[g->first].from;
-  size_t used = 0, pending = 0;
-  int e = 0;
-  for (uint32_t i = g->first; i < g->first + g->count && !e; i++) {
-    const FrameMove *m = &a->moves[i];
-    if (m->from != from + pending) {
-      e = io_status(pread(data, buf + used, pending, (off_t)from), pending);
-      used += pending;
-      from = m->from;
-      pending = 0;
-    }
-    pending += m->size;
-  }
-  if (!e) e = io_status(pread(data, buf + used, pending, (off_t)from), pending);
-  used += pending;
-  if (!e) e = io_status(pwrite(a->p->out, buf, used, (off_t)g->to), used);
-  int none = 0;
-  if (e) atomic_compare_exchange_strong(&a->failed_errno, &none, e);
-}
-
-/* Points one encoded table entry (the run's index-th) at its frames' final
-   place and records their move, in a new copy group when the last one is full. */
-static void relocate_entry(Assembly *a, uint8_t *entry, uint32_t index, uint32_t *ngroups, size_t *group_bytes)
-{
-  const lc_BrickHeader *h = &a->p->h;
-  lc_BlockMeta m;
-  uint32_t hist[LC_MAX_BINS];
-  lc_brick_decode_entry(h, entry, &m, hist);
-  const uint32_t size = (uint32_t)frames_bytes(h, m.csize);
-  a->moves[index] = (FrameMove){.from = m.offset[0], .size = size};
-  if (*ngroups == 0 || *group_bytes + size > COPY_GROUP_BYTES) {
-    a->groups[(*ngroups)++] = (CopyGroup){.first = index, .to = h->data_offset + a->next_offset};
-    *group_bytes = 0;
-  }
-  a->groups[*ngroups - 1].count++;
-  *group_bytes += size;
-  for (uint32_t k = 0; k < h->levels; k++) {
-    m.offset[k] = a->next_offset;
-    a->next_offset += m.csize[k];
-  }
-  lc_brick_encode_entry(h, &m, hist, entry);
-}
-
-/* Relocates table entries first..first+n-1: reads them, re-points them,
-   writes them back and copies their frames on the workers. */
-static int relocate_run(Assembly *a, lc_Pool *pool, uint32_t first, uint32_t n, uint8_t *run, lc_Err *err)
-{
-  Prep *p = a->p;
-  const size_t entry_bytes = (size_t)lc_brick_entry_bytes(p->h.levels, p->h.bins), bytes = n * entry_bytes;
-  const off_t at = (off_t)(p->h.table_offset + (uint64_t)first * entry_bytes);
-  if (pread(p->out, run, bytes, at) != (ssize_t)bytes)
-    return lc_fail(err, LC_E_IO, "%s: read back failed", p->tmp_path);
-  uint32_t ngroups = 0;
-  size_t group_bytes = 0;
-  for (uint32_t i = 0; i < n; i++) relocate_entry(a, run + i * entry_bytes, i, &ngroups, &group_bytes);
-  a->crc = (uint32_t)crc32(a->crc, run, (uInt)bytes);
-  const uint64_t frames_at = a->groups[0].to, frames_end = p->h.data_offset + a->next_offset;
-  lc_pool_start(pool, copy_group, a, ngroups);
-  int e = io_status(pwrite(p->out, run, bytes, at), bytes);
-  lc_pool_wait(pool);
-#ifdef SYNC_FILE_RANGE_WRITE
-  /* Start writing the run's frames to disk, so that the final fsync waits less. */
-  sync_file_range(p->out, (off_t)frames_at, (off_t)(frames_end - frames_at), SYNC_FILE_RANGE_WRITE);
-#endif
-  if (e) return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(e));
-  int failed = atomic_load(&a->failed_errno);
-  if (failed) return lc_fail(err, LC_E_IO, "%s: copying frames from %s failed: %s", p->tmp_path, p->data_path,
-                             strerror(failed));
-  return LC_OK;
-}
-
-/* Walks the table in Z-order: appends each block's frames after the table,
-   points its entry at them, and finally writes the header (until then the file
-   has no magic and does not open). */
-static int assemble(Prep *p, lc_Pool *pool, lc_Err *err)
+/* The header, last: until it is written the file has no magic and does not
+   open. The table's CRC comes from reading it back, since its entries went to
+   their places slab by slab. */
+static int write_header(Prep *p, lc_Err *err)
 {
   lc_BrickHeader *h = &p->h;
   const size_t entry_bytes = (size_t)lc_brick_entry_bytes(h->levels, h->bins);
-  h->table_offset = LC_BRICK_HEADER_BYTES;
-  h->table_bytes = entry_bytes * h->nblocks;
-  h->data_offset = h->table_offset + h->table_bytes;
   h->data_bytes = p->data_bytes;
-  Assembly *a = calloc(1, sizeof *a);
-  uint8_t *run = malloc(entry_bytes * TABLE_RUN);
-  uint8_t head[LC_BRICK_HEADER_BYTES];
-  int rc = LC_OK;
-  if (!a || !run) {
-    rc = lc_fail(err, LC_E_NOMEM, "out of memory writing %s", p->tmp_path);
-    goto done;
+  uint8_t *run = malloc(entry_bytes * TABLE_RUN), head[LC_BRICK_HEADER_BYTES];
+  if (!run) return lc_fail(err, LC_E_NOMEM, "out of memory writing %s", p->tmp_path);
+  uint32_t crc = (uint32_t)crc32(0, NULL, 0);
+  int e = 0;
+  for (uint32_t first = 0; first < h->nblocks && !e; first += TABLE_RUN) {
+    const size_t bytes = entry_bytes * (h->nblocks - first < TABLE_RUN ? h->nblocks - first : TABLE_RUN);
+    e = io_status(pread(p->out, run, bytes, (off_t)(h->table_offset + entry_bytes * first)), bytes);
+    crc = (uint32_t)crc32(crc, run, (uInt)bytes);
   }
-  a->p = p;
-  a->crc = (uint32_t)crc32(0, NULL, 0);
-  for (uint32_t first = 0; first < h->nblocks && rc == LC_OK; first += TABLE_RUN) {
-    const uint32_t n = h->nblocks - first < TABLE_RUN ? h->nblocks - first : TABLE_RUN;
-    rc = relocate_run(a, pool, first, n, run, err);
-  }
-  if (rc != LC_OK) goto done;
-  lc_brick_encode_header(h, a->crc, head);
-  if (pwrite(p->out, head, sizeof head, 0) != (ssize_t)sizeof head)
-    rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(errno));
-done:
-  free(a);
   free(run);
-  return rc;
+  if (e) return lc_fail(err, LC_E_IO, "%s: read back failed: %s", p->tmp_path, strerror(e));
+  lc_brick_encode_header(h, crc, head);
+  if ((e = io_status(pwrite(p->out, head, sizeof head, 0), sizeof head)))
+    return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(e));
+  return LC_OK;
 }
 
 static int open_outputs(Prep *p, const char *out_path, lc_Err *err)
@@ -597,10 +523,6 @@ static int open_outputs(Prep *p, const char *out_path, lc_Err *err)
   if (rc != LC_OK) return rc;
   p->tmp_path = lc_atomic_temp_path(p->file);
   p->out = fileno(lc_atomic_stream(p->file));
-  if (!(p->data_path = lc_atomic_name(out_path, ".tmp.data")))
-    return lc_fail(err, LC_E_NOMEM, "%s: out of memory", out_path);
-  p->data = fopen(p->data_path, "w+b");
-  if (!p->data) return lc_fail(err, LC_E_IO, "%s: cannot create: %s", p->data_path, strerror(errno));
   return LC_OK;
 }
 
@@ -630,7 +552,7 @@ int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_
   if ((rc = setup(&p, err)) != LC_OK) goto done;
   if ((rc = open_outputs(&p, out_path, err)) != LC_OK) goto done;
   if ((rc = process_slabs(&p, pool, err)) != LC_OK) goto done;
-  if ((rc = assemble(&p, pool, err)) != LC_OK) goto done;
+  if ((rc = write_header(&p, err)) != LC_OK) goto done;
   rc = lc_atomic_commit(p.file, err);
   p.file = NULL;
   if (rc != LC_OK) goto done;

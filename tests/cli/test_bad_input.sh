@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # Bad input and bad usage: every case must end with ONE clear error line on
 # stderr ("lodcast: ..." naming the offending file or option and the problem),
-# a non-zero exit that is not a crash, and no output file (nor OUT.tmp,
-# OUT.tmp.data) left behind.
+# a non-zero exit that is not a crash, and no output file (nor OUT.tmp) left
+# behind.
 #
 # Environment (set by tests/run.sh): LODCAST (the binary), LODCAST_TEST_DATA
 # (tests/data), LODCAST_TMP (scratch). Prints `ok NAME` / `FAIL NAME: why` per
@@ -30,14 +30,14 @@ mkdir -p "$T/out" "$T/log"
 #   text the message must contain: the offending file (a path substring) or,
 #   for usage errors, the offending option. WORD_REGEX (grep -E, any case) is
 #   the word for the problem. OUTPUT_FILE is the file the command was asked to
-#   write ("-" when it writes none); it, OUTPUT_FILE.tmp and
-#   OUTPUT_FILE.tmp.data must not exist afterwards.
+#   write ("-" when it writes none); it and OUTPUT_FILE.tmp must not exist
+#   afterwards.
 expect_error() {
   local name=$1 out=$2 words=$3
   shift 3
   [ "${1:-}" = "--" ] && shift
   local err="$T/log/$name.stderr" why=()
-  if [ "$out" != "-" ]; then rm -f "$out" "$out.tmp" "$out.tmp.data"; fi
+  if [ "$out" != "-" ]; then rm -f "$out" "$out.tmp"; fi
   timeout 120 "$@" >"$T/log/$name.stdout" 2>"$err"
   local rc=$?
   if [ "$rc" -eq 0 ]; then why+=("exit status 0")
@@ -61,7 +61,7 @@ expect_error() {
   grep -qEi -- "$words" <<<"$msg" || why+=("message lacks /$words/")
   if [ "$out" != "-" ]; then
     local f
-    for f in "$out" "$out.tmp" "$out.tmp.data"; do
+    for f in "$out" "$out.tmp"; do
       [ -e "$f" ] && why+=("left $f behind")
     done
   fi

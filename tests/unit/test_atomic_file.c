@@ -227,7 +227,7 @@ static void check_prep_export(const char *dir)
   CHECK(src != NULL, "generator: %s", err.msg);
   if (!src) goto done;
   CHECK(lc_prep(src, lcv, &opt, NULL, &err) == LC_OK, "prep at a long path: %s", err.msg);
-  CHECK(!temp_exists(lcv, ".tmp") && !temp_exists(lcv, ".tmp.data"), "prep leaves no temporaries");
+  CHECK(!temp_exists(lcv, ".tmp"), "prep leaves no temporary");
   lc_Brick *b = lc_brick_open(lcv, &err);
   CHECK(b != NULL, "the brick file opens: %s", err.msg);
   if (b) {
@@ -251,8 +251,7 @@ static void check_prep_export(const char *dir)
   int rc = lc_prep(src, lcv, &opt, NULL, &err);
   limit_file_size(0);
   CHECK(rc == LC_E_IO, "a failed prep is LC_E_IO: %s", err.msg);
-  CHECK(holds(lcv, "old") && !temp_exists(lcv, ".tmp") && !temp_exists(lcv, ".tmp.data"),
-        "failed prep: old file untouched, no temporaries");
+  CHECK(holds(lcv, "old") && !temp_exists(lcv, ".tmp"), "failed prep: old file untouched, no temporary");
   lc_source_close(src);
 done:
   free(lcv);

@@ -1,6 +1,7 @@
 /* The file round trip: prep real raw files of odd dims, then every level of
    every block decodes to what brute force computes from the input, the
-   metadata matches, and export reproduces L0 bit for bit. */
+   metadata matches, and export reproduces L0 bit for bit; the file does not
+   depend on prep's thread count. */
 #include <pthread.h>
 #include <stdint.h>
 #include <string.h>
@@ -271,6 +272,80 @@ static void check_concurrent_reads(void)
   lc_brick_close(b);
 }
 
+/* The bytes of a whole file (malloc'd, *size set); NULL when it cannot be read. */
+static uint8_t *read_whole(const char *path, size_t *size)
+{
+  FILE *f = fopen(path, "rb");
+  if (!f) return NULL;
+  fseek(f, 0, SEEK_END);
+  long n = ftell(f);
+  rewind(f);
+  uint8_t *buf = n > 0 ? malloc((size_t)n) : NULL;
+  if (buf && fread(buf, 1, (size_t)n, f) != (size_t)n) {
+    free(buf);
+    buf = NULL;
+  }
+  fclose(f);
+  *size = buf ? (size_t)n : 0;
+  return buf;
+}
+
+/* The data as prep lays it out (docs/FORMAT.md, Writing): slab after slab, the
+   blocks of a slab in table order, each block's levels together from L0, no
+   gaps. Returns the number of frames out of that place. */
+static int frames_out_of_place(const lc_Brick *b)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  int misplaced = 0;
+  uint64_t next = 0;
+  for (uint32_t z = 0; z < h->grid[2]; z++)
+    for (uint32_t i = 0; i < h->nblocks; i++) {
+      const lc_BlockMeta *m = lc_brick_block(b, i);
+      if (m->pos[2] != z) continue;
+      for (uint32_t k = 0; k < h->levels; k++) {
+        misplaced += m->offset[k] != next;
+        next = m->offset[k] + m->csize[k];
+      }
+    }
+  return misplaced + (next != h->data_bytes);
+}
+
+/* The file is the same byte for byte whatever the number of workers, and its
+   frames lie where docs/FORMAT.md says. */
+static void check_thread_count_invariance(void)
+{
+  const uint32_t d[3] = {45, 38, 29};
+  size_t n = (size_t)d[0] * d[1] * d[2];
+  uint16_t *v = malloc(n * 2);
+  for (size_t i = 0; i < n; i++) v[i] = (uint16_t)(i % 5000 < 2000 ? 700 : rng() % 4000); /* with constant blocks */
+  const int threads[] = {1, 2, 3, 7};
+  uint8_t *first = NULL;
+  size_t first_size = 0;
+  for (size_t t = 0; t < sizeof threads / sizeof *threads; t++) {
+    char name[32], path[1100];
+    snprintf(name, sizeof name, "invariance%d.raw", threads[t]);
+    lc_Brick *b = prep_raw(name, v, n * 2, d, LC_U16, 8, 32, threads[t]);
+    if (!b) break;
+    CHECK(frames_out_of_place(b) == 0, "%d threads: %d frames out of place", threads[t], frames_out_of_place(b));
+    lc_brick_close(b);
+    tmp_path(path, sizeof path - 4, name);
+    strcat(path, ".lcv");
+    size_t size;
+    uint8_t *bytes = read_whole(path, &size);
+    CHECK(bytes != NULL, "read %s back", path);
+    if (!first) {
+      first = bytes;
+      first_size = size;
+      continue;
+    }
+    CHECK(bytes && size == first_size && memcmp(bytes, first, size) == 0,
+          "%d threads write the same %zu bytes as 1", threads[t], first_size);
+    free(bytes);
+  }
+  free(first);
+  free(v);
+}
+
 /* The stored-to-normalised map: the range's ends go to 0 and 1, a constant
    volume to 0, and the scale/bias form agrees with the direct one. */
 static void check_normalise(void)
@@ -303,6 +378,7 @@ int main(void)
   check_u16_roundtrip(thin, 32, 64, 2);
   check_quantisation();
   check_concurrent_reads();
+  check_thread_count_invariance();
   check_normalise();
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
