@@ -372,7 +372,9 @@ int main(void)
   snprintf(tmpdir, sizeof tmpdir, "%s/brickfile-XXXXXX", base && *base ? base : "/tmp");
   if (!mkdtemp(tmpdir)) return 1;
   const uint32_t odd[3] = {37, 23, 19}, cube[3] = {32, 32, 32}, thin[3] = {70, 5, 41};
+  const uint32_t wide[3] = {136, 130, 12}; /* 289 blocks a slab: more than one gathered write */
   check_u16_roundtrip(odd, 8, 32, 2);
+  check_u16_roundtrip(wide, 8, 32, 2);
   check_u16_roundtrip(odd, 16, 16, 1);
   check_u16_roundtrip(cube, 16, 256, 2);
   check_u16_roundtrip(thin, 32, 64, 2);
