@@ -272,8 +272,13 @@ static int place_slab_frames(Prep *p, SlabOutput *slab, lc_Err *err)
   if (!e) e = write_pieces(p, n, (size_t)(at - batch_at), batch_at);
   if (e) return lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(e));
 #ifdef SYNC_FILE_RANGE_WRITE
-  /* Start writing the slab's frames to disk, so that the final fsync waits less. */
+  /* Start writing the slab's frames to disk, and wait for all the frames
+     before them to be there while the workers compress, so that the final
+     fsync has little left to wait for. */
   sync_file_range(p->out, (off_t)(h->data_offset + start), (off_t)(at - start), SYNC_FILE_RANGE_WRITE);
+  if (start > 0) /* a length of 0 would mean up to the end of the file */
+    sync_file_range(p->out, (off_t)h->data_offset, (off_t)start,
+                    SYNC_FILE_RANGE_WAIT_BEFORE | SYNC_FILE_RANGE_WRITE | SYNC_FILE_RANGE_WAIT_AFTER);
 #endif
   p->data_bytes = at;
   return LC_OK;
