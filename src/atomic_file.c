@@ -104,19 +104,18 @@ static int open_directory(const char *path, int *dir, const char **base, lc_Err 
   return LC_OK;
 }
 
-/* Creates PATH.tmp.XXXXXX<suffix> in dir (path's directory, base its last
+/* Creates PATH.tmp.XXXXXX in dir (path's directory, base its last
    component) with O_EXCL, trying other letters while the name is taken. Sets
    *fd, *temp (malloc'ed path) and *name (its last component, inside *temp); on
    failure *temp is NULL and nothing is created. */
-static int create_unique(int dir, const char *path, const char *base, const char *suffix, int *fd, char **temp,
-                         const char **name, lc_Err *err)
+static int create_unique(int dir, const char *path, const char *base, int *fd, char **temp, const char **name,
+                         lc_Err *err)
 {
   static const char infix[] = ".tmp.XXXXXX";
-  const size_t n = strlen(path), m = strlen(suffix), letters = n + sizeof infix - 7;
-  if (!(*temp = malloc(n + sizeof infix + m))) return lc_fail(err, LC_E_NOMEM, "%s: out of memory", path);
+  const size_t n = strlen(path), letters = n + sizeof infix - 7;
+  if (!(*temp = malloc(n + sizeof infix))) return lc_fail(err, LC_E_NOMEM, "%s: out of memory", path);
   memcpy(*temp, path, n);
-  memcpy(*temp + n, infix, sizeof infix - 1);
-  memcpy(*temp + n + sizeof infix - 1, suffix, m + 1);
+  memcpy(*temp + n, infix, sizeof infix);
   *name = *temp + (base - path);
   for (int tries = 0; tries < 100; tries++) {
     unique_letters(*temp + letters);
@@ -145,7 +144,7 @@ int lc_atomic_open(const char *path, lc_AtomicFile **out, lc_Err *err)
 {
   *out = NULL;
   const char *base;
-  int dir, fd = -1;
+  int dir = -1, fd = -1;
   int rc = open_directory(path, &dir, &base, err);
   if (rc != LC_OK) return rc;
   lc_AtomicFile *af = calloc(1, sizeof *af);
@@ -154,7 +153,7 @@ int lc_atomic_open(const char *path, lc_AtomicFile **out, lc_Err *err)
     goto fail;
   }
   af->target = af->path + (base - path);
-  if ((rc = create_unique(dir, path, base, "", &fd, &af->temp, &af->live.name, err)) != LC_OK) goto fail;
+  if ((rc = create_unique(dir, path, base, &fd, &af->temp, &af->live.name, err)) != LC_OK) goto fail;
   if (!(af->f = fdopen(fd, "w+b"))) {
     rc = lc_fail(err, LC_E_NOMEM, "%s: out of memory", path);
     goto fail;
@@ -210,27 +209,6 @@ void lc_atomic_abort(lc_AtomicFile *af)
   fclose(af->f);
   unlinkat(af->live.dir, af->live.name, 0);
   release(af);
-}
-
-int lc_atomic_scratch(const char *path, FILE **out, char **name, lc_Err *err)
-{
-  *out = NULL;
-  *name = NULL;
-  const char *base, *last;
-  int dir, fd;
-  int rc = open_directory(path, &dir, &base, err);
-  if (rc != LC_OK) return rc;
-  if ((rc = create_unique(dir, path, base, ".data", &fd, name, &last, err)) == LC_OK) {
-    unlinkat(dir, last, 0);
-    if (!(*out = fdopen(fd, "w+b"))) {
-      rc = lc_fail(err, LC_E_NOMEM, "%s: out of memory", *name);
-      close(fd);
-      free(*name);
-      *name = NULL;
-    }
-  }
-  close(dir);
-  return rc;
 }
 
 int lc_atomic_check_not_input(const char *out_path, const char *in_path, lc_Err *err)

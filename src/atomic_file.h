@@ -43,14 +43,6 @@ int lc_atomic_commit(lc_AtomicFile *af, lc_Err *err);
    is fine. */
 void lc_atomic_abort(lc_AtomicFile *af);
 
-/* A scratch file beside path for a writer's intermediate bytes: created like a
-   temporary file (PATH.tmp.XXXXXX.data, O_EXCL) and unlinked at once, so it
-   takes no name and vanishes when closed, however the process ends. Sets *out
-   to the stream (the caller fcloses it) and *name to its former path,
-   malloc'ed, for messages (the caller frees it). On failure both are NULL,
-   nothing is left and err says why (LC_E_IO naming the file, or LC_E_NOMEM). */
-int lc_atomic_scratch(const char *path, FILE **out, char **name, lc_Err *err);
-
 /* LC_OK when out_path may be written while in_path is read: they are neither
    the same string nor, when both exist, the same file (device and inode: a
    hard or symbolic link to the input counts). Else LC_E_USAGE, err naming

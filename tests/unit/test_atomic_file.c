@@ -3,8 +3,7 @@
    write (a real EFBIG from RLIMIT_FSIZE), an abort or a failed rename leaves
    neither the target nor a PATH.tmp* file, with an older target untouched.
    Temporary names are unique, symlinks planted at the old fixed names are not
-   followed, the final file has the umask's permissions, the scratch file has no
-   name, lc_remove_temp_files removes what is open, and an output that is the
+   followed, the final file has the umask's permissions, lc_remove_temp_files removes what is open, and an output that is the
    input is refused. */
 #include <dirent.h>
 #include <signal.h>
@@ -357,29 +356,6 @@ static void check_planted_symlinks(const char *dir)
   free(png);
 }
 
-/* The scratch file has no name once open, and holds what is written. */
-static void check_scratch(const char *dir)
-{
-  char *path = in_dir(dir, "scratch.lcv"), *name = NULL, back[8] = {0};
-  FILE *f = NULL;
-  lc_Err err = {0};
-  CHECK(lc_atomic_scratch(path, &f, &name, &err) == LC_OK && f && name, "scratch: %s", err.msg);
-  if (!f) goto done;
-  CHECK(strncmp(name, path, strlen(path)) == 0 && strcmp(name + strlen(name) - 5, ".data") == 0,
-        "named PATH.tmp.XXXXXX.data: %s", name + strlen(dir));
-  CHECK(!exists(name) && !temp_exists(path), "unlinked at once");
-  CHECK(fputs("frames", f) >= 0 && fflush(f) == 0 && pread(fileno(f), back, 6, 0) == 6 && strcmp(back, "frames") == 0,
-        "writes read back");
-  fclose(f);
-  free(name);
-  char *nowhere = in_dir(dir, "missing/scratch.lcv");
-  CHECK(lc_atomic_scratch(nowhere, &f, &name, &err) == LC_E_IO && !f && !name, "no directory: %s", err.msg);
-  free(nowhere);
-done:
-  free(name);
-  free(path);
-}
-
 /* lc_remove_temp_files, as a signal handler calls it, in a child: it leaves
    the writers' state alone for good, which this process must not. */
 static void check_remove_temp_files(const char *dir)
@@ -462,7 +438,6 @@ int main(void)
   check_prep_export(dir);
   check_unique(dir);
   check_planted_symlinks(dir);
-  check_scratch(dir);
   check_remove_temp_files(dir);
   check_not_input(tmpdir);
   char cmd[1200];
