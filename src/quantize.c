@@ -4,9 +4,14 @@
 #include <stdlib.h>
 #include <string.h>
 
+/* Integer input whose values stay integers: NIfTI's scl_slope and scl_inter
+   (value_scale, value_offset) whole numbers, as CT from dcm2niix has (slope 1,
+   intercept -1024). */
 static int integer_valued(const lc_SourceInfo *info)
 {
-  return info->type != LC_F32 && info->value_scale == 1.0 && info->value_offset == 0.0;
+  return info->type != LC_F32 && isfinite(info->value_scale) && isfinite(info->value_offset) &&
+         info->value_scale != 0.0 && info->value_scale == floor(info->value_scale) &&
+         info->value_offset == floor(info->value_offset);
 }
 
 void lc_quant_choose(const lc_SourceInfo *info, double min, double max, lc_Quant *q)
@@ -153,7 +158,8 @@ done:
 
 int lc_quant_is_identity(const lc_Quant *q, const lc_SourceInfo *info)
 {
-  return info->type == q->stored && integer_valued(info) && q->offset == 0.0 && q->scale == 1.0;
+  return info->type == q->stored && info->value_scale == 1.0 && info->value_offset == 0.0 && q->offset == 0.0 &&
+         q->scale == 1.0;
 }
 
 /* Integer input stored with step 1: stored = v - offset, clamped as the
@@ -191,8 +197,8 @@ void lc_quant_apply(const lc_Quant *q, const lc_SourceInfo *info, const void *in
     memcpy(out, in, n * lc_voxel_size(q->stored));
     return;
   }
-  if (integer_valued(info) && q->scale == 1.0) { /* offset is then an integer (0 or the minimum) */
-    shift_integers(in, info->type, n, (int64_t)q->offset, q->stored == LC_U16, out);
+  if (integer_valued(info) && info->value_scale == 1.0 && q->scale == 1.0) { /* integer offsets (0 or the minimum) */
+    shift_integers(in, info->type, n, (int64_t)(q->offset - info->value_offset), q->stored == LC_U16, out);
     return;
   }
   const double inv = 1.0 / q->scale;

@@ -10,6 +10,7 @@
 #include "brickfile.h"
 #include "check.h"
 #include "lodcast.h"
+#include "quantize.h"
 #include "zorder.h"
 
 
@@ -147,6 +148,30 @@ static void check_u16_roundtrip(const uint32_t d[3], uint32_t B, uint32_t bins, 
   free(order);
   free(v);
   lc_brick_close(b);
+}
+
+/* NIfTI scaling by whole numbers keeps integers integers, stored exactly: CT's
+   slope 1 and intercept -1024 is value + 1024 (it was mapped linearly onto
+   0..65535, here with step 0.0625), slope 2 a step of 2; a fractional slope
+   still maps linearly. */
+static void check_scaled_integers(void)
+{
+  const int16_t raw[4] = {0, 1, 2, 4095};
+  const struct { double slope, inter; int exact; uint16_t want[4]; } cases[] = {
+    {1, -1024, 1, {0, 1, 2, 4095}}, {2, -1000, 1, {0, 2, 4, 8190}}, {0.5, 0, 0, {0}}};
+  for (int c = 0; c < 3; c++) {
+    lc_SourceInfo info = {.type = LC_I16, .value_scale = cases[c].slope, .value_offset = cases[c].inter};
+    lc_Quant q;
+    lc_quant_choose(&info, cases[c].inter, 4095 * cases[c].slope + cases[c].inter, &q);
+    uint16_t stored[4];
+    lc_quant_apply(&q, &info, raw, 4, stored);
+    CHECK(q.exact == cases[c].exact && (q.scale == 1.0) == cases[c].exact,
+          "slope %g, intercept %g: exact %d, step %g", cases[c].slope, cases[c].inter, q.exact, q.scale);
+    if (cases[c].exact)
+      CHECK(memcmp(stored, cases[c].want, sizeof stored) == 0 && q.offset == cases[c].inter,
+            "slope %g, intercept %g: stored %u %u %u %u, offset %g", cases[c].slope, cases[c].inter, stored[0], stored[1],
+            stored[2], stored[3], q.offset);
+  }
 }
 
 static void check_quantisation(void)
@@ -379,6 +404,7 @@ int main(void)
   check_u16_roundtrip(cube, 16, 256, 2);
   check_u16_roundtrip(thin, 32, 64, 2);
   check_quantisation();
+  check_scaled_integers();
   check_concurrent_reads();
   check_thread_count_invariance();
   check_normalise();
