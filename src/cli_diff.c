@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 
+#include "atomic_file.h"
 #include "cli_commands.h"
 #include "lodcast.h"
 
@@ -74,6 +75,9 @@ static int run_diff(int argc, char **argv)
   float *de = NULL;
   lc_DiffStats st;
   status = 1;
+  if (args.heatmap && (lc_atomic_check_not_input(args.heatmap, pa, &err) != LC_OK ||
+                       lc_atomic_check_not_input(args.heatmap, pb, &err) != LC_OK))
+    goto fail;
   if (!(a = lc_image_load_png(pa, &err)) || !(b = lc_image_load_png(pb, &err))) goto fail;
   if (a->width != b->width || a->height != b->height) {
     lc_fail(&err, LC_E_USAGE, "cannot compare %s (%ux%u) with %s (%ux%u): sizes differ", pa, a->width, a->height,

@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "atomic_file.h"
 #include "cli_commands.h"
 #include "lodcast.h"
 #include "lua_run.h"
@@ -238,8 +239,9 @@ static int run_render(int argc, char **argv)
   lc_Image *img = NULL;
   lc_RenderStats st;
   status = 1;
-  lc_Brick *b = lc_brick_open(input, &err);
-  if (!b) goto fail;
+  lc_Brick *b = NULL;
+  if (lc_atomic_check_not_input(a.output, input, &err) != LC_OK) goto fail;
+  if (!(b = lc_brick_open(input, &err))) goto fail;
   uint32_t levels = lc_brick_header(b)->levels;
   if ((uint32_t)a.opt.level >= levels) {
     lc_fail(&err, LC_E_RANGE, "--level %d: %s has levels 0..%u", a.opt.level, input, levels - 1);

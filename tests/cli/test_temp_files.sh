@@ -94,8 +94,12 @@ check "umask-permissions" test "$(stat -c %a "$T/mode.lcv")" = 640
 
 # Output paths near PATH_MAX (4096 with the NUL): 4094 characters work; longer
 # paths, and a last component too long for its temporary's suffix, fail cleanly.
+# The folders take all but about 150 characters, whatever $T's length, so the
+# file's own name (with .tmp.XXXXXX) stays within NAME_MAX.
 deep=$T
-while [ ${#deep} -lt 3800 ]; do deep=$deep/$(printf 'd%.0s' $(seq 200)); done
+while [ $((${#deep} + 201)) -le 3944 ]; do deep=$deep/$(printf 'd%.0s' $(seq 200)); done
+rest=$((3944 - ${#deep} - 1))
+if [ "$rest" -gt 0 ]; then deep=$deep/$(printf 'd%.0s' $(seq "$rest")); fi
 mkdir -p "$deep"
 long=$deep/$(printf 'x%.0s' $(seq $((4094 - ${#deep} - 5)))).lcv
 prep gen:noise:16,16,16 -o "$long" 2>"$T/long.err"
@@ -114,7 +118,7 @@ clean_failure "name-too-long-for-its-temporary" $? "$T/name.err"
 check "name-too-long-leaves-nothing" test ! -e "$T/$name" -a -z "$(leftovers "$T/$name")"
 
 # An output that is the input is refused, the input untouched: the same path,
-# a hard link to it, a symlink to it; for prep and for export.
+# a hard link to it, a symlink to it; for prep, export, render and diff's heat map.
 prep gen:noise:16,16,16 -o "$T/in.lcv"
 "$LC" export "$T/in.lcv" --level 0 -o "$T/in.nrrd"
 cp "$T/in.nrrd" "$T/in.nrrd.orig"
@@ -123,7 +127,11 @@ ln "$T/in.nrrd" "$T/hard.nrrd"
 ln -s "$T/in.lcv" "$T/soft.lcv"
 for c in "prep-same-path|prep $T/in.nrrd -o $T/in.nrrd" "prep-hard-link|prep $T/in.nrrd -o $T/hard.nrrd" \
          "export-same-path|$LC export $T/in.lcv --level 0 -o $T/in.lcv" \
-         "export-symlink|$LC export $T/in.lcv --level 0 -o $T/soft.lcv"; do
+         "export-symlink|$LC export $T/in.lcv --level 0 -o $T/soft.lcv" \
+         "render-same-path|$LC render $T/in.lcv -o $T/in.lcv --size 8x8" \
+         "render-symlink|$LC render $T/in.lcv -o $T/soft.lcv --size 8x8" \
+         "diff-heatmap-a|$LC diff $T/in.nrrd $T/in.lcv --heatmap $T/in.nrrd" \
+         "diff-heatmap-b|$LC diff $T/in.lcv $T/in.nrrd --heatmap $T/in.nrrd"; do
   label=${c%%|*}
   ${c#*|} >/dev/null 2>"$T/self.err"
   rc=$?
