@@ -50,6 +50,8 @@ typedef struct lc_FrameParams {
   lc_u32 shortcuts;       /* 0: every II sample weighs all 8 blocks (the general path that the
                              shortcuts must agree with; tests only) */
   lc_u32 adaptive;        /* steps of 2^level base steps in coarse blocks (thesis eq. 3.26-3.27) */
+  lc_u32 max_samples;     /* per ray (LC_MAX_SAMPLES_PER_RAY) */
+  lc_u32 pad1[3];
 } lc_FrameParams;
 
 /* Where one block's selected level lives in the atlas. */

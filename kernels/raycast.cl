@@ -223,7 +223,8 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
    samples would add nothing: the ray jumps to the first sample past it (the
    same sample positions as without the jump). 0xff skips the whole block.
    row_samples[y] counts row y's samples, row_samples[height + y] those of them
-   that weighed all 8 blocks. */
+   that weighed all 8 blocks, row_samples[2 height + y] its rays that cross the
+   box, row_samples[3 height + y] those stopped at fp->max_samples. */
 kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
                     global const lc_BrickRef *bricks, global const uchar *skip,
                     global const float4 *tf, global uchar4 *image, global uint *row_samples)
@@ -250,7 +251,8 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   float alpha = 0.0f;
   uint samples = 0, blended = 0;
   float t0, t1;
-  if (ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &t0, &t1)) {
+  uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &t0, &t1);
+  if (in_volume) {
     const float step = fp->step_world;
     /* Sample k lies at t0 + (k + 1/2) step. */
     float3 p_first = po + (t0 + 0.5f * step) * pd, p_step = step * pd;
@@ -258,7 +260,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     int opaque = 0;
     /* One pass of the outer loop per block the ray crosses (per cell where
        some of the block's cells are skipped). */
-    while (!opaque) {
+    while (!opaque && samples < fp->max_samples) {
       float t = t0 + ((float)k + 0.5f) * step;
       if (t >= t1) break;
       float3 p = p_first + (float)k * p_step;
@@ -290,11 +292,13 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
         alpha += (1.0f - alpha) * c.w;
         opaque = alpha >= fp->ert;
         k += 1u << j;
-      } while (!opaque && k < k_end);
+      } while (!opaque && k < k_end && samples < fp->max_samples);
     }
   }
   float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
   image[y * fp->width + x] = (uchar4)(convert_uchar3_sat_rte(out * 255.0f), 255);
   atomic_add(&row_samples[y], samples);
   atomic_add(&row_samples[fp->height + y], blended);
+  if (in_volume) atomic_inc(&row_samples[2 * fp->height + y]);
+  if (samples >= fp->max_samples) atomic_inc(&row_samples[3 * fp->height + y]);
 }

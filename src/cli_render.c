@@ -222,9 +222,22 @@ static void print_summary(const RenderArgs *a, const char *input, const lc_Brick
   putchar('\n');
 }
 
+/* What the summary's figures would hide: rays cut short, or a volume in view
+   that no sample reached. */
+static void warn_about_rays(const lc_RenderStats *st)
+{
+  if (st->rays_capped)
+    fprintf(stderr, "lodcast: %s: warning: %llu rays stopped at %u samples each (the step is very fine against the "
+            "volume's extent)\n", NAME, (unsigned long long)st->rays_capped, LC_MAX_SAMPLES_PER_RAY);
+  if (st->rays_in_volume && !st->samples)
+    fprintf(stderr, "lodcast: %s: warning: %llu rays cross the volume but no sample was taken: everything they "
+            "cross is empty under this TF or culled\n", NAME, (unsigned long long)st->rays_in_volume);
+}
+
 static int run_render(int argc, char **argv)
 {
   RenderArgs a = {.opt = lc_render_defaults(), .tf = "ct-skin-bone"};
+  a.opt.progress = 1; /* shown only for a frame over a second, on a terminal */
   a.opt.camera.fov = 30;
   a.size[0] = a.opt.width;
   a.size[1] = a.opt.height;
@@ -260,6 +273,7 @@ static int run_render(int argc, char **argv)
   a.opt.atlas_mb = a.budget_mb;
   if (draw(&a, b, &img, &st, &err) != LC_OK || lc_image_save_png(img, a.output, &err) != LC_OK) goto fail;
   print_summary(&a, input, lc_brick_header(b), &st, &sel);
+  warn_about_rays(&st);
   status = 0;
 fail:
   if (status == 2) lc_cli_usage_error(NAME, "%s", err.msg);

@@ -467,7 +467,15 @@ typedef struct lc_RenderOptions {
   double atlas_mb;           /* a new atlas gets a quarter more room than its selection, for the
                                 next frames' refinements, but not beyond this (the LOD budget is
                                 the natural bound), and a sixteenth more at least; <= 0: none */
+  int progress;              /* a progress bar on stderr for a frame that takes over a second, when
+                                stderr is a terminal (the frame is then cast in bands of rows) */
 } lc_RenderOptions;
+
+/* No ray takes more samples than this (lc_RenderStats.rays_capped counts the
+   rays stopped there): a bound on the work of a frame however fine the step
+   is against the volume's extent (a step of 0.5 crosses a 8192^3 volume's
+   diagonal in 28,378). */
+#define LC_MAX_SAMPLES_PER_RAY (1u << 18)
 
 /* What a frame did with the stream of bricks from the file. */
 typedef struct lc_StreamFrameStats {
@@ -501,6 +509,8 @@ typedef struct lc_RenderStats {
   int atlas_compacted;       /* its bricks were slid down to make room (fragmentation, not size) */
   int atlas_reused;          /* the atlas from the previous frame was kept as it was */
   int tf_reused;             /* the previous frame's baked TF tables served (same TF, range, step, size) */
+  uint64_t rays_in_volume;   /* rays that cross the volume's box */
+  uint64_t rays_capped;      /* rays stopped at LC_MAX_SAMPLES_PER_RAY samples */
   lc_StreamFrameStats stream;
 } lc_RenderStats;
 

@@ -598,6 +598,8 @@ static void attach_stats(lua_State *L, const lc_RenderStats *st, const lc_Brick 
   lua_setfield(L, -2, "ms");
   set_integer(L, "samples", st->samples);
   set_integer(L, "samples_blended", st->samples_blended);
+  set_integer(L, "rays_in_volume", st->rays_in_volume);
+  set_integer(L, "rays_capped", st->rays_capped);
   set_integer(L, "atlas_bytes", st->atlas_bytes);
   set_boolean(L, "atlas_reused", st->atlas_reused);
   set_boolean(L, "tf_reused", st->tf_reused);
@@ -838,6 +840,7 @@ static int renderer_render(lua_State *L)
   opt.width = r->width;
   opt.height = r->height;
   opt.mode = read_mode(L, 3, r->mode);
+  opt.progress = 1; /* shown only for a frame over a second, on a terminal */
   read_view(L, 3, &opt);
   read_shading(L, 3, &opt);
   int lod_stats = read_levels(L, 3, tovolume(L, 2), &opt) ? lua_gettop(L) : 0;

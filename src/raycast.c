@@ -16,12 +16,13 @@
 #include "camera.h"
 #include "clcontext.h"
 #include "clock.h"
+#include "progress.h"
 #include "render.h"
 #include "resident.h"
 #include "stream.h"
 #include "tf.h"
 
-_Static_assert(sizeof(lc_FrameParams) == 6 * 16 + 8 * 4 + 2 * 16 + 8 * 4, "lc_FrameParams layout");
+_Static_assert(sizeof(lc_FrameParams) == 6 * 16 + 8 * 4 + 2 * 16 + 12 * 4, "lc_FrameParams layout");
 _Static_assert(offsetof(lc_FrameParams, dims) == 128, "lc_FrameParams.dims offset");
 _Static_assert(offsetof(lc_FrameParams, width) == 160, "lc_FrameParams.width offset");
 
@@ -205,6 +206,7 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->tf_size = opt->tf_size;
   fp->shortcuts = 1;
   fp->adaptive = opt->adaptive != 0;
+  fp->max_samples = LC_MAX_SAMPLES_PER_RAY;
 }
 
 /* Stored value v's index among the header's values, clamped (a damaged brick
@@ -254,12 +256,35 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
   return LC_OK;
 }
 
-/* Sets the kernel's arguments and runs it; the image and per-row sample counts
-   (2 * height: all samples, then the II samples that weighed 8 blocks) come
-   back in out and row_samples. */
+/* Per-row counts the kernel adds up, ROW_COUNTS rows of height each: all
+   samples, the II samples that weighed 8 blocks, the rays that crossed the
+   box, those stopped at the sample cap. A row's samples stay below 2^32:
+   8192 rays of at most 2^18. */
+enum { ROW_COUNTS = 4 };
+
+/* Casts the frame, in bands of rows with a progress bar when opt asks for one
+   (a launch has no progress of its own), else in one launch. */
+static cl_int cast(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, int progress)
+{
+  const uint32_t bands = progress ? 16 : 1, rows = (fp->height + bands - 1) / bands;
+  lc_Progress bar;
+  lc_progress_begin_count(&bar, "render", "rows", 1.0, progress);
+  cl_int st = CL_SUCCESS;
+  for (uint32_t y = 0; y < fp->height && st == CL_SUCCESS; y += rows) {
+    size_t offset[2] = {0, y}, global[2] = {fp->width, y + rows < fp->height ? rows : fp->height - y};
+    st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, offset, global, NULL, 0, NULL, NULL);
+    if (st == CL_SUCCESS) st = clFinish(r->cl.queue);
+    lc_progress_update(&bar, y + global[1], fp->height);
+  }
+  lc_progress_end(&bar, fp->height);
+  return st;
+}
+
+/* Sets the kernel's arguments and runs it; the image and the per-row counts
+   (ROW_COUNTS * height) come back in out and row_counts. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
-                      uint32_t tf_tables, const uint8_t *skip, uint32_t nblocks, lc_Image *out, uint32_t *row_samples,
-                      double *ms_render, double *ms_readback, lc_Err *err)
+                      uint32_t tf_tables, const uint8_t *skip, uint32_t nblocks, int progress, lc_Image *out,
+                      uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
   cl_context ctx = r->cl.context;
@@ -270,7 +295,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
                                 : NULL;
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
-                                                 sizeof(uint32_t) * 2 * fp->height, row_samples, &st) : NULL;
+                                                 sizeof(uint32_t) * ROW_COUNTS * fp->height, row_samples, &st) : NULL;
   cl_mem skip_buf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, nblocks,
                                                  (void *)skip, &st) : NULL;
   all[0] = params, all[1] = tf, all[2] = image, all[3] = rows, all[4] = skip_buf;
@@ -279,17 +304,14 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   cl_mem args[7] = {params, lc_resident_atlas(r->resident), lc_resident_table(r->resident), skip_buf, tf, image, rows};
   for (cl_uint i = 0; i < 7 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
   if ((rc = lc_cl_check(st, "clSetKernelArg", err)) != LC_OK) goto done;
-  size_t global[2] = {fp->width, fp->height};
   double t = lc_now();
-  st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, NULL, global, NULL, 0, NULL, NULL);
-  if (st == CL_SUCCESS) st = clFinish(r->cl.queue);
-  if ((rc = lc_cl_check(st, "ray casting kernel", err)) != LC_OK) goto done;
+  if ((rc = lc_cl_check(cast(r, k, fp, progress), "ray casting kernel", err)) != LC_OK) goto done;
   *ms_render = ms_since(t);
   t = lc_now();
   st = clEnqueueReadBuffer(r->cl.queue, image, CL_TRUE, 0, (size_t)fp->width * fp->height * 4, out->rgba, 0, NULL, NULL);
   if (st == CL_SUCCESS)
-    st = clEnqueueReadBuffer(r->cl.queue, rows, CL_TRUE, 0, sizeof(uint32_t) * 2 * fp->height, row_samples, 0, NULL,
-                             NULL);
+    st = clEnqueueReadBuffer(r->cl.queue, rows, CL_TRUE, 0, sizeof(uint32_t) * ROW_COUNTS * fp->height, row_samples,
+                             0, NULL, NULL);
   rc = lc_cl_check(st, "reading the image back", err);
   *ms_readback = ms_since(t);
 done:
@@ -447,7 +469,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   culled = malloc(h->nblocks);
   skip = malloc(h->nblocks);
   const int tables = opt->adaptive ? (int)h->levels : 1;
-  row_samples = calloc(2 * (size_t)opt->height, sizeof *row_samples);
+  row_samples = calloc(ROW_COUNTS * (size_t)opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
   if (!levels || !culled || !skip || !row_samples || !img) {
     rc = img ? lc_fail(err, LC_E_NOMEM, "out of memory") : (err ? err->code : LC_E_NOMEM);
@@ -473,11 +495,13 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
-  rc = run_kernel(r, k, &fp, tf_table, (uint32_t)tables, skip, h->nblocks, img, row_samples, &st.ms_render,
+  rc = run_kernel(r, k, &fp, tf_table, (uint32_t)tables, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
                   &st.ms_readback, err);
   for (uint32_t y = 0; y < opt->height; y++) {
     st.samples += row_samples[y];
     st.samples_blended += row_samples[opt->height + y];
+    st.rays_in_volume += row_samples[2 * opt->height + y];
+    st.rays_capped += row_samples[3 * opt->height + y];
   }
   st.ms_total = ms_since(t_start);
 done:

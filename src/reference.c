@@ -67,7 +67,7 @@ typedef struct Frame {
   lc_CameraBasis cam;
   double step_world, value_scale, value_bias, box[3];
   lc_Image *img;
-  atomic_uint_fast64_t samples;
+  atomic_uint_fast64_t samples, rays_in_volume, rays_capped;
 } Frame;
 
 static double voxel_at(const lc_Reference *ref, size_t i)
@@ -122,14 +122,19 @@ static void render_row(void *ctx, int worker, size_t y)
   Frame *f = ctx;
   const lc_RenderOptions *opt = f->opt;
   const lc_BrickHeader *h = &f->ref->h;
-  uint64_t samples = 0;
+  uint64_t samples = 0, in_volume = 0, capped = 0;
   for (uint32_t x = 0; x < opt->width; x++) {
     double o[3], dir[3], t0, t1, color[3] = {0, 0, 0}, alpha = 0;
     lc_camera_ray(&f->cam, opt->width, opt->height, x, (uint32_t)y, o, dir);
     if (ray_box(o, dir, f->box, &t0, &t1)) {
+      in_volume++;
       for (uint64_t k = 0;; k++) {
         double t = t0 + (k + 0.5) * f->step_world;
         if (t >= t1) break;
+        if (k == LC_MAX_SAMPLES_PER_RAY) { /* the kernel's bound */
+          capped++;
+          break;
+        }
         double p[3];
         for (int a = 0; a < 3; a++) p[a] = (o[a] + t * dir[a]) / h->spacing[a];
         double v = trilinear(f->ref, p) * f->value_scale + f->value_bias, rgba[4];
@@ -149,6 +154,8 @@ static void render_row(void *ctx, int worker, size_t y)
     px[3] = 255;
   }
   atomic_fetch_add(&f->samples, samples);
+  atomic_fetch_add(&f->rays_in_volume, in_volume);
+  atomic_fetch_add(&f->rays_capped, capped);
 }
 
 int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image **out,
@@ -178,6 +185,8 @@ int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image
   if (stats) {
     memset(stats, 0, sizeof *stats);
     stats->samples = atomic_load(&f.samples);
+    stats->rays_in_volume = atomic_load(&f.rays_in_volume);
+    stats->rays_capped = atomic_load(&f.rays_capped);
     stats->blocks_per_level[0] = h->nblocks;
     stats->ms_render = stats->ms_total = 1000.0 * (lc_now() - t_start);
   }

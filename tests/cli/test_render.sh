@@ -37,6 +37,15 @@ assert d[\"de76\"][\"mean\"] < 0.5, d'"
 "$LODCAST" render "$work/head.lcv" -o "$work/v.png" --size 32x32 --verbose 2>"$work/verbose" >/dev/null
 check "verbose-names-device" grep -q "OpenCL device: " "$work/verbose"
 
+# A volume in view that no sample reaches (a TF transparent everywhere) renders,
+# with a warning saying so; a volume that shows gives none.
+printf 'return {{0, 0, 0, 0, 0}, {1, 1, 1, 1, 0}}\n' >"$work/clear.lua"
+$L -o "$work/clear.png" --tf "$work/clear.lua" >/dev/null 2>"$work/clear.err"
+check "no-sample-warns" grep -q "^lodcast: render: warning: [0-9]* rays cross the volume but no sample was taken" \
+  "$work/clear.err"
+$L -o "$work/shows.png" >/dev/null 2>"$work/shows.err"
+check "a-visible-volume-does-not-warn" test ! -s "$work/shows.err"
+
 printf 'return {\n  {0.0, 0, 0, 0, 0},\n  {0.4, 1, 0.5, 0.3, 0},\n  {0.7, 1, 1, 1, 0.8},\n}\n' >"$work/tf.lua"
 $L -o "$work/tf.png" --tf "$work/tf.lua" >/dev/null
 check "render-tf-file" is_png "$work/tf.png"

@@ -310,6 +310,51 @@ static void test_sharp_tf(lc_Brick *b)
   lc_reference_free(ref);
 }
 
+/* Rays along the 32 mm of a slab whose smallest spacing is 1e-6 mm would take
+   6.4e7 samples each at step 0.5: they stop at LC_MAX_SAMPLES_PER_RAY, are
+   counted, and the kernel and the reference stop at the same sample. */
+static void test_sample_cap(void)
+{
+  lc_Brick *b = prep_made("grazing-slab", 32, "1e-6 1 1", ball);
+  lc_Err err = {0};
+  lc_Reference *ref = b ? lc_reference_new(b, &err) : NULL;
+  CHECK(!b || ref, "reference volume: %s", err.msg);
+  if (!ref) {
+    lc_brick_close(b);
+    return;
+  }
+  const double faint[2][5] = {{0, 0, 0, 0, 0}, {1, 1, 1, 1, 1e-7}}; /* no ray becomes opaque */
+  lc_TF tf;
+  lc_tf_init(&tf, faint, 2, 0, &err);
+  lc_RenderOptions opt = lc_render_defaults();
+  opt.width = opt.height = 4;
+  opt.tf = &tf;
+  opt.camera = (lc_Camera){.eye = {16e-6, -10, 16}, .target = {16e-6, 16, 16}, .up = {0, 0, 1}, .ortho = 1,
+                           .ortho_height = 16e-6}; /* 4x4 rays within the slab's 32e-6 mm */
+  lc_Image *img[2] = {NULL, NULL};
+  lc_RenderStats st[2];
+  int rc = lc_render(renderer, b, &opt, &img[0], &st[0], &err);
+  if (rc == LC_OK) rc = lc_reference_render(ref, &opt, &img[1], &st[1], &err);
+  lc_DiffStats d = {0};
+  if (rc == LC_OK) rc = lc_image_diff(img[0], img[1], &d, NULL, &err);
+  CHECK(rc == LC_OK, "grazing slab: %s", err.msg);
+  if (rc == LC_OK) {
+    printf("  grazing slab: %llu of %llu rays capped (reference %llu), %llu samples, max dE76 against the reference "
+           "%.3f\n", (unsigned long long)st[0].rays_capped, (unsigned long long)st[0].rays_in_volume,
+           (unsigned long long)st[1].rays_capped, (unsigned long long)st[0].samples, d.de76_max);
+    CHECK(st[0].rays_in_volume == 16 && st[0].rays_capped > 0 && st[0].rays_capped == st[1].rays_capped &&
+              st[0].samples <= 16ull * LC_MAX_SAMPLES_PER_RAY,
+          "grazing slab: %llu rays, %llu capped (reference %llu), %llu samples", (unsigned long long)st[0].rays_in_volume,
+          (unsigned long long)st[0].rays_capped, (unsigned long long)st[1].rays_capped,
+          (unsigned long long)st[0].samples);
+    CHECK(d.de76_max < 3, "grazing slab: kernel against reference max dE76 %.3f", d.de76_max);
+  }
+  lc_image_free(img[0]);
+  lc_image_free(img[1]);
+  lc_reference_free(ref);
+  lc_brick_close(b);
+}
+
 /* Levels alternating 0 and `coarse` like a 3D checkerboard. */
 static uint8_t *checkerboard(const lc_BrickHeader *h, int coarse)
 {
@@ -1029,6 +1074,7 @@ int main(void)
   if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
   test_cell_skipping();
   test_constant_volume();
+  test_sample_cap();
   test_anisotropic_spacing(&vessels);
   if (chest) test_adaptive(chest, "chest", &skin_bone, oblique, 2.0);
   if (head) test_adaptive(head, "head", &bone, oblique, 2.0);
