@@ -109,6 +109,17 @@ void lc_brick_encode_header(const lc_BrickHeader *h, uint32_t table_crc, uint8_t
   put_u64(buf + 152, h->data_bytes);
   put_u64(buf + 160, h->input_bytes);
   put_u32(buf + 168, table_crc);
+  if (h->range.kind != LC_RANGE_ALL) { /* else all zero, as before --range existed */
+    put_u32(buf + 172, (uint32_t)h->range.kind);
+    put_f64(buf + 176, h->range.lo);
+    put_f64(buf + 184, h->range.hi);
+    put_f64(buf + 192, h->clamp_lo);
+    put_f64(buf + 200, h->clamp_hi);
+    put_f64(buf + 208, h->input_min);
+    put_f64(buf + 216, h->input_max);
+    put_u64(buf + 224, h->clamped_below);
+    put_u64(buf + 232, h->clamped_above);
+  }
   put_u32(buf + HEADER_CRC_AT, (uint32_t)crc32(0, buf, HEADER_CRC_AT));
 }
 
@@ -137,6 +148,34 @@ static void decode_header(const uint8_t *buf, lc_BrickHeader *h, uint32_t *table
   h->data_bytes = get_u64(buf + 152);
   h->input_bytes = get_u64(buf + 160);
   *table_crc = get_u32(buf + 168);
+  h->range.kind = (lc_RangeKind)get_u32(buf + 172);
+  h->range.lo = get_f64(buf + 176);
+  h->range.hi = get_f64(buf + 184);
+  h->clamp_lo = get_f64(buf + 192);
+  h->clamp_hi = get_f64(buf + 200);
+  h->input_min = get_f64(buf + 208);
+  h->input_max = get_f64(buf + 216);
+  h->clamped_below = get_u64(buf + 224);
+  h->clamped_above = get_u64(buf + 232);
+  if (h->range.kind == LC_RANGE_ALL) { /* a file without --range: the clamp is the whole range */
+    h->clamp_lo = h->input_min = h->value_min;
+    h->clamp_hi = h->input_max = h->value_max;
+  }
+}
+
+/* The --range fields (zero in files written without it, and in files from
+   before it): a known kind, finite ends in order, a clamp that holds the
+   stored range within the input's, and counts within the voxels. */
+static int check_range(const char *path, const lc_BrickHeader *h, lc_Err *err)
+{
+  if (h->range.kind == LC_RANGE_ALL) return LC_OK;
+  const uint64_t voxels = (uint64_t)h->dims[0] * h->dims[1] * h->dims[2];
+  const int known = h->range.kind == LC_RANGE_VALUES || h->range.kind == LC_RANGE_PERCENTILES;
+  if (!known || !isfinite(h->range.lo) || !isfinite(h->range.hi) || !(h->range.lo < h->range.hi) ||
+      !(h->clamp_lo <= h->clamp_hi) || !(h->input_min <= h->input_max) || !isfinite(h->input_min) ||
+      !isfinite(h->input_max) || h->clamped_below > voxels || h->clamped_above > voxels - h->clamped_below)
+    return lc_fail(err, LC_E_FORMAT, "%s: value clamp (--range) in header is invalid", path);
+  return LC_OK;
 }
 
 void lc_brick_encode_entry(const lc_BrickHeader *h, const lc_BlockMeta *m, const uint32_t *hist,
@@ -331,7 +370,7 @@ lc_Brick *lc_brick_open(const char *path, lc_Err *err)
     goto fail;
   }
   decode_header(head, &b->h, &table_crc);
-  if (check_header(path, &b->h, (uint64_t)size, err) != LC_OK) goto fail;
+  if (check_header(path, &b->h, (uint64_t)size, err) != LC_OK || check_range(path, &b->h, err) != LC_OK) goto fail;
 
   const lc_BrickHeader *h = &b->h;
   uint64_t entry = lc_brick_entry_bytes(h->levels, h->bins);

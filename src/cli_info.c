@@ -36,6 +36,12 @@ static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, "input type:   %s\n", lc_voxel_name(h->input_type));
   fprintf(out, "stored type:  %s\n", lc_voxel_name(h->stored_type));
   fprintf(out, "value range:  %.9g .. %.9g\n", h->value_min, h->value_max);
+  if (h->range.kind != LC_RANGE_ALL) {
+    const char *p = h->range.kind == LC_RANGE_PERCENTILES ? "p" : "";
+    fprintf(out, "clamp:        %.9g .. %.9g (--range %s%g,%s%g) of input %.9g .. %.9g: %llu voxels below, %llu above\n",
+            h->clamp_lo, h->clamp_hi, p, h->range.lo, p, h->range.hi, h->input_min, h->input_max,
+            (unsigned long long)h->clamped_below, (unsigned long long)h->clamped_above);
+  }
   fprintf(out, "quantisation: value = %.9g + %.9g * stored (step %.9g%s)\n", h->quant_offset,
           h->quant_scale, h->quant_scale, h->quant_scale == 1.0 ? ", exact" : "");
   fprintf(out, "block:        %u (levels L0..L%u)\n", h->block, h->levels - 1);
@@ -74,6 +80,24 @@ static void print_json_number(FILE *out, const char *before, double v, const cha
   else fputs("null", out);
 }
 
+/* prep's --range as a JSON object, or null for a file without one. */
+static void print_json_clamp(FILE *out, const lc_BrickHeader *h)
+{
+  if (h->range.kind == LC_RANGE_ALL) {
+    fputs("null", out);
+    return;
+  }
+  fprintf(out, "{\"by\": \"%s\"", h->range.kind == LC_RANGE_PERCENTILES ? "percentiles" : "values");
+  print_json_number(out, ", \"asked\": [", h->range.lo, "%.17g");
+  print_json_number(out, ", ", h->range.hi, "%.17g");
+  print_json_number(out, "], \"range\": [", h->clamp_lo, "%.17g");
+  print_json_number(out, ", ", h->clamp_hi, "%.17g");
+  print_json_number(out, "], \"input_range\": [", h->input_min, "%.17g");
+  print_json_number(out, ", ", h->input_max, "%.17g");
+  fprintf(out, "], \"below\": %llu, \"above\": %llu}", (unsigned long long)h->clamped_below,
+          (unsigned long long)h->clamped_above);
+}
+
 static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
@@ -86,7 +110,9 @@ static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
           lc_voxel_name(h->stored_type));
   print_json_number(out, "\"range\": [", h->value_min, "%.17g");
   print_json_number(out, ", ", h->value_max, "%.17g");
-  print_json_number(out, "], \"quant_offset\": ", h->quant_offset, "%.17g");
+  fputs("], \"clamp\": ", out);
+  print_json_clamp(out, h);
+  print_json_number(out, ", \"quant_offset\": ", h->quant_offset, "%.17g");
   print_json_number(out, ", \"quant_step\": ", h->quant_scale, "%.17g");
   fprintf(out, ", \"stored_range\": [%u, %u], ", h->stored_min, h->stored_max);
   fprintf(out, "\"block\": %u, \"levels\": %u, \"bins\": %u, \"grid\": [%u, %u, %u], \"blocks\": %u, ",

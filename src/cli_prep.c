@@ -10,7 +10,7 @@
 static const char NAME[] = "prep";
 
 typedef struct PrepArgs {
-  const char *output;
+  const char *output, *range;
   lc_PrepOptions opt;
   lc_RawOptions raw;
   int quiet, type, big_endian;
@@ -44,6 +44,8 @@ static const lc_CliOption options[] = {
    .help = "zstd level, 1..19 (default 2)", .lo = 1, .hi = 19},
   {.name = "--threads", .kind = LC_CLI_INT, .offset = offsetof(PrepArgs, opt.threads), .value = "N",
    .help = "compression threads (default: one per CPU)", .lo = 1, .hi = 256},
+  {.name = "--range", .kind = LC_CLI_STRING, .offset = offsetof(PrepArgs, range), .value = "LO,HI|pA,pB",
+   .help = "clamp values to LO..HI, or to the A-th..B-th percentiles, before quantising"},
   {.name = "--quiet", .kind = LC_CLI_FLAG, .offset = offsetof(PrepArgs, quiet), .help = "no progress bars"},
   {.name = "--dims", .kind = LC_CLI_DIMS, .offset = offsetof(PrepArgs, raw.dims), .value = "X,Y,Z",
    .help = "raw input: voxels per axis", .lo = 1, .hi = LC_MAX_AXIS},
@@ -65,14 +67,25 @@ static double peak_rss_mib(void)
   return (double)ru.ru_maxrss / 1024.0;
 }
 
+/* ", clamped to LO..HI (--range SPEC: B below, A above)", or nothing without --range. */
+static void print_clamp(const lc_Quant *q)
+{
+  if (q->range.kind == LC_RANGE_ALL) return;
+  const char *p = q->range.kind == LC_RANGE_PERCENTILES ? "p" : "";
+  printf(", clamped to %.9g .. %.9g (--range %s%g,%s%g: %llu below, %llu above)", q->clamp_lo, q->clamp_hi, p,
+         q->range.lo, p, q->range.hi, (unsigned long long)q->clamped_below, (unsigned long long)q->clamped_above);
+}
+
 static void print_summary(const char *input, const PrepArgs *a, const lc_SourceInfo *info, const lc_PrepStats *st)
 {
   printf("prep: %s -> %s: %ux%ux%u %s, %u blocks of %u^3, %.1f MB in %.2f s (%.1f MB/s input; "
-         "scan %.2f s), file %.1f MB (%.2f:1), quantisation step %.9g%s, peak RSS %.1f MiB\n",
+         "scan %.2f s), file %.1f MB (%.2f:1), quantisation step %.9g%s",
          input, a->output, info->dims[0], info->dims[1], info->dims[2], lc_voxel_name(info->type), st->nblocks,
          a->opt.block, st->input_bytes / 1e6, st->seconds, st->input_bytes / 1e6 / st->seconds, st->scan_seconds,
          st->file_bytes / 1e6, (double)st->input_bytes / (double)st->file_bytes, st->quant.scale,
-         st->quant.exact ? " (exact)" : "", peak_rss_mib());
+         st->quant.exact ? " (exact)" : "");
+  print_clamp(&st->quant);
+  printf(", peak RSS %.1f MiB\n", peak_rss_mib());
 }
 
 static int run_prep(int argc, char **argv)
@@ -88,6 +101,8 @@ static int run_prep(int argc, char **argv)
   if (a.raw.has_dims != (lc_cli_given(&lc_cli_prep, &p, "--type") != 0))
     return lc_cli_usage_error(NAME, "raw input needs both --dims and --type");
   lc_Err err = {0};
+  if (a.range && lc_prep_parse_range(a.range, &a.opt.range, &err) != LC_OK)
+    return lc_cli_usage_error(NAME, "%s", err.msg);
   if (lc_prep_check_options(&a.opt, &err) != LC_OK) return lc_cli_usage_error(NAME, "%s", err.msg);
   lc_Source *src = lc_source_open(p.operands[0], &a.raw, &err);
   if (!src) return lc_cli_failure(NAME, "%s", err.msg);

@@ -144,14 +144,31 @@ void lc_source_close(lc_Source *s);
 
 /* ==== Preprocessing ==== */
 
+typedef enum lc_RangeKind {
+  LC_RANGE_ALL = 0,         /* map the input's whole value range */
+  LC_RANGE_VALUES = 1,      /* clamp to [lo, hi], in input units */
+  LC_RANGE_PERCENTILES = 2  /* clamp to the input's lo-th and hi-th percentiles (0..100) */
+} lc_RangeKind;
+
+/* prep's --range: which input values the stored codes cover; values outside
+   are clamped to its ends. */
+typedef struct lc_PrepRange {
+  lc_RangeKind kind;
+  double lo, hi;            /* values or percentiles, by kind; lo < hi */
+} lc_PrepRange;
+
 /* The mapping from input values to the brick file's stored type (u8 for 8-bit
    input, u16 for the rest): input value = offset + scale * stored. */
 typedef struct lc_Quant {
   lc_VoxelType stored;      /* LC_U8 or LC_U16 */
   double offset, scale;     /* scale is the quantisation step */
-  double min, max;          /* the input's value range, in input units */
+  double min, max;          /* the stored values' range, in input units (the input's, clamped) */
   uint32_t stored_min, stored_max;
   int exact;                /* 1 when every input value is stored without loss */
+  lc_PrepRange range;       /* as asked (LC_RANGE_ALL: no clamp) */
+  double clamp_lo, clamp_hi;        /* the clamp in input units (percentiles resolved) */
+  double input_min, input_max;      /* the input's own range, before the clamp */
+  uint64_t clamped_below, clamped_above; /* voxels below clamp_lo, above clamp_hi */
 } lc_Quant;
 
 typedef struct lc_PrepOptions {
@@ -160,6 +177,7 @@ typedef struct lc_PrepOptions {
   int zstd_level;  /* 1..19 */
   int threads;     /* compression workers; <= 0 means one per CPU */
   int progress;    /* draw progress bars on stderr when it is a terminal */
+  lc_PrepRange range; /* the value range to store (default LC_RANGE_ALL) */
 } lc_PrepOptions;
 
 typedef struct lc_PrepStats {
@@ -172,11 +190,18 @@ typedef struct lc_PrepStats {
 /* The defaults: B = 16, 32 bins, zstd level 2, one thread per CPU, progress on. */
 lc_PrepOptions lc_prep_defaults(void);
 
+/* Parses a --range spec, "LO,HI" (values) or "pA,pB" (percentiles), into out.
+   Returns LC_OK, or LC_E_USAGE with a message naming --range (out unchanged)
+   for a malformed spec, a bound that is not finite, lo >= hi or a percentile
+   outside 0..100. */
+int lc_prep_parse_range(const char *spec, lc_PrepRange *out, lc_Err *err);
+
 /* LC_OK, or LC_E_USAGE with a message naming the bad option. */
 int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err);
 
 /* Preprocesses src into the brick file out_path, reading the source twice (its
-   value range first; NaN or Inf is LC_E_RANGE naming the voxel). Memory grows
+   value range first; NaN or Inf is LC_E_RANGE naming the voxel), or three
+   times for a --range of percentiles (opt->range). Memory grows
    with dims[0] * dims[1] * B, never with dims[2]. The file is written under a
    unique temporary name beside it and renamed when complete: on failure nothing
    at out_path is created or changed and no temporary file remains. An out_path
@@ -192,7 +217,7 @@ typedef struct lc_BrickHeader {
   uint32_t dims[3];
   double spacing[3];
   lc_VoxelType input_type, stored_type;
-  double value_min, value_max;      /* input units */
+  double value_min, value_max;      /* the stored values' range, input units */
   double quant_offset, quant_scale; /* input value = offset + scale * stored */
   uint32_t stored_min, stored_max;  /* histogram range, stored units */
   uint32_t block, levels, bins;     /* B, log2(B) + 1, histogram bins */
@@ -200,6 +225,10 @@ typedef struct lc_BrickHeader {
   uint32_t nblocks;
   uint64_t table_offset, table_bytes, data_offset, data_bytes;
   uint64_t input_bytes;             /* dims product times the input voxel size */
+  lc_PrepRange range;               /* prep's --range (LC_RANGE_ALL: none, the default) */
+  double clamp_lo, clamp_hi;        /* the clamp in input units, when range.kind != ALL */
+  double input_min, input_max;      /* the input's range before the clamp (else value_min/max) */
+  uint64_t clamped_below, clamped_above; /* voxels that were clamped up to clamp_lo, down to clamp_hi */
 } lc_BrickHeader;
 
 /* One block's metadata (a block-table entry). */

@@ -230,9 +230,30 @@ static int l_open(lua_State *L)
   return 1;
 }
 
+/* preprocess's range=: {lo, hi} (values) or a string as --range takes it
+   ("0,1", "p0.1,p99.9"); absent, the whole range. Another type is an error. */
+static int read_prep_range(lua_State *L, lc_PrepRange *out, lc_Err *err)
+{
+  int rc = LC_OK, t = lua_getfield(L, 1, "range");
+  if (t == LUA_TSTRING) {
+    rc = lc_prep_parse_range(lua_tostring(L, -1), out, err);
+  } else if (t == LUA_TTABLE) {
+    lua_geti(L, -1, 1);
+    lua_geti(L, -2, 2);
+    if (!lua_isnumber(L, -2) || !lua_isnumber(L, -1) || lua_rawlen(L, -3) != 2)
+      return luaL_error(L, "preprocess: range must be {lo, hi} (numbers) or a string \"LO,HI\" / \"pA,pB\"");
+    *out = (lc_PrepRange){.kind = LC_RANGE_VALUES, .lo = lua_tonumber(L, -2), .hi = lua_tonumber(L, -1)};
+    lua_pop(L, 2);
+  } else if (t != LUA_TNIL) {
+    return luaL_error(L, "preprocess: range must be {lo, hi} or a string, not %s", lua_typename(L, t));
+  }
+  lua_pop(L, 1);
+  return rc;
+}
+
 static int l_preprocess(lua_State *L)
 {
-  static const char *const options[] = {"input", "output", "block", "bins", "zstd", "threads", "quiet", NULL};
+  static const char *const options[] = {"input", "output", "block", "bins", "zstd", "threads", "quiet", "range", NULL};
   luaL_checktype(L, 1, LUA_TTABLE);
   lc_lua_check_options(L, 1, "preprocess", options, 0);
   const char *input = lc_lua_opt_string(L, 1, "input", NULL), *output = lc_lua_opt_string(L, 1, "output", NULL);
@@ -244,7 +265,8 @@ static int l_preprocess(lua_State *L)
   opt.threads = (int)lc_lua_opt_integer(L, 1, "threads", opt.threads, 0, INT32_MAX);
   opt.progress = !lc_lua_opt_boolean(L, 1, "quiet", 0);
   lc_Err err = {0};
-  if (lc_prep_check_options(&opt, &err) != LC_OK) return luaL_error(L, "preprocess: %s", err.msg);
+  if (read_prep_range(L, &opt.range, &err) != LC_OK || lc_prep_check_options(&opt, &err) != LC_OK)
+    return luaL_error(L, "preprocess: %s", err.msg);
   lc_Source *src = lc_source_open(input, NULL, &err);
   if (!src) return lc_lua_fail(L, err.code, &err);
   int rc = lc_prep(src, output, &opt, NULL, &err);

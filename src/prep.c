@@ -111,7 +111,12 @@ int lc_prep_check_options(const lc_PrepOptions *opt, lc_Err *err)
   if (opt->zstd_level < 1 || opt->zstd_level > 19)
     return lc_fail(err, LC_E_USAGE, "--zstd %d: must be in 1..19", opt->zstd_level);
   if (opt->threads > 256) return lc_fail(err, LC_E_USAGE, "--threads %d: at most 256", opt->threads);
-  return LC_OK;
+  return lc_quant_check_range(&opt->range, err);
+}
+
+int lc_prep_parse_range(const char *spec, lc_PrepRange *out, lc_Err *err)
+{
+  return lc_quant_parse_range(spec, out, err);
 }
 
 /* Bytes of a block's frames, all levels together. */
@@ -349,6 +354,13 @@ static void fill_header(Prep *p)
   h->quant_scale = q->scale;
   h->stored_min = q->stored_min;
   h->stored_max = q->stored_max;
+  h->range = q->range;
+  h->clamp_lo = q->clamp_lo;
+  h->clamp_hi = q->clamp_hi;
+  h->input_min = q->input_min;
+  h->input_max = q->input_max;
+  h->clamped_below = q->clamped_below;
+  h->clamped_above = q->clamped_above;
   h->block = B;
   h->levels = (uint32_t)lc_levels_for_block(B);
   h->bins = p->opt->bins;
@@ -550,7 +562,7 @@ int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_
   lc_pool_start(pool, touch_slab_buffer, &p, 2);
   lc_Progress bar;
   lc_progress_begin(&bar, "scan", opt->progress);
-  rc = lc_quant_scan(src, &q, lc_progress_callback, &bar, err);
+  rc = lc_quant_scan(src, &opt->range, &q, lc_progress_callback, &bar, err);
   lc_progress_end(&bar, (uint64_t)lc_source_slice_bytes(&src->info) * src->info.dims[2]);
   t_scan = lc_now() - t0;
   lc_pool_wait(pool);
