@@ -309,6 +309,9 @@ static void push_move(const Context *c, Heap *heap, const double *errors, uint32
   if (to >= 0) heap_push(heap, (Move){refine_score(c, e, k, to), i});
 }
 
+/* Moves blocks a level at a time until the selection's bytes are within
+   `budget` (coarsening) or no further refinement fits in it. Returns LC_OK
+   even when the all-coarsest selection is still over: the caller checks. */
 static int fit_budget(const Context *c, const double *errors, uint8_t *levels, uint64_t *bytes, uint64_t budget,
                       lc_Err *err)
 {
@@ -328,11 +331,40 @@ static int fit_budget(const Context *c, const double *errors, uint8_t *levels, u
     push_move(c, &heap, errors, m.block, to, coarsen);
   }
   free(heap.items);
-  if (*bytes > budget)
+  return LC_OK;
+}
+
+/* The atlas bytes of a selection of `bytes` with `culled` blocks: the renderer
+   allocates whole L0 slots (lc_atlas_slots_for: the bricks pack exactly) and
+   keeps each culled block's coarsest level there as II's stand-in. */
+static uint64_t atlas_bytes_of(const Context *c, uint64_t bytes, uint32_t culled)
+{
+  const uint64_t slot = level_bytes(c, 0);
+  const uint64_t voxels = bytes + (uint64_t)culled * level_bytes(c, (int)lc_brick_header(c->b)->levels - 1);
+  return (voxels + slot - 1) / slot * slot;
+}
+
+/* Fits the selection so that its atlas (atlas_bytes_of) is within `budget`
+   bytes: the brick bytes may take the budget's whole slots less the culled
+   blocks' stand-ins. LC_E_RANGE naming both sizes when even the coarsest
+   selection's atlas is larger. */
+static int fit_atlas_budget(const Context *c, const double *errors, uint8_t *levels, uint64_t *bytes,
+                            uint64_t budget, lc_Err *err)
+{
+  const lc_BrickHeader *h = lc_brick_header(c->b);
+  uint32_t culled = 0;
+  for (uint32_t i = 0; i < h->nblocks; i++) culled += levels[i] == LC_LEVEL_CULLED;
+  const uint64_t whole = budget / level_bytes(c, 0) * level_bytes(c, 0);
+  const uint64_t stand_ins = (uint64_t)culled * level_bytes(c, (int)h->levels - 1);
+  int rc = fit_budget(c, errors, levels, bytes, whole > stand_ins ? whole - stand_ins : 0, err);
+  if (rc != LC_OK) return rc;
+  const uint64_t atlas = atlas_bytes_of(c, *bytes, culled);
+  if (atlas > budget)
     return lc_fail(err, LC_E_RANGE,
-                   "budget %.3f MB (%llu bytes) is below the coarsest selection, %.3f MB (%llu bytes)",
-                   budget / 1048576.0, (unsigned long long)budget, *bytes / 1048576.0,
-                   (unsigned long long)*bytes);
+                   "budget %.3f MB (%llu bytes) is below the coarsest selection's atlas, %.3f MB (%llu bytes: "
+                   "%llu bytes of bricks in slots of %llu)",
+                   budget / 1048576.0, (unsigned long long)budget, atlas / 1048576.0, (unsigned long long)atlas,
+                   (unsigned long long)(*bytes + stand_ins), (unsigned long long)level_bytes(c, 0));
   return LC_OK;
 }
 
@@ -441,7 +473,7 @@ int lc_lod_select_part(const lc_Brick *b, const lc_LodOptions *opt, const lc_Lod
   }
   if (rc == LC_OK && budgeted) {
     double budget = opt->budget_mb * 1048576.0; /* a budget past 2^64 bytes is no limit */
-    rc = fit_budget(&c, errors, levels, &bytes, budget < 18446744073709551616.0 ? (uint64_t)budget : UINT64_MAX, err);
+    rc = fit_atlas_budget(&c, errors, levels, &bytes, budget < 18446744073709551616.0 ? (uint64_t)budget : UINT64_MAX, err);
   }
   if (rc != LC_OK) goto done;
   out->levels = levels;

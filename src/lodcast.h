@@ -364,7 +364,9 @@ typedef struct lc_LodOptions {
   lc_LodPolicy policy;
   double threshold;          /* tf: zeta * rms; view: pixels; hybrid: zeta * rms * pixels */
   int level;                 /* fixed */
-  double budget_mb;          /* selected bytes at the stored voxel size, 2^20 per MB; <= 0: none */
+  double budget_mb;          /* the renderer's atlas for the selection, 2^20 bytes per MB: the
+                                selected bricks at the stored voxel size and each culled block's
+                                coarsest level (II's stand-in), in whole L0 slots; <= 0: none */
   const lc_TF *tf;
   lc_Camera camera;
   uint32_t width, height;
@@ -465,8 +467,9 @@ typedef struct lc_RenderOptions {
                                 limited at block exits, opacity corrected per step length; the
                                 CPU reference ignores it */
   double atlas_mb;           /* a new atlas gets a quarter more room than its selection, for the
-                                next frames' refinements, but not beyond this (the LOD budget is
-                                the natural bound), and a sixteenth more at least; <= 0: none */
+                                next frames' refinements, but never beyond this (the LOD budget,
+                                which keeps the selection within it); an atlas larger than this is
+                                made anew; <= 0: none */
 } lc_RenderOptions;
 
 /* What a frame did with the stream of bricks from the file. */
@@ -497,7 +500,7 @@ typedef struct lc_RenderStats {
   uint32_t blocks_per_level[LC_MAX_LEVELS];
   uint32_t culled;
   uint64_t atlas_bytes;
-  int atlas_rebuilt;         /* the atlas was made anew (new volume, or no room for the change) */
+  int atlas_rebuilt;         /* the atlas was made anew (new volume, no room for the change, or over atlas_mb) */
   int atlas_compacted;       /* its bricks were slid down to make room (fragmentation, not size) */
   int atlas_reused;          /* the atlas from the previous frame was kept as it was */
   int tf_reused;             /* the previous frame's baked TF tables served (same TF, range, step, size) */

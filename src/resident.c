@@ -265,23 +265,37 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   return LC_OK;
 }
 
+/* Bytes of one L0 slot of the atlas. */
+static uint64_t slot_bytes_of(const lc_BrickHeader *h)
+{
+  return lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
+}
+
+/* The fewest atlas slots that hold a brick of `levels` per block. */
+static uint32_t slots_for(const lc_BrickHeader *h, const uint8_t *levels)
+{
+  uint32_t count[LC_MAX_LEVELS] = {0};
+  for (uint32_t i = 0; i < h->nblocks; i++) count[levels[i]]++;
+  return lc_atlas_slots_for(count, h->block, (int)h->levels);
+}
+
 /* A new, empty atlas with room for `levels` (one per block) and a quarter
    more, so the next frames' refinements fit without making it anew (no more
-   than cap bytes unless the levels need it, but a sixteenth more at least; the
-   exact size when the device has no room for more), and a device table; the
+   than cap bytes unless the levels alone need it: then exactly them; the
+   exact size too when the device has no room for more), and a device table; the
    old atlas is released first, so at most one is ever held. */
 static int new_atlas(lc_Resident *res, const uint8_t *levels, uint64_t cap, lc_Err *err)
 {
   const lc_BrickHeader *h = &res->h;
-  uint32_t count[LC_MAX_LEVELS] = {0};
-  for (uint32_t i = 0; i < h->nblocks; i++) count[levels[i]]++;
-  const uint64_t slot_bytes = lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
-  uint32_t slots = lc_atlas_slots_for(count, h->block, (int)h->levels);
+  const uint64_t slot_bytes = slot_bytes_of(h);
+  uint32_t slots = slots_for(h, levels);
+  /* A quarter more for the next frames' refinements, but under a cap only
+     what its whole slots leave: the LOD budget fit keeps the selection's slots
+     within budget_mb, and the atlas never goes a byte beyond it. With no room
+     left a change is compacted first, else the atlas is made anew; that one
+     always fits, since bricks placed finest first pack exactly. */
   uint64_t roomy = (uint64_t)slots + slots / 4 + 1;
-  /* Under a cap, still a sixteenth more than the levels: compaction keeps the
-     bricks in address order, and the gaps that leaves need somewhere to go. */
-  const uint64_t least = (uint64_t)slots + slots / 16 + 1;
-  if (cap > 0 && roomy * slot_bytes > cap) roomy = cap / slot_bytes > least ? cap / slot_bytes : least;
+  if (cap > 0 && roomy * slot_bytes > cap) roomy = cap / slot_bytes > slots ? cap / slot_bytes : slots;
   /* Atlas offsets are 32-bit voxel counts (lc_BrickRef). */
   if (check_device_room(res, roomy * slot_bytes, NULL) == LC_OK && roomy * lc_level_cells(h->block, 0) <= UINT32_MAX)
     slots = (uint32_t)roomy;
@@ -532,14 +546,18 @@ static void request_levels(lc_Resident *res, const lc_Brick *b, lc_Stream *strea
 }
 
 /* Places and uploads the changed blocks; when the atlas is too fragmented for
-   them, compacts it once; when it has no room, makes a new one sized for the
-   wanted selection and places every block. */
+   them, compacts it once; when it has no room, or is larger than f's cap,
+   makes a new one sized for the wanted selection and places every block. */
 static int move_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, const lc_ResidentFrame *f,
                        lc_ResidentStats *st, lc_Err *err)
 {
   uint32_t nchanged = collect_changed(res, f);
-  int placed = res->atlas && place_bricks(res, res->placed, nchanged) == 0;
-  if (!placed && res->atlas && fits_after_compaction(res, nchanged)) {
+  /* An atlas made under a larger cap (the budget was lowered) is made anew,
+     unless the wanted selection alone is as large (no budget fitted it). */
+  const int keep = res->atlas && (f->atlas_cap == 0 || res->atlas_bytes <= f->atlas_cap ||
+                                  res->atlas_bytes <= slots_for(&res->h, f->wanted) * slot_bytes_of(&res->h));
+  int placed = keep && place_bricks(res, res->placed, nchanged) == 0;
+  if (!placed && keep && fits_after_compaction(res, nchanged)) {
     int rc = compact(res, st, err);
     if (rc < 0) return rc;
     placed = rc == LC_OK && place_bricks(res, res->placed, nchanged) == 0;

@@ -45,7 +45,7 @@ typedef struct lc_ResidentStats {
   uint64_t bytes_uploaded;
   uint32_t table_writes;            /* block-table entries written to the device */
   uint32_t at_wanted;               /* blocks whose wanted level is the one in the atlas */
-  int rebuilt;                      /* the atlas was made anew (new volume, or no room left) */
+  int rebuilt;                      /* the atlas was made anew (new volume, no room left, or over the cap) */
   int compacted;                    /* the bricks were slid down the atlas to make room */
   uint32_t bricks_moved;            /* by that compaction (one copy within the buffer each) */
   uint64_t bytes_moved;

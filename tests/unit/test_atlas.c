@@ -151,6 +151,34 @@ static void test_fragmentation(void)
   lc_atlas_free(a);
 }
 
+/* An atlas of exactly lc_atlas_slots_for's slots holds its bricks when they
+   are placed finest first, whatever the mix: what a budget-sized atlas with no
+   headroom relies on when it is made anew. */
+static void test_exact_fit(void)
+{
+  const int levels = LEVELS;
+  uint32_t seed = 7;
+  for (int t = 0; t < 200; t++) {
+    uint32_t count[LEVELS] = {0};
+    for (int k = 0; k < levels; k++) {
+      seed = seed * 1664525u + 1013904223u;
+      count[k] = (seed >> 8) % (k ? 90u : 6u);
+    }
+    const uint32_t slots = lc_atlas_slots_for(count, BLK, levels);
+    lc_Atlas *a = lc_atlas_new(slots ? slots : 1, BLK, levels);
+    CHECK(a != NULL, "atlas of %u slots", slots);
+    if (!a) return;
+    int failed = 0;
+    for (int k = 0; k < levels; k++)
+      for (uint32_t i = 0; i < count[k]; i++) failed += lc_atlas_alloc(a, k) < 0;
+    uint64_t voxels = 0;
+    for (int k = 0; k < levels; k++) voxels += count[k] * cells(k);
+    CHECK(failed == 0 && lc_atlas_used(a) == voxels && lc_atlas_capacity(a) - voxels < cells(0) + (slots ? 0 : cells(0)),
+          "mix %u/%u/%u/%u in %u slots: %d bricks did not fit", count[0], count[1], count[2], count[3], slots, failed);
+    lc_atlas_free(a);
+  }
+}
+
 int main(void)
 {
   /* B = 16: an L0 brick is 4096 voxels, L1 512, L2 64, L3 8, L4 1. */
@@ -213,5 +241,6 @@ int main(void)
   lc_atlas_free(a);
   test_fragmentation();
   test_random_with_compaction();
+  test_exact_fit();
   return check_summary();
 }

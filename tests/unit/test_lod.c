@@ -560,6 +560,12 @@ static double policy_error(lc_LodPolicy p, const lc_BlockInfo *info, int k)
   return p == LC_LOD_VIEW ? pixels : p == LC_LOD_HYBRID ? data * pixels : data;
 }
 
+/* The atlas a selection of `bytes` needs: whole slots for it and the stand-ins. */
+static uint64_t atlas_of(uint64_t slot, uint64_t stand_ins, uint64_t bytes)
+{
+  return (bytes + stand_ins + slot - 1) / slot * slot;
+}
+
 static void test_budget(void)
 {
   const uint32_t d[3] = {64, 64, 64};
@@ -582,27 +588,34 @@ static void test_budget(void)
     const uint64_t C = (uint64_t)(lc_brick_header(b)->nblocks - free_choice.culled) * bytes_at(b, coarsest);
     CHECK(C < U && U < full, "policy %d: the unbudgeted choice (%llu bytes) is strictly between coarsest %llu and full %llu",
           policies[p], (unsigned long long)U, (unsigned long long)C, (unsigned long long)full);
-    const uint64_t budgets[] = {C, C + 13, C + 1000, U / 4, U / 2, U - 1, U, U + 1, U + 5000, (U + full) / 2,
-                                full - 1, full, 2 * full};
+    /* The budget bounds the renderer's atlas: whole L0 slots holding the
+       selection and each culled block's coarsest level (II's stand-in). The
+       bricks may take the budget's whole slots less the stand-ins. */
+    const uint64_t slot = bytes_at(b, 0), stand_ins = (uint64_t)free_choice.culled * bytes_at(b, coarsest);
+    const uint64_t AC = atlas_of(slot, stand_ins, C), AU = atlas_of(slot, stand_ins, U);
+    const uint64_t budgets[] = {AC, AC + 13, AC + 1000, AU / 4 > AC ? AU / 4 : AC + slot, AU / 2 > AC ? AU / 2 : AC + 2 * slot,
+                                AU - 1, AU, AU + 1, AU + 5000, (AU + full) / 2, full - 1, full, 2 * full};
     for (size_t k = 0; k < sizeof budgets / sizeof budgets[0]; k++) {
-      uint64_t budget = budgets[k];
+      uint64_t budget = budgets[k], fit = budget / slot * slot - stand_ins;
       o.budget_mb = (double)budget / 1048576.0;
       lc_Selection s = run(b, &o, "budgeted");
       if (!s.levels) continue;
       char what[96];
       snprintf(what, sizeof what, "policy %d budget %llu", policies[p], (unsigned long long)budget);
       check_stats(b, &s, what);
-      CHECK(s.bytes <= budget, "%s: %llu bytes over the budget", what, (unsigned long long)s.bytes);
+      CHECK(s.bytes <= fit && atlas_of(slot, stand_ins, s.bytes) <= budget,
+            "%s: %llu bytes (an atlas of %llu) over the budget", what, (unsigned long long)s.bytes,
+            (unsigned long long)atlas_of(slot, stand_ins, s.bytes));
       CHECK(s.culled == free_choice.culled, "%s: culling does not depend on the budget", what);
       int wrong_way = 0, room_left = 0;
-      uint64_t room = budget - s.bytes;
+      uint64_t room = fit - s.bytes;
       for (uint32_t i = 0; i < lc_brick_header(b)->nblocks; i++) {
         int l = s.levels[i], f = free_choice.levels[i];
         if (f == (int)LC_LEVEL_CULLED) continue;
         /* over the unbudgeted choice: only coarsening; under it: only refining */
-        wrong_way += budget < U ? l < f : l > f;
+        wrong_way += fit < U ? l < f : l > f;
         /* used when data is available: no finer level that lowers this block's error still fits */
-        if (budget >= U)
+        if (fit >= U)
           for (int j = l - 1; j >= 0; j--)
             if (policy_error(o.policy == LC_LOD_FIXED ? LC_LOD_TF : o.policy, &info[i], j) <
                 policy_error(o.policy == LC_LOD_FIXED ? LC_LOD_TF : o.policy, &info[i], l)) {
@@ -613,19 +626,19 @@ static void test_budget(void)
       CHECK(wrong_way == 0, "%s: %d blocks moved the wrong way from the unbudgeted choice", what, wrong_way);
       CHECK(room_left == 0, "%s: %d blocks could still be refined within the %llu bytes left", what, room_left,
             (unsigned long long)room);
-      if (budget >= U) CHECK(s.bytes >= U, "%s: refining never lowers the bytes", what);
-      if (budget == U) CHECK(memcmp(s.levels, free_choice.levels, lc_brick_header(b)->nblocks) == 0, "%s: budget = choice: unchanged", what);
-      if (budget < U) CHECK(budget - s.bytes < bytes_at(b, 0), "%s: coarsening stops as soon as the budget is met", what);
+      if (fit >= U) CHECK(s.bytes >= U, "%s: refining never lowers the bytes", what);
+      if (fit == U) CHECK(memcmp(s.levels, free_choice.levels, lc_brick_header(b)->nblocks) == 0, "%s: budget = choice: unchanged", what);
+      if (fit < U) CHECK(fit - s.bytes < bytes_at(b, 0), "%s: coarsening stops as soon as the budget is met", what);
       lc_selection_free(&s);
     }
-    /* below the all-coarsest selection: LC_E_RANGE naming both sizes */
-    o.budget_mb = (double)(C - 1) / 1048576.0;
+    /* below the all-coarsest selection's atlas: LC_E_RANGE naming both sizes */
+    o.budget_mb = (double)(AC - 1) / 1048576.0;
     lc_Selection s;
     lc_Err err = {0};
     int rc = lc_lod_select(b, &o, &s, &err);
     char want_budget[64], want_coarsest[64];
-    snprintf(want_budget, sizeof want_budget, "%llu bytes", (unsigned long long)(C - 1));
-    snprintf(want_coarsest, sizeof want_coarsest, "%llu bytes", (unsigned long long)C);
+    snprintf(want_budget, sizeof want_budget, "%llu bytes", (unsigned long long)(AC - 1));
+    snprintf(want_coarsest, sizeof want_coarsest, "%llu bytes", (unsigned long long)AC);
     CHECK(rc == LC_E_RANGE && s.levels == NULL, "policy %d: budget below the coarsest: LC_E_RANGE, got %d", policies[p], rc);
     CHECK(strstr(err.msg, want_budget) && strstr(err.msg, want_coarsest), "message names %s and %s: %s", want_budget,
           want_coarsest, err.msg);

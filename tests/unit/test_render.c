@@ -1001,6 +1001,47 @@ static void test_bad_options(lc_Brick *b, const lc_TF *tf)
   CHECK(lc_render(renderer, b, &opt, &img, NULL, &err) == LC_E_USAGE && strstr(err.msg, "coincide"), "camera: %s", err.msg);
 }
 
+/* A LOD budget bounds the device atlas to the byte, whatever its size: budgets
+   that are not a multiple of the slot, one renderer going through them (and
+   moving the camera under one budget, so a full atlas changes in place, is
+   compacted or made anew), each frame the image of a fresh renderer. */
+static void test_budget_bounds_atlas(lc_Brick *b, const lc_TF *tf)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const double dir[3] = {0.3, -0.9, 0.3};
+  const double budgets_mb[] = {1.0, 1.3, 0.77, 2.7, 1.0 + 4095.0 / 1048576, 1.3, 0.5 + 1.0 / 1048576};
+  const uint64_t slot = lc_level_cells(h->block, 0) * lc_voxel_size(h->stored_type);
+  lc_Err err = {0};
+  lc_Renderer *r = new_renderer(0, &err);
+  CHECK(r != NULL, "renderer: %s", err.msg);
+  if (!r) return;
+  int changed_full = 0;
+  for (size_t k = 0; k < sizeof budgets_mb / sizeof budgets_mb[0] * 2; k++) {
+    const double mb = budgets_mb[k / 2];
+    lc_RenderOptions opt = options_for(b, tf, dir, k % 2 ? 1.7 : 2.0, 64);
+    const lc_LodOptions lo = {.policy = LC_LOD_HYBRID, .threshold = 1e-3, .tf = tf, .camera = opt.camera,
+                              .width = opt.width, .height = opt.height, .budget_mb = mb};
+    lc_Selection sel = {0};
+    CHECK(lc_lod_select(b, &lo, &sel, &err) == LC_OK, "budget %g MB: %s", mb, err.msg);
+    if (!sel.levels) continue;
+    opt.atlas_mb = mb;
+    char what[96];
+    snprintf(what, sizeof what, "budget %.7f MB, eye %s", mb, k % 2 ? "nearer" : "far");
+    lc_RenderStats st = {0};
+    check_update(r, b, &opt, sel.levels, &st, what);
+    const uint64_t budget = (uint64_t)(mb * 1048576.0);
+    CHECK(st.atlas_bytes > 0 && st.atlas_bytes <= budget && st.atlas_bytes % slot == 0,
+          "%s: the atlas (%llu bytes) is within the budget (%llu bytes)", what, (unsigned long long)st.atlas_bytes,
+          (unsigned long long)budget);
+    CHECK(budget - st.atlas_bytes < budget / 4 + slot, "%s: the atlas (%llu bytes) takes the budget's slack (%llu bytes)",
+          what, (unsigned long long)st.atlas_bytes, (unsigned long long)budget);
+    changed_full += k % 2 && (st.atlas_compacted || st.atlas_rebuilt);
+    lc_selection_free(&sel);
+  }
+  CHECK(changed_full > 0, "a camera move in a full atlas compacted or rebuilt it %d times", changed_full);
+  lc_renderer_free(r);
+}
+
 int main(void)
 {
   const char *base = getenv("LODCAST_TMP");
@@ -1041,6 +1082,7 @@ int main(void)
   if (chest) test_streaming_modes(chest, &skin_bone);
   test_truncated_while_streaming(&bone);
   if (head) test_bad_options(head, &bone);
+  if (chest) test_budget_bounds_atlas(chest, &skin_bone);
   lc_brick_close(head);
   lc_brick_close(chest);
   lc_brick_close(aneurism);
