@@ -279,7 +279,9 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
         }
       }
       BlockView v = block_view(fp, bricks[index], own, p_first, p_step);
-      uint k_end = first_sample_past(exit, t0, step);
+      /* Within the cell or block, and within the ray's samples left (the outer
+         loop runs only while some are): each sample moves k on by at least 1. */
+      uint k_end = min(first_sample_past(exit, t0, step), k + (fp->max_samples - samples));
       float k_block_exit = (block_end - t0) / step - 0.5f;
       do { /* at least one sample, so rounding at a face cannot stall the ray */
         float raw = fp->sampling == LC_SAMPLING_II
@@ -292,7 +294,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
         alpha += (1.0f - alpha) * c.w;
         opaque = alpha >= fp->ert;
         k += 1u << j;
-      } while (!opaque && k < k_end && samples < fp->max_samples);
+      } while (!opaque && k < k_end);
     }
   }
   float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);

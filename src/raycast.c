@@ -262,13 +262,13 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
    8192 rays of at most 2^18. */
 enum { ROW_COUNTS = 4 };
 
-/* Casts the frame, in bands of rows with a progress bar when opt asks for one
-   (a launch has no progress of its own), else in one launch. */
+/* Casts the frame, in bands of rows when a progress bar is to be shown (a
+   launch has no progress of its own), else in one launch. */
 static cl_int cast(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, int progress)
 {
-  const uint32_t bands = progress ? 16 : 1, rows = (fp->height + bands - 1) / bands;
   lc_Progress bar;
   lc_progress_begin_count(&bar, "render", "rows", 1.0, progress);
+  const uint32_t bands = bar.enabled ? 16 : 1, rows = (fp->height + bands - 1) / bands;
   cl_int st = CL_SUCCESS;
   for (uint32_t y = 0; y < fp->height && st == CL_SUCCESS; y += rows) {
     size_t offset[2] = {0, y}, global[2] = {fp->width, y + rows < fp->height ? rows : fp->height - y};
