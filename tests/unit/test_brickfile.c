@@ -5,6 +5,7 @@
 #include <pthread.h>
 #include <stdint.h>
 #include <string.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include "brickfile.h"
@@ -12,6 +13,8 @@
 #include "lodcast.h"
 #include "quantize.h"
 #include "zorder.h"
+
+#include <zlib.h>
 
 
 static char tmpdir[1024];
@@ -390,6 +393,80 @@ static void check_normalise(void)
   CHECK(scale == 0 && bias == 0, "a constant volume's scale and bias are 0");
 }
 
+/* Damaged brick files: 400 copies of a real one with 1 to 4 bytes changed
+   (mostly in the header and block table), every other one with its header and
+   table CRCs made to match again so that the checks behind them are reached;
+   each opened and every level of every block read in a child process of its
+   own. None may die of a signal or hang; some must still open, so the read
+   paths are exercised too. */
+static uint64_t le64(const unsigned char *p)
+{
+  uint64_t v = 0;
+  for (int i = 7; i >= 0; i--) v = v << 8 | p[i];
+  return v;
+}
+
+static void put_le32(unsigned char *p, uint32_t v)
+{
+  for (int i = 0; i < 4; i++) p[i] = (unsigned char)(v >> (8 * i));
+}
+
+static void check_damaged_files(void)
+{
+  const uint32_t d[3] = {40, 33, 21};
+  static uint16_t v[40 * 33 * 21];
+  for (size_t i = 0; i < sizeof v / sizeof v[0]; i++) v[i] = (uint16_t)(i * 2654435761u >> 20);
+  lc_Brick *b = prep_raw("damaged.raw", v, sizeof v, d, LC_U16, 8, 32, 1);
+  if (!b) return;
+  char good[1200], bad[1200];
+  snprintf(good, sizeof good, "%s", lc_brick_path(b));
+  lc_brick_close(b);
+  tmp_path(bad, sizeof bad, "damaged-copy.lcv");
+  FILE *f = fopen(good, "rb");
+  CHECK(f != NULL, "%s: cannot read", good);
+  if (!f) return;
+  fseek(f, 0, SEEK_END);
+  const long n = ftell(f);
+  fseek(f, 0, SEEK_SET);
+  unsigned char *orig = malloc((size_t)n), *copy = malloc((size_t)n);
+  CHECK(orig && copy && fread(orig, 1, (size_t)n, f) == (size_t)n, "read %s", good);
+  fclose(f);
+  int killed = 0, opened = 0;
+  for (int run = 0; run < 400 && orig && copy; run++) {
+    memcpy(copy, orig, (size_t)n);
+    for (uint32_t k = 0, changes = 1 + rng() % 4; k < changes; k++)
+      copy[rng() % 2 ? rng() % (n < 4096 ? (uint32_t)n : 4096u) : rng() % (uint32_t)n] = (unsigned char)rng();
+    const uint64_t table_at = le64(orig + 128), table_bytes = le64(orig + 136); /* docs/FORMAT.md */
+    if (run % 2 && table_at + table_bytes <= (uint64_t)n) {
+      put_le32(copy + 168, (uint32_t)crc32(0, copy + table_at, (uInt)table_bytes));
+      put_le32(copy + 252, (uint32_t)crc32(0, copy, 252));
+    }
+    FILE *o = fopen(bad, "wb");
+    if (!o || fwrite(copy, 1, (size_t)n, o) != (size_t)n) abort();
+    fclose(o);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      alarm(20);
+      lc_Err err = {0};
+      lc_Brick *c = lc_brick_open(bad, &err);
+      if (!c) _exit(0);
+      const lc_BrickHeader *h = lc_brick_header(c);
+      void *buf = malloc((size_t)lc_brick_level_bytes(h, 0));
+      for (uint32_t e = 0; buf && e < h->nblocks; e++)
+        for (uint32_t l = 0; l < h->levels; l++) lc_brick_read_level(c, NULL, e, (int)l, buf, &err);
+      _exit(3);
+    }
+    int status = 0;
+    waitpid(pid, &status, 0);
+    killed += WIFSIGNALED(status);
+    opened += WIFEXITED(status) && WEXITSTATUS(status) == 3;
+  }
+  printf("  damaged brick files: 400 tried, %d opened, %d killed\n", opened, killed);
+  CHECK(killed == 0 && opened >= 20, "damaged brick files: %d of 400 killed, %d opened", killed, opened);
+  free(orig);
+  free(copy);
+}
+
 int main(void)
 {
   CHECK_RNG_SEED(987654321ull);
@@ -408,6 +485,7 @@ int main(void)
   check_concurrent_reads();
   check_thread_count_invariance();
   check_normalise();
+  check_damaged_files();
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd) != 0) return 1;
