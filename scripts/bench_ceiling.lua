@@ -21,6 +21,8 @@ for _, a in ipairs(arg) do
   opt[k] = tonumber(v) or v
 end
 assert(opt.lodcast and opt.ceiling, "bench_ceiling: --lodcast= and --ceiling= are required")
+local measure = dofile(lodcast.files.dirname(arg[0]) .. "/measure.lua")
+local median = measure.median
 local q = lodcast.files.shell_quote
 
 local function capture(cmd)
@@ -33,13 +35,6 @@ end
 if opt.threads < 1 then opt.threads = tonumber(capture("nproc")) end
 local work = opt.dir or string.format("%s/lodcast-bench-ceiling-%d", os.getenv("TMPDIR") or "/tmp", os.time())
 lodcast.files.mkdir(work)
-
-local function median(list)
-  local s = {table.unpack(list)}
-  table.sort(s)
-  local n = #s
-  return n % 2 == 1 and s[(n + 1) // 2] or 0.5 * (s[n // 2] + s[n // 2 + 1])
-end
 
 -- Numbers as a comma-separated list, exactly (both programs parse it).
 local function list(values)
@@ -76,13 +71,9 @@ end
 for _, d in ipairs(datasets) do
   d.file = work .. "/" .. d.name .. ".lcv"
   local vol = lodcast.files.prepped(d.input, d.file)
-  local centre, radius = {}, 0
-  for a = 1, 3 do
-    centre[a] = 0.5 * vol.dims[a] * vol.spacing[a]
-    radius = radius + centre[a] ^ 2
-  end
+  local centre, radius = measure.centre_radius(vol)
   vol:close()
-  d.cams = lodcast.path.orbit{frames = opt.frames, radius = 2.6 * math.sqrt(radius), elevation = 20, target = centre}
+  d.cams = lodcast.path.orbit{frames = opt.frames, radius = 2.6 * radius, elevation = 20, target = centre}
 end
 
 local probe = assert(lodcast.renderer{width = 1, height = 1})

@@ -15,6 +15,8 @@
 -- mean and p99); DIR (default out/bench-peers) keeps those PNGs. PYTHON (default
 -- /usr/bin/python3, the one Debian's python3-vtk9 is built for) runs the VTK side under
 -- xvfb-run.
+local measure = dofile(lodcast.files.dirname(arg[0]) .. "/measure.lua")
+local median = measure.median
 local opt = {frames = 36, size = 512, runs = 3, step = 0.5, datasets = "ct-chest,bonsai", out = "out/bench-peers",
              lodcast = "build/lodcast", python = "/usr/bin/python3"}
 for _, a in ipairs(arg) do
@@ -41,24 +43,11 @@ local CONFIGS = {
   {name = "lod8", label = "lodcast LOD 8:1 ii", sampling = "ii", reduction = 8, target = "<= 0.25x, dE <= 2.3"},
 }
 
-local function median(list)
-  local s = {table.unpack(list)}
-  table.sort(s)
-  local n = #s
-  if n == 0 then return 0 end
-  return n % 2 == 1 and s[(n + 1) // 2] or 0.5 * (s[n // 2] + s[n // 2 + 1])
-end
-
 -- The orbit: around the box's centre, 20 degrees up, z up; the view height is a bit
 -- under the bounding sphere's diameter, which still holds the whole box from every
 -- azimuth at that elevation.
 local function orbit(vol)
-  local c, r = {}, 0
-  for a = 1, 3 do
-    c[a] = 0.5 * vol.dims[a] * vol.spacing[a]
-    r = r + c[a] ^ 2
-  end
-  r = math.sqrt(r)
+  local c, r = measure.centre_radius(vol)
   return lodcast.path.orbit{frames = opt.frames, radius = 2.6 * r, elevation = 20, target = c,
                             ortho_height = 1.8 * r}
 end

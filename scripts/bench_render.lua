@@ -2,6 +2,8 @@
 -- second, and the CPU reference renderer's time for the first frame, for each
 -- dataset at L0 and at a uniform L1. Usage: lodcast scripts/bench_render.lua
 -- [FRAMES] [SIZE]; datasets are preprocessed into a temporary folder.
+local measure = dofile(lodcast.files.dirname(arg[0]) .. "/measure.lua")
+local median = measure.median
 local frames = tonumber(arg[1]) or 36
 local size = tonumber(arg[2]) or 512
 local tmp = os.getenv("TMPDIR") or "/tmp"
@@ -15,14 +17,6 @@ local datasets = {
   {name = "ct-chest", input = "samples/data/ct-chest-256x256x133-u8/LIDC2.mha", tf = lodcast.tf.preset("ct-skin-bone")},
 }
 
-local function median(list)
-  local s = {}
-  for i, v in ipairs(list) do s[i] = v end
-  table.sort(s)
-  local n = #s
-  return n % 2 == 1 and s[(n + 1) // 2] or 0.5 * (s[n // 2] + s[n // 2 + 1])
-end
-
 local renderer = assert(lodcast.renderer{width = size, height = size})
 print(string.format("lodcast render benchmark: %dx%d, orbit of %d frames, step 0.5, ii", size, size, frames))
 print("device: " .. renderer.device)
@@ -32,12 +26,7 @@ for _, d in ipairs(datasets) do
   local file = work .. "/" .. d.name .. ".lcv"
   assert(lodcast.preprocess{input = d.input, output = file, quiet = true})
   local vol = assert(lodcast.open(file))
-  local centre, radius = {}, 0
-  for a = 1, 3 do
-    centre[a] = 0.5 * vol.dims[a] * vol.spacing[a]
-    radius = radius + centre[a] ^ 2
-  end
-  radius = math.sqrt(radius)
+  local centre, radius = measure.centre_radius(vol)
   local cams = lodcast.path.orbit{frames = frames, radius = 2.6 * radius, elevation = 20, target = centre}
   for _, level in ipairs{0, 1} do
     local times, samples = {}, 0

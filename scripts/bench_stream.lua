@@ -14,6 +14,8 @@
 -- complete run starts with the file dropped from the page cache (cold). Last, a long
 -- orbit of the bundled chest with a cache smaller than it checks RSS and frame time
 -- for drift.
+local measure = dofile(lodcast.files.dirname(arg[0]) .. "/measure.lua")
+local median = measure.median
 local opt = {frames = 240, size = 512, runs = 3, cache = 512, budget = 256, step = 1,
              volumes = "bonsai8,bonsai8-b64,chest4",
              orbit = 5000, ahead = 4, hold = 12}
@@ -21,14 +23,6 @@ for _, a in ipairs(arg) do
   local k, v = a:match("^%-%-([%w_]+)=(.*)$")
   if not k then error("bench_stream: bad argument " .. a, 0) end
   opt[k] = tonumber(v) or v
-end
-
-local function median(list)
-  local s = {table.unpack(list)}
-  table.sort(s)
-  local n = #s
-  if n == 0 then return 0 end
-  return n % 2 == 1 and s[(n + 1) // 2] or 0.5 * (s[n // 2] + s[n // 2 + 1])
 end
 
 local function quantile(list, q)
@@ -45,15 +39,6 @@ local function status_mb(field)
   return (tonumber(text:match(field .. ":%s*(%d+)")) or 0) / 1024
 end
 
--- The centre of the volume's box and the radius of its bounding sphere (mm).
-local function centre_radius(vol)
-  local c, r = {}, 0
-  for a = 1, 3 do
-    c[a] = 0.5 * vol.dims[a] * vol.spacing[a]
-    r = r + c[a] ^ 2
-  end
-  return c, math.sqrt(r)
-end
 
 local BONSAI_TF = {{0.00, 0, 0, 0, 0}, {0.12, 0.2, 0.5, 0.1, 0}, {0.25, 0.3, 0.7, 0.2, 0.1},
                    {0.45, 0.7, 0.5, 0.3, 0.5}, {1.00, 1, 1, 1, 0.9}}
@@ -67,7 +52,7 @@ local VOLUMES = {
 
 -- The fly-through: from outside, into the middle, a stop of `hold` frames, out again.
 local function flight(vol)
-  local c, r = centre_radius(vol)
+  local c, r = measure.centre_radius(vol)
   local function at(d, lift) return {c[1] + 0.3 * d, c[2] - d, c[3] + lift * d} end
   local inbound = lodcast.path.keyframes{
     {eye = at(2.6 * r, 0.4), target = c, up = {0, 0, 1}, fov = 35},
@@ -126,7 +111,7 @@ end
 -- The long orbit, in this process.
 local function run_orbit(file)
   local vol = assert(lodcast.open(file))
-  local c, r = centre_radius(vol)
+  local c, r = measure.centre_radius(vol)
   local cams = lodcast.path.orbit{frames = 240, radius = 2.5 * r, target = c, elevation = 20}
   local ren = assert(lodcast.renderer{width = 128, height = 128, cache_mb = 2})
   local ms, rss_at, rss_max = {}, 0, 0

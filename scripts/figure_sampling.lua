@@ -16,6 +16,8 @@
 local format = string.format
 local files = lodcast.files
 
+local measure = dofile(lodcast.files.dirname(arg[0]) .. "/measure.lua")
+local median = measure.median
 local opt = {size = 384, reduction = 8, runs = 5, out = "out/figure-sampling"}
 for _, a in ipairs(arg) do
   local key, value = a:match("^%-%-(%w+)=(.*)$")
@@ -33,12 +35,6 @@ local DATASETS = {
   {name = "bonsai", input = "tests/data/bonsai-256-u8/bonsai.nii.gz", tf = BONSAI_TF, eye = {250, 520, 160},
    up = {0, 0, 1}},
 }
-
-local function median(list)
-  table.sort(list)
-  local n = #list
-  return n % 2 == 1 and list[(n + 1) // 2] or 0.5 * (list[n // 2] + list[n // 2 + 1])
-end
 
 -- Renders opts runs times; the last image and the median kernel ms.
 local function timed(r, vol, opts)
@@ -59,8 +55,7 @@ local tiles, labels = {}, {}
 for _, d in ipairs(DATASETS) do
   local brick = format("%s/%s.lcv", opt.out, d.name)
   local vol = assert(files.prepped(d.input, brick))
-  local c = {}
-  for a = 1, 3 do c[a] = vol.dims[a] * vol.spacing[a] / 2 end
+  local c = measure.centre_radius(vol)
   local camera = lodcast.camera{eye = {c[1] + d.eye[1], c[2] + d.eye[2], c[3] + d.eye[3]}, target = c, up = d.up,
                                 fov = 30}
   local full_mb = lodcast.select(vol, {camera = camera, tf = d.tf, width = opt.size, height = opt.size,

@@ -8,16 +8,12 @@
 local format = string.format
 local files = lodcast.files
 local common = {}
+local measure = dofile(files.dirname(arg[0]) .. "/measure.lua")
 
 local script_dir = files.dirname(arg[0])
 common.repo = script_dir == "scripts" and "." or script_dir:match("^(.*)/scripts$") or script_dir .. "/.."
 local repo = common.repo
 
-local function centre_of(vol)
-  local c = {}
-  for i = 1, 3 do c[i] = vol.dims[i] * vol.spacing[i] / 2 end
-  return c
-end
 
 common.DATASETS = {
   ["ct-chest"] = {
@@ -94,17 +90,12 @@ function common.open_dataset(name, out)
   print(format("preprocessing %s -> %s", d.input, brick))
   assert(lodcast.preprocess{input = d.input, output = brick, quiet = true})
   local vol = assert(lodcast.open(brick))
-  local camera = d.camera(centre_of(vol))
+  local camera = d.camera((measure.centre_radius(vol)))
   -- fixed L0 culls nothing, so these are the bytes of the whole volume
   local full = lodcast.select(vol, {camera = camera, tf = d.tf, policy = "fixed", level = 0})
   return vol, camera, full.bytes / 1048576
 end
 
--- The median of a list of numbers (sorts the list).
-function common.median(list)
-  table.sort(list)
-  local n = #list
-  return n % 2 == 1 and list[(n + 1) // 2] or 0.5 * (list[n // 2] + list[n // 2 + 1])
-end
+common.median = measure.median
 
 return common
