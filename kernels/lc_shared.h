@@ -51,7 +51,16 @@ typedef struct lc_FrameParams {
                              shortcuts must agree with; tests only) */
   lc_u32 adaptive;        /* steps of 2^level base steps in coarse blocks (thesis eq. 3.26-3.27) */
   lc_u32 max_samples;     /* per ray (LC_MAX_SAMPLES_PER_RAY) */
-  lc_u32 pad1[3];
+  lc_u32 jitter;          /* 1: sample k at t_entry + (k + lc_jitter_phase(x, y)) step, not k + 1/2 */
+  /* What only the gradient build (-DLC_GRADIENTS) reads: */
+  lc_u32 lighting;        /* Blinn-Phong by a headlight (src/render.c, lc_shade_sample's model) */
+  lc_u32 gradient_opacity; /* opacity times a linear ramp of |gradient| from gradient_range[0] to [1] */
+  lc_f32 grad_to_world[12]; /* G's rows, each padded to 4: an index-space gradient (per L0 voxel) to a
+                              world one (per world unit); lc_gradient_to_world */
+  lc_f32 shading[4];      /* ambient, diffuse, specular, shininess */
+  lc_f32 gradient_range[2]; /* data units per world unit */
+  lc_f32 data_scale;      /* data (input) units per stored unit */
+  lc_f32 step_voxels;     /* the base step in voxels of the smallest spacing (opacity's exponent) */
 } lc_FrameParams;
 
 /* Where one block's selected level lives in the atlas. */
@@ -76,5 +85,25 @@ typedef struct lc_BrickRef {
    block the kernel gets a mask: bit c set when no sample in cell c can see
    anything (src/raycast.c); 0xff skips the whole block. */
 #define LC_CELLS 8u
+
+/* Gradients: central differences one L0 voxel apart along each index axis,
+   each value reconstructed as the samples are (NB or II). Below this length
+   (stored units per L0 voxel) a gradient counts as zero: such a sample is lit
+   as if it faced the light, without the specular highlight. */
+#define LC_ZERO_GRADIENT 1e-3f
+
+/* Jitter: pixel (x, y)'s first-sample phase in [0, 1), a fixed hash of its
+   coordinates (Wellons' lowbias32), in steps of 2^-24 so that the kernel's
+   float and the reference's double hold the same number. */
+static inline lc_f32 lc_jitter_phase(lc_u32 x, lc_u32 y)
+{
+  lc_u32 h = x * 0x9e3779b1u ^ (y + 0x632be5abu) * 0x85ebca77u;
+  h ^= h >> 16;
+  h *= 0x7feb352du;
+  h ^= h >> 15;
+  h *= 0x846ca68bu;
+  h ^= h >> 16;
+  return (lc_f32)(h >> 8) * (1.0f / 16777216.0f);
+}
 
 #endif

@@ -1,6 +1,9 @@
 #line 2 "raycast.cl"
 /* Ray casting through the packed brick atlas (lc_shared.h is prepended by the
-   host). Built with -DLC_ATLAS_T=uchar or ushort. One work item per pixel. */
+   host). Built with -DLC_ATLAS_T=uchar or ushort, and with -DLC_GRADIENTS for
+   the variant that lights samples and weighs their opacity by the gradient
+   (built only when a frame asks for either, so unshaded frames run the plain
+   loop). One work item per pixel. */
 
 /* Trilinear fetch inside one brick of n^3 voxels at `base`; q is the position in
    the brick's own voxel units less half a voxel (voxel i's centre at q = i),
@@ -57,6 +60,7 @@ typedef struct BlockView {
   BrickRay ray;       /* the ray in the block's brick */
   float3 fast_lo;     /* II: inside [fast_lo, fast_hi] (L0 voxels) its own NB sample is exact */
   float3 fast_hi;
+  float3 lo;          /* the block's lowest corner (L0 voxels) */
   uint offset;
   int n;              /* brick edge */
   int uniform;        /* the 26 neighbours share this block's level */
@@ -77,6 +81,7 @@ static BlockView block_view(constant lc_FrameParams *fp, lc_BrickRef ref, int3 o
   float3 margin = convert_float3((uint3)(1u) << l) * 0.5f;
   v.fast_lo = origin + margin;
   v.fast_hi = origin + B - margin;
+  v.lo = origin;
   v.offset = ref.offset;
   v.n = (int)(fp->block >> v.level);
   v.uniform = ref.uniform;
@@ -161,6 +166,72 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   return wsum > 0.0f ? sum / wsum : block_sample(atlas, fp, b[0], ref[0], p_first, p_step, k);
 }
 
+#ifdef LC_GRADIENTS
+/* The reconstructed value at q (L0 voxels), for a gradient: with v the block of
+   the sample q is next to and bq q's position in v's brick. II weighs blocks
+   as ii_sample does for any point (its shortcuts apply where q allows them);
+   NB takes the block that holds q, as a sample there would. */
+static float value_at(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks, constant lc_FrameParams *fp,
+                      const BlockView *v, float3 q, float3 bq)
+{
+  if (fp->sampling == LC_SAMPLING_II) {
+    BlockView w = *v;
+    w.ray.first = bq;
+    w.ray.step = (float3)(0.0f);
+    uint unused = 0;
+    return ii_sample(atlas, bricks, fp, &w, q, (float3)(0.0f), 0.0f, &unused);
+  }
+  float B = (float)fp->block;
+  if (all(q >= v->lo) && all(q < v->lo + B)) return brick_fetch(atlas, v->offset, v->n, bq);
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  int3 b = clamp(convert_int3(floor(q * (1.0f / B))), (int3)(0), gmax);
+  lc_BrickRef ref = bricks[(uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z)];
+  uint level = LC_REF_LEVEL(ref.level);
+  BrickRay r = brick_ray(fp, b, level, q, (float3)(0.0f));
+  return brick_fetch(atlas, ref.offset, (int)(fp->block >> level), r.first);
+}
+
+/* The stored value's gradient at p (L0 voxels), bp its position in v's brick:
+   central differences one L0 voxel apart per axis (lc_shared.h), stored units
+   per L0 voxel. */
+static float3 gradient_at(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                          constant lc_FrameParams *fp, const BlockView *v, float3 p, float3 bp)
+{
+  float h = 1.0f / (float)(1u << v->level); /* one L0 voxel in the brick's voxels */
+  float3 ex = (float3)(1.0f, 0.0f, 0.0f), ey = (float3)(0.0f, 1.0f, 0.0f), ez = (float3)(0.0f, 0.0f, 1.0f);
+  return 0.5f * (float3)(value_at(atlas, bricks, fp, v, p + ex, bp + h * ex) - value_at(atlas, bricks, fp, v, p - ex, bp - h * ex),
+                         value_at(atlas, bricks, fp, v, p + ey, bp + h * ey) - value_at(atlas, bricks, fp, v, p - ey, bp - h * ey),
+                         value_at(atlas, bricks, fp, v, p + ez, bp + h * ez) - value_at(atlas, bricks, fp, v, p - ez, bp - h * ez));
+}
+
+/* Sample colour c (straight, opacity corrected for a step of `steps` voxels)
+   under gradient g (index space) for a ray along pd: the opacity ramp on |G g|
+   (the uncorrected opacity is scaled, then corrected again: what the reference
+   does), then Blinn-Phong by a light at the eye: the half vector is the view
+   direction, so with n.v = |g.pd| / |G g| (pd is the unit world direction in
+   index space, so g.pd is the world dot product) the colour is
+   c (ambient + diffuse n.v) + specular (n.v)^shininess, two-sided, at most 1. */
+static float4 shade(constant lc_FrameParams *fp, float4 c, float3 g, float3 pd, float steps)
+{
+  float3 gw = (float3)(dot(vload3(0, fp->grad_to_world), g), dot(vload3(0, fp->grad_to_world + 4), g),
+                       dot(vload3(0, fp->grad_to_world + 8), g));
+  float len = length(gw);
+  if (fp->gradient_opacity) {
+    float lo = fp->gradient_range[0], hi = fp->gradient_range[1], m = len * fp->data_scale;
+    m = hi > lo ? clamp((m - lo) / (hi - lo), 0.0f, 1.0f) : (m >= lo ? 1.0f : 0.0f);
+    float clear = c.w < 1.0f ? pow(1.0f - c.w, 1.0f / steps) : 0.0f; /* 1 - the opacity per voxel */
+    c.w = 1.0f - pow(1.0f - m * (1.0f - clear), steps);
+  }
+  if (fp->lighting) {
+    int lit = dot(g, g) >= LC_ZERO_GRADIENT * LC_ZERO_GRADIENT;
+    float ndv = lit ? fmin(fabs(dot(g, pd)) / len, 1.0f) : 1.0f;
+    float spec = lit ? fp->shading[2] * pow(ndv, fp->shading[3]) : 0.0f;
+    c.xyz = fmin(c.xyz * (fp->shading[0] + fp->shading[1] * ndv) + spec, 1.0f);
+  }
+  return c;
+}
+#endif
+
 /* Ray parameter where the ray po + t pd (voxel space) leaves the box [lo, hi]. */
 static float box_exit(float3 po, float3 pd, float3 lo, float3 hi)
 {
@@ -199,10 +270,10 @@ static float4 tf_lookup(global const float4 *tf, uint size, float v)
   return mix(tf[i], tf[i + 1], x - (float)i);
 }
 
-/* The first k whose sample t0 + (k + 1/2) step is at or past t. */
-static uint first_sample_past(float t, float t0, float step)
+/* The first k whose sample t0 + (k + phase) step is at or past t. */
+static uint first_sample_past(float t, float t0, float step, float phase)
 {
-  return (uint)fmax(ceil((t - t0) / step - 0.5f), 0.0f);
+  return (uint)fmax(ceil((t - t0) / step - phase), 0.0f);
 }
 
 /* Adaptive sampling (thesis eq. 3.26-3.27): in a block of level l the next
@@ -254,14 +325,15 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &t0, &t1);
   if (in_volume) {
     const float step = fp->step_world;
-    /* Sample k lies at t0 + (k + 1/2) step. */
-    float3 p_first = po + (t0 + 0.5f * step) * pd, p_step = step * pd;
+    /* Sample k lies at t0 + (k + phase) step: phase 1/2, or the pixel's jitter. */
+    const float phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
+    float3 p_first = po + (t0 + phase * step) * pd, p_step = step * pd;
     uint k = 0;
     int opaque = 0;
     /* One pass of the outer loop per block the ray crosses (per cell where
        some of the block's cells are skipped). */
     while (!opaque && samples < fp->max_samples) {
-      float t = t0 + ((float)k + 0.5f) * step;
+      float t = t0 + ((float)k + phase) * step;
       if (t >= t1) break;
       float3 p = p_first + (float)k * p_step;
       int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
@@ -274,21 +346,28 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
         float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
         if (mask != 0xffu) exit = fmin(box_exit(po, pd, cell_lo, cell_lo + 0.5f * B), t1);
         if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
-          k = max(k + 1, first_sample_past(exit, t0, step));
+          k = max(k + 1, first_sample_past(exit, t0, step, phase));
           continue;
         }
       }
       BlockView v = block_view(fp, bricks[index], own, p_first, p_step);
       /* Within the cell or block, and within the ray's samples left (the outer
          loop runs only while some are): each sample moves k on by at least 1. */
-      uint k_end = min(first_sample_past(exit, t0, step), k + (fp->max_samples - samples));
-      float k_block_exit = (block_end - t0) / step - 0.5f;
+      uint k_end = min(first_sample_past(exit, t0, step, phase), k + (fp->max_samples - samples));
+      float k_block_exit = (block_end - t0) / step - phase;
       do { /* at least one sample, so rounding at a face cannot stall the ray */
         float raw = fp->sampling == LC_SAMPLING_II
                         ? ii_sample(atlas, bricks, fp, &v, p_first, p_step, (float)k, &blended)
                         : brick_fetch(atlas, v.offset, v.n, v.ray.first + (float)k * v.ray.step);
         uint j = fp->adaptive ? adaptive_shift(v.level, k_block_exit, k) : 0u;
         float4 c = tf_lookup(tf + j * fp->tf_size, fp->tf_size, raw * fp->value_scale + fp->value_bias);
+#ifdef LC_GRADIENTS
+        if (c.w > 0.0f) { /* a transparent sample stays so: no gradient needed */
+          float3 bp = v.ray.first + (float)k * v.ray.step;
+          float3 g = gradient_at(atlas, bricks, fp, &v, p_first + (float)k * p_step, bp);
+          c = shade(fp, c, g, pd, fp->step_voxels * (float)(1u << j));
+        }
+#endif
         samples++;
         color += (1.0f - alpha) * c.w * c.xyz;
         alpha += (1.0f - alpha) * c.w;

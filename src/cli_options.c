@@ -58,6 +58,8 @@ static const Shape shapes[] = {
   [LC_CLI_TRIPLE] = {3, ',', 0},
   [LC_CLI_DIMS] = {3, ',', 1},
   [LC_CLI_SIZE] = {2, 'x', 1},
+  [LC_CLI_PAIR] = {2, ',', 0},
+  [LC_CLI_QUAD] = {4, ',', 0},
 };
 
 /* One number at s, whole or not, finite and in o's range; *end is where it
@@ -80,7 +82,7 @@ static int parse_number(const char *s, int whole, const lc_CliOption *o, double 
 }
 
 /* The shape's numbers at s, nothing after them; 0 or -1. */
-static int parse_numbers(const char *s, const Shape *shape, const lc_CliOption *o, double out[3])
+static int parse_numbers(const char *s, const Shape *shape, const lc_CliOption *o, double out[4])
 {
   for (int n = 0; n < shape->count; n++) {
     const char *end;
@@ -108,7 +110,8 @@ static void store_numbers(lc_CliKind kind, const double *v, int count, void *des
 {
   for (int n = 0; n < count; n++) {
     if (kind == LC_CLI_INT) ((int *)dest)[n] = (int)v[n];
-    else if (kind == LC_CLI_DOUBLE || kind == LC_CLI_TRIPLE) ((double *)dest)[n] = v[n];
+    else if (kind == LC_CLI_DOUBLE || kind == LC_CLI_TRIPLE || kind == LC_CLI_PAIR || kind == LC_CLI_QUAD)
+      ((double *)dest)[n] = v[n];
     else ((uint32_t *)dest)[n] = (uint32_t)v[n];
   }
 }
@@ -116,7 +119,7 @@ static void store_numbers(lc_CliKind kind, const double *v, int count, void *des
 /* Parses value for o into dest; 0, or -1 leaving dest as it was. */
 static int store(const lc_CliOption *o, const char *value, void *dest)
 {
-  double v[3];
+  double v[4];
   int choice;
   switch (o->kind) {
   case LC_CLI_FLAG: *(int *)dest = 1; return 0;
@@ -202,11 +205,13 @@ static int parse_option(const lc_CliCommand *cmd, int argc, char **argv, int *i,
   if (k < 0) return lc_cli_usage_error(cmd->name, "unknown option %s", name);
   const lc_CliOption *o = &cmd->options[k];
   const char *value = NULL;
-  if (o->kind != LC_CLI_FLAG) {
+  const char *next = *i + 1 < argc ? argv[*i + 1] : "";
+  int omitted = o->optional_value && !isdigit((unsigned char)next[0]) && next[0] != '.';
+  if (o->kind != LC_CLI_FLAG && !omitted) {
     if (*i + 1 >= argc) return lc_cli_usage_error(cmd->name, "%s needs a value (%s)", name, o->value);
     value = argv[++*i];
   }
-  if (store(o, value, (char *)args + o->offset) != 0) {
+  if (!omitted && store(o, value, (char *)args + o->offset) != 0) {
     char want[160];
     describe_value(o, want, sizeof want);
     return lc_cli_usage_error(cmd->name, "bad value for %s: %s (%s)", name, value, want);
@@ -270,7 +275,8 @@ static int put_word(FILE *out, const char *word, int column)
 static void option_synopsis(const lc_CliOption *o, char *buf, size_t size)
 {
   const char *open = o->required ? "" : "[", *close = o->required ? "" : "]";
-  if (o->value) snprintf(buf, size, "%s%s %s%s", open, o->name, o->value, close);
+  if (o->value && o->optional_value) snprintf(buf, size, "%s%s [%s]%s", open, o->name, o->value, close);
+  else if (o->value) snprintf(buf, size, "%s%s %s%s", open, o->name, o->value, close);
   else snprintf(buf, size, "%s%s%s", open, o->name, close);
 }
 
@@ -300,7 +306,8 @@ void lc_cli_print_usage(FILE *out, const lc_CliCommand *cmd, int detailed)
   char word[LC_CLI_MAX_OPTIONS][160];
   int n = 0, width = 0;
   for (const lc_CliOption *o = cmd->options; o->name; o++, n++) {
-    int len = snprintf(word[n], sizeof word[n], "%s%s%s", o->name, o->value ? " " : "", o->value ? o->value : "");
+    int len = snprintf(word[n], sizeof word[n], "%s%s%s%s%s", o->name, o->value ? " " : "",
+                       o->optional_value ? "[" : "", o->value ? o->value : "", o->optional_value ? "]" : "");
     if (len > width && len <= 24) width = len; /* longer ones push their help right */
   }
   for (int k = 0; k < n; k++) fprintf(out, "  %-*s  %s\n", width, word[k], cmd->options[k].help);

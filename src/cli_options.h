@@ -21,7 +21,9 @@ typedef enum lc_CliKind {
   LC_CLI_TRIPLE, /* double[3]: "x,y,z", each finite and in [lo, hi] */
   LC_CLI_DIMS,   /* uint32_t[3]: "X,Y,Z", whole, each in [lo, hi] */
   LC_CLI_SIZE,   /* uint32_t[2]: "WxH", whole, each in [lo, hi] */
-  LC_CLI_ENUM    /* int: what the row's parse function makes of the word */
+  LC_CLI_ENUM,   /* int: what the row's parse function makes of the word */
+  LC_CLI_PAIR,   /* double[2]: "a,b", each finite and in [lo, hi] */
+  LC_CLI_QUAD    /* double[4]: "a,b,c,d", each finite and in [lo, hi] */
 } lc_CliKind;
 
 /* Bounds for numeric rows: lo = LC_CLI_POSITIVE means "greater than zero";
@@ -43,6 +45,8 @@ typedef struct lc_CliOption {
   int hi_open;       /* the value must be below hi: [lo, hi) or (0, hi) */
   int (*parse)(const char *word, int *out); /* LC_CLI_ENUM: 0 and *out, or -1 */
   int required;      /* the command cannot run without it */
+  int optional_value; /* the value may be left out (the field keeps its default): the next word is
+                         the value only when it starts with a digit or a point */
 } lc_CliOption;
 
 /* A command: what usage shows and what runs it. */

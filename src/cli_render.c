@@ -20,6 +20,8 @@ typedef struct RenderArgs {
   int sampling, reference, verbose;
   int lod, policy; /* lod: a selection picks the levels, with lc_LodPolicy policy */
   double threshold, budget_mb;
+  double shade[4];  /* --shade: ambient, diffuse, specular, shininess */
+  double gradient_opacity[2];
 } RenderArgs;
 
 static int parse_sampling(const char *word, int *out)
@@ -80,6 +82,14 @@ static const lc_CliOption options[] = {
    .lo = LC_CLI_POSITIVE, .hi = LC_CLI_UNBOUNDED},
   {.name = "--background", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.background), .value = "r,g,b",
    .help = "background colour (default 0,0,0)", .lo = 0, .hi = 1},
+  {.name = "--shade", .kind = LC_CLI_QUAD, .offset = offsetof(RenderArgs, shade), .value = "A,D,S,N",
+   .help = "light samples: Blinn-Phong by a headlight, ambient A, diffuse D, specular S in 0..1, shininess N "
+           "(default VTK's 0.1,0.7,0.2,10; overrides a TF file's shading)", .lo = 0, .hi = 128, .optional_value = 1},
+  {.name = "--gradient-opacity", .kind = LC_CLI_PAIR, .offset = offsetof(RenderArgs, gradient_opacity),
+   .value = "LO,HI", .help = "opacity times a ramp of the gradient magnitude, 0 at LO, 1 at HI (data units per mm)",
+   .lo = 0, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--jitter", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, opt.jitter),
+   .help = "each pixel's first sample a fixed fraction of a step in, from a hash of the pixel (no wood-grain rings)"},
   {.name = "--tf-size", .kind = LC_CLI_U32, .offset = offsetof(RenderArgs, opt.tf_size), .value = "N",
    .help = "TF table entries (default: 8 per narrowest gap between the TF's points, 1024..65536)", .lo = 2,
    .hi = LC_TF_MAX_SIZE},
@@ -115,14 +125,29 @@ static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
   return LC_CLI_PROCEED;
 }
 
-/* A preset name or a TF file (FILE.lua). 0, 2 for an unknown preset, 1 for a bad file. */
-static int load_tf(const char *name, lc_TF *tf)
+/* A preset name or a TF file (FILE.lua, which may light the volume too: *look).
+   0, 2 for an unknown preset, 1 for a bad file. */
+static int load_tf(const char *name, lc_TF *tf, lc_TfLook *look)
 {
   lc_Err err = {0};
   size_t len = strlen(name);
+  *look = (lc_TfLook){0};
   if (len > 4 && strcmp(name + len - 4, ".lua") == 0)
-    return lc_tf_load_lua(name, tf, &err) == LC_OK ? 0 : lc_cli_failure(NAME, "%s", err.msg);
+    return lc_tf_load_lua(name, tf, look, &err) == LC_OK ? 0 : lc_cli_failure(NAME, "%s", err.msg);
   return lc_tf_preset(tf, name, &err) == LC_OK ? 0 : lc_cli_usage_error(NAME, "%s", err.msg);
+}
+
+/* Lighting and gradient opacity: the TF file's, unless the options say. */
+static void resolve_look(RenderArgs *a, const lc_CliParsed *p, const lc_TfLook *look)
+{
+  a->opt.shading = look->shading;
+  a->opt.gradient_opacity = look->gradient_opacity;
+  if (given(p, "--shade"))
+    a->opt.shading = (lc_Shading){.on = 1, .ambient = a->shade[0], .diffuse = a->shade[1],
+                                  .specular = a->shade[2], .shininess = a->shade[3]};
+  if (given(p, "--gradient-opacity"))
+    a->opt.gradient_opacity = (lc_GradientOpacity){.on = 1, .lo = a->gradient_opacity[0],
+                                                   .hi = a->gradient_opacity[1]};
 }
 
 /* Parses argv into a and loads the TF into tf (a->opt.tf points at it), checking
@@ -136,8 +161,10 @@ static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliPars
   a->opt.sampling = (lc_Sampling)a->sampling;
   a->opt.camera.ortho = given(p, "--ortho") > given(p, "--fov");
   if ((status = resolve_lod(a, p)) != LC_CLI_PROCEED) return status;
-  if ((status = load_tf(a->tf, tf)) != 0) return status;
+  lc_TfLook look;
+  if ((status = load_tf(a->tf, tf, &look)) != 0) return status;
   a->opt.tf = tf;
+  resolve_look(a, p, &look);
   lc_Err err = {0};
   if (lc_render_check_options(&a->opt, &err) != LC_OK) return lc_cli_usage_error(NAME, "%s", err.msg);
   return LC_CLI_PROCEED;
@@ -242,6 +269,9 @@ static int run_render(int argc, char **argv)
   a.size[0] = a.opt.width;
   a.size[1] = a.opt.height;
   a.sampling = a.opt.sampling;
+  const lc_Shading vtk = lc_shading_defaults();
+  const double shade[4] = {vtk.ambient, vtk.diffuse, vtk.specular, vtk.shininess};
+  memcpy(a.shade, shade, sizeof shade);
   lc_TF tf;
   lc_CliParsed p;
   int status = read_args(argc, argv, &a, &tf, &p);

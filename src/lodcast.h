@@ -475,6 +475,32 @@ typedef struct lc_Prefetch {
   lc_Camera camera;          /* its camera: nearer blocks are read first */
 } lc_Prefetch;
 
+/* Lighting of each sample (on: 1): Blinn-Phong by a white light at the eye
+   (a headlight, its direction the ray's own, so per pixel in perspective),
+   two-sided, the normal the value's gradient (central differences one L0
+   voxel apart through the frame's reconstruction, in world units: anisotropic
+   spacing respected). A sample's straight colour c becomes
+   min(1, c (ambient + diffuse |n.v|) + specular |n.v|^shininess); where the
+   gradient is zero, |n.v| = 1 and there is no specular term. Coefficients in
+   [0, 1], shininess in [0, 128]. */
+typedef struct lc_Shading {
+  int on;
+  double ambient, diffuse, specular, shininess;
+} lc_Shading;
+
+/* VTK's and ParaView's lighting (vtkVolumeProperty): on, ambient 0.1, diffuse
+   0.7, specular 0.2, shininess (specular power) 10. */
+lc_Shading lc_shading_defaults(void);
+
+/* Opacity by gradient magnitude (on: 1): the TF's opacity times a linear ramp
+   of |gradient| in data (input) units per world unit (mm), 0 at lo and below,
+   1 at hi and above (a step at lo when lo == hi), before the step's opacity
+   correction; 0 <= lo <= hi. */
+typedef struct lc_GradientOpacity {
+  int on;
+  double lo, hi;
+} lc_GradientOpacity;
+
 /* What one frame is rendered with. */
 typedef struct lc_RenderOptions {
   uint32_t width, height;
@@ -501,6 +527,12 @@ typedef struct lc_RenderOptions {
                                 made anew; <= 0: none */
   int progress;              /* a progress bar on stderr for a frame that takes over a second, when
                                 stderr is a terminal (the frame is then cast in bands of rows) */
+  lc_Shading shading;        /* off by default; with it or gradient_opacity the OpenCL renderer runs
+                                its gradient kernel, built on first use */
+  lc_GradientOpacity gradient_opacity; /* off by default */
+  int jitter;                /* each pixel's first sample at a fixed fraction of a step in [0, 1)
+                                from the entry, a hash of the pixel's coordinates, not at 1/2: the
+                                same image every time, without wood-grain rings */
 } lc_RenderOptions;
 
 /* No ray takes more samples than this (lc_RenderStats.rays_capped counts the

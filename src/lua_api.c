@@ -433,13 +433,65 @@ static void read_view(lua_State *L, int t, lc_RenderOptions *opt)
   }
 }
 
-/* step=, ert=, tf_size=, background=: how samples are shaded and composited. */
-static void read_shading(lua_State *L, int t, lc_RenderOptions *opt)
+/* step=, ert=, tf_size=, background=: how samples are taken and composited. */
+static void read_compositing(lua_State *L, int t, lc_RenderOptions *opt)
 {
   opt->step = lc_lua_opt_number(L, t, "step", opt->step);
   opt->ert = lc_lua_opt_number(L, t, "ert", opt->ert);
   opt->tf_size = (uint32_t)lc_lua_opt_integer(L, t, "tf_size", opt->tf_size, 0, INT32_MAX);
   opt_vec3(L, t, "background", opt->background);
+}
+
+void lc_lua_read_shading(lua_State *L, int t, const char *what, lc_Shading *out)
+{
+  static const char *const fields[] = {"ambient", "diffuse", "specular", "shininess", NULL};
+  t = lua_absindex(L, t);
+  int type = lua_getfield(L, t, "shading");
+  if (type == LUA_TBOOLEAN) {
+    *out = lc_shading_defaults();
+    out->on = lua_toboolean(L, -1);
+  } else if (type == LUA_TTABLE) {
+    int s = lua_gettop(L);
+    char name[96];
+    snprintf(name, sizeof name, "%s: shading", what);
+    lc_lua_check_options(L, s, name, fields, 0);
+    *out = lc_shading_defaults();
+    out->ambient = lc_lua_opt_number(L, s, "ambient", out->ambient);
+    out->diffuse = lc_lua_opt_number(L, s, "diffuse", out->diffuse);
+    out->specular = lc_lua_opt_number(L, s, "specular", out->specular);
+    out->shininess = lc_lua_opt_number(L, s, "shininess", out->shininess);
+  } else if (type != LUA_TNIL) {
+    luaL_error(L, "%s: option 'shading' must be a table {ambient=, diffuse=, specular=, shininess=} or a boolean, "
+               "got %s", what, luaL_typename(L, -1));
+  }
+  lua_pop(L, 1);
+}
+
+void lc_lua_read_gradient_opacity(lua_State *L, int t, const char *what, lc_GradientOpacity *out)
+{
+  t = lua_absindex(L, t);
+  int type = lua_getfield(L, t, "gradient_opacity");
+  if (type == LUA_TBOOLEAN && !lua_toboolean(L, -1)) {
+    out->on = 0;
+  } else if (type != LUA_TNIL) {
+    double v[2];
+    for (int k = 0; k < 2; k++) {
+      if (type != LUA_TTABLE || luaL_len(L, -1) != 2 || lua_geti(L, -1, k + 1) != LUA_TNUMBER)
+        luaL_error(L, "%s: option 'gradient_opacity' must be {lo, hi} (data units per mm) or false", what);
+      v[k] = lua_tonumber(L, -1);
+      lua_pop(L, 1);
+    }
+    *out = (lc_GradientOpacity){.on = 1, .lo = v[0], .hi = v[1]};
+  }
+  lua_pop(L, 1);
+}
+
+/* shading=, gradient_opacity=, jitter=: lighting, opacity by gradient, first-sample offsets. */
+static void read_look(lua_State *L, int t, const char *what, lc_RenderOptions *opt)
+{
+  lc_lua_read_shading(L, t, what, &opt->shading);
+  lc_lua_read_gradient_opacity(L, t, what, &opt->gradient_opacity);
+  opt->jitter = lc_lua_opt_boolean(L, t, "jitter", 0);
 }
 
 /* width= and height= for the calls that have no renderer. */
@@ -850,7 +902,8 @@ static int l_renderer(lua_State *L)
 static int renderer_render(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background", "sampling",
-                                        "adaptive", "level", "levels", "lod", "mode", "prefetch", NULL};
+                                        "adaptive", "level", "levels", "lod", "mode", "prefetch", "shading",
+                                        "gradient_opacity", "jitter", NULL};
   LRenderer *r = checkrenderer(L, 1);
   lc_Brick *b = checkvolume(L, 2);
   luaL_checktype(L, 3, LUA_TTABLE);
@@ -864,7 +917,8 @@ static int renderer_render(lua_State *L)
   opt.mode = read_mode(L, 3, r->mode);
   opt.progress = 1; /* shown only for a frame over a second, on a terminal */
   read_view(L, 3, &opt);
-  read_shading(L, 3, &opt);
+  read_compositing(L, 3, &opt);
+  read_look(L, 3, "render", &opt);
   int lod_stats = read_levels(L, 3, tovolume(L, 2), &opt) ? lua_gettop(L) : 0;
   lc_Err err = {0};
   lc_RenderStats st;
@@ -911,7 +965,7 @@ static int renderer_tostring(lua_State *L)
 static int l_reference(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background",
-                                        "width", "height", NULL};
+                                        "width", "height", "shading", "gradient_opacity", "jitter", NULL};
   LVolume *v = tovolume(L, 1);
   lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
@@ -921,7 +975,8 @@ static int l_reference(lua_State *L)
   lc_RenderOptions opt = lc_render_defaults();
   read_size(L, 2, &opt);
   read_view(L, 2, &opt);
-  read_shading(L, 2, &opt);
+  read_compositing(L, 2, &opt);
+  read_look(L, 2, "reference", &opt);
   lc_Err err = {0};
   if (!v->reference && !(v->reference = lc_reference_new(b, &err))) return lc_lua_fail(L, err.code, &err);
   lc_RenderStats st;

@@ -263,24 +263,40 @@ static int tf_message(lua_State *L)
   return 1;
 }
 
-/* tf_pmain(path, tf), in protected mode: the sandbox, the chunk (text only)
-   under the instruction count, its points into *tf. */
+/* shading= and gradient_opacity= of the TF file's table on top into look,
+   then taken out of it: the rest is the point list lodcast.tf takes. */
+static void tf_take_look(lua_State *L, const char *path, lc_TfLook *look)
+{
+  if (!lua_istable(L, -1)) return;
+  lc_lua_read_shading(L, -1, path, &look->shading);
+  lc_lua_read_gradient_opacity(L, -1, path, &look->gradient_opacity);
+  lua_pushnil(L);
+  lua_setfield(L, -2, "shading");
+  lua_pushnil(L);
+  lua_setfield(L, -2, "gradient_opacity");
+}
+
+/* tf_pmain(path, tf, look), in protected mode: the sandbox, the chunk (text
+   only) under the instruction count, its points into *tf and its look. */
 static int tf_pmain(lua_State *L)
 {
   const char *path = lua_touserdata(L, 1);
   lc_TF *tf = lua_touserdata(L, 2);
+  lc_TfLook *look = lua_touserdata(L, 3);
   open_tf_sandbox(L);
   lua_sethook(L, tf_count_hook, LUA_MASKCOUNT, TF_HOOK_EVERY);
   lua_pushcfunction(L, tf_message);
   int base = lua_gettop(L);
   if (luaL_loadfilex(L, path, "t") != LUA_OK) return lua_error(L);
   if (lua_pcall(L, 0, 1, base) != LUA_OK) return lua_error(L);
+  tf_take_look(L, path, look);
   lc_lua_read_tf(L, -1, path, tf);
   return 0;
 }
 
-int lc_tf_load_lua(const char *path, lc_TF *tf, lc_Err *err)
+int lc_tf_load_lua(const char *path, lc_TF *tf, lc_TfLook *look, lc_Err *err)
 {
+  *look = (lc_TfLook){0};
   TfLimits limits = {0};
   lua_State *L = lua_newstate(tf_alloc, &limits);
   if (!L) return lc_fail(err, LC_E_NOMEM, "cannot create a Lua state for %s", path);
@@ -288,7 +304,8 @@ int lc_tf_load_lua(const char *path, lc_TF *tf, lc_Err *err)
   lua_pushcfunction(L, tf_pmain);
   lua_pushlightuserdata(L, (void *)path);
   lua_pushlightuserdata(L, tf);
-  int rc = LC_OK, status = lua_pcall(L, 2, 0, 1);
+  lua_pushlightuserdata(L, look);
+  int rc = LC_OK, status = lua_pcall(L, 3, 0, 1);
   if (status != LUA_OK) {
     const char *msg = lua_tostring(L, -1);
     size_t len = strlen(path);

@@ -9,14 +9,22 @@ int lc_run_script(int argc, char **argv);
 
 #include "lodcast.h"
 
+/* What a TF file may give besides its points: how the volume is lit. */
+typedef struct lc_TfLook {
+  lc_Shading shading;                  /* off unless the file says */
+  lc_GradientOpacity gradient_opacity; /* likewise */
+} lc_TfLook;
+
 /* Loads a TF file: a Lua chunk returning a list of points {value, r, g, b, a}
-   (with `raw = true` in the list for raw input units). A TF file is data, not
+   (with `raw = true` in the list for raw input units, and optionally
+   `shading = {...}` and `gradient_opacity = {lo, hi}`, as render options take
+   them, into *look, which is zeroed first). A TF file is data, not
    a program: it runs in a fresh sandboxed state (the base, math, string and
    table libraries; no io, os, package, debug, dofile, loadfile, require, print,
    binary chunks, string patterns or __gc), stopped after 2 * 10^7
    instructions or 64 MiB.
    Returns LC_OK, or LC_E_FORMAT (LC_E_NOMEM without a state) with err naming
    the file and the problem; on failure *tf is unspecified. */
-int lc_tf_load_lua(const char *path, lc_TF *tf, lc_Err *err);
+int lc_tf_load_lua(const char *path, lc_TF *tf, lc_TfLook *look, lc_Err *err);
 
 #endif

@@ -22,16 +22,18 @@
 #include "stream.h"
 #include "tf.h"
 
-_Static_assert(sizeof(lc_FrameParams) == 6 * 16 + 8 * 4 + 2 * 16 + 12 * 4, "lc_FrameParams layout");
+_Static_assert(sizeof(lc_FrameParams) == 6 * 16 + 8 * 4 + 2 * 16 + 12 * 4 + 20 * 4, "lc_FrameParams layout");
 _Static_assert(offsetof(lc_FrameParams, dims) == 128, "lc_FrameParams.dims offset");
 _Static_assert(offsetof(lc_FrameParams, width) == 160, "lc_FrameParams.width offset");
+_Static_assert(offsetof(lc_FrameParams, grad_to_world) == 208, "lc_FrameParams.grad_to_world offset");
 
 struct lc_Renderer {
   lc_CLContext cl;
   char device[520];
   char *source;                 /* lc_shared.h + raycast.cl */
-  cl_program program[2];        /* per stored type: [0] uchar, [1] ushort; built on first use */
-  cl_kernel kernel[2];
+  cl_program program[2][2];     /* [plain, gradients] per stored type ([0] uchar, [1] ushort); each
+                                   built on first use, so unshaded frames never build the gradient one */
+  cl_kernel kernel[2][2];
   lc_Resident *resident;
   lc_StreamConfig stream_cfg;
   lc_Stream *stream;            /* of the volume rendered last, whose brick it retains */
@@ -124,10 +126,11 @@ void lc_renderer_free(lc_Renderer *r)
   free(r->priority);
   lc_stream_free(r->stream);
   lc_brick_close(r->streamed);
-  for (int i = 0; i < 2; i++) {
-    if (r->kernel[i]) clReleaseKernel(r->kernel[i]);
-    if (r->program[i]) clReleaseProgram(r->program[i]);
-  }
+  for (int g = 0; g < 2; g++)
+    for (int i = 0; i < 2; i++) {
+      if (r->kernel[g][i]) clReleaseKernel(r->kernel[g][i]);
+      if (r->program[g][i]) clReleaseProgram(r->program[g][i]);
+    }
   lc_cl_close(&r->cl);
   free(r->source);
   free(r);
@@ -135,16 +138,19 @@ void lc_renderer_free(lc_Renderer *r)
 
 const char *lc_renderer_device(const lc_Renderer *r) { return r->device; }
 
-static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, lc_Err *err)
+/* The kernel for the stored type, with gradients (lighting, gradient opacity) or without. */
+static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, lc_Err *err)
 {
-  int i = stored == LC_U16;
-  if (r->kernel[i]) return r->kernel[i];
-  const char *options = i ? "-DLC_ATLAS_T=ushort -cl-fast-relaxed-math" : "-DLC_ATLAS_T=uchar -cl-fast-relaxed-math";
-  if (lc_cl_build(&r->cl, r->source, options, &r->program[i], err) != LC_OK) return NULL;
+  int i = stored == LC_U16, g = gradients != 0;
+  if (r->kernel[g][i]) return r->kernel[g][i];
+  char options[128];
+  snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s", i ? "ushort" : "uchar",
+           g ? " -DLC_GRADIENTS" : "");
+  if (lc_cl_build(&r->cl, r->source, options, &r->program[g][i], err) != LC_OK) return NULL;
   cl_int status;
-  r->kernel[i] = clCreateKernel(r->program[i], "raycast", &status);
+  r->kernel[g][i] = clCreateKernel(r->program[g][i], "raycast", &status);
   if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
-  return r->kernel[i];
+  return r->kernel[g][i];
 }
 
 static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
@@ -179,6 +185,27 @@ static void fill_rays(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Came
   fp->start_dist = dist > R ? (float)(dist - R) : 0.0f;
 }
 
+/* What the gradient build reads (lc_shared.h); scale is the stored value's to
+   the normalised one. */
+static void fill_gradients(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_RenderOptions *opt, double scale)
+{
+  double g[9];
+  lc_gradient_to_world(h, g);
+  for (int row = 0; row < 3; row++)
+    for (int col = 0; col < 3; col++) fp->grad_to_world[4 * row + col] = (float)g[3 * row + col];
+  const lc_Shading *sh = &opt->shading;
+  fp->lighting = sh->on != 0;
+  fp->shading[0] = (float)sh->ambient;
+  fp->shading[1] = (float)sh->diffuse;
+  fp->shading[2] = (float)sh->specular;
+  fp->shading[3] = (float)sh->shininess;
+  fp->gradient_opacity = opt->gradient_opacity.on != 0;
+  fp->gradient_range[0] = (float)opt->gradient_opacity.lo;
+  fp->gradient_range[1] = (float)opt->gradient_opacity.hi;
+  fp->data_scale = (float)(scale * (h->value_max - h->value_min));
+  fp->step_voxels = (float)opt->step;
+}
+
 static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_RenderOptions *opt,
                         const lc_CameraBasis *cam)
 {
@@ -207,6 +234,8 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->shortcuts = 1;
   fp->adaptive = opt->adaptive != 0;
   fp->max_samples = LC_MAX_SAMPLES_PER_RAY;
+  fp->jitter = opt->jitter != 0;
+  fill_gradients(fp, h, opt, scale);
 }
 
 /* Stored value v's index among the header's values, clamped (a damaged brick
@@ -462,7 +491,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   if (rc == LC_OK) rc = lc_render_check_step(opt, h, err);
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &cam, err);
   if (rc != LC_OK) return rc;
-  cl_kernel k = kernel_for(r, h->stored_type, err);
+  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), err);
   if (!k) return err ? err->code : LC_E_IO;
 
   levels = malloc(h->nblocks);

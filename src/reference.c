@@ -8,6 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "../kernels/lc_shared.h"
 #include "brickfile.h"
 #include "camera.h"
 #include "clock.h"
@@ -66,6 +67,7 @@ typedef struct Frame {
   const lc_RenderOptions *opt;
   lc_CameraBasis cam;
   double step_world, value_scale, value_bias, box[3];
+  double grad_to_world[9], data_scale; /* lc_gradient_to_world; data units per stored unit */
   lc_Image *img;
   atomic_uint_fast64_t samples, rays_in_volume, rays_capped;
 } Frame;
@@ -98,6 +100,46 @@ static double trilinear(const lc_Reference *ref, const double p[3])
   return v;
 }
 
+/* The gradient at p (voxels) as the kernel takes it (lc_shared.h): central
+   differences of trilinear one voxel apart, stored units per voxel. */
+static void gradient_at(const lc_Reference *ref, const double p[3], double g[3])
+{
+  for (int a = 0; a < 3; a++) {
+    double q[3] = {p[0], p[1], p[2]};
+    q[a] = p[a] + 1;
+    double hi = trilinear(ref, q);
+    q[a] = p[a] - 1;
+    g[a] = 0.5 * (hi - trilinear(ref, q));
+  }
+}
+
+/* The kernel's shade() in double: gradient opacity on rgba's uncorrected
+   opacity, then the lighting of lc_Shading for a ray along dir (world, unit).
+   Returns the opacity corrected for the step. */
+static double shade_sample(const Frame *f, const double p[3], const double dir[3], double rgba[4])
+{
+  const lc_RenderOptions *opt = f->opt;
+  double g[3], gw[3], len = 0, along = 0;
+  gradient_at(f->ref, p, g);
+  for (int r = 0; r < 3; r++) {
+    gw[r] = f->grad_to_world[3 * r] * g[0] + f->grad_to_world[3 * r + 1] * g[1] + f->grad_to_world[3 * r + 2] * g[2];
+    len += gw[r] * gw[r];
+    along += gw[r] * dir[r];
+  }
+  len = sqrt(len);
+  if (opt->gradient_opacity.on) {
+    const double lo = opt->gradient_opacity.lo, hi = opt->gradient_opacity.hi, m = len * f->data_scale;
+    rgba[3] *= hi > lo ? fmin(fmax((m - lo) / (hi - lo), 0), 1) : (m >= lo ? 1 : 0);
+  }
+  if (opt->shading.on) {
+    const lc_Shading *s = &opt->shading;
+    const int lit = g[0] * g[0] + g[1] * g[1] + g[2] * g[2] >= (double)LC_ZERO_GRADIENT * LC_ZERO_GRADIENT;
+    const double ndv = lit ? fmin(fabs(along) / len, 1) : 1, spec = lit ? s->specular * pow(ndv, s->shininess) : 0;
+    for (int c = 0; c < 3; c++) rgba[c] = fmin(rgba[c] * (s->ambient + s->diffuse * ndv) + spec, 1);
+  }
+  return 1.0 - pow(1.0 - rgba[3], opt->step);
+}
+
 /* Slab test with axis-parallel components handled explicitly; 0 on a miss. */
 static int ray_box(const double o[3], const double dir[3], const double box[3], double *t0, double *t1)
 {
@@ -123,13 +165,15 @@ static void render_row(void *ctx, int worker, size_t y)
   const lc_RenderOptions *opt = f->opt;
   const lc_BrickHeader *h = &f->ref->h;
   uint64_t samples = 0, in_volume = 0, capped = 0;
+  const int gradients = lc_render_needs_gradients(opt);
   for (uint32_t x = 0; x < opt->width; x++) {
     double o[3], dir[3], t0, t1, color[3] = {0, 0, 0}, alpha = 0;
     lc_camera_ray(&f->cam, opt->width, opt->height, x, (uint32_t)y, o, dir);
+    const double phase = opt->jitter ? (double)lc_jitter_phase(x, (uint32_t)y) : 0.5;
     if (ray_box(o, dir, f->box, &t0, &t1)) {
       in_volume++;
       for (uint64_t k = 0;; k++) {
-        double t = t0 + (k + 0.5) * f->step_world;
+        double t = t0 + (k + phase) * f->step_world;
         if (t >= t1) break;
         if (k == LC_MAX_SAMPLES_PER_RAY) { /* the kernel's bound */
           capped++;
@@ -139,7 +183,7 @@ static void render_row(void *ctx, int worker, size_t y)
         for (int a = 0; a < 3; a++) p[a] = (o[a] + t * dir[a]) / h->spacing[a];
         double v = trilinear(f->ref, p) * f->value_scale + f->value_bias, rgba[4];
         lc_tf_eval(opt->tf, v, h->value_min, h->value_max, rgba);
-        double a = 1.0 - pow(1.0 - rgba[3], opt->step);
+        double a = gradients && rgba[3] > 0 ? shade_sample(f, p, dir, rgba) : 1.0 - pow(1.0 - rgba[3], opt->step);
         samples++;
         for (int c = 0; c < 3; c++) color[c] += (1 - alpha) * a * rgba[c];
         alpha += (1 - alpha) * a;
@@ -170,6 +214,8 @@ int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &f.cam, err);
   if (rc != LC_OK) return rc;
   lc_brick_normalise_coeffs(h, &f.value_scale, &f.value_bias);
+  lc_gradient_to_world(h, f.grad_to_world);
+  f.data_scale = f.value_scale * (h->value_max - h->value_min);
   f.step_world = lc_render_step_world(opt, h);
   for (int a = 0; a < 3; a++) f.box[a] = h->dims[a] * h->spacing[a];
   if (!(f.img = lc_image_new(opt->width, opt->height, err))) return err ? err->code : LC_E_NOMEM;

@@ -9,6 +9,41 @@ lc_RenderOptions lc_render_defaults(void)
                             .sampling = LC_II, .ert = 0.99};
 }
 
+lc_Shading lc_shading_defaults(void)
+{
+  return (lc_Shading){.on = 1, .ambient = 0.1, .diffuse = 0.7, .specular = 0.2, .shininess = 10};
+}
+
+int lc_render_needs_gradients(const lc_RenderOptions *opt)
+{
+  return opt->shading.on || opt->gradient_opacity.on;
+}
+
+/* One function maps gradients for the kernel and the reference alike. The
+   index -> world linear part comes from the spacing today, diag(spacing), so
+   G = diag(1 / spacing). */
+void lc_gradient_to_world(const lc_BrickHeader *h, double g[9])
+{
+  for (int i = 0; i < 9; i++) g[i] = 0;
+  for (int a = 0; a < 3; a++) g[4 * a] = 1.0 / h->spacing[a];
+}
+
+static int check_shading(const lc_RenderOptions *opt, lc_Err *err)
+{
+  const lc_Shading *s = &opt->shading;
+  const double k[3] = {s->ambient, s->diffuse, s->specular};
+  static const char *const names[3] = {"ambient", "diffuse", "specular"};
+  for (int i = 0; i < 3 && s->on; i++)
+    if (!(k[i] >= 0 && k[i] <= 1)) return lc_fail(err, LC_E_USAGE, "shading %s %g is outside 0..1", names[i], k[i]);
+  if (s->on && !(s->shininess >= 0 && s->shininess <= 128))
+    return lc_fail(err, LC_E_USAGE, "shading shininess %g is outside 0..128", s->shininess);
+  const lc_GradientOpacity *g = &opt->gradient_opacity;
+  if (g->on && !(g->lo >= 0 && g->hi >= g->lo && isfinite(g->hi)))
+    return lc_fail(err, LC_E_USAGE, "gradient opacity {%g, %g} must have 0 <= lo <= hi (data units per mm)", g->lo,
+                   g->hi);
+  return LC_OK;
+}
+
 int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err)
 {
   if (opt->width < 1 || opt->height < 1 || opt->width > LC_MAX_IMAGE_SIDE || opt->height > LC_MAX_IMAGE_SIDE)
@@ -27,7 +62,7 @@ int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err)
   for (int c = 0; c < 3; c++)
     if (!(opt->background[c] >= 0 && opt->background[c] <= 1))
       return lc_fail(err, LC_E_USAGE, "background components must be in [0, 1]");
-  return LC_OK;
+  return check_shading(opt, err);
 }
 
 int lc_render_levels(const lc_RenderOptions *opt, const lc_Brick *b, uint8_t *levels, uint8_t *culled,

@@ -26,6 +26,15 @@ void lc_renderer_set_shortcuts(lc_Renderer *r, int on);
    path its reuse must agree with. On by default. */
 void lc_renderer_set_caching(lc_Renderer *r, int on);
 
+/* 1 when opt lights samples or weighs opacity by the gradient: the frame
+   needs gradients (the OpenCL renderer's gradient kernel). */
+int lc_render_needs_gradients(const lc_RenderOptions *opt);
+
+/* The row-major 3x3 matrix G taking a gradient in index space (per L0 voxel)
+   to world space (per world unit): the transposed inverse of the index ->
+   world linear part. The kernel and the reference both take it from here. */
+void lc_gradient_to_world(const lc_BrickHeader *h, double g[9]);
+
 /* World length of one step: opt->step times the smallest spacing. */
 double lc_render_step_world(const lc_RenderOptions *opt, const lc_BrickHeader *h);
 
