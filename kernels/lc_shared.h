@@ -53,7 +53,7 @@ typedef struct lc_FrameParams {
   lc_u32 max_samples;     /* per ray (LC_MAX_SAMPLES_PER_RAY) */
   lc_u32 jitter;          /* 1: sample k at t_entry + (k + lc_jitter_phase(x, y)) step, not k + 1/2 */
   /* What only the gradient build (-DLC_GRADIENTS) reads: */
-  lc_u32 lighting;        /* Blinn-Phong by a headlight (src/render.c, lc_shade_sample's model) */
+  lc_u32 lighting;        /* Blinn-Phong by a headlight (lc_Shading in src/lodcast.h) */
   lc_u32 gradient_opacity; /* opacity times a linear ramp of |gradient| from gradient_range[0] to [1] */
   lc_f32 grad_to_world[12]; /* G's rows, each padded to 4: an index-space gradient (per L0 voxel) to a
                               world one (per world unit); lc_gradient_to_world */

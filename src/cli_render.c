@@ -239,6 +239,9 @@ static void print_summary(const RenderArgs *a, const char *input, const lc_Brick
          (unsigned long long)st->samples, (unsigned long long)st->atlas_bytes);
   for (uint32_t k = 0; k < h->levels; k++) printf("%s%u", k ? "/" : "", st->blocks_per_level[k]);
   printf(" (%u culled)", st->culled);
+  if (a->opt.shading.on) printf(", lit");
+  if (a->opt.gradient_opacity.on) printf(", gradient opacity");
+  if (a->opt.jitter) printf(", jittered");
   if (a->lod) {
     printf(", lod %s", lc_lod_policy_name((lc_LodPolicy)a->policy));
     if (a->policy != LC_LOD_FIXED) printf(" threshold %g", a->threshold);

@@ -583,7 +583,8 @@ typedef struct lc_RenderStats {
 lc_RenderOptions lc_render_defaults(void);
 
 /* Checks what does not depend on a volume (size, step, ERT, TF, table size,
-   sampling, background): LC_OK, or LC_E_USAGE naming the bad option. */
+   sampling, background, shading, gradient opacity): LC_OK, or LC_E_USAGE
+   naming the bad option. */
 int lc_render_check_options(const lc_RenderOptions *opt, lc_Err *err);
 
 /* An OpenCL device with the ray casting kernels and, across frames, the packed

@@ -640,4 +640,100 @@ test("closing an object a call is using is an error, not a crash", function()
   expect_error(function() return v.dims end, "attempt to use a closed lodcast.Volume", "closed once the calls ended")
 end)
 
+---------------------------------------------------------------------------
+-- Lighting, gradient opacity, jitter
+
+test("shading, gradient_opacity and jitter: the renderer and the reference agree, and each changes the image", function()
+  local r = assert(lodcast.renderer{width = SIZE, height = SIZE})
+  local base = {camera = head_camera(), tf = "ct-bone", width = SIZE, height = SIZE}
+  local function both(extra)
+    local o = {}
+    for k, v in pairs(base) do o[k] = v end
+    for k, v in pairs(extra) do o[k] = v end
+    local ref = assert(lodcast.reference(vol, o))
+    o.width, o.height = nil, nil
+    return assert(r:render(vol, o)), ref
+  end
+  local plain = both{}
+  for _, case in ipairs{
+    {"shading = true", {shading = true}},
+    {"shading = {...}", {shading = {ambient = 0.3, diffuse = 0.5, specular = 0.6, shininess = 40}}},
+    {"gradient_opacity", {gradient_opacity = {100, 600}}},
+    {"both", {shading = {}, gradient_opacity = {100, 600}}},
+  } do
+    local img, ref = both(case[2])
+    local d, change = lodcast.diff(img, ref), lodcast.diff(img, plain)
+    expect(d.de76.mean < 0.5 and d.de76.max < 3, "%s: renderer vs reference mean %.3f max %.3f", case[1],
+      d.de76.mean, d.de76.max)
+    expect(change.de76.mean > 1, "%s: the image is the unshaded one (mean dE76 %.3f)", case[1], change.de76.mean)
+  end
+  local off = both{shading = false, gradient_opacity = false}
+  expect(lodcast.diff(off, plain).de76.max == 0, "shading = false is unshaded")
+  local lit = both{shading = true}
+  local vtk = both{shading = {ambient = 0.1, diffuse = 0.7, specular = 0.2, shininess = 10}}
+  expect(lodcast.diff(lit, vtk).de76.max == 0, "shading = true is VTK's 0.1, 0.7, 0.2, 10")
+  local coarse = {step = 2}
+  local j1 = both{jitter = true, step = 2}
+  local j2, jref = both{jitter = true, step = 2}
+  local fixed = both(coarse)
+  expect(lodcast.diff(j1, j2).de76.max == 0, "jittered frames differ run to run")
+  expect(lodcast.diff(j1, jref).de76.mean < 0.5, "jitter: renderer vs reference mean %.3f", lodcast.diff(j1, jref).de76.mean)
+  expect(lodcast.diff(j1, fixed).de76.mean > 0.05, "jitter does not move the samples")
+  r:close()
+end)
+
+test("shading and gradient_opacity misuse names the option", function()
+  local cases = {
+    {{shading = "on"}, "option 'shading' must be a table"},
+    {{shading = {ambiant = 0.1}}, "render: shading: unknown option 'ambiant'"},
+    {{shading = {ambient = "x"}}, "option 'ambient' must be a number"},
+    {{shading = {ambient = 1.5}}, "shading ambient 1.5 is outside 0..1"},
+    {{shading = {shininess = 200}}, "shading shininess 200 is outside 0..128"},
+    {{gradient_opacity = {1}}, "option 'gradient_opacity' must be {lo, hi}"},
+    {{gradient_opacity = {5, 1}}, "must have 0 <= lo <= hi"},
+    {{jitter = 1}, "option 'jitter' must be a boolean"},
+  }
+  for _, c in ipairs(cases) do
+    expect_error(function() return render(c[1]) end, c[2], c[2])
+  end
+  expect_error(function()
+    return lodcast.reference(vol, {camera = head_camera(), tf = "ct-bone", width = 8, height = 8, shading = 3})
+  end, "reference: option 'shading' must be a table", "reference's shading")
+end)
+
+test("a TF file may light the volume: lodcast render --tf FILE.lua, --shade overrides it", function()
+  local tf_file = TMP .. "/lit.lua"
+  write_file(tf_file, [[
+return {{0.0, 0, 0, 0, 0}, {0.3, 1, 0.9, 0.8, 0}, {0.5, 1, 0.9, 0.8, 1},
+        shading = {ambient = 0.2, diffuse = 0.6, specular = 0.5, shininess = 30}}
+]])
+  local plain_file = TMP .. "/plain.lua"
+  write_file(plain_file, "return {{0.0, 0, 0, 0, 0}, {0.3, 1, 0.9, 0.8, 0}, {0.5, 1, 0.9, 0.8, 1}}\n")
+  local function cli(name, ...)
+    local out = TMP .. "/" .. name .. ".png"
+    local args = {}
+    for i, a in ipairs{...} do args[i] = shell_quote(a) end
+    local ok = os.execute(format("%s render %s -o %s --size 32x32 --eye 102.4,-420,10 --up 0,0,-1 %s >/dev/null",
+      shell_quote(LODCAST), shell_quote(HEAD_LCV), shell_quote(out), table.concat(args, " ")))
+    expect(ok, "lodcast render %s failed", table.concat(args, " "))
+    return assert(lodcast.image.load(out))
+  end
+  local from_file = cli("lit-file", "--tf", tf_file)
+  local plain = cli("plain-file", "--tf", plain_file)
+  local same = cli("plain-shaded", "--tf", plain_file, "--shade", "0.2,0.6,0.5,30")
+  local vtk = cli("plain-vtk", "--tf", plain_file, "--shade")
+  local override = cli("lit-vtk", "--tf", tf_file, "--shade")
+  expect(lodcast.diff(from_file, plain).de76.mean > 1, "the file's shading is not applied")
+  expect(lodcast.diff(from_file, same).de76.max == 0, "the file's shading is not --shade 0.2,0.6,0.5,30")
+  expect(lodcast.diff(override, vtk).de76.max == 0, "--shade does not override the file's shading")
+  local bad = TMP .. "/bad-look.lua"
+  write_file(bad, "return {{0, 0, 0, 0, 0}, {1, 1, 1, 1, 1}, shading = {ambient = 'x'}}\n")
+  local ok = os.execute(format("%s render %s -o %s --tf %s 2>%s", shell_quote(LODCAST), shell_quote(HEAD_LCV),
+    shell_quote(TMP .. "/bad.png"), shell_quote(bad), shell_quote(TMP .. "/bad.err")))
+  local err = read_file(TMP .. "/bad.err")
+  expect(not ok and err:find(bad, 1, true) and err:find("option 'ambient' must be a number", 1, true),
+    "a bad shading in a TF file: %q", err)
+  expect(not lodcast.files.exists(TMP .. "/bad.png"), "a failed render left its PNG")
+end)
+
 harness.finish()

@@ -13,7 +13,7 @@ typedef struct Args {
   int flag, i, colour;
   uint32_t u, dims[3], size[2], count;
   uint64_t big;
-  double real, vec[3], angle;
+  double real, vec[3], angle, pair[2], quad[4];
 } Args;
 
 static int parse_colour(const char *word, int *out)
@@ -45,6 +45,10 @@ static const lc_CliOption options[] = {
    .hi = UINT32_MAX},
   {.name = "--colour", .kind = LC_CLI_ENUM, .offset = offsetof(Args, colour), .value = "red|blue", .help = "a colour",
    .parse = parse_colour},
+  {.name = "--pair", .kind = LC_CLI_PAIR, .offset = offsetof(Args, pair), .value = "a,b", .help = "a pair", .lo = 0,
+   .hi = 10},
+  {.name = "--quad", .kind = LC_CLI_QUAD, .offset = offsetof(Args, quad), .value = "a,b,c,d", .help = "four numbers",
+   .lo = 0, .hi = 128, .optional_value = 1},
   {NULL},
 };
 
@@ -128,6 +132,38 @@ static void test_every_kind_stores(void)
   const char *twice[] = {"in", "-o", "a", "--int", "1", "-o", "b", NULL};
   CHECK(parse(&b, &p, twice) == LC_CLI_PROCEED && strcmp(b.out, "b") == 0 && lc_cli_given(&cmd, &p, "--real") == 0,
         "the last use wins; an absent option is 0");
+}
+
+/* A pair, four numbers, and a value that may be left out: then the next word
+   is an operand or an option unless it starts with a digit or a point, and
+   the field keeps its default; a word that does is the value and must parse. */
+static void test_pair_quad_optional(void)
+{
+  lc_CliParsed p;
+  Args a = {.quad = {1, 2, 3, 4}};
+  const char *full[] = {"in", "-o", "x", "--pair", "0.5,10", "--quad", "0.1,0.7,0.2,10", NULL};
+  CHECK(parse(&a, &p, full) == LC_CLI_PROCEED && a.pair[0] == 0.5 && a.pair[1] == 10 && a.quad[0] == 0.1 &&
+        a.quad[1] == 0.7 && a.quad[2] == 0.2 && a.quad[3] == 10, "pair and quad: %s", captured_err);
+  Args b = {.quad = {1, 2, 3, 4}};
+  const char *bare[] = {"-o", "x", "--quad", "in.lcv", "--quad", NULL};
+  CHECK(parse(&b, &p, bare) == LC_CLI_PROCEED && lc_cli_given(&cmd, &p, "--quad") > 0 && p.noperands == 1 &&
+        strcmp(p.operands[0], "in.lcv") == 0 && b.quad[0] == 1 && b.quad[3] == 4,
+        "--quad without a value, before an operand and last: %s", captured_err);
+  Args c = {.quad = {1, 2, 3, 4}};
+  const char *before_option[] = {"in", "--quad", "-o", "x", NULL};
+  CHECK(parse(&c, &p, before_option) == LC_CLI_PROCEED && c.quad[2] == 3 && strcmp(c.out, "x") == 0,
+        "--quad before an option: %s", captured_err);
+  const char *short_quad[] = {"in", "-o", "x", "--quad", "0.1,0.7", NULL};
+  CHECK(parse(&c, &p, short_quad) == 2 && strstr(captured_err, "bad value for --quad: 0.1,0.7 (a,b,c,d, numbers in 0..128)"),
+        "a quad of two: %s", captured_err);
+  const char *far_pair[] = {"in", "-o", "x", "--pair", "1,11", NULL};
+  CHECK(parse(&c, &p, far_pair) == 2 && strstr(captured_err, "--pair"), "a pair out of range: %s", captured_err);
+  FILE *f = tmpfile();
+  lc_cli_print_usage(f, &cmd, 1);
+  char usage[4096];
+  read_back(f, usage, sizeof usage);
+  CHECK(strstr(usage, "[--quad [a,b,c,d]]") && strstr(usage, "\n  --quad [a,b,c,d] ") && strstr(usage, "four numbers"),
+        "usage shows the optional value: %s", usage);
 }
 
 static int same_values(const Args *a, const Args *b)
@@ -255,6 +291,7 @@ static void test_messages(void)
 int main(void)
 {
   test_every_kind_stores();
+  test_pair_quad_optional();
   test_bad_values();
   test_range_messages();
   test_usage_errors();
