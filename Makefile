@@ -121,6 +121,12 @@ bench-host: deps
 	@$(MAKE) -s --no-print-directory $(BUILD)/bench/bench_host
 	@$(BUILD)/bench/bench_host $(BENCH_HOST_FILE)
 
+# Two kernel folders in one process, frames interleaved (usage in scripts/bench_kernel_ab.c).
+$(BUILD)/bench/bench_kernel_ab: scripts/bench_kernel_ab.c $(BUILD)/liblodcast.a
+	@mkdir -p $(dir $@)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc $(LDFLAGS) $< $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
 # Streaming at scale (docs/STREAMING.md): an 8 GiB volume and a 4x chest made on
 # disk under BENCH_STREAM_DIR (kept for reuse), fly-throughs per mode, a long orbit.
 $(BUILD)/bench/evict_cache: scripts/evict_cache.c

@@ -7,9 +7,10 @@
    (lc_RenderStats.ms_render) of A and B over an orbit at L0, ii, step 0.5, and
    the median of B/A per frame.
 
-     cc -O2 -Isrc scripts/bench_kernel_ab.c build/liblodcast.a -o build/bench_kernel_ab \
-        $(pkg-config --libs libzstd libpng zlib OpenCL) -lteem -lniftiio -lznz -lm -lpthread
-     build/bench_kernel_ab [-j] [-s] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
+     make build/bench/bench_kernel_ab
+     build/bench/bench_kernel_ab [-j] [-s] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
+
+   e.g. A = kernels/ of a checkout of main, B = kernels/ of this one.
 
    TF is a preset name, or "bonsai" for scripts/bench_render.lua's bonsai TF.
    With -j, B's frames are jittered, with -s lit (VTK's lighting): with A = B,
