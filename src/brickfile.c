@@ -12,6 +12,7 @@
 #include <zstd.h>
 
 #include "bytestream.h"
+#include "space.h"
 #include "zorder.h"
 
 struct lc_Brick {
@@ -73,7 +74,10 @@ static float get_f32(const uint8_t *p)
   return f;
 }
 
-enum { HEADER_CRC_AT = LC_BRICK_HEADER_BYTES - 4, ENTRY_FIXED = 24, ENTRY_PER_LEVEL = 16 };
+enum {
+  HEADER_CRC_AT = LC_BRICK_HEADER_BYTES - 4, V1_HEADER_CRC_AT = LC_BRICK_V1_HEADER_BYTES - 4,
+  AFFINE_AT = 256, ORIGIN_AT = 328, SPACE_AT = 352, ENTRY_FIXED = 24, ENTRY_PER_LEVEL = 16
+};
 
 uint64_t lc_brick_entry_bytes(uint32_t levels, uint32_t bins)
 {
@@ -120,7 +124,44 @@ void lc_brick_encode_header(const lc_BrickHeader *h, uint32_t table_crc, uint8_t
     put_u64(buf + 224, h->clamped_below);
     put_u64(buf + 232, h->clamped_above);
   }
+  for (int r = 0; r < 3; r++) {
+    for (int c = 0; c < 3; c++) put_f64(buf + AFFINE_AT + 8 * (3 * r + c), h->affine[r][c]);
+    put_f64(buf + ORIGIN_AT + 8 * r, h->origin[r]);
+  }
+  put_u32(buf + SPACE_AT, (uint32_t)h->space);
   put_u32(buf + HEADER_CRC_AT, (uint32_t)crc32(0, buf, HEADER_CRC_AT));
+}
+
+/* Version 2's affine, origin and space; a version 1 file is axis-aligned with
+   its box's corner at 0, in no named space. */
+static void decode_orientation(const uint8_t *buf, lc_BrickHeader *h)
+{
+  if (h->version == 1) {
+    lc_space_default(h->spacing, h->affine, h->origin);
+    h->space = LC_SPACE_UNKNOWN;
+    return;
+  }
+  for (int r = 0; r < 3; r++) {
+    for (int c = 0; c < 3; c++) h->affine[r][c] = get_f64(buf + AFFINE_AT + 8 * (3 * r + c));
+    h->origin[r] = get_f64(buf + ORIGIN_AT + 8 * r);
+  }
+  h->space = (lc_AnatomicalSpace)get_u32(buf + SPACE_AT);
+}
+
+/* The affine: valid (lc_space_check), its columns' norms the spacing, a known space. */
+static int check_orientation(const char *path, const lc_BrickHeader *h, lc_Err *err)
+{
+  int rc = lc_space_check(path, "affine in header", h->affine, h->origin, err);
+  if (rc != LC_OK) return rc;
+  double norms[3];
+  lc_space_column_norms(h->affine, norms);
+  for (int a = 0; a < 3; a++)
+    if (!(fabs(norms[a] - h->spacing[a]) <= 1e-9 * h->spacing[a]))
+      return lc_fail(err, LC_E_FORMAT, "%s: affine in header: axis %c's step is %.17g mm, its spacing %.17g", path,
+                     "xyz"[a], norms[a], h->spacing[a]);
+  if (h->space != LC_SPACE_UNKNOWN && h->space != LC_SPACE_RAS && h->space != LC_SPACE_LPS)
+    return lc_fail(err, LC_E_FORMAT, "%s: unknown anatomical space %u in header", path, (unsigned)h->space);
+  return LC_OK;
 }
 
 static void decode_header(const uint8_t *buf, lc_BrickHeader *h, uint32_t *table_crc)
@@ -277,7 +318,8 @@ static int check_header(const char *path, const lc_BrickHeader *h, uint64_t file
       !(h->quant_scale > 0) || !isfinite(h->quant_offset) || !(h->value_min <= h->value_max))
     return lc_fail(err, LC_E_FORMAT, "%s: value range or quantisation in header is invalid", path);
   uint64_t entry = lc_brick_entry_bytes(h->levels, h->bins);
-  if (h->table_offset != LC_BRICK_HEADER_BYTES || h->table_bytes != entry * nblocks ||
+  const uint32_t header_bytes = h->version == 1 ? LC_BRICK_V1_HEADER_BYTES : LC_BRICK_HEADER_BYTES;
+  if (h->table_offset != header_bytes || h->table_bytes != entry * nblocks ||
       h->data_offset != h->table_offset + h->table_bytes)
     return lc_fail(err, LC_E_FORMAT, "%s: block table size or offsets are inconsistent", path);
   if (h->data_offset > file_size || h->data_bytes != file_size - h->data_offset)
@@ -352,7 +394,7 @@ lc_Brick *lc_brick_open(const char *path, lc_Err *err)
     lc_fail(err, LC_E_IO, "%s: cannot open: %s", path, strerror(errno));
     goto fail;
   }
-  if (pread_all(b->fd, head, sizeof head, 0) != 0) {
+  if (pread_all(b->fd, head, LC_BRICK_V1_HEADER_BYTES, 0) != 0) {
     lc_fail(err, LC_E_TRUNCATED, "%s: shorter than a brick file header", path);
     goto fail;
   }
@@ -360,17 +402,29 @@ lc_Brick *lc_brick_open(const char *path, lc_Err *err)
     lc_fail(err, LC_E_FORMAT, "%s: not a lodcast brick file (bad magic)", path);
     goto fail;
   }
-  if (get_u32(head + 8) != LC_BRICK_VERSION || get_u32(head + 12) != LC_BRICK_HEADER_BYTES) {
-    lc_fail(err, LC_E_UNSUPPORTED, "%s: brick file version %u (this lodcast reads %u)", path,
-            get_u32(head + 8), LC_BRICK_VERSION);
+  const uint32_t version = get_u32(head + 8);
+  const uint32_t crc_at = version == 1 ? V1_HEADER_CRC_AT : HEADER_CRC_AT;
+  if ((version != 1 && version != LC_BRICK_VERSION) ||
+      get_u32(head + 12) != (version == 1 ? LC_BRICK_V1_HEADER_BYTES : LC_BRICK_HEADER_BYTES)) {
+    lc_fail(err, LC_E_UNSUPPORTED, "%s: brick file version %u with a %u-byte header (this lodcast reads versions 1 "
+            "and %u)", path, version, get_u32(head + 12), LC_BRICK_VERSION);
     goto fail;
   }
-  if (get_u32(head + HEADER_CRC_AT) != (uint32_t)crc32(0, head, HEADER_CRC_AT)) {
+  if (version != 1 && pread_all(b->fd, head + LC_BRICK_V1_HEADER_BYTES, sizeof head - LC_BRICK_V1_HEADER_BYTES,
+                                LC_BRICK_V1_HEADER_BYTES) != 0) {
+    lc_fail(err, LC_E_TRUNCATED, "%s: shorter than a brick file header", path);
+    goto fail;
+  }
+  if (get_u32(head + crc_at) != (uint32_t)crc32(0, head, crc_at)) {
     lc_fail(err, LC_E_CORRUPT, "%s: header checksum mismatch", path);
     goto fail;
   }
   decode_header(head, &b->h, &table_crc);
-  if (check_header(path, &b->h, (uint64_t)size, err) != LC_OK || check_range(path, &b->h, err) != LC_OK) goto fail;
+  b->h.version = version;
+  decode_orientation(head, &b->h);
+  if (check_header(path, &b->h, (uint64_t)size, err) != LC_OK || check_range(path, &b->h, err) != LC_OK ||
+      check_orientation(path, &b->h, err) != LC_OK)
+    goto fail;
 
   const lc_BrickHeader *h = &b->h;
   uint64_t entry = lc_brick_entry_bytes(h->levels, h->bins);

@@ -13,14 +13,16 @@
 #include "voxel.h"
 
 #define LC_BRICK_MAGIC "LCVBRICK"
-#define LC_BRICK_VERSION 1u
-#define LC_BRICK_HEADER_BYTES 256u
+#define LC_BRICK_VERSION 2u          /* what lc_prep writes; version 1 files still open */
+#define LC_BRICK_HEADER_BYTES 384u     /* of version 2 */
+#define LC_BRICK_V1_HEADER_BYTES 256u
 
 
 /* Bytes of one block-table entry for the given level and bin counts. */
 uint64_t lc_brick_entry_bytes(uint32_t levels, uint32_t bins);
 
-/* Serialises the header into buf (LC_BRICK_HEADER_BYTES), with table_crc. */
+/* Serialises the header into buf (LC_BRICK_HEADER_BYTES), with table_crc, as
+   version 2 (h->version is not read). */
 void lc_brick_encode_header(const lc_BrickHeader *h, uint32_t table_crc, uint8_t *buf);
 
 /* Serialises one table entry into buf (lc_brick_entry_bytes). */

@@ -1,6 +1,7 @@
 #include "camera.h"
 
 #include <math.h>
+#include <string.h>
 
 static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]; }
 
@@ -67,4 +68,92 @@ int lc_camera_check(const lc_Camera *cam, lc_Err *err)
 {
   lc_CameraBasis unused;
   return lc_camera_basis(cam, &unused, err);
+}
+
+static const char *const VIEW_NAMES[] = {"anterior", "posterior", "left", "right", "superior", "inferior"};
+
+int lc_view_parse(const char *name, lc_View *out)
+{
+  for (int v = 0; v < 6; v++)
+    if (strcmp(name, VIEW_NAMES[v]) == 0) {
+      *out = (lc_View)v;
+      return 0;
+    }
+  return -1;
+}
+
+const char *lc_view_names(void) { return "anterior, posterior, left, right, superior, inferior"; }
+
+lc_FrameOptions lc_frame_defaults(lc_View view)
+{
+  return (lc_FrameOptions){.view = view, .fov = 30, .margin = 1.1, .aspect = 1};
+}
+
+/* The world axis (0..2) and sign pointing toward the view's side, and the one
+   that is up on screen: in RAS +y is anterior, +x right, +z superior; LPS
+   turns x and y round. */
+static void view_axes(lc_View view, lc_AnatomicalSpace space, int *toward, double *sign, int *up, double *up_sign)
+{
+  const double flip = space == LC_SPACE_LPS ? -1.0 : 1.0; /* x and y of LPS against RAS */
+  *up = 2;
+  *up_sign = 1;
+  switch (view) {
+  case LC_VIEW_ANTERIOR: *toward = 1, *sign = flip; break;
+  case LC_VIEW_POSTERIOR: *toward = 1, *sign = -flip; break;
+  case LC_VIEW_RIGHT: *toward = 0, *sign = flip; break;
+  case LC_VIEW_LEFT: *toward = 0, *sign = -flip; break;
+  case LC_VIEW_SUPERIOR: *toward = 2, *sign = 1, *up = 1, *up_sign = flip; break;
+  default: *toward = 2, *sign = -1, *up = 1, *up_sign = flip; break; /* inferior */
+  }
+}
+
+int lc_camera_frame(const lc_BrickHeader *h, const lc_FrameOptions *opt, lc_Camera *out, lc_Err *err)
+{
+  if ((unsigned)opt->view > LC_VIEW_INFERIOR) return lc_fail(err, LC_E_USAGE, "frame: unknown view %d", (int)opt->view);
+  if (!(opt->margin > 0) || !isfinite(opt->margin))
+    return lc_fail(err, LC_E_USAGE, "frame: margin must be a positive number, got %g", opt->margin);
+  if (!(opt->aspect > 0) || !isfinite(opt->aspect))
+    return lc_fail(err, LC_E_USAGE, "frame: aspect must be a positive number, got %g", opt->aspect);
+  if (!opt->ortho && !(opt->fov > 0 && opt->fov < 180))
+    return lc_fail(err, LC_E_USAGE, "frame: fov must be in (0, 180) degrees, got %g", opt->fov);
+  double lo[3], hi[3];
+  if (opt->has_box) {
+    for (int a = 0; a < 3; a++) {
+      lo[a] = opt->box_lo[a];
+      hi[a] = opt->box_hi[a];
+      if (!isfinite(lo[a]) || !isfinite(hi[a]) || !(lo[a] <= hi[a]))
+        return lc_fail(err, LC_E_USAGE, "frame: box must be finite with lo <= hi along each axis (%c: %g .. %g)",
+                       "xyz"[a], lo[a], hi[a]);
+    }
+  } else {
+    lc_brick_world_bounds(h, lo, hi);
+  }
+  int toward, up;
+  double sign, up_sign;
+  view_axes(opt->view, h->space, &toward, &sign, &up, &up_sign);
+  const int across = 3 - toward - up;
+  double centre[3], half[3];
+  for (int a = 0; a < 3; a++) {
+    centre[a] = 0.5 * (lo[a] + hi[a]);
+    half[a] = 0.5 * (hi[a] - lo[a]);
+  }
+  /* the half height of view the box needs at its front face, and a little for a flat box */
+  double need = fmax(half[up], half[across] / opt->aspect) * opt->margin;
+  if (!(need > 0)) need = fmax(1e-6, fmax(half[0], fmax(half[1], half[2])));
+  double dist;
+  memset(out, 0, sizeof *out);
+  if (opt->ortho) {
+    out->ortho = 1;
+    out->ortho_height = 2 * need;
+    dist = half[toward] + need; /* any eye outside the box sees the same */
+  } else {
+    out->fov = opt->fov;
+    dist = half[toward] + need / tan(opt->fov * 3.14159265358979323846 / 360.0);
+  }
+  for (int a = 0; a < 3; a++) {
+    out->target[a] = centre[a];
+    out->eye[a] = centre[a] + (a == toward ? sign * dist : 0.0);
+    out->up[a] = a == up ? up_sign : 0.0;
+  }
+  return LC_OK;
 }

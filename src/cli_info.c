@@ -26,6 +26,18 @@ static void level_totals(const lc_Brick *b, LevelTotals *t)
   }
 }
 
+/* The index -> world affine (rows of [A | origin], voxel centres) and the world box. */
+static void print_text_orientation(FILE *out, const lc_BrickHeader *h)
+{
+  double lo[3], hi[3];
+  lc_brick_world_bounds(h, lo, hi);
+  fprintf(out, "space:        %s\n", lc_space_name(h->space));
+  for (int r = 0; r < 3; r++)
+    fprintf(out, "%s[%12.6g %12.6g %12.6g | %12.6g ]%s\n", r ? "              " : "affine:       ", h->affine[r][0],
+            h->affine[r][1], h->affine[r][2], h->origin[r], r ? "" : "  world = A * (i, j, k) + origin, voxel centres");
+  fprintf(out, "world box:    %.6g .. %.6g x %.6g .. %.6g x %.6g .. %.6g mm\n", lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]);
+}
+
 static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
@@ -33,6 +45,7 @@ static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, "file:         %s (%llu bytes)\n", lc_brick_path(b), (unsigned long long)file_bytes);
   fprintf(out, "dims:         %u x %u x %u\n", h->dims[0], h->dims[1], h->dims[2]);
   fprintf(out, "spacing:      %g x %g x %g mm\n", h->spacing[0], h->spacing[1], h->spacing[2]);
+  print_text_orientation(out, h);
   fprintf(out, "input type:   %s\n", lc_voxel_name(h->input_type));
   fprintf(out, "stored type:  %s\n", lc_voxel_name(h->stored_type));
   fprintf(out, "value range:  %.9g .. %.9g\n", h->value_min, h->value_max);
@@ -106,7 +119,15 @@ static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, ", \"file_bytes\": %llu, \"dims\": [%u, %u, %u], ",
           (unsigned long long)(h->data_offset + h->data_bytes), h->dims[0], h->dims[1], h->dims[2]);
   for (int a = 0; a < 3; a++) print_json_number(out, a ? ", " : "\"spacing\": [", h->spacing[a], "%.17g");
-  fprintf(out, "], \"input_type\": \"%s\", \"stored_type\": \"%s\", ", lc_voxel_name(h->input_type),
+  fprintf(out, "], \"version\": %u, \"space\": \"%s\", \"affine\": [", h->version, lc_space_name(h->space));
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) print_json_number(out, c ? ", " : r ? "], [" : "[", h->affine[r][c], "%.17g");
+  for (int r = 0; r < 3; r++) print_json_number(out, r ? ", " : "]], \"origin\": [", h->origin[r], "%.17g");
+  double lo[3], hi[3];
+  lc_brick_world_bounds(h, lo, hi);
+  for (int r = 0; r < 3; r++) print_json_number(out, r ? ", " : "], \"bounds\": [[", lo[r], "%.17g");
+  for (int r = 0; r < 3; r++) print_json_number(out, r ? ", " : "], [", hi[r], "%.17g");
+  fprintf(out, "]], \"input_type\": \"%s\", \"stored_type\": \"%s\", ", lc_voxel_name(h->input_type),
           lc_voxel_name(h->stored_type));
   print_json_number(out, "\"range\": [", h->value_min, "%.17g");
   print_json_number(out, ", ", h->value_max, "%.17g");

@@ -9,6 +9,7 @@
 #include "clock.h"
 #include "grid.h"
 #include "render.h"
+#include "space.h"
 #include "tf.h"
 
 static const struct {
@@ -77,6 +78,7 @@ typedef struct Context {
   double planes[5][4];      /* frustum: inside when n . p + d >= 0 */
   double pixels_per_radian; /* perspective: H / (2 tan(fov / 2)); ortho: pixels per mm */
   double voxel_diameter;    /* world size of an L0 voxel's bounding sphere */
+  lc_Space space;           /* index -> world, for the blocks' places */
   double bin_alpha[LC_MAX_BINS];
   const lc_LodTfPart *part;  /* each block's class and zeta under opt->tf, made before; NULL: computed here */
   size_t elem;
@@ -123,14 +125,17 @@ static void describe_view(const Context *c, const lc_BlockMeta *m, lc_BlockInfo 
 {
   const lc_BrickHeader *h = lc_brick_header(c->b);
   uint32_t ext[3];
-  double lo[3], hi[3], d2 = 0;
+  double cell_lo[3], cell_hi[3], cell_mid[3], lo[3], hi[3], d2 = 0;
   lc_brick_block_extent(h, m->pos, ext);
   for (int a = 0; a < 3; a++) {
-    lo[a] = (double)m->pos[a] * h->block * h->spacing[a];
-    hi[a] = lo[a] + ext[a] * h->spacing[a];
-    info->centre[a] = 0.5 * (lo[a] + hi[a]);
-    d2 += (info->centre[a] - c->cam.eye[a]) * (info->centre[a] - c->cam.eye[a]);
+    cell_lo[a] = (double)m->pos[a] * h->block;
+    cell_hi[a] = cell_lo[a] + ext[a];
+    cell_mid[a] = 0.5 * (cell_lo[a] + cell_hi[a]);
   }
+  /* world: the block's centre, and the box around it for the frustum test */
+  lc_space_to_world(&c->space, cell_mid, info->centre);
+  lc_space_box_bounds(&c->space, cell_lo, cell_hi, lo, hi);
+  for (int a = 0; a < 3; a++) d2 += (info->centre[a] - c->cam.eye[a]) * (info->centre[a] - c->cam.eye[a]);
   info->distance = sqrt(d2);
   info->in_view = box_in_frustum(c, lo, hi);
   info->screen_size = c->cam.ortho ? c->voxel_diameter * c->pixels_per_radian
@@ -420,6 +425,7 @@ static int setup_context(Context *c, const lc_Brick *b, const lc_LodOptions *opt
   c->needs_data = opt->policy != LC_LOD_VIEW && (opt->policy != LC_LOD_FIXED || opt->budget_mb > 0);
   if ((rc = lc_camera_basis(&opt->camera, &c->cam, err)) != LC_OK) return rc;
   frustum_planes(c);
+  lc_space_from_header(h, &c->space);
   c->voxel_diameter = sqrt(h->spacing[0] * h->spacing[0] + h->spacing[1] * h->spacing[1] + h->spacing[2] * h->spacing[2]);
   c->pixels_per_radian = c->cam.ortho ? opt->height / (2 * c->cam.half_height) : opt->height / (2 * c->cam.tan_half_fov);
   bin_alphas(h, opt->tf, c->bin_alpha);

@@ -23,9 +23,14 @@
    - The library reads no environment variables and prints nothing on stdout;
      front ends (the lodcast program, the Lua layer) map their environment to
      these options.
-   - Positions are world units: voxel index times spacing (mm), the volume's
-     box is [0, dims * spacing); voxels are cell-centred. Steps are in voxels of
-     the smallest spacing. */
+   - Positions are world (patient) coordinates in mm, as the input file's
+     header places the volume (NRRD space directions and space origin, NIfTI
+     sform else qform, MetaImage TransformMatrix and Offset): the centre of
+     voxel (i, j, k) is at affine * (i, j, k) + origin (lc_BrickHeader), its
+     cell the parallelepiped around it. A file without orientation puts the
+     box's corner at 0 and world = voxel units times spacing: its box is
+     [0, dims * spacing). Steps are in voxels of the smallest spacing (the
+     smallest norm of the affine's columns). */
 #ifndef LODCAST_H
 #define LODCAST_H
 
@@ -108,9 +113,21 @@ int lc_voxel_parse(const char *name, lc_VoxelType *t);
    the whole volume). */
 typedef struct lc_Source lc_Source;
 
+/* The anatomical frame of world coordinates, when the file names one:
+   RAS (+x right, +y anterior, +z superior; NIfTI) or LPS (+x left, +y
+   posterior, +z superior; DICOM, ITK). */
+typedef enum lc_AnatomicalSpace { LC_SPACE_UNKNOWN = 0, LC_SPACE_RAS = 1, LC_SPACE_LPS = 2 } lc_AnatomicalSpace;
+
+/* "RAS", "LPS" or "unknown". */
+const char *lc_space_name(lc_AnatomicalSpace space);
+
 typedef struct lc_SourceInfo {
   uint32_t dims[3];
-  double spacing[3];    /* mm per voxel along x, y, z */
+  double spacing[3];    /* mm per voxel along x, y, z (the norms of affine's columns when oriented) */
+  int oriented;         /* the header placed the volume: affine, origin and space below hold it */
+  double affine[3][3];  /* row-major; column a is the world step of one voxel along axis a */
+  double origin[3];     /* world position of voxel (0, 0, 0)'s centre */
+  lc_AnatomicalSpace space;
   lc_VoxelType type;    /* type of the voxels the source yields */
   double value_scale;   /* input value = value_scale * voxel + value_offset (NIfTI scl_*) */
   double value_offset;
@@ -215,7 +232,11 @@ int lc_prep(lc_Source *src, const char *out_path, const lc_PrepOptions *opt, lc_
 /* The header of a brick file, validated on open. */
 typedef struct lc_BrickHeader {
   uint32_t dims[3];
-  double spacing[3];
+  double spacing[3];                /* the norms of affine's columns */
+  double affine[3][3];              /* index -> world, row-major: voxel (i, j, k)'s centre is at */
+  double origin[3];                 /* affine * (i, j, k) + origin (version 1 files: diag(spacing), spacing / 2) */
+  lc_AnatomicalSpace space;         /* what world's axes mean (version 1 files: unknown) */
+  uint32_t version;                 /* of the file's layout (docs/FORMAT.md) */
   lc_VoxelType input_type, stored_type;
   double value_min, value_max;      /* the stored values' range, input units */
   double quant_offset, quant_scale; /* input value = offset + scale * stored */
@@ -298,6 +319,11 @@ uint64_t lc_brick_level_bytes(const lc_BrickHeader *h, int level);
 int lc_brick_read_level(const lc_Brick *b, lc_BrickReader *rd, uint32_t entry, int level, void *dst,
                         lc_Err *err);
 
+/* The world axis-aligned bounds of h's volume (its box through the affine) and
+   the world position of the box's centre. */
+void lc_brick_world_bounds(const lc_BrickHeader *h, double lo[3], double hi[3]);
+void lc_brick_world_centre(const lc_BrickHeader *h, double centre[3]);
+
 /* Real voxel extent of the block at grid position pos: B, or less at the far edges. */
 void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint32_t ext[3]);
 
@@ -358,6 +384,41 @@ typedef struct lc_Camera {
 /* LC_OK, or LC_E_USAGE saying what is wrong: not finite, eye == target, up
    parallel to the view, fov outside (0, 180), ortho_height not positive. */
 int lc_camera_check(const lc_Camera *cam, lc_Err *err);
+
+/* The six sides a volume is seen from, as 3D Slicer names them. */
+typedef enum lc_View {
+  LC_VIEW_ANTERIOR, LC_VIEW_POSTERIOR, LC_VIEW_LEFT, LC_VIEW_RIGHT, LC_VIEW_SUPERIOR, LC_VIEW_INFERIOR
+} lc_View;
+
+/* Parses "anterior", "posterior", "left", "right", "superior", "inferior":
+   0 and *out set, or -1 (*out untouched). */
+int lc_view_parse(const char *name, lc_View *out);
+
+/* The view names, comma-separated (a static string). */
+const char *lc_view_names(void);
+
+/* What lc_camera_frame frames, and how. */
+typedef struct lc_FrameOptions {
+  lc_View view;
+  double fov;          /* perspective, degrees in (0, 180); ignored when ortho */
+  int ortho;           /* orthographic: ortho_height is set to hold the box */
+  double margin;       /* > 0: the box's larger side in view takes 1 / margin of the view's height */
+  double aspect;       /* width / height of the image, > 0: a wider box is fitted across */
+  int has_box;         /* frame [box_lo, box_hi] (world) instead of the whole volume */
+  double box_lo[3], box_hi[3];
+} lc_FrameOptions;
+
+/* fov 30, margin 1.1, aspect 1, the whole volume, perspective. */
+lc_FrameOptions lc_frame_defaults(lc_View view);
+
+/* A camera that looks at the world box (the volume's bounds, or opt's box)
+   from the view's side along a world axis, target at its centre, far enough
+   for the whole box to be in view: from anterior, posterior, left and right
+   with superior up, from superior and inferior with anterior up (as 3D Slicer
+   shows them). The sides are those of h's anatomical space; a volume whose
+   space is unknown is taken as RAS. LC_OK and *out, or LC_E_USAGE naming the
+   bad option (*out untouched). */
+int lc_camera_frame(const lc_BrickHeader *h, const lc_FrameOptions *opt, lc_Camera *out, lc_Err *err);
 
 /* ==== Level of detail ==== */
 

@@ -169,6 +169,60 @@ static int volume_spacing(lua_State *L)
   return 1;
 }
 
+/* World placement: bounds {{lo}, {hi}}, center, radius (of the sphere around
+   the bounds), affine (rows), origin (voxel 0's centre), space. */
+static int volume_bounds(lua_State *L)
+{
+  double lo[3], hi[3];
+  lc_brick_world_bounds(volume_header(L), lo, hi);
+  lua_createtable(L, 2, 0);
+  push_vec3(L, lo);
+  lua_rawseti(L, -2, 1);
+  push_vec3(L, hi);
+  lua_rawseti(L, -2, 2);
+  return 1;
+}
+
+static int volume_center(lua_State *L)
+{
+  double c[3];
+  lc_brick_world_centre(volume_header(L), c);
+  push_vec3(L, c);
+  return 1;
+}
+
+static int volume_radius(lua_State *L)
+{
+  double lo[3], hi[3], r2 = 0;
+  lc_brick_world_bounds(volume_header(L), lo, hi);
+  for (int a = 0; a < 3; a++) r2 += 0.25 * (hi[a] - lo[a]) * (hi[a] - lo[a]);
+  lua_pushnumber(L, sqrt(r2));
+  return 1;
+}
+
+static int volume_affine(lua_State *L)
+{
+  const lc_BrickHeader *h = volume_header(L);
+  lua_createtable(L, 3, 0);
+  for (int r = 0; r < 3; r++) {
+    push_vec3(L, h->affine[r]);
+    lua_rawseti(L, -2, r + 1);
+  }
+  return 1;
+}
+
+static int volume_origin(lua_State *L)
+{
+  push_vec3(L, volume_header(L)->origin);
+  return 1;
+}
+
+static int volume_space(lua_State *L)
+{
+  lua_pushstring(L, lc_space_name(volume_header(L)->space));
+  return 1;
+}
+
 static int volume_range(lua_State *L)
 {
   const lc_BrickHeader *h = volume_header(L);
@@ -358,11 +412,48 @@ static void camera_from_table(lua_State *L, int t, lc_Camera *cam)
 
 static int l_camera(lua_State *L)
 {
-  luaL_checktype(L, 1, LUA_TTABLE);
+  /* Called as lodcast.camera{...}: argument 1 is the lodcast.camera table itself. */
+  if (!lua_istable(L, 2)) luaL_error(L, "bad argument #1 to 'camera' (table expected, got %s)", luaL_typename(L, 2));
   lc_Camera *cam = lua_newuserdatauv(L, sizeof *cam, 0);
   memset(cam, 0, sizeof *cam);
   luaL_setmetatable(L, CAMERA);
-  camera_from_table(L, 1, cam);
+  camera_from_table(L, 2, cam);
+  return 1;
+}
+
+/* lodcast.camera.frame(vol [, {view=, fov=, ortho=, margin=, aspect=, box=}]). */
+static int l_camera_frame(lua_State *L)
+{
+  static const char *const options[] = {"view", "fov", "ortho", "margin", "aspect", "box", NULL};
+  const lc_BrickHeader *h = lc_brick_header(checkvolume(L, 1));
+  if (lua_isnoneornil(L, 2)) lua_newtable(L);
+  else luaL_checktype(L, 2, LUA_TTABLE);
+  lc_lua_check_options(L, 2, "camera.frame", options, 0);
+  lc_View view;
+  const char *name = lc_lua_opt_string(L, 2, "view", "anterior");
+  if (lc_view_parse(name, &view) != 0)
+    luaL_error(L, "camera.frame: view '%s' is not one of %s", name, lc_view_names());
+  lc_FrameOptions fo = lc_frame_defaults(view);
+  fo.fov = lc_lua_opt_number(L, 2, "fov", fo.fov);
+  fo.ortho = lc_lua_opt_boolean(L, 2, "ortho", 0);
+  fo.margin = lc_lua_opt_number(L, 2, "margin", fo.margin);
+  fo.aspect = lc_lua_opt_number(L, 2, "aspect", fo.aspect);
+  if (lua_getfield(L, 2, "box") != LUA_TNIL) {
+    const int box = lua_gettop(L);
+    if (!lua_istable(L, box)) luaL_error(L, "option 'box' must be a table {{x0, y0, z0}, {x1, y1, z1}}");
+    lua_geti(L, box, 1);
+    read_vec3(L, lua_gettop(L), "option 'box'[1]", fo.box_lo);
+    lua_geti(L, box, 2);
+    read_vec3(L, lua_gettop(L), "option 'box'[2]", fo.box_hi);
+    lua_pop(L, 2);
+    fo.has_box = 1;
+  }
+  lua_pop(L, 1);
+  lc_Camera *cam = lua_newuserdatauv(L, sizeof *cam, 0);
+  memset(cam, 0, sizeof *cam);
+  luaL_setmetatable(L, CAMERA);
+  lc_Err err = {0};
+  if (lc_camera_frame(h, &fo, cam, &err) != LC_OK) luaL_error(L, "camera.%s", err.msg);
   return 1;
 }
 
@@ -1008,7 +1099,10 @@ static void new_types(lua_State *L)
   static const luaL_Reg volume_properties[] = {{"dims", volume_dims}, {"grid", volume_grid},
                                                {"spacing", volume_spacing}, {"range", volume_range},
                                                {"block", volume_block}, {"nlevels", volume_nlevels},
-                                               {"nblocks", volume_nblocks}, {"path", volume_path}, {NULL, NULL}};
+                                               {"nblocks", volume_nblocks}, {"path", volume_path},
+                                               {"bounds", volume_bounds}, {"center", volume_center},
+                                               {"radius", volume_radius}, {"affine", volume_affine},
+                                               {"origin", volume_origin}, {"space", volume_space}, {NULL, NULL}};
   static const luaL_Reg renderer_meta[] = {{"__gc", renderer_close}, {"__close", renderer_close},
                                            {"__tostring", renderer_tostring}, {NULL, NULL}};
   static const luaL_Reg renderer_methods[] = {{"render", renderer_render}, {"close", renderer_close}, {NULL, NULL}};
@@ -1038,7 +1132,7 @@ static void new_types(lua_State *L)
 
 int luaopen_lodcast(lua_State *L)
 {
-  static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess}, {"camera", l_camera},
+  static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess},
                                        {"renderer", l_renderer}, {"reference", l_reference}, {"diff", l_diff},
                                        {"select", l_select}, {"check_options", lc_lua_check_options_function},
                                        {NULL, NULL}};
@@ -1061,5 +1155,14 @@ int luaopen_lodcast(lua_State *L)
   lua_pushcfunction(L, l_image_new);
   lua_setfield(L, -2, "new");
   lua_setfield(L, -2, "image");
+  /* lodcast.camera{...} builds a camera; lodcast.camera.frame(vol, opts) frames a volume. */
+  lua_newtable(L);
+  lua_pushcfunction(L, l_camera_frame);
+  lua_setfield(L, -2, "frame");
+  lua_newtable(L);
+  lua_pushcfunction(L, l_camera);
+  lua_setfield(L, -2, "__call");
+  lua_setmetatable(L, -2);
+  lua_setfield(L, -2, "camera");
   return 1;
 }

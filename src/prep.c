@@ -26,6 +26,7 @@
 #include "pyramid.h"
 #include "quantize.h"
 #include "source.h"
+#include "space.h"
 #include "zorder.h"
 
 enum {
@@ -346,6 +347,15 @@ static void fill_header(Prep *p)
     h->spacing[a] = in->spacing[a];
     h->grid[a] = (in->dims[a] + B - 1) / B;
   }
+  if (in->oriented) {
+    memcpy(h->affine, in->affine, sizeof h->affine);
+    memcpy(h->origin, in->origin, sizeof h->origin);
+    lc_space_column_norms(h->affine, h->spacing); /* exactly what lc_brick_open compares */
+  } else {
+    lc_space_default(h->spacing, h->affine, h->origin);
+  }
+  h->space = in->oriented ? in->space : LC_SPACE_UNKNOWN;
+  h->version = LC_BRICK_VERSION;
   h->input_type = in->type;
   h->stored_type = q->stored;
   h->value_min = q->min;

@@ -19,6 +19,7 @@
 #include "progress.h"
 #include "render.h"
 #include "resident.h"
+#include "space.h"
 #include "stream.h"
 #include "tf.h"
 
@@ -156,13 +157,17 @@ static double dot3(const double a[3], const double b[3]) { return a[0] * b[0] + 
    positions are as exact at 1e12 voxels as beside the volume. */
 static void fill_rays(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_CameraBasis *cam)
 {
-  double f[3], n[3], eye[3], centre[3], half_diagonal = 0;
+  double f[3], n[3], eye[3], right[3], up[3], centre[3], half_diagonal = 0;
+  lc_Space space; /* world (patient) -> voxel units: any affine, the kernel is linear in them */
+  lc_space_from_header(h, &space);
+  lc_space_vector_to_cell(&space, cam->f, f);
+  lc_space_vector_to_cell(&space, cam->r, right);
+  lc_space_vector_to_cell(&space, cam->u, up);
+  lc_space_to_cell(&space, cam->eye, eye);
   for (int a = 0; a < 3; a++) {
-    f[a] = cam->f[a] / h->spacing[a];
     fp->forward[a] = (float)f[a];
-    fp->right[a] = (float)(cam->r[a] / h->spacing[a]);
-    fp->up[a] = (float)(cam->u[a] / h->spacing[a]);
-    eye[a] = cam->eye[a] / h->spacing[a];
+    fp->right[a] = (float)right[a];
+    fp->up[a] = (float)up[a];
     centre[a] = 0.5 * h->dims[a];
     half_diagonal += centre[a] * centre[a];
   }
@@ -340,15 +345,15 @@ static int stream_for(lc_Renderer *r, lc_Brick *b, lc_Err *err)
 /* Upload order: nearer blocks first (they cover more of the image). */
 static void block_priorities(const lc_BrickHeader *h, const lc_CameraBasis *cam, double *priority)
 {
+  lc_Space space;
+  lc_space_from_header(h, &space);
   for (uint32_t z = 0, i = 0; z < h->grid[2]; z++)
     for (uint32_t y = 0; y < h->grid[1]; y++)
       for (uint32_t x = 0; x < h->grid[0]; x++, i++) {
-        const uint32_t pos[3] = {x, y, z};
-        double d2 = 0;
-        for (int a = 0; a < 3; a++) {
-          double c = ((double)pos[a] + 0.5) * h->block * h->spacing[a] - cam->eye[a];
-          d2 += c * c;
-        }
+        const double cell[3] = {(x + 0.5) * h->block, (y + 0.5) * h->block, (z + 0.5) * h->block};
+        double centre[3], d2 = 0;
+        lc_space_to_world(&space, cell, centre);
+        for (int a = 0; a < 3; a++) d2 += (centre[a] - cam->eye[a]) * (centre[a] - cam->eye[a]);
         priority[i] = 1.0 / (1.0 + sqrt(d2));
       }
 }

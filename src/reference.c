@@ -13,6 +13,7 @@
 #include "clock.h"
 #include "pool.h"
 #include "render.h"
+#include "space.h"
 #include "tf.h"
 
 struct lc_Reference {
@@ -65,7 +66,8 @@ typedef struct Frame {
   const lc_Reference *ref;
   const lc_RenderOptions *opt;
   lc_CameraBasis cam;
-  double step_world, value_scale, value_bias, box[3];
+  double step_world, value_scale, value_bias, box[3]; /* box: dims, in voxel units */
+  lc_Space space;
   lc_Image *img;
   atomic_uint_fast64_t samples, rays_in_volume, rays_capped;
 } Frame;
@@ -125,7 +127,10 @@ static void render_row(void *ctx, int worker, size_t y)
   uint64_t samples = 0, in_volume = 0, capped = 0;
   for (uint32_t x = 0; x < opt->width; x++) {
     double o[3], dir[3], t0, t1, color[3] = {0, 0, 0}, alpha = 0;
-    lc_camera_ray(&f->cam, opt->width, opt->height, x, (uint32_t)y, o, dir);
+    double world_o[3], world_dir[3];
+    lc_camera_ray(&f->cam, opt->width, opt->height, x, (uint32_t)y, world_o, world_dir);
+    lc_space_to_cell(&f->space, world_o, o); /* in voxel units, t still world length */
+    lc_space_vector_to_cell(&f->space, world_dir, dir);
     if (ray_box(o, dir, f->box, &t0, &t1)) {
       in_volume++;
       for (uint64_t k = 0;; k++) {
@@ -136,7 +141,7 @@ static void render_row(void *ctx, int worker, size_t y)
           break;
         }
         double p[3];
-        for (int a = 0; a < 3; a++) p[a] = (o[a] + t * dir[a]) / h->spacing[a];
+        for (int a = 0; a < 3; a++) p[a] = o[a] + t * dir[a];
         double v = trilinear(f->ref, p) * f->value_scale + f->value_bias, rgba[4];
         lc_tf_eval(opt->tf, v, h->value_min, h->value_max, rgba);
         double a = 1.0 - pow(1.0 - rgba[3], opt->step);
@@ -171,7 +176,8 @@ int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image
   if (rc != LC_OK) return rc;
   lc_brick_normalise_coeffs(h, &f.value_scale, &f.value_bias);
   f.step_world = lc_render_step_world(opt, h);
-  for (int a = 0; a < 3; a++) f.box[a] = h->dims[a] * h->spacing[a];
+  for (int a = 0; a < 3; a++) f.box[a] = h->dims[a];
+  lc_space_from_header(h, &f.space);
   if (!(f.img = lc_image_new(opt->width, opt->height, err))) return err ? err->code : LC_E_NOMEM;
   lc_Pool *pool = lc_pool_new(lc_cpu_count());
   if (!pool) {

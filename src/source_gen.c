@@ -254,6 +254,16 @@ static int open_upscale(const char *spec, const char *args, Generator *g, lc_Sou
     g->dims[a] = (uint32_t)d[a];
     info->spacing[a] = in->spacing[a] * in->dims[a] / (double)d[a];
   }
+  /* the same box in world: each axis's step shrinks, voxel 0's centre moves toward the corner */
+  info->oriented = in->oriented;
+  info->space = in->space;
+  for (int r = 0; r < 3; r++) {
+    info->origin[r] = in->origin[r];
+    for (int a = 0; a < 3; a++) {
+      info->affine[r][a] = in->affine[r][a] * in->dims[a] / (double)d[a];
+      info->origin[r] += 0.5 * (info->affine[r][a] - in->affine[r][a]);
+    }
+  }
   return LC_OK;
 }
 

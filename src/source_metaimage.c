@@ -2,6 +2,7 @@
    No C library for it is packaged, so the "Key = Value" header is parsed here;
    the voxels are streamed by lc_source_from_stream. */
 #include <ctype.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -9,13 +10,17 @@
 
 #include "bytestream.h"
 #include "source.h"
+#include "space.h"
 
 enum { MAX_HEADER_LINES = 256, LINE_MAX_LEN = 4096 };
 
 typedef struct MetaHeader {
   int ndims, channels, binary, msb, compressed, have_dims, have_type, have_data_file;
+  int have_matrix, have_offset, have_orientation;
   uint64_t dims[3];
   double spacing[3];
+  double matrix[9];  /* TransformMatrix: axis x's direction, then y's, then z's (ITK's columns) */
+  double offset[3];  /* Offset: the centre of voxel (0, 0, 0) */
   long header_size;
   lc_VoxelType type;
   char data_file[1024];
@@ -45,12 +50,12 @@ static char *trim(char *s)
   return s;
 }
 
-/* Parses up to three numbers; returns how many were read. */
-static int parse_numbers(const char *v, double out[3])
+/* Parses up to max numbers; returns how many were read. */
+static int parse_up_to(const char *v, double *out, int max)
 {
   int n = 0;
   char *end;
-  while (n < 3) {
+  while (n < max) {
     double d = strtod(v, &end);
     if (end == v) break;
     out[n++] = d;
@@ -58,6 +63,8 @@ static int parse_numbers(const char *v, double out[3])
   }
   return n;
 }
+
+static int parse_numbers(const char *v, double out[3]) { return parse_up_to(v, out, 3); }
 
 static int parse_field(const char *path, MetaHeader *h, const char *key, char *value, lc_Err *err)
 {
@@ -78,6 +85,15 @@ static int parse_field(const char *path, MetaHeader *h, const char *key, char *v
     int rc = lc_check_spacing(path, "ElementSpacing", nums, err);
     if (rc != LC_OK) return rc;
     memcpy(h->spacing, nums, sizeof nums);
+  } else if (strcasecmp(key, "TransformMatrix") == 0 || strcasecmp(key, "Rotation") == 0 ||
+             strcasecmp(key, "Orientation") == 0) {
+    if (parse_up_to(value, h->matrix, 9) != 9) return lc_fail(err, LC_E_FORMAT, "%s: %s needs 9 values", path, key);
+    h->have_matrix = 1;
+  } else if (strcasecmp(key, "Offset") == 0 || strcasecmp(key, "Position") == 0 || strcasecmp(key, "Origin") == 0) {
+    if (parse_numbers(value, h->offset) != 3) return lc_fail(err, LC_E_FORMAT, "%s: %s needs 3 values", path, key);
+    h->have_offset = 1;
+  } else if (strcasecmp(key, "AnatomicalOrientation") == 0) {
+    h->have_orientation = 1;
   } else if (strcasecmp(key, "ElementType") == 0) {
     if (meta_voxel_type(value, &h->type) != 0)
       return lc_fail(err, LC_E_UNSUPPORTED, "%s: ElementType '%s' is not one of MET_UCHAR MET_CHAR "
@@ -131,6 +147,29 @@ done:
   return rc;
 }
 
+/* ITK's world is LPS: a header with a TransformMatrix, an Offset or an
+   AnatomicalOrientation is placed there (directions made unit and scaled by
+   ElementSpacing, as ITK reads them); one without them is left in lodcast's
+   own frame. */
+static int read_orientation(const char *path, const MetaHeader *h, lc_SourceInfo *info, lc_Err *err)
+{
+  if (!h->have_matrix && !h->have_offset && !h->have_orientation) return LC_OK;
+  for (int a = 0; a < 3; a++) {
+    const double *d = h->have_matrix ? h->matrix + 3 * a : (const double[3]){a == 0, a == 1, a == 2};
+    double n = sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2]);
+    if (!(n > 0) || !isfinite(n))
+      return lc_fail(err, LC_E_FORMAT, "%s: TransformMatrix: direction of axis %c is zero or not finite", path,
+                     "xyz"[a]);
+    for (int r = 0; r < 3; r++) info->affine[r][a] = d[r] / n * h->spacing[a];
+    info->origin[a] = h->have_offset ? h->offset[a] : 0.0;
+  }
+  int rc = lc_space_check(path, "TransformMatrix and Offset", info->affine, info->origin, err);
+  if (rc != LC_OK) return rc;
+  info->space = LC_SPACE_LPS;
+  info->oriented = 1;
+  return LC_OK;
+}
+
 /* The data file name is relative to the header's folder; -1 when too long. */
 static int data_file_path(char *out, size_t size, const char *header_path, const char *name)
 {
@@ -168,6 +207,7 @@ lc_Source *lc_source_open_metaimage(const char *path, lc_Err *err)
     info.dims[a] = (uint32_t)h.dims[a];
     info.spacing[a] = h.spacing[a];
   }
+  if (read_orientation(path, &h, &info, err) != LC_OK) return NULL;
   lc_StreamPart part = {.bytes = voxels * lc_voxel_size(h.type),
                         .encoding = h.compressed ? LC_ENC_DEFLATE : LC_ENC_RAW};
   if (strcmp(h.data_file, "LOCAL") == 0) {

@@ -7,6 +7,26 @@
 
 #include "bytestream.h"
 #include "source.h"
+#include "space.h"
+
+/* The sform when its code says it is set, else the qform (niftiio has made
+   its matrix from the quaternion), else nothing: pixdim spacing alone, in
+   lodcast's own frame. NIfTI's world is RAS. */
+static int read_orientation(const char *path, const nifti_image *nim, lc_SourceInfo *info, lc_Err *err)
+{
+  const mat44 *m = nim->sform_code > 0 ? &nim->sto_xyz : nim->qform_code > 0 ? &nim->qto_xyz : NULL;
+  if (!m) return LC_OK;
+  for (int r = 0; r < 3; r++) {
+    for (int c = 0; c < 3; c++) info->affine[r][c] = m->m[r][c];
+    info->origin[r] = m->m[r][3];
+  }
+  int rc = lc_space_check(path, nim->sform_code > 0 ? "sform" : "qform", info->affine, info->origin, err);
+  if (rc != LC_OK) return rc;
+  lc_space_column_norms(info->affine, info->spacing);
+  info->space = LC_SPACE_RAS;
+  info->oriented = 1;
+  return LC_OK;
+}
 
 /* niftiio's byteorder value for big-endian data (its MSB_FIRST is private). */
 enum { NIFTI_BIG_ENDIAN = 2 };
@@ -66,6 +86,7 @@ lc_Source *lc_source_open_nifti(const char *path, lc_Err *err)
     info.dims[a] = (uint32_t)dims[a];
     info.spacing[a] = pixdim[a] > 0 && isfinite(pixdim[a]) ? fabs(pixdim[a]) : 1.0;
   }
+  if (read_orientation(path, nim, &info, err) != LC_OK) goto done;
   /* NIfTI-1: a slope of 0 means no scaling. */
   if (nim->scl_slope != 0 && isfinite(nim->scl_slope) && isfinite(nim->scl_inter)) {
     info.value_scale = nim->scl_slope;

@@ -2,6 +2,7 @@
    the format allows), after lodcast's own scan has kept from it what teem cannot
    survive; the voxels are streamed by lc_source_from_stream. */
 #include <ctype.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -9,6 +10,7 @@
 
 #include "bytestream.h"
 #include "source.h"
+#include "space.h"
 
 enum {
   MAX_DATA_FILES = 1 << 20,
@@ -310,6 +312,35 @@ static int axis_spacing(const char *path, const Nrrd *nrrd, unsigned ax, double 
   return rc;
 }
 
+/* "space directions" and "space origin", when every axis has a direction in a
+   3D space (a missing origin is 0, as in 3D Slicer). Left-anterior-superior
+   (Analyze) becomes RAS by negating x; spaces that are not anatomical keep
+   their axes, as unknown. */
+static int read_orientation(const char *path, const Nrrd *nrrd, lc_SourceInfo *info, lc_Err *err)
+{
+  if (nrrd->spaceDim != 3) return LC_OK;
+  for (unsigned a = 0; a < 3; a++)
+    for (unsigned r = 0; r < 3; r++)
+      if (isnan(nrrd->axis[a].spaceDirection[r])) return LC_OK;
+  int flip_x = 0;
+  switch (nrrd->space) {
+  case nrrdSpaceRightAnteriorSuperior: info->space = LC_SPACE_RAS; break;
+  case nrrdSpaceLeftPosteriorSuperior: info->space = LC_SPACE_LPS; break;
+  case nrrdSpaceLeftAnteriorSuperior: info->space = LC_SPACE_RAS, flip_x = 1; break;
+  default: info->space = LC_SPACE_UNKNOWN; break;
+  }
+  for (unsigned r = 0; r < 3; r++) {
+    const double sign = r == 0 && flip_x ? -1.0 : 1.0;
+    for (unsigned a = 0; a < 3; a++) info->affine[r][a] = sign * nrrd->axis[a].spaceDirection[r];
+    info->origin[r] = isnan(nrrd->spaceOrigin[r]) ? 0.0 : sign * nrrd->spaceOrigin[r];
+  }
+  int rc = lc_space_check(path, "space directions and space origin", info->affine, info->origin, err);
+  if (rc != LC_OK) return rc;
+  lc_space_column_norms(info->affine, info->spacing);
+  info->oriented = 1;
+  return LC_OK;
+}
+
 lc_Source *lc_source_open_nrrd(const char *path, lc_Err *err)
 {
   lc_Source *src = NULL;
@@ -355,7 +386,7 @@ lc_Source *lc_source_open_nrrd(const char *path, lc_Err *err)
     dims[a] = nrrd->axis[a].size;
     if (axis_spacing(path, nrrd, a, &info.spacing[a], err) != LC_OK) goto done;
   }
-  if (lc_check_dims(path, dims, err) != LC_OK) goto done;
+  if (lc_check_dims(path, dims, err) != LC_OK || read_orientation(path, nrrd, &info, err) != LC_OK) goto done;
   lc_mul3_checked(dims[0], dims[1], dims[2], LC_MAX_VOXELS, &voxels);
   for (unsigned a = 0; a < 3; a++) info.dims[a] = (uint32_t)dims[a];
 

@@ -339,7 +339,7 @@ fixture lcv-frame-checksum xor_byte "$T/frame-checksum.lcv" -1
 NAMED=frame-checksum.lcv expect_error lcv-zstd-frame-checksum "$T/out/frame-checksum.nrrd" 'checksum|corrupt' -- \
   "$LC" export "$T/frame-checksum.lcv" --level 4 -o "$T/out/frame-checksum.nrrd"
 
-# (b) A byte flipped in the block table (it starts at byte 256), and one in the header.
+# (b) A byte flipped in the block table (it starts at byte 384), and one in the header.
 lcv_variant table
 fixture lcv-table xor_byte "$T/table.lcv" 1000
 NAMED=table.lcv expect_error lcv-table-checksum - 'checksum' -- "$LC" info "$T/table.lcv"
@@ -350,7 +350,7 @@ fixture lcv-header xor_byte "$T/header.lcv" 100
 NAMED=header.lcv expect_error lcv-header-checksum - 'checksum' -- "$LC" info "$T/header.lcv"
 
 # Header sizes changed with the header CRC-32 recomputed, so only the size checks can catch them.
-# lcv_patch_header NAME OFFSET FORMAT VALUES...: pack_into the header, then fix its CRC (last 4 of 256 bytes).
+# lcv_patch_header NAME OFFSET FORMAT VALUES...: pack_into the header, then fix its CRC (the header's last 4 bytes).
 lcv_patch_header() {
   lcv_variant "$1"
   "$PY" - "$T/$1.lcv" "${@:2}" <<'EOF'
@@ -358,7 +358,8 @@ import struct, sys, zlib
 path, off, fmt = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 b = bytearray(open(path, "rb").read())
 struct.pack_into(fmt, b, off, *[int(v) for v in sys.argv[4:]])
-struct.pack_into("<I", b, 252, zlib.crc32(bytes(b[:252])))
+n = struct.unpack_from("<I", b, 12)[0] - 4  # the CRC: the header's last 4 bytes
+struct.pack_into("<I", b, n, zlib.crc32(bytes(b[:n])))
 open(path, "wb").write(b)
 EOF
 }
@@ -369,7 +370,7 @@ fixture lcv-tablesize lcv_patch_header table-size 136 '<Q' 18446744073709551000
 NAMED=table-size.lcv expect_error lcv-header-table-size-inconsistent - 'inconsistent' -- \
   "$LC" info "$T/table-size.lcv"
 
-# (c) Truncated: 100 bytes short (info and export), and cut inside the 256-byte header.
+# (c) Truncated: 100 bytes short (info and export), and cut inside the 384-byte header.
 fixture lcv-short cut_file "$X" "$T/short.lcv" -100
 NAMED=short.lcv expect_error lcv-truncated - 'truncated' -- "$LC" info "$T/short.lcv"
 NAMED=short.lcv expect_error lcv-truncated-export "$T/out/short.nrrd" 'truncated' -- \
@@ -504,7 +505,8 @@ fixture lcv-value-inf "$PY" - "$T/value-inf.lcv" <<'EOF'
 import struct, sys, zlib
 b = bytearray(open(sys.argv[1], "rb").read())
 struct.pack_into("<d", b, 96, float("inf"))  # value_max
-struct.pack_into("<I", b, 252, zlib.crc32(bytes(b[:252])))
+n = struct.unpack_from("<I", b, 12)[0] - 4  # the CRC: the header's last 4 bytes
+struct.pack_into("<I", b, n, zlib.crc32(bytes(b[:n])))
 open(sys.argv[1], "wb").write(b)
 EOF
 # strict_json FILE: the file is one JSON object with no NaN or Infinity in it.

@@ -54,7 +54,27 @@ end
 local head = brick("ct-head-64x64x93-i16/quarter.nhdr", "head")
 local chest = brick("ct-chest-256x256x133-u8/LIDC2.mha", "chest")
 
--- Centre of a volume's box in world units (mm).
+-- The views below are set in each volume's own frame, voxel units times
+-- spacing (the box [0, dims * spacing)); in_world maps a camera from there to
+-- world through the file's affine (identity for the head, flips for the chest),
+-- so each sees the volume as its golden does.
+local function in_world(vol, cam)
+  local A, o, s = vol.affine, vol.origin, vol.spacing
+  local function map(p, point)
+    local w = {}
+    for r = 1, 3 do
+      w[r] = point and o[r] or 0
+      for c = 1, 3 do w[r] = w[r] + A[r][c] * (p[c] / s[c] - (point and 0.5 or 0)) end
+    end
+    return w
+  end
+  local out = {}
+  for k, v in pairs(cam) do out[k] = v end
+  out.eye, out.target, out.up = map(cam.eye, true), map(cam.target, true), map(cam.up, false)
+  return out
+end
+
+-- Centre of a volume's box in its own frame.
 local function centre(vol)
   local c = {}
   for i = 1, 3 do c[i] = vol.dims[i] * vol.spacing[i] / 2 end
@@ -85,22 +105,22 @@ local function checkerboard(vol, a, b)
   return levels
 end
 
--- Both scans: the head's top is toward -z and its face toward -y; the chest's
--- head end toward -z and its front toward +y (voxel-index world, the file's
--- direction matrix not applied).
+-- Both scans, in their own frames: the head's top is toward -z and its face
+-- toward -y; the chest's head end toward -z and its front toward +y.
 local hc, cc = centre(head), centre(chest)
 local VIEWS = {
   {name = "head-persp-ii", vol = head, size = 96,
-   opts = {camera = {eye = offset(hc, {-230, -380, -110}), target = hc, up = {0, 0, -1}, fov = 32},
+   opts = {camera = in_world(head, {eye = offset(hc, {-230, -380, -110}), target = hc, up = {0, 0, -1}, fov = 32}),
            tf = head_tf, sampling = "ii"}},
   {name = "head-ortho-nb-l1", vol = head, size = 96,
-   opts = {camera = {eye = offset(hc, {-450, 0, 0}), target = hc, up = {0, 0, -1}, ortho_height = 230},
+   opts = {camera = in_world(head, {eye = offset(hc, {-450, 0, 0}), target = hc, up = {0, 0, -1}, ortho_height = 230}),
            tf = head_tf, sampling = "nb", level = 1}},
   {name = "chest-persp-ii", vol = chest, size = 128,
-   opts = {camera = {eye = offset(cc, {300, 820, -160}), target = cc, up = {0, 0, -1}, fov = 28},
+   opts = {camera = in_world(chest, {eye = offset(cc, {300, 820, -160}), target = cc, up = {0, 0, -1}, fov = 28}),
            tf = "ct-skin-bone", sampling = "ii"}},
   {name = "chest-ortho-ii-mixed", vol = chest, size = 128,
-   opts = {camera = {eye = offset(cc, {-250, -700, -200}), target = cc, up = {0, 0, -1}, ortho_height = 400},
+   opts = {camera = in_world(chest, {eye = offset(cc, {-250, -700, -200}), target = cc, up = {0, 0, -1},
+                             ortho_height = 400}),
            tf = "ct-skin-bone", sampling = "ii", levels = checkerboard(chest, 0, 2)}},
 }
 

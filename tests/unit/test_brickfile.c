@@ -439,7 +439,7 @@ static void check_damaged_files(void)
     const uint64_t table_at = le64(orig + 128), table_bytes = le64(orig + 136); /* docs/FORMAT.md */
     if (run % 2 && table_at + table_bytes <= (uint64_t)n) {
       put_le32(copy + 168, (uint32_t)crc32(0, copy + table_at, (uInt)table_bytes));
-      put_le32(copy + 252, (uint32_t)crc32(0, copy, 252));
+      put_le32(copy + LC_BRICK_HEADER_BYTES - 4, (uint32_t)crc32(0, copy, LC_BRICK_HEADER_BYTES - 4));
     }
     FILE *o = fopen(bad, "wb");
     if (!o || fwrite(copy, 1, (size_t)n, o) != (size_t)n) abort();
