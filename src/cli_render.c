@@ -19,6 +19,7 @@ typedef struct RenderArgs {
   uint32_t size[2];
   int sampling, reference, verbose;
   int lod, policy; /* lod: a selection picks the levels, with lc_LodPolicy policy */
+  int view;        /* lc_View, when --view is given */
   double threshold, budget_mb;
 } RenderArgs;
 
@@ -37,6 +38,14 @@ static int parse_policy(const char *word, int *out)
   return 0;
 }
 
+static int parse_view(const char *word, int *out)
+{
+  lc_View view;
+  if (lc_view_parse(word, &view) != 0) return -1;
+  *out = (int)view;
+  return 0;
+}
+
 /* The ranges are those the engine enforces (lc_render_check_options,
    lc_camera_check, lc_lod_select), given here too so a bad value is bad usage,
    with its range, before any file is opened. --level's upper end depends on
@@ -48,13 +57,18 @@ static const lc_CliOption options[] = {
    .help = "image size in pixels (default 512x512)", .lo = 1, .hi = LC_MAX_IMAGE_SIDE},
   {.name = "--tf", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, tf), .value = "PRESET|FILE.lua",
    .help = "a preset (ct-skin-bone, the default, ct-skin, ct-bone, mri) or a Lua file returning {value, r, g, b, a} points"},
+  {.name = "--view", .kind = LC_CLI_ENUM, .offset = offsetof(RenderArgs, view),
+   .value = "anterior|posterior|left|right|superior|inferior",
+   .help = "look from this side of the patient, the whole volume in view (default anterior when the file names its "
+           "anatomical space)", .parse = parse_view},
   {.name = "--eye", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.eye), .value = "x,y,z",
-   .help = "camera position in mm (default: in front, on -y, the whole volume in view)", .lo = -LC_CLI_UNBOUNDED,
-   .hi = LC_CLI_UNBOUNDED},
+   .help = "camera position in world mm (default: from --view, else from -y, the whole volume in view)",
+   .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
   {.name = "--target", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.target), .value = "x,y,z",
    .help = "the point looked at (default: the volume's centre)", .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
   {.name = "--up", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.up), .value = "x,y,z",
-   .help = "the up direction (default 0,0,1)", .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
+   .help = "the up direction (default 0,0,1: superior; anterior for --view superior or inferior)",
+   .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
   {.name = "--fov", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.camera.fov), .value = "DEG",
    .help = "perspective, vertical field of view in degrees (default 30)", .lo = LC_CLI_POSITIVE, .hi = 180,
    .hi_open = 1},
@@ -143,30 +157,38 @@ static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliPars
   return LC_CLI_PROCEED;
 }
 
-/* The default view, for what the options leave out: from -y with z up, the
-   whole volume in a 30 degree view (index space: orientation matrices in
-   headers are not applied). */
-static void default_camera(const lc_BrickHeader *h, const lc_CliParsed *p, lc_Camera *c)
+/* The default view, for what the options leave out: with --view, or when the
+   file names its anatomical space, from that side (anterior by default, as 3D
+   Slicer opens a volume; lc_camera_frame); otherwise from -y with z up. Either
+   way the whole volume is in a 30 degree view around its world centre, and a
+   given --target moves the view with it. */
+static int default_camera(const lc_BrickHeader *h, const RenderArgs *a, const lc_CliParsed *p, lc_Camera *c,
+                          lc_Err *err)
 {
-  double radius = 0;
+  lc_Camera framed;
+  lc_FrameOptions fo = lc_frame_defaults(given(p, "--view") ? (lc_View)a->view : LC_VIEW_ANTERIOR);
+  fo.fov = c->ortho ? 30.0 : c->fov;
+  if (given(p, "--view") || h->space != LC_SPACE_UNKNOWN) {
+    fo.aspect = (double)a->opt.width / a->opt.height;
+    int rc = lc_camera_frame(h, &fo, &framed, err);
+    if (rc != LC_OK) return rc;
+  } else {
+    double lo[3], hi[3], radius = 0;
+    lc_brick_world_bounds(h, lo, hi);
+    for (int i = 0; i < 3; i++) {
+      framed.target[i] = 0.5 * (lo[i] + hi[i]);
+      radius += 0.25 * (hi[i] - lo[i]) * (hi[i] - lo[i]);
+      framed.eye[i] = framed.target[i];
+      framed.up[i] = i == 2;
+    }
+    framed.eye[1] -= sqrt(radius) / sin(fo.fov * 3.14159265358979323846 / 360.0);
+  }
   for (int i = 0; i < 3; i++) {
-    double half = 0.5 * h->dims[i] * h->spacing[i];
-    if (!given(p, "--target")) c->target[i] = half;
-    radius += half * half;
+    if (!given(p, "--target")) c->target[i] = framed.target[i];
+    if (!given(p, "--eye")) c->eye[i] = c->target[i] + framed.eye[i] - framed.target[i];
+    if (!given(p, "--up")) c->up[i] = framed.up[i];
   }
-  radius = sqrt(radius);
-  double fov = c->ortho ? 30.0 : c->fov;
-  double dist = radius / sin(fov * 3.14159265358979323846 / 360.0);
-  if (!given(p, "--eye")) {
-    c->eye[0] = c->target[0];
-    c->eye[1] = c->target[1] - dist;
-    c->eye[2] = c->target[2];
-  }
-  if (!given(p, "--up")) {
-    c->up[0] = 0;
-    c->up[1] = 0;
-    c->up[2] = 1;
-  }
+  return LC_OK;
 }
 
 /* Selects the levels a->opt is drawn with into sel. LC_OK, or a status with
@@ -260,8 +282,8 @@ static int run_render(int argc, char **argv)
     lc_fail(&err, LC_E_RANGE, "--level %d: %s has levels 0..%u", a.opt.level, input, levels - 1);
     goto fail;
   }
-  default_camera(lc_brick_header(b), &p, &a.opt.camera);
-  if (lc_camera_check(&a.opt.camera, &err) != LC_OK) {
+  if (default_camera(lc_brick_header(b), &a, &p, &a.opt.camera, &err) != LC_OK ||
+      lc_camera_check(&a.opt.camera, &err) != LC_OK) {
     status = 2;
     goto fail;
   }
@@ -291,7 +313,8 @@ const lc_CliCommand lc_cli_render = {
   .max_operands = 1,
   .summary = "Draws one frame of a brick file with OpenCL (or the CPU reference) and writes it as a PNG.",
   .options = options,
-  .notes = "Positions are world mm: the volume's box is [0, N * spacing]. --lod, --threshold and --budget pick\n"
+  .notes = "Positions are world (patient) mm, where the file's header puts the volume (`lodcast info` shows its\n"
+           "affine and world box; a file without orientation has the box [0, N * spacing]). --lod, --threshold and --budget pick\n"
            "each block's level as Lua's opts.lod does; without them every block is at --level.\n",
   .run = run_render,
 };

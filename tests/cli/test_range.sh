@@ -144,7 +144,8 @@ assert c['below'] == int(0.1 * 999) and c['above'] == 999 - int(0.9 * 999), c" "
 import struct, zlib
 d = bytearray(open('$work/clamp.lcv', 'rb').read())
 d[172:176] = struct.pack('<I', 7)
-d[252:256] = struct.pack('<I', zlib.crc32(bytes(d[:252])))
+n = struct.unpack_from('<I', d, 12)[0] - 4  # the CRC: the header's last 4 bytes
+d[n:n + 4] = struct.pack('<I', zlib.crc32(bytes(d[:n])))
 open('$work/bad.lcv', 'wb').write(d)"
 check "range-bad-header-refused" bash -c "! '$LODCAST' info '$work/bad.lcv' >/dev/null 2>&1 &&
   '$LODCAST' info '$work/bad.lcv' 2>&1 | grep -q 'value clamp (--range) in header is invalid'"

@@ -12,6 +12,7 @@
 #include "camera.h"
 #include "lodcast.h"
 #include "render.h"
+#include "space.h"
 
 static char tmpdir[1024];
 static lc_Renderer *renderer;
@@ -60,8 +61,30 @@ static lc_Brick *prep_made(const char *name, int n, const char *spacings, uint8_
   return prep_file(path, name, 16);
 }
 
-/* A camera looking at the volume's centre from direction dir (unit), at
-   `dist` times the box's half diagonal. */
+/* Maps a camera set in the volume's own frame (voxel units times spacing, the
+   box [0, dims * spacing)) into world through the file's affine, so that the
+   views below see every volume as before orientation was read (the chest's
+   MetaImage flips y and z). */
+static lc_Camera in_world(const lc_BrickHeader *h, lc_Camera c)
+{
+  lc_Space s;
+  lc_space_from_header(h, &s);
+  double eye[3], target[3], up[3], zero[3] = {0, 0, 0}, origin[3];
+  for (int a = 0; a < 3; a++) {
+    eye[a] = c.eye[a] / h->spacing[a];
+    target[a] = c.target[a] / h->spacing[a];
+    up[a] = c.up[a] / h->spacing[a];
+  }
+  lc_space_to_world(&s, eye, c.eye);
+  lc_space_to_world(&s, target, c.target);
+  lc_space_to_world(&s, up, c.up);
+  lc_space_to_world(&s, zero, origin);
+  for (int a = 0; a < 3; a++) c.up[a] -= origin[a];
+  return c;
+}
+
+/* A camera looking at the volume's centre from direction dir (unit, in the
+   volume's own frame), at `dist` times the box's half diagonal. */
 static lc_Camera view(const lc_BrickHeader *h, const double dir[3], double dist, int ortho)
 {
   lc_Camera c = {.fov = 30, .ortho = ortho, .up = {0, 0, 1}};
@@ -74,7 +97,7 @@ static lc_Camera view(const lc_BrickHeader *h, const double dir[3], double dist,
   for (int a = 0; a < 3; a++) c.eye[a] = c.target[a] + dir[a] * dist * r;
   if (fabs(dir[2]) > 0.99) c.up[0] = 0, c.up[1] = 1, c.up[2] = 0;
   c.ortho_height = 2.2 * r;
-  return c;
+  return in_world(h, c);
 }
 
 /* Defaults at size x size, with tf, looking at b's centre from dir (perspective). */
@@ -144,8 +167,8 @@ static void test_l0_against_reference(lc_Brick *b, const char *name, const lc_TF
   opt.width = 96, opt.height = 96;
   opt.tf = tf;
   double ext_x = lc_brick_header(b)->dims[0] * lc_brick_header(b)->spacing[0], ext_z = lc_brick_header(b)->dims[2] * lc_brick_header(b)->spacing[2];
-  opt.camera = (lc_Camera){.eye = {-10, 0, 0.5 * ext_z}, .target = {ext_x, 0, 0.5 * ext_z}, .up = {0, 0, 1},
-                           .ortho = 1, .ortho_height = 2 * ext_z};
+  opt.camera = in_world(lc_brick_header(b), (lc_Camera){.eye = {-10, 0, 0.5 * ext_z}, .target = {ext_x, 0, 0.5 * ext_z},
+                                                         .up = {0, 0, 1}, .ortho = 1, .ortho_height = 2 * ext_z});
   Compare c;
   if (compare(b, ref, &opt, NULL, &c) == LC_OK)
     CHECK(c.d.de76_max < 3, "%s, grazing rays on a face: max dE76 %.3f", name, c.d.de76_max);
@@ -679,16 +702,18 @@ static void check_slice_values(lc_Brick *b, const uint8_t *levels, lc_Sampling s
   lc_CameraBasis cam;
   lc_camera_basis(&opt.camera, &cam, &err);
   double step_world = lc_render_step_world(&opt, h), range = (double)h->stored_max - h->stored_min;
+  lc_Space space;
+  lc_space_from_header(h, &space);
   int checked = 0, wrong = 0, worst = 0;
   for (uint32_t y = 0; y < opt.height; y++)
     for (uint32_t x = 0; x < opt.width; x++) {
-      double o[3], dr[3], p[3];
+      double o[3], dr[3], p[3], first[3], cell_o[3];
       lc_camera_ray(&cam, opt.width, opt.height, x, y, o, dr);
       int inside = 1;
-      for (int a = 0; a < 3; a++) {
-        p[a] = (o[a] + 0.5 * step_world * dr[a]) / h->spacing[a];
-        inside &= o[a] > 0.5 * h->spacing[a] && o[a] < (h->dims[a] - 0.5) * h->spacing[a];
-      }
+      for (int a = 0; a < 3; a++) first[a] = o[a] + 0.5 * step_world * dr[a];
+      lc_space_to_cell(&space, first, p);
+      lc_space_to_cell(&space, o, cell_o);
+      for (int a = 0; a < 3; a++) inside &= cell_o[a] > 0.5 && cell_o[a] < h->dims[a] - 0.5;
       if (!inside) continue;
       int g[3];
       for (int a = 0; a < 3; a++) g[a] = clampi((int)floor(p[a] / h->block), 0, (int)h->grid[a] - 1);
