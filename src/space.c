@@ -1,6 +1,7 @@
 #include "space.h"
 
 #include <math.h>
+#include <stdio.h>
 
 #include "source.h"
 
@@ -125,7 +126,9 @@ int lc_space_check(const char *path, const char *field, const double affine[3][3
   }
   double norms[3];
   lc_space_column_norms(affine, norms);
-  int rc = lc_check_spacing(path, field, norms, err);
+  char what[256];
+  snprintf(what, sizeof what, "%s: the length of the direction", field);
+  int rc = lc_check_spacing(path, what, norms, err);
   if (rc != LC_OK) return rc;
   /* columns as unit vectors: |det| is the volume of the cell they span */
   double u[3][3];

@@ -467,6 +467,147 @@ static void check_damaged_files(void)
   free(copy);
 }
 
+/* ---- version 2: the affine; version 1 files ---- */
+
+static void store_file(const char *path, const void *buf, size_t n)
+{
+  FILE *f = fopen(path, "wb");
+  if (!f || fwrite(buf, 1, n, f) != n) abort();
+  fclose(f);
+}
+
+/* A NRRD with turned space directions round-trips its affine, origin and space
+   through prep and the version 2 header, bit for bit. */
+static void check_version2_affine(void)
+{
+  char nhdr[1100], raw[1100], out[1100];
+  tmp_path(nhdr, sizeof nhdr, "turned.nhdr");
+  tmp_path(raw, sizeof raw, "turned.raw");
+  tmp_path(out, sizeof out, "turned.lcv");
+  const double dirs[3][3] = {{0.1, 0.7, 0}, {-1.4, 0.2, 0}, {0, 0, -2.5}}; /* axis x, y, z; world RAS */
+  const double origin[3] = {-12.5, 3.25, 1e3};
+  uint8_t data[20 * 17 * 9];
+  for (size_t i = 0; i < sizeof data; i++) data[i] = (uint8_t)rng();
+  store_file(raw, data, sizeof data);
+  FILE *f = fopen(nhdr, "w");
+  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 20 17 9\nspace: right-anterior-superior\n"
+             "space directions: (%.17g,%.17g,%.17g) (%.17g,%.17g,%.17g) (%.17g,%.17g,%.17g)\n"
+             "space origin: (%.17g,%.17g,%.17g)\nencoding: raw\ndata file: turned.raw\n",
+          dirs[0][0], dirs[0][1], dirs[0][2], dirs[1][0], dirs[1][1], dirs[1][2], dirs[2][0], dirs[2][1], dirs[2][2],
+          origin[0], origin[1], origin[2]);
+  fclose(f);
+  lc_Err err = {0};
+  lc_Source *src = lc_source_open(nhdr, NULL, &err);
+  lc_PrepOptions opt = lc_prep_defaults();
+  opt.progress = 0;
+  CHECK(src && lc_prep(src, out, &opt, NULL, &err) == LC_OK, "prep turned.nhdr: %s", err.msg);
+  lc_source_close(src);
+  lc_Brick *b = lc_brick_open(out, &err);
+  CHECK(b != NULL, "open turned.lcv: %s", err.msg);
+  if (!b) return;
+  const lc_BrickHeader *h = lc_brick_header(b);
+  int exact = h->version == 2 && h->space == LC_SPACE_RAS && h->table_offset == LC_BRICK_HEADER_BYTES;
+  for (int r = 0; r < 3; r++) {
+    exact &= h->origin[r] == origin[r];
+    for (int c = 0; c < 3; c++) exact &= h->affine[r][c] == dirs[c][r];
+    exact &= h->spacing[r] == sqrt(dirs[r][0] * dirs[r][0] + dirs[r][1] * dirs[r][1] + dirs[r][2] * dirs[r][2]);
+  }
+  CHECK(exact, "version 2 keeps the affine, origin, space and spacing (version %u, space %d)", h->version, h->space);
+  lc_brick_close(b);
+}
+
+/* A version 1 file (the 256-byte header, made here from a version 2 file of
+   an input without orientation) opens as diag(spacing) with the box's corner
+   at 0 and decodes and renders as the version 2 file does; a header size that
+   does not go with its version, or a later version, is refused. */
+static void check_version1_opens_as_identity(void)
+{
+  const uint32_t d[3] = {37, 23, 19};
+  uint16_t *v = malloc(sizeof *v * d[0] * d[1] * d[2]);
+  for (size_t i = 0; i < (size_t)d[0] * d[1] * d[2]; i++) v[i] = (uint16_t)(rng() % 4000);
+  lc_Brick *b2 = prep_raw("v2.raw", v, sizeof *v * d[0] * d[1] * d[2], d, LC_U16, 8, 32, 2);
+  free(v);
+  if (!b2) return;
+  char v2[1100], v1[1100], bad[1100];
+  tmp_path(v2, sizeof v2, "v2.raw.lcv");
+  tmp_path(v1, sizeof v1, "v1.lcv");
+  tmp_path(bad, sizeof bad, "v1-bad.lcv");
+  size_t n;
+  unsigned char *file = read_whole(v2, &n);
+  CHECK(file && n > LC_BRICK_HEADER_BYTES, "read %s", v2);
+  if (!file) return;
+  /* docs/FORMAT.md: drop the version 2 part of the header, move the offsets by it */
+  const size_t cut = LC_BRICK_HEADER_BYTES - LC_BRICK_V1_HEADER_BYTES;
+  unsigned char *old = malloc(n - cut);
+  memcpy(old, file, LC_BRICK_V1_HEADER_BYTES);
+  memcpy(old + LC_BRICK_V1_HEADER_BYTES, file + LC_BRICK_HEADER_BYTES, n - LC_BRICK_HEADER_BYTES);
+  put_le32(old + 8, 1);
+  put_le32(old + 12, LC_BRICK_V1_HEADER_BYTES);
+  const uint64_t table = LC_BRICK_V1_HEADER_BYTES, data = le64(file + 144) - cut;
+  for (int i = 0; i < 8; i++) old[128 + i] = (unsigned char)(table >> (8 * i)), old[144 + i] = (unsigned char)(data >> (8 * i));
+  put_le32(old + 252, (uint32_t)crc32(0, old, 252));
+  store_file(v1, old, n - cut);
+  lc_Err err = {0};
+  lc_Brick *b1 = lc_brick_open(v1, &err);
+  CHECK(b1 != NULL, "a version 1 file opens: %s", err.msg);
+  if (b1) {
+    const lc_BrickHeader *h = lc_brick_header(b1), *h2 = lc_brick_header(b2);
+    int identity = h->version == 1 && h->space == LC_SPACE_UNKNOWN;
+    for (int r = 0; r < 3; r++) {
+      identity &= h->origin[r] == 0.5 * h->spacing[r] && h->origin[r] == h2->origin[r];
+      for (int c = 0; c < 3; c++) identity &= h->affine[r][c] == (r == c ? h->spacing[r] : 0);
+    }
+    CHECK(identity, "version 1: diag(spacing), origin spacing / 2, space unknown (version %u)", h->version);
+    const size_t bytes = (size_t)lc_brick_level_bytes(h, 0);
+    void *l1 = malloc(bytes), *l2 = malloc(bytes);
+    int same = 1;
+    for (uint32_t e = 0; e < h->nblocks; e++)
+      for (uint32_t k = 0; k < h->levels; k++) {
+        same &= lc_brick_read_level(b1, NULL, e, (int)k, l1, &err) == LC_OK &&
+                lc_brick_read_level(b2, NULL, e, (int)k, l2, &err) == LC_OK &&
+                memcmp(l1, l2, (size_t)lc_brick_level_bytes(h, (int)k)) == 0;
+      }
+    CHECK(same, "version 1 levels decode as version 2's: %s", err.msg);
+    free(l1);
+    free(l2);
+    lc_Reference *r1 = lc_reference_new(b1, &err), *r2 = lc_reference_new(b2, &err);
+    lc_RenderOptions opt = lc_render_defaults();
+    opt.width = opt.height = 32;
+    const double ramp[2][5] = {{0, 0, 0, 0, 0}, {1, 1, 0.8, 0.6, 0.3}};
+    lc_TF tf;
+    lc_tf_init(&tf, ramp, 2, 0, &err);
+    opt.tf = &tf;
+    opt.camera = (lc_Camera){.eye = {9, -60, 20}, .target = {9, 11, 19}, .up = {0, 0, 1}, .fov = 30};
+    lc_Image *i1 = NULL, *i2 = NULL;
+    CHECK(r1 && r2 && lc_reference_render(r1, &opt, &i1, NULL, &err) == LC_OK &&
+              lc_reference_render(r2, &opt, &i2, NULL, &err) == LC_OK &&
+              memcmp(i1->rgba, i2->rgba, 32 * 32 * 4) == 0,
+          "version 1 renders as version 2: %s", err.msg);
+    int lit = 0;
+    for (size_t p = 0; i1 && p < 32 * 32; p++) lit += i1->rgba[4 * p] > 0;
+    CHECK(lit > 100, "the view sees the volume (%d lit pixels)", lit);
+    lc_image_free(i1);
+    lc_image_free(i2);
+    lc_reference_free(r1);
+    lc_reference_free(r2);
+    lc_brick_close(b1);
+  }
+  /* version 1 with version 2's header size, and version 3 */
+  for (int k = 0; k < 2; k++) {
+    memcpy(old, file, LC_BRICK_V1_HEADER_BYTES);
+    put_le32(old + 8, k ? 3 : 1);
+    put_le32(old + 12, LC_BRICK_HEADER_BYTES);
+    store_file(bad, old, LC_BRICK_V1_HEADER_BYTES);
+    memset(&err, 0, sizeof err);
+    lc_Brick *x = lc_brick_open(bad, &err);
+    CHECK(!x && err.code == LC_E_UNSUPPORTED && strstr(err.msg, "version"), "bad version %d: %s", k, err.msg);
+    lc_brick_close(x);
+  }
+  free(old);
+  free(file);
+  lc_brick_close(b2);
+}
+
 int main(void)
 {
   CHECK_RNG_SEED(987654321ull);
@@ -486,6 +627,8 @@ int main(void)
   check_thread_count_invariance();
   check_normalise();
   check_damaged_files();
+  check_version2_affine();
+  check_version1_opens_as_identity();
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd) != 0) return 1;

@@ -218,6 +218,63 @@ static void test_spacing_check(void)
   }
 }
 
+/* ---- orientation ---- */
+
+/* What each test volume's header says of its place in world: the MetaImage
+   chest (ITK, LPS: y and z flipped), the NIfTI sforms (RAS, axis-aligned with
+   an origin), and the NRRDs, which give no space directions. */
+static void test_orientation(void)
+{
+  static const struct {
+    const char *file;
+    int oriented;
+    lc_AnatomicalSpace space;
+    double diag[3], origin[3];
+  } cases[] = {
+    {"ct-chest-256x256x133-u8/LIDC2.mha", 1, LC_SPACE_LPS, {1.40625, -1.40625, -2.5}, {0, 360, 332.5}},
+    {"ct-abdomen-122x101x112-i32/example_ct.nii.gz", 1, LC_SPACE_RAS, {3, 3, 3}, {-177.956329, 11.319, 94.301758}},
+    {"bonsai-256-u8/bonsai.nii.gz", 1, LC_SPACE_RAS, {1, 1, 1}, {-127, -127, -128}},
+    {"ct-head-64x64x93-i16/quarter.nhdr", 0, LC_SPACE_UNKNOWN, {0, 0, 0}, {0, 0, 0}},
+    {"tooth-103x94x161-u16be/tooth.nhdr", 0, LC_SPACE_UNKNOWN, {0, 0, 0}, {0, 0, 0}},
+  };
+  for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+    char path[1024];
+    snprintf(path, sizeof path, "%s/%s", check_data_dir(), cases[i].file);
+    lc_Err err = {0};
+    lc_Source *s = lc_source_open(path, NULL, &err);
+    CHECK(s != NULL, "%s: %s", cases[i].file, err.msg);
+    if (!s) continue;
+    const lc_SourceInfo *in = &s->info;
+    CHECK(in->oriented == cases[i].oriented && in->space == cases[i].space, "%s: oriented %d, space %s",
+          cases[i].file, in->oriented, lc_space_name(in->space));
+    for (int r = 0; in->oriented && r < 3; r++) {
+      for (int c = 0; c < 3; c++) CHECK_NEAR(in->affine[r][c], r == c ? cases[i].diag[r] : 0, 1e-12, cases[i].file);
+      CHECK_NEAR(in->origin[r], cases[i].origin[r], 1e-5, cases[i].file);
+      CHECK_NEAR(in->spacing[r], fabs(cases[i].diag[r]), 1e-12, "spacing is the column's norm");
+    }
+    lc_source_close(s);
+  }
+  /* gen:upscale keeps the box where it was: its corner, and its far corner, in world */
+  char spec[1200];
+  snprintf(spec, sizeof spec, "gen:upscale:2:%s/ct-chest-256x256x133-u8/LIDC2.mha", check_data_dir());
+  lc_Err err = {0};
+  lc_Source *up = lc_source_open(spec, NULL, &err), *orig = lc_source_open(spec + strlen("gen:upscale:2:"), NULL, &err);
+  CHECK(up && orig && up->info.oriented && up->info.space == LC_SPACE_LPS, "upscaled chest oriented: %s", err.msg);
+  for (int r = 0; up && orig && r < 3; r++) {
+    double corner_up = up->info.origin[r], corner = orig->info.origin[r], far_up = 0, far = 0;
+    for (int c = 0; c < 3; c++) {
+      corner_up -= 0.5 * up->info.affine[r][c];
+      corner -= 0.5 * orig->info.affine[r][c];
+      far_up += up->info.affine[r][c] * up->info.dims[c];
+      far += orig->info.affine[r][c] * orig->info.dims[c];
+    }
+    CHECK_NEAR(corner_up, corner, 1e-9, "upscaled box corner");
+    CHECK_NEAR(far_up, far, 1e-9, "upscaled box extent");
+  }
+  lc_source_close(up);
+  lc_source_close(orig);
+}
+
 /* ---- mutated headers ---- */
 
 /* Headers the mutations start from; the number says where the file goes:
@@ -378,6 +435,7 @@ int main(void)
   test_generators();
   test_upscale();
   test_spacing_check();
+  test_orientation();
   test_mutated_headers();
   return check_summary();
 }
