@@ -13,18 +13,25 @@ function chest.open(out_dir)
   return files.prepped(chest.input, out_dir .. "/ct-chest.lcv")
 end
 
--- The centre of the volume's box and the volume's world extent in mm.
-function chest.centre(vol)
-  local centre = {}
-  for i = 1, 3 do centre[i] = vol.dims[i] * vol.spacing[i] / 2 end
-  return centre
+-- The centre of the volume's box in world (mm).
+function chest.centre(vol) return vol.center end
+
+-- Unit world vectors toward the patient's front, left side and head, from the
+-- file's anatomical space (the scan's MetaImage is LPS: anterior is -y). A
+-- brick file from before orientation was stored (space unknown) is in the
+-- scan's voxel order, where +y is the front and -z the head.
+function chest.axes(vol)
+  if vol.space == "unknown" then return {0, 1, 0}, {1, 0, 0}, {0, 0, -1} end
+  local s = vol.space == "RAS" and -1 or 1
+  return {0, -s, 0}, {s, 0, 0}, {0, 0, 1}
 end
 
--- From the front (+y; the file's direction matrix is not applied, so -z is the
--- head), a little to the side and above: eye and target.
+-- From the front, a little to the left and above: eye, target and up.
 function chest.front_view(vol)
-  local c = chest.centre(vol)
-  return {c[1] + 300, c[2] + 820, c[3] - 160}, c
+  local c, front, left, head = vol.center, chest.axes(vol)
+  local eye = {}
+  for i = 1, 3 do eye[i] = c[i] + 820 * front[i] + 300 * left[i] + 160 * head[i] end
+  return eye, c, head
 end
 
 return chest

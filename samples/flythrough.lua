@@ -20,10 +20,9 @@ local chest = require "chest"
 
 local vol = chest.open(out_dir)
 
--- World units are mm over voxel indices (the file's direction matrix is not
--- applied): in this scan +y points to the patient's front and -z to the head.
+-- World (patient) mm, as the file places the scan: the body's axes from its space.
 local centre = chest.centre(vol)
-local FRONT, SIDE, HEAD = {0, 1, 0}, {1, 0, 0}, {0, 0, -1}
+local FRONT, SIDE, HEAD = chest.axes(vol)
 
 -- The point `front`, `side`, `head` mm from the centre along the body's axes.
 local function body(front, side, head)

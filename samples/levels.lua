@@ -20,8 +20,8 @@ local out_dir = lodcast.files.dirname(out)
 
 local vol = chest.open(out_dir)
 
-local eye, centre = chest.front_view(vol)
-local camera = lodcast.camera{eye = eye, target = centre, up = {0, 0, -1}, fov = 28}
+local eye, centre, up = chest.front_view(vol)
+local camera = lodcast.camera{eye = eye, target = centre, up = up, fov = 28}
 
 local reference = assert(lodcast.reference(vol, {camera = camera, tf = TF, width = SIZE, height = SIZE}))
 print(string.format("reference (CPU, L0, double precision): %.0f ms", reference.stats.ms.total))

@@ -34,8 +34,8 @@ local out_dir = lodcast.files.dirname(out)
 
 local vol = chest.open(out_dir)
 
-local eye, centre = chest.front_view(vol)
-local camera = lodcast.camera{eye = eye, target = centre, up = {0, 0, -1}, fov = FOV}
+local eye, centre, up = chest.front_view(vol)
+local camera = lodcast.camera{eye = eye, target = centre, up = up, fov = FOV}
 
 -- The view axis, for the centre bias.
 local axis, len = {}, 0

@@ -71,10 +71,9 @@ local variations = {
   }},
 }
 
--- From the front (+y here; the file's direction matrix is not applied, so -z
--- is the head), a little to the side and above.
-local eye, centre = chest.front_view(vol)
-local camera = lodcast.camera{eye = eye, target = centre, up = {0, 0, -1}, fov = 28}
+-- From the front, a little to the side and above (chest.lua).
+local eye, centre, up = chest.front_view(vol)
+local camera = lodcast.camera{eye = eye, target = centre, up = up, fov = 28}
 
 local renderer = lodcast.renderer{width = SIZE, height = SIZE}
 local images, labels = {}, {}

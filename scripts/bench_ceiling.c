@@ -40,6 +40,7 @@
 #include "clock.h"
 #include "lodcast.h"
 #include "render.h"
+#include "space.h"
 #include "tf.h"
 
 /* LC_CELLS (kernels/lc_shared.h): the cells a block is cut into for
@@ -379,10 +380,20 @@ static int mark_cells(const lc_BrickHeader *h, const uint8_t *voxels, const floa
 /* raycast.c's fill_params, for the fields used here. */
 static void frame_setup(Frame *fr, const lc_BrickHeader *h, const lc_RenderOptions *opt, const lc_CameraBasis *c)
 {
-  fr->eye = v3((float)c->eye[0], (float)c->eye[1], (float)c->eye[2]);
-  fr->forward = v3((float)c->f[0], (float)c->f[1], (float)c->f[2]);
-  fr->right = v3((float)c->r[0], (float)c->r[1], (float)c->r[2]);
-  fr->up = v3((float)c->u[0], (float)c->u[1], (float)c->u[2]);
+  /* The camera in the volume's own frame (voxel units times spacing), where this loop
+     works: world through the file's affine (space.c), as raycast.c's fill_rays maps it. */
+  lc_Space space;
+  lc_space_from_header(h, &space);
+  double eye[3], f[3], r[3], u[3];
+  lc_space_to_cell(&space, c->eye, eye);
+  lc_space_vector_to_cell(&space, c->f, f);
+  lc_space_vector_to_cell(&space, c->r, r);
+  lc_space_vector_to_cell(&space, c->u, u);
+  for (int a = 0; a < 3; a++) eye[a] *= h->spacing[a], f[a] *= h->spacing[a], r[a] *= h->spacing[a], u[a] *= h->spacing[a];
+  fr->eye = v3((float)eye[0], (float)eye[1], (float)eye[2]);
+  fr->forward = v3((float)f[0], (float)f[1], (float)f[2]);
+  fr->right = v3((float)r[0], (float)r[1], (float)r[2]);
+  fr->up = v3((float)u[0], (float)u[1], (float)u[2]);
   fr->inv_spacing = v3((float)(1.0 / h->spacing[0]), (float)(1.0 / h->spacing[1]), (float)(1.0 / h->spacing[2]));
   fr->box = v3((float)(h->dims[0] * h->spacing[0]), (float)(h->dims[1] * h->spacing[1]),
                (float)(h->dims[2] * h->spacing[2]));

@@ -31,7 +31,7 @@ local BONSAI_TF = lodcast.tf{{0.00, 0, 0, 0, 0}, {0.12, 0.2, 0.5, 0.1, 0}, {0.25
                              {0.45, 0.7, 0.5, 0.3, 0.5}, {1.00, 1, 1, 1, 0.9}}
 local DATASETS = {
   {name = "ct-chest", input = "samples/data/ct-chest-256x256x133-u8/LIDC2.mha", tf = "ct-skin-bone",
-   eye = {300, 820, -160}, up = {0, 0, -1}},
+   eye = {300, -820, 160}, up = {0, 0, 1}}, -- from the front (LPS: -y), a little to the left and above
   {name = "bonsai", input = "tests/data/bonsai-256-u8/bonsai.nii.gz", tf = BONSAI_TF, eye = {250, 520, 160},
    up = {0, 0, 1}},
 }

@@ -14,14 +14,7 @@ function measure.median(list)
   return n % 2 == 1 and s[(n + 1) // 2] or 0.5 * (s[n // 2] + s[n // 2 + 1])
 end
 
--- The centre of the volume's box (world mm) and the radius of its bounding sphere.
-function measure.centre_radius(vol)
-  local c, r = {}, 0
-  for a = 1, 3 do
-    c[a] = 0.5 * vol.dims[a] * vol.spacing[a]
-    r = r + c[a] ^ 2
-  end
-  return c, math.sqrt(r)
-end
+-- The centre of the volume's world box (mm) and the radius of its bounding sphere.
+function measure.centre_radius(vol) return vol.center, vol.radius end
 
 return measure

@@ -20,12 +20,12 @@ common.DATASETS = {
     input = repo .. "/samples/data/ct-chest-256x256x133-u8/LIDC2.mha",
     tf = "ct-skin-bone",
     tf_text = "preset ct-skin-bone",
-    -- As samples/levels.lua: from the front (+y; -z is the head), a little to
-    -- the side and above.
+    -- As samples/levels.lua: from the front (LPS: -y; +z is the head), a little
+    -- to the left and above.
     camera = function(c)
-      return lodcast.camera{eye = {c[1] + 300, c[2] + 820, c[3] - 160}, target = c, up = {0, 0, -1}, fov = 28}
+      return lodcast.camera{eye = {c[1] + 300, c[2] - 820, c[3] + 160}, target = c, up = {0, 0, 1}, fov = 28}
     end,
-    camera_text = "eye = centre + (300, 820, -160) mm, target = centre, up = (0, 0, -1), fov 28",
+    camera_text = "eye = centre + (300, -820, 160) mm (LPS), target = centre, up = (0, 0, 1), fov 28",
   },
   bonsai = {
     input = repo .. "/tests/data/bonsai-256-u8/bonsai.nii.gz",
