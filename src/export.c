@@ -9,27 +9,54 @@
 
 #include "atomic_file.h"
 #include "brickfile.h"
+#include "space.h"
 #include "voxel.h"
+
+/* Where the level's voxels are: for a volume its file placed (a named space or
+   an affine other than diag(spacing) with the corner at 0), space directions
+   (the affine's columns times 2^level) and the centre of the level's voxel 0;
+   else spacings, as for files without orientation. */
+static int write_placement(FILE *f, const lc_BrickHeader *h, int level)
+{
+  const double s = (double)(1u << level);
+  double def[3][3], def_origin[3];
+  lc_space_default(h->spacing, def, def_origin);
+  if (h->space == LC_SPACE_UNKNOWN && memcmp(def, h->affine, sizeof def) == 0 &&
+      memcmp(def_origin, h->origin, sizeof def_origin) == 0)
+    return fprintf(f, "spacings: %.15g %.15g %.15g\n", h->spacing[0] * s, h->spacing[1] * s, h->spacing[2] * s) < 0;
+  lc_Space space;
+  lc_space_from_header(h, &space);
+  const double first[3] = {0.5 * s, 0.5 * s, 0.5 * s};
+  double origin[3];
+  lc_space_to_world(&space, first, origin);
+  const char *name = h->space == LC_SPACE_RAS ? "space: right-anterior-superior\n"
+                     : h->space == LC_SPACE_LPS ? "space: left-posterior-superior\n" : "space dimension: 3\n";
+  int bad = fputs(name, f) < 0 || fputs("space directions:", f) < 0;
+  for (int c = 0; c < 3; c++)
+    bad |= fprintf(f, " (%.17g,%.17g,%.17g)", h->affine[0][c] * s, h->affine[1][c] * s, h->affine[2][c] * s) < 0;
+  return bad || fprintf(f, "\nspace origin: (%.17g,%.17g,%.17g)\n", origin[0], origin[1], origin[2]) < 0;
+}
 
 static int write_header(FILE *f, const lc_Brick *b, int level, const uint32_t d[3])
 {
   const lc_BrickHeader *h = lc_brick_header(b);
-  double s = (double)(1u << level);
+  if (fprintf(f,
+              "NRRD0004\n"
+              "# lodcast export of %s at level %d\n"
+              "type: %s\n"
+              "dimension: 3\n"
+              "sizes: %u %u %u\n",
+              lc_brick_path(b), level, h->stored_type == LC_U8 ? "unsigned char" : "unsigned short", d[0], d[1],
+              d[2]) < 0 ||
+      write_placement(f, h, level) != 0)
+    return -1;
   return fprintf(f,
-                 "NRRD0004\n"
-                 "# lodcast export of %s at level %d\n"
-                 "type: %s\n"
-                 "dimension: 3\n"
-                 "sizes: %u %u %u\n"
-                 "spacings: %.15g %.15g %.15g\n"
                  "endian: little\n"
                  "encoding: raw\n"
                  "lodcast_value_offset:=%.17g\n"
                  "lodcast_value_scale:=%.17g\n"
                  "lodcast_input_type:=%s\n"
                  "\n",
-                 lc_brick_path(b), level, h->stored_type == LC_U8 ? "unsigned char" : "unsigned short", d[0],
-                 d[1], d[2], h->spacing[0] * s, h->spacing[1] * s, h->spacing[2] * s,
                  h->quant_offset, h->quant_scale, lc_voxel_name(h->input_type)) < 0 ? -1 : 0;
 }
 

@@ -331,8 +331,9 @@ void lc_brick_block_extent(const lc_BrickHeader *h, const uint32_t pos[3], uint3
 void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3]);
 
 /* Writes the volume at one uniform level to out_path as an attached-header raw
-   NRRD (little-endian, the stored type, spacing scaled by 2^level, the
-   quantisation as key/value pairs); at L0 these are the input's voxels after the
+   NRRD (little-endian, the stored type, spacing scaled by 2^level, or for a
+   volume its file placed, space directions scaled by 2^level with the space
+   and origin of the level's voxel 0, the quantisation as key/value pairs); at L0 these are the input's voxels after the
    stored-type mapping. Streams one row of blocks at a time. Written under a
    unique temporary name beside it and renamed: on failure nothing is left at
    out_path. An out_path that is b's own file is LC_E_USAGE. */

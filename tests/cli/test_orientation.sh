@@ -63,6 +63,21 @@ assert d['space'] == 'unknown' and d['origin'] == [1.6, 1.6, 0.75], d
 assert [round(v, 9) for v in d['bounds'][0] + d['bounds'][1]] == [0, 0, 0, 204.8, 204.8, 139.5], d" \
   "$("$LODCAST" info "$work/plain.lcv" --json)"
 
+# export keeps the placement: level 1 has twice the directions and the same box
+# (but z, whose 93 voxels make 47 at level 1: 1.5 mm more at its far end).
+"$LODCAST" export "$work/turned.lcv" --level 1 -o "$work/turned-l1.nrrd" >/dev/null
+"$LODCAST" prep "$work/turned-l1.nrrd" -o "$work/turned-l1.lcv" --quiet >/dev/null
+check "export-keeps-orientation" "$PY" -c "
+import json, sys
+a, b = json.load(open(sys.argv[1])), json.loads(sys.argv[2])
+assert b['space'] == 'LPS' and b['affine'] == [[0, -6.4, 0], [6.4, 0, 0], [0, 0, -3]], b
+lo, hi = b['bounds']
+want_lo, want_hi = a['bounds']
+assert all(abs(x - y) < 1e-9 for x, y in zip(lo[:2] + hi, want_lo[:2] + want_hi)), (b['bounds'], a['bounds'])
+assert abs(lo[2] - (want_lo[2] - 1.5)) < 1e-9, (lo, want_lo)" "$work/info.json" "$("$LODCAST" info "$work/turned-l1.lcv" --json)"
+check "export-without-orientation-keeps-spacings" bash -c "'$LODCAST' export '$work/plain.lcv' --level 1 -o '$work/plain-l1.nrrd' >/dev/null &&
+  grep -a -q '^spacings: 6.4 6.4 3$' '$work/plain-l1.nrrd' && ! grep -a -q '^space' '$work/plain-l1.nrrd'"
+
 # ---- bad affines: one line naming the file, exit 1, nothing written
 head_nhdr "$work/singular.nhdr" "(3.2,0,0) (6.4,0,0) (0,0,1.5)"
 expect_error nrrd-singular-directions 1 "$work/out.lcv" singular.nhdr "space directions" "linearly dependent" -- \

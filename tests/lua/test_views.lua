@@ -2,7 +2,8 @@
 -- by a non-identity affine (NRRD space directions, a NIfTI sform, a tilted
 -- gantry) show the same anatomy from the same named view as the axis-aligned
 -- original, through the OpenCL kernel and the CPU reference, and the LOD
--- policies see the same blocks at the same world places. The volumes are made
+-- policies see the same blocks at the same world places; a sheared (tilted
+-- gantry) volume renders alike through both. The volumes are made
 -- here from the VTK head (tests/data/ct-head-64x64x93-i16, 93 raw int16 slices).
 --
 -- The original: the head's voxels as they are in LPS, x to the left, y to the
@@ -146,6 +147,12 @@ write_nhdr(TMP .. "/tilted.nhdr", "original.raw", {NX, NY, NZ}, "left-posterior-
            {apply(R, D[1]), apply(R, D[2]), apply(R, D[3])}, apply(R, O))
 local tilted = prep(TMP .. "/tilted.nhdr", "tilted")
 
+-- A gantry tilted by 20 degrees: the slices stay in their planes, the slice
+-- direction leans toward y (a sheared affine, as a tilted CT's DICOM gives).
+local SHEAR = {D[1], D[2], {0, 1.5 * math.sin(math.rad(20)), -1.5 * math.cos(math.rad(20))}}
+write_nhdr(TMP .. "/sheared.nhdr", "original.raw", {NX, NY, NZ}, "left-posterior-superior", SHEAR, O)
+local sheared = prep(TMP .. "/sheared.nhdr", "sheared")
+
 -- Skin and bone in the head's own units.
 local TF = lodcast.tf{
   {0, 0, 0, 0, 0}, {450, 0.9, 0.6, 0.5, 0}, {600, 0.95, 0.7, 0.6, 0.04}, {1000, 0.95, 0.7, 0.6, 0.04},
@@ -276,6 +283,33 @@ test("tilted gantry: the rotated camera gives the same image, kernel and referen
     local unrotated = lodcast.diff(kernel(tilted, cam), kernel(original, cam)).de76
     expect(not passes(unrotated), "tilted, %s: the unrotated camera passes too (mean %.3f)", view, unrotated.mean)
   end
+end)
+
+test("sheared (tilted gantry): kernel and reference agree; blocks sit where the directions put them", function()
+  for _, view in ipairs{"anterior", "left", "superior"} do
+    local cam = lodcast.camera.frame(sheared, {view = view})
+    local d = lodcast.diff(kernel(sheared, cam), reference(sheared, cam)).de76
+    print(format("   sheared %-9s kernel against reference dE76 mean %.4f max %.2f", view, d.mean, d.max))
+    expect(passes(d), "sheared, %s: kernel against reference dE76 mean %.3f max %.2f", view, d.mean, d.max)
+  end
+  -- each block's centre: voxel centres at O + SHEAR * index, so a cell box's centre
+  -- (cell coordinates, voxel i's centre at i + 0.5) is at O + SHEAR * (mid - 0.5)
+  local cam = lodcast.camera.frame(sheared, {view = "anterior"})
+  local worst = 0
+  lodcast.select(sheared, {camera = cam, tf = TF, width = SIZE, height = SIZE, policy = function(b)
+    local g, mid = b.grid_position, {}
+    local dims = {NX, NY, NZ}
+    for a = 1, 3 do mid[a] = (g[a] * 16 + math.min((g[a] + 1) * 16, dims[a])) / 2 - 0.5 end
+    local d2 = 0
+    for r = 1, 3 do
+      local want = O[r] + SHEAR[1][r] * mid[1] + SHEAR[2][r] * mid[2] + SHEAR[3][r] * mid[3]
+      worst = math.max(worst, math.abs(b.centre[r] - want))
+      d2 = d2 + (b.centre[r] - cam.eye[r]) ^ 2
+    end
+    worst = math.max(worst, math.abs(b.distance - math.sqrt(d2)))
+    return 0
+  end})
+  expect(worst < 1e-9, "sheared: block centres or distances off by %g mm", worst)
 end)
 
 test("tilted gantry: LOD policies see each block rotated, at the same distance", function()
