@@ -100,7 +100,7 @@ bench-ceiling: deps
 
 # LOD selection speed and histogram-bin deviation; BENCH_LOD_DIR keeps the brick files for reuse.
 # It times Lua policies through the lodcast module, so it links the Lua front end too.
-BENCH_LOD_OBJ := $(addprefix $(BUILD)/obj/,lua_api.o lua_lod.o lua_aux.o paths.o)
+BENCH_LOD_OBJ := $(addprefix $(BUILD)/obj/,lua_api.o lua_lod.o lua_aux.o lua_video.o lua_progress.o paths.o)
 $(BUILD)/bench/bench_lod: scripts/bench_lod.c $(BENCH_LOD_OBJ) $(BUILD)/liblodcast.a
 	@mkdir -p $(dir $@)
 	@mkdir -p $(BUILD)/deps

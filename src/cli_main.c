@@ -2,6 +2,7 @@
    runs Lua scripts, and prints usage, the version and the data paths. */
 #include <signal.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "cli_commands.h"
@@ -49,7 +50,7 @@ static void print_usage(void)
 {
   puts("usage: lodcast COMMAND ...");
   for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++) lc_cli_print_usage(stdout, commands[i], 0);
-  puts("  SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...])\n"
+  puts("  [--quiet] SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...]); --quiet: no progress bars\n"
        "  version\n"
        "  help [COMMAND]         this, or one command's options in full");
 }
@@ -118,6 +119,12 @@ static void install_signal_handlers(void)
 
 int main(int argc, char **argv)
 {
+  /* `lodcast --quiet SCRIPT.lua ...`: no progress bars; scripts see lodcast.quiet */
+  if (argc >= 2 && strcmp(argv[1], "--quiet") == 0) {
+    setenv("LODCAST_QUIET", "1", 1);
+    argv[1] = argv[0];
+    argc--, argv++;
+  }
   if (argc < 2) return lc_cli_usage_error(NULL, "no command");
   install_signal_handlers();
   int status = dispatch(argc - 1, argv + 1);

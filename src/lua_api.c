@@ -8,6 +8,8 @@
 #include "lodcast.h"
 #include "lua_aux.h"
 #include "lua_lod.h"
+#include "lua_progress.h"
+#include "lua_video.h"
 #include "paths.h"
 
 #define VOLUME "lodcast.Volume"
@@ -862,7 +864,8 @@ static int renderer_render(lua_State *L)
   opt.width = r->width;
   opt.height = r->height;
   opt.mode = read_mode(L, 3, r->mode);
-  opt.progress = 1; /* shown only for a frame over a second, on a terminal */
+  /* shown only for a frame over a second, on a terminal, unless quiet or under a batch's bar */
+  opt.progress = !lc_lua_frame_progress_off(L);
   read_view(L, 3, &opt);
   read_shading(L, 3, &opt);
   int lod_stats = read_levels(L, 3, tovolume(L, 2), &opt) ? lua_gettop(L) : 0;
@@ -1061,5 +1064,9 @@ int luaopen_lodcast(lua_State *L)
   lua_pushcfunction(L, l_image_new);
   lua_setfield(L, -2, "new");
   lua_setfield(L, -2, "image");
+  /* lodcast.video, lodcast.progress and lodcast.quiet (`lodcast --quiet`: $LODCAST_QUIET) */
+  lc_lua_open_video(L);
+  const char *quiet = getenv("LODCAST_QUIET");
+  lc_lua_open_progress(L, quiet && *quiet && strcmp(quiet, "0") != 0);
   return 1;
 }

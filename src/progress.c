@@ -25,8 +25,10 @@ static void draw(lc_Progress *p, uint64_t done, uint64_t total, double now)
   int filled = (int)(frac * WIDTH);
   for (int i = 0; i < WIDTH; i++) bar[i] = i < filled ? '#' : '.';
   bar[WIDTH] = '\0';
-  fprintf(stderr, "\r%-5s %3d%% [%s] %7.1f %s/s  ETA %d:%02d ", p->label, (int)(100 * frac), bar, rate,
-          p->unit ? p->unit : "MB", (int)eta / 60, (int)eta % 60);
+  fprintf(stderr, "\r%-5s %3d%% [%s] ", p->label, (int)(100 * frac), bar);
+  /* a count (frames, rows) also shows where it is: "12/24 frames" */
+  if (p->unit) fprintf(stderr, "%llu/%llu %s ", (unsigned long long)done, (unsigned long long)total, p->unit);
+  fprintf(stderr, "%7.1f %s/s  ETA %d:%02d ", rate, p->unit ? p->unit : "MB", (int)eta / 60, (int)eta % 60);
   fflush(stderr);
   p->drawn = 1;
 }
