@@ -10,6 +10,7 @@ packages=(
   libpng-dev libzstd-dev zlib1g-dev
   libteem-dev libnifti2-dev
   zstd
+  ffmpeg
 )
 if [ $# -gt 0 ]; then packages=("$@"); fi
 
