@@ -19,6 +19,7 @@ typedef struct RenderArgs {
   uint32_t size[2];
   int sampling, reference, verbose;
   int lod, policy; /* lod: a selection picks the levels, with lc_LodPolicy policy */
+  int no_fill;     /* --no-fill: the budget only coarsens the policy's choice */
   double threshold, budget_mb;
 } RenderArgs;
 
@@ -76,8 +77,11 @@ static const lc_CliOption options[] = {
    .help = "the policy's threshold (default: the policy's own, shown in the summary)", .lo = 0,
    .hi = LC_CLI_UNBOUNDED},
   {.name = "--budget", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, budget_mb), .value = "MB",
-   .help = "fit the selection into MB (2^20 bytes) of voxels; without --lod, the hybrid policy",
+   .help = "fit the selection into MB (2^20 bytes) of voxels, refining past the policy's choice to fill it; "
+           "without --lod, the hybrid policy",
    .lo = LC_CLI_POSITIVE, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--no-fill", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, no_fill),
+   .help = "with --budget: a cap that only coarsens the policy's choice where it is over, never refines it"},
   {.name = "--background", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.background), .value = "r,g,b",
    .help = "background colour (default 0,0,0)", .lo = 0, .hi = 1},
   {.name = "--tf-size", .kind = LC_CLI_U32, .offset = offsetof(RenderArgs, opt.tf_size), .value = "N",
@@ -104,6 +108,7 @@ static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
   a->lod = given(p, "--lod") || given(p, "--threshold") || given(p, "--budget");
   if (a->reference && (a->lod || given(p, "--level")))
     return lc_cli_usage_error(NAME, "--reference draws every block at L0: no --level, --lod, --threshold or --budget");
+  if (a->no_fill && !given(p, "--budget")) return lc_cli_usage_error(NAME, "--no-fill needs --budget MB");
   if (!a->lod) return LC_CLI_PROCEED;
   if (!given(p, "--lod")) a->policy = LC_LOD_HYBRID; /* Lua's opts.lod default */
   if (given(p, "--level") && a->policy != LC_LOD_FIXED)
@@ -175,8 +180,8 @@ static int select_levels(const RenderArgs *a, const lc_Brick *b, lc_Selection *s
 {
   const lc_RenderOptions *o = &a->opt;
   lc_LodOptions lo = {.policy = (lc_LodPolicy)a->policy, .threshold = a->threshold, .level = o->level,
-                      .budget_mb = a->budget_mb, .tf = o->tf, .camera = o->camera, .width = o->width,
-                      .height = o->height};
+                      .budget_mb = a->budget_mb, .budget_no_fill = a->no_fill, .tf = o->tf, .camera = o->camera,
+                      .width = o->width, .height = o->height};
   return lc_lod_select(b, &lo, sel, err);
 }
 
@@ -215,7 +220,7 @@ static void print_summary(const RenderArgs *a, const char *input, const lc_Brick
   if (a->lod) {
     printf(", lod %s", lc_lod_policy_name((lc_LodPolicy)a->policy));
     if (a->policy != LC_LOD_FIXED) printf(" threshold %g", a->threshold);
-    if (a->budget_mb > 0) printf(" budget %g MB", a->budget_mb);
+    if (a->budget_mb > 0) printf(" budget %g MB%s", a->budget_mb, a->no_fill ? " (no fill)" : "");
     printf(": %llu of %llu bytes, data reduction %.2f:1", (unsigned long long)sel->bytes,
            (unsigned long long)sel->full_bytes, sel->data_reduction);
   }

@@ -310,15 +310,17 @@ static void push_move(const Context *c, Heap *heap, const double *errors, uint32
 }
 
 /* Moves blocks a level at a time until the selection's bytes are within
-   `budget` (coarsening) or no further refinement fits in it. Returns LC_OK
-   even when the all-coarsest selection is still over: the caller checks. */
+   `budget` (coarsening) or, when the options fill the budget, no further
+   refinement fits in it. Returns LC_OK even when the all-coarsest selection
+   is still over: the caller checks. */
 static int fit_budget(const Context *c, const double *errors, uint8_t *levels, uint64_t *bytes, uint64_t budget,
                       lc_Err *err)
 {
   const lc_BrickHeader *h = lc_brick_header(c->b);
+  int coarsen = *bytes > budget;
+  if (!coarsen && c->opt->budget_no_fill) return LC_OK; /* a cap: the policy's choice fits as it is */
   Heap heap = {malloc(sizeof(Move) * (h->nblocks + 1)), 0};
   if (!heap.items) return lc_fail(err, LC_E_NOMEM, "out of memory fitting the budget");
-  int coarsen = *bytes > budget;
   for (uint32_t i = 0; i < h->nblocks; i++)
     if (levels[i] != LC_LEVEL_CULLED) push_move(c, &heap, errors, i, levels[i], coarsen);
   while (heap.count > 0 && (coarsen ? *bytes > budget : 1)) {

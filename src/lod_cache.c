@@ -17,6 +17,7 @@ typedef struct Key {
   uint64_t brick;
   lc_LodPolicy policy;
   double threshold, budget_mb;
+  int budget_no_fill;
   int level;
   int reads_tf, reads_view;
   lc_TF tf;                  /* when reads_tf */
@@ -79,7 +80,7 @@ static const lc_LodTfPart *tf_part(lc_LodCache *c, const lc_Brick *b, const lc_T
 static Key key_of(const lc_Brick *b, const lc_LodOptions *o)
 {
   Key k = {.brick = lc_brick_id(b), .policy = o->policy, .threshold = o->threshold, .budget_mb = o->budget_mb,
-           .level = o->level};
+           .budget_no_fill = o->budget_no_fill, .level = o->level};
   /* as lod.c reads them: a fixed level reads the data error only to fit a budget */
   k.reads_tf = o->policy == LC_LOD_TF || o->policy == LC_LOD_HYBRID || (o->policy == LC_LOD_FIXED && o->budget_mb > 0);
   k.reads_view = o->policy == LC_LOD_VIEW || o->policy == LC_LOD_HYBRID;
@@ -105,7 +106,8 @@ static int same_camera(const lc_Camera *a, const lc_Camera *b)
 static int same_key(const Key *a, const Key *b)
 {
   return a->brick == b->brick && a->policy == b->policy && same(&a->threshold, &b->threshold, sizeof a->threshold) &&
-         same(&a->budget_mb, &b->budget_mb, sizeof a->budget_mb) && a->level == b->level &&
+         same(&a->budget_mb, &b->budget_mb, sizeof a->budget_mb) && a->budget_no_fill == b->budget_no_fill &&
+         a->level == b->level &&
          a->reads_tf == b->reads_tf && a->reads_view == b->reads_view && (!a->reads_tf || lc_tf_same(&a->tf, &b->tf)) &&
          (!a->reads_view || (same_camera(&a->camera, &b->camera) && a->width == b->width && a->height == b->height));
 }

@@ -396,6 +396,9 @@ typedef struct lc_LodOptions {
   double budget_mb;          /* the renderer's atlas for the selection, 2^20 bytes per MB: the
                                 selected bricks at the stored voxel size and each culled block's
                                 coarsest level (II's stand-in), in whole L0 slots; <= 0: none */
+  int budget_no_fill;        /* 0: bytes the policy's choice leaves in the budget are spent refining
+                                blocks, best error per byte first (fill); 1: the budget is a cap
+                                that only coarsens the policy's choice where it is over */
   const lc_TF *tf;
   lc_Camera camera;
   uint32_t width, height;

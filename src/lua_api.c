@@ -515,7 +515,7 @@ static void apply_prefetch(lua_State *L, int t, const LVolume *v, lc_LodOptions 
 static void apply_lod(lua_State *L, int t, const LVolume *v, lc_RenderOptions *opt)
 {
   const lc_Brick *b = v->brick;
-  static const char *const options[] = {"policy", "threshold", "level", "budget_mb", NULL};
+  static const char *const options[] = {"policy", "threshold", "level", "budget", "budget_mb", NULL};
   if (lua_getfield(L, t, "lod") != LUA_TTABLE)
     luaL_error(L, "option 'lod' must be a table of lod options, got %s", luaL_typename(L, -1));
   int lt = lua_gettop(L);
@@ -937,12 +937,12 @@ static int l_reference(lua_State *L)
 }
 
 /* lodcast.select(vol, {camera=, tf=, width=, height=, policy=, threshold=,
-   level=, budget_mb=}): the selection's stats, with `levels` the list of each
+   level=, budget= or budget_mb=}): the selection's stats, with `levels` the list of each
    block's level (false when culled). */
 static int l_select(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "width", "height", "policy", "threshold", "level",
-                                        "budget_mb", NULL};
+                                        "budget", "budget_mb", NULL};
   lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   lua_settop(L, 2);

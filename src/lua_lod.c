@@ -141,6 +141,32 @@ static int new_table_at_top(lua_State *L, const char *field, int parent)
   return lua_gettop(L);
 }
 
+/* budget = MB or {mb = MB, fill = true|false}, or budget_mb = MB (fill): the
+   atlas budget and whether what the policy leaves of it is spent refining. */
+static void read_budget(lua_State *L, int t, lc_LodOptions *o)
+{
+  static const char *const options[] = {"mb", "fill", NULL};
+  int has_mb = lua_getfield(L, t, "budget_mb") != LUA_TNIL, type = lua_getfield(L, t, "budget");
+  lua_pop(L, 2);
+  if (has_mb && type != LUA_TNIL) luaL_error(L, "lod: set budget or budget_mb, not both");
+  o->budget_mb = lc_lua_opt_number(L, t, "budget_mb", 0);
+  o->budget_no_fill = 0;
+  if (type == LUA_TNUMBER) {
+    o->budget_mb = lc_lua_opt_number(L, t, "budget", 0);
+  } else if (type == LUA_TTABLE) {
+    lua_getfield(L, t, "budget");
+    int bt = lua_gettop(L);
+    lc_lua_check_options(L, bt, "lod budget", options, 0);
+    if (lua_getfield(L, bt, "mb") != LUA_TNUMBER) luaL_error(L, "lod: budget needs mb = a number of MB");
+    lua_pop(L, 1);
+    o->budget_mb = lc_lua_opt_number(L, bt, "mb", 0);
+    o->budget_no_fill = !lc_lua_opt_boolean(L, bt, "fill", 1);
+    lua_pop(L, 1);
+  } else if (type != LUA_TNIL) {
+    luaL_error(L, "lod: budget must be a number of MB or {mb = MB, fill = true|false}, got %s", lua_typename(L, type));
+  }
+}
+
 void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o)
 {
   luaL_checktype(L, t, LUA_TTABLE);
@@ -155,7 +181,7 @@ void lc_lua_lod_options(lua_State *L, int t, const lc_Brick *b, lc_LodOptions *o
   int fn = type == LUA_TFUNCTION ? lua_gettop(L) : 0;
   if (!fn) lua_pop(L, 1);
   o->threshold = lc_lua_opt_number(L, t, "threshold", lc_lod_default_threshold(o->policy));
-  o->budget_mb = lc_lua_opt_number(L, t, "budget_mb", 0);
+  read_budget(L, t, o);
   o->level = (int)lc_lua_opt_integer(L, t, "level", 0, 0, (lua_Integer)lc_brick_header(b)->levels - 1);
   if (!fn) return;
 

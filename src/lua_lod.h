@@ -7,7 +7,7 @@
 
 #include "lodcast.h"
 
-/* Reads policy=, threshold=, level=, budget_mb= from the table at index t into o
+/* Reads policy=, threshold=, level=, budget= or budget_mb= from the table at index t into o
    (camera, TF and size are the caller's, and so is the check for unknown keys).
    A function policy is called per block with (block, ctx) under a traceback
    message handler; it and its reused argument tables are pushed on the stack,
