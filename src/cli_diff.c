@@ -1,4 +1,5 @@
-/* `lodcast diff`: the error of one rendering against another. */
+/* `lodcast diff`: the error of one rendering against another, and with
+   --fail-above a gate on it for scripts and CI (exit status 3). */
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -10,10 +11,17 @@
 
 static const char NAME[] = "diff";
 
+/* The exit status of a comparison whose error is over --fail-above: apart
+   from 1 (a file could not be read) and 2 (bad usage), so a gate can tell
+   "too different" from "could not compare". */
+enum { EXIT_OVER_LIMIT = 3 };
+
 typedef struct DiffArgs {
   const char *heatmap;
   double scale_max;
   int json;
+  double fail_above; /* --fail-above: the largest CIE76 Delta E that passes */
+  int p99;           /* gate on the 99th percentile instead of the mean */
 } DiffArgs;
 
 static const lc_CliOption options[] = {
@@ -23,6 +31,10 @@ static const lc_CliOption options[] = {
    .help = "the heat map's top Delta E (default 10)", .lo = LC_CLI_POSITIVE, .hi = LC_CLI_UNBOUNDED},
   {.name = "--json", .kind = LC_CLI_FLAG, .offset = offsetof(DiffArgs, json),
    .help = "one JSON object instead of text"},
+  {.name = "--fail-above", .kind = LC_CLI_DOUBLE, .offset = offsetof(DiffArgs, fail_above), .value = "DE",
+   .help = "exit with status 3 when the mean CIE76 Delta E is above DE", .lo = 0, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--p99", .kind = LC_CLI_FLAG, .offset = offsetof(DiffArgs, p99),
+   .help = "with --fail-above: gate on the 99th percentile of the CIE76 Delta E instead of the mean"},
   {NULL},
 };
 
@@ -69,6 +81,8 @@ static int run_diff(int argc, char **argv)
   lc_CliParsed p;
   int status = lc_cli_parse(&lc_cli_diff, argc, argv, &args, &p);
   if (status != LC_CLI_PROCEED) return status;
+  int gate = lc_cli_given(&lc_cli_diff, &p, "--fail-above");
+  if (args.p99 && !gate) return lc_cli_usage_error(NAME, "--p99 goes with --fail-above DE");
   const char *pa = p.operands[0], *pb = p.operands[1];
   lc_Err err = {0};
   lc_Image *a = NULL, *b = NULL, *heat = NULL;
@@ -94,8 +108,14 @@ static int run_diff(int argc, char **argv)
   if (args.heatmap && !args.json)
     printf("heatmap  %s (%ux%u, dE76 0..%g)\n", args.heatmap, heat->width, heat->height, args.scale_max);
   status = 0;
+  double gated = args.p99 ? st.de76_p99 : st.de76_mean;
+  if (gate && gated > args.fail_above) {
+    fprintf(stderr, "lodcast: %s: %s and %s differ: dE76 %s %.4f is above %g\n", NAME, pa, pb,
+            args.p99 ? "p99" : "mean", gated, args.fail_above);
+    status = EXIT_OVER_LIMIT;
+  }
 fail:
-  if (status != 0) lc_cli_failure(NAME, "%s", err.msg);
+  if (status == 1) lc_cli_failure(NAME, "%s", err.msg);
   lc_image_free(a);
   lc_image_free(b);
   lc_image_free(heat);
@@ -110,5 +130,7 @@ const lc_CliCommand lc_cli_diff = {
   .max_operands = 2,
   .summary = "Compares two images: CIE76 and CIEDE2000 Delta E (mean, p99, max), RMSE and PSNR; alpha is ignored.",
   .options = options,
+  .notes = "Exit status: 0 compared (and within --fail-above), 1 a file could not be read or the sizes differ,\n"
+           "2 bad usage, 3 the mean (--p99: 99th percentile) CIE76 Delta E is above --fail-above DE.\n",
   .run = run_diff,
 };

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # lodcast diff: statistics of identical and different images, --json that parses,
-# --heatmap that writes a PNG, and one-line errors with a non-zero exit for
-# sizes that differ, missing or bad files and bad usage.
+# --heatmap that writes a PNG, --fail-above DE [--p99] as a gate (exit 3 over
+# the limit), and one-line errors with a non-zero exit for sizes that differ,
+# missing or bad files and bad usage.
 #
 # Environment (set by tests/run.sh): LODCAST (the binary), LODCAST_TMP (scratch).
 # Prints `ok NAME` / `FAIL NAME: why` per case, then `N passed, N failed`; exits
@@ -133,6 +134,35 @@ if cmp -s "$T/heat.png" "$T/heat2.png" && "$LC" diff "$T/heat.png" "$T/heat2.png
   ok heatmap-deterministic
 else fail heatmap-deterministic "two runs differ or the heat map does not load"; fi
 
+# --fail-above: exit 3 when the mean (--p99: the 99th percentile) CIE76 Delta E
+# is above DE, the statistics still on stdout and one line on stderr naming both
+# files; 0 at or below it. Limits are set around the pair's own figures.
+read -r de_mean de_p99 < <("$PY" -c 'import json,sys; d = json.load(open(sys.argv[1]))["de76"]; print(d["mean"], d["p99"])' "$T/json.out")
+between=$("$PY" -c "print(($de_mean + $de_p99) / 2)")
+below=$("$PY" -c "print($de_mean * 0.9)")
+above=$("$PY" -c "print($de_mean * 1.1)")
+run gate-same "$LC" diff "$T/a.png" "$T/a2.png" --fail-above 0
+[ "$(rc_of gate-same)" -eq 0 ] && [ ! -s "$T/gate-same.err" ] && ok fail-above-identical-passes ||
+  fail fail-above-identical-passes "exit $(rc_of gate-same): $(cat "$T/gate-same.err")"
+run gate-over "$LC" diff "$T/a.png" "$T/b.png" --fail-above "$below"
+if [ "$(rc_of gate-over)" -eq 3 ] && [ "$(wc -l <"$T/gate-over.err")" -eq 1 ] &&
+  grep -q "^lodcast: diff: .*a.png and .*b.png differ: dE76 mean .* is above " "$T/gate-over.err" &&
+  grep -qE '^dE76 +mean' "$T/gate-over.out"; then
+  ok fail-above-mean-exits-3
+else fail fail-above-mean-exits-3 "exit $(rc_of gate-over): $(cat "$T/gate-over.err")"; fi
+run gate-under "$LC" diff "$T/a.png" "$T/b.png" --fail-above "$above"
+[ "$(rc_of gate-under)" -eq 0 ] && [ ! -s "$T/gate-under.err" ] && ok fail-above-mean-under-passes ||
+  fail fail-above-mean-under-passes "exit $(rc_of gate-under) at $above (mean $de_mean)"
+# between the mean and the p99: the mean passes, the p99 does not
+run gate-mid "$LC" diff "$T/a.png" "$T/b.png" --fail-above "$between"
+run gate-p99 "$LC" diff "$T/a.png" "$T/b.png" --fail-above "$between" --p99 --json
+if [ "$(rc_of gate-mid)" -eq 0 ] && [ "$(rc_of gate-p99)" -eq 3 ] && grep -q 'dE76 p99' "$T/gate-p99.err" &&
+  "$PY" -c 'import json,sys; json.load(open(sys.argv[1]))' "$T/gate-p99.out"; then
+  ok fail-above-p99
+else fail fail-above-p99 "mean gate exit $(rc_of gate-mid), p99 gate exit $(rc_of gate-p99) at $between"; fi
+# a file that cannot be read is still 1, not 3
+expect_error fail-above-missing-file 1 "nope.png" -- "$LC" diff "$T/a.png" "$T/nope.png" --fail-above 1
+
 # Failures of the world: exit 1, one line naming the file.
 expect_error size-mismatch 1 "small.png" -- "$LC" diff "$T/a.png" "$T/small.png"
 grep -q '64x48' "$T/size-mismatch.err" && grep -q '32x32' "$T/size-mismatch.err" &&
@@ -150,6 +180,8 @@ expect_error one-image 2 "diff" -- "$LC" diff "$T/a.png"
 expect_error unknown-option 2 "--bogus" -- "$LC" diff "$T/a.png" "$T/b.png" --bogus
 expect_error bad-max 2 "--max" -- "$LC" diff "$T/a.png" "$T/b.png" --max -3
 expect_error max-needs-value 2 "--max" -- "$LC" diff "$T/a.png" "$T/b.png" --max
+expect_error p99-needs-fail-above 2 "--fail-above" -- "$LC" diff "$T/a.png" "$T/b.png" --p99
+expect_error fail-above-negative 2 "--fail-above" -- "$LC" diff "$T/a.png" "$T/b.png" --fail-above -1
 expect_error three-images 2 "a2.png" -- "$LC" diff "$T/a.png" "$T/b.png" "$T/a2.png"
 
 rm -rf "$T"
