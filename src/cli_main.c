@@ -50,7 +50,8 @@ static void print_usage(void)
 {
   puts("usage: lodcast COMMAND ...");
   for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++) lc_cli_print_usage(stdout, commands[i], 0);
-  puts("  [--quiet] SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...]); --quiet: no progress bars\n"
+  puts("  SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...])\n"
+       "  --quiet COMMAND ...    any of these without progress bars (scripts see lodcast.quiet)\n"
        "  version\n"
        "  help [COMMAND]         this, or one command's options in full");
 }
@@ -119,7 +120,7 @@ static void install_signal_handlers(void)
 
 int main(int argc, char **argv)
 {
-  /* `lodcast --quiet SCRIPT.lua ...`: no progress bars; scripts see lodcast.quiet */
+  /* `lodcast --quiet COMMAND ...`: no progress bars (lc_cli_quiet); scripts see lodcast.quiet */
   if (argc >= 2 && strcmp(argv[1], "--quiet") == 0) {
     setenv("LODCAST_QUIET", "1", 1);
     argv[1] = argv[0];

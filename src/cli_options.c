@@ -306,3 +306,9 @@ void lc_cli_print_usage(FILE *out, const lc_CliCommand *cmd, int detailed)
   for (int k = 0; k < n; k++) fprintf(out, "  %-*s  %s\n", width, word[k], cmd->options[k].help);
   if (cmd->notes) fputs(cmd->notes, out);
 }
+
+int lc_cli_quiet(void)
+{
+  const char *q = getenv("LODCAST_QUIET");
+  return q && *q && strcmp(q, "0") != 0;
+}

@@ -96,4 +96,9 @@ int lc_cli_usage_error(const char *cmd, const char *fmt, ...) __attribute__((for
    "lodcast: CMD: MESSAGE" on stderr and returns the exit status 1. */
 int lc_cli_failure(const char *cmd, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* 1 when the program runs quiet: `lodcast --quiet COMMAND ...`, which sets
+   $LODCAST_QUIET=1 (read there, so a script's Lua state sees it too); then no
+   command draws a progress bar. */
+int lc_cli_quiet(void);
+
 #endif

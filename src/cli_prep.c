@@ -94,7 +94,7 @@ static int run_prep(int argc, char **argv)
   lc_CliParsed p;
   int status = lc_cli_parse(&lc_cli_prep, argc, argv, &a, &p);
   if (status != LC_CLI_PROCEED) return status;
-  a.opt.progress = !a.quiet;
+  a.opt.progress = !a.quiet && !lc_cli_quiet();
   a.raw.has_dims = lc_cli_given(&lc_cli_prep, &p, "--dims") != 0;
   a.raw.type = (lc_VoxelType)a.type;
   a.raw.big_endian = a.big_endian;

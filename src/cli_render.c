@@ -242,7 +242,7 @@ static void warn_about_rays(const lc_RenderStats *st)
 static int run_render(int argc, char **argv)
 {
   RenderArgs a = {.opt = lc_render_defaults(), .tf = "ct-skin-bone"};
-  a.opt.progress = 1; /* shown only for a frame over a second, on a terminal */
+  a.opt.progress = !lc_cli_quiet(); /* shown only for a frame over a second, on a terminal */
   a.opt.camera.fov = 30;
   a.size[0] = a.opt.width;
   a.size[1] = a.opt.height;

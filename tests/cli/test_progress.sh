@@ -2,7 +2,7 @@
 # Batch progress (lodcast.progress, src/lua_progress.c): nothing on stderr when
 # it is not a terminal; under a terminal (util-linux `script`) the bar shows
 # "LABEL ... i/n frames ... ETA"; `lodcast --quiet`, $LODCAST_QUIET and
-# lodcast.quiet = true silence it. Then samples/flythrough.lua both ways: a
+# lodcast.quiet = true silence it, and `lodcast --quiet prep` prep's bars. Then samples/flythrough.lua both ways: a
 # bar and no per-frame lines on a terminal, per-frame lines and an empty stderr
 # elsewhere, and an MP4 with its frames (ffprobe).
 #
@@ -82,6 +82,17 @@ else fail script-sets-quiet "exit $rc: $(tr '\r' '|' <"$T/self.out" | head -c 30
 
 out=$("$LC" "$T/misuse.lua" 2>&1)
 [ "$out" = "misuse ok" ] && ok misuse-is-an-error || fail misuse-is-an-error "$out"
+
+# --quiet before any command: prep's bars go too.
+head="${LODCAST_TEST_DATA:-tests/data}/ct-head-64x64x93-i16/quarter.nhdr"
+on_terminal "$T/prep.out" "$LC" prep "$head" -o "$T/head.lcv"
+rc1=$?
+on_terminal "$T/prepq.out" "$LC" --quiet prep "$head" -o "$T/headq.lcv"
+rc2=$?
+if [ "$rc1" -eq 0 ] && [ "$rc2" -eq 0 ] && grep -q 'prep  *100% \[' "$T/prep.out" && ! grep -q '%.*\[' "$T/prepq.out" &&
+  [ -s "$T/headq.lcv" ]; then
+  ok quiet-flag-before-a-command
+else fail quiet-flag-before-a-command "exit $rc1/$rc2: $(tr '\r' '|' <"$T/prepq.out" | head -c 300)"; fi
 
 # The fly-through sample, 3 frames: the bar on a terminal, lines elsewhere.
 frames_of() { ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$1"; }
