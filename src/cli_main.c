@@ -128,6 +128,9 @@ int main(int argc, char **argv)
   }
   if (argc < 2) return lc_cli_usage_error(NULL, "no command");
   install_signal_handlers();
+  /* A writer still open at exit (a script's video when it calls os.exit
+     without closing it) never finished: its temporary file goes too. */
+  atexit(lc_remove_temp_files);
   int status = dispatch(argc - 1, argv + 1);
   /* Results are on stdout: a full disk or a closed pipe is a failure too. */
   if (fflush(stdout) != 0 && status == 0) status = lc_cli_failure(NULL, "cannot write the results to stdout");

@@ -201,6 +201,20 @@ test("a to-be-closed video: a normal exit finishes it, an error removes it", fun
   expect(not ok and #files_like(TMP, "scope_bad.mp4") == 0, "nothing left of a failed script's video")
 end)
 
+test("a script that exits without closing its video leaves nothing behind", function()
+  local script = TMP .. "/exits.lua"
+  local f = assert(io.open(script, "w"))
+  f:write(format([[
+local v = assert(lodcast.video.open(%q))
+assert(v:add(lodcast.image.new(32, 32)))
+os.exit(0)
+]], TMP .. "/exits.mp4"))
+  f:close()
+  expect(os.execute(format("%s %s", quote(LODCAST), quote(script))), "the script ran")
+  local left = files_like(TMP, "exits.mp4")
+  expect(#left == 0, "left: %s", table.concat(left, ", "))
+end)
+
 test("a video without frames is refused at close and leaves nothing", function()
   local v = assert(lodcast.video.open(TMP .. "/empty.mp4"))
   expect_fail("no frames", "usage", "empty close", v:close())
