@@ -2,6 +2,7 @@
    runs Lua scripts, and prints usage, the version and the data paths. */
 #include <signal.h>
 #include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "cli_commands.h"
@@ -50,6 +51,7 @@ static void print_usage(void)
   puts("usage: lodcast COMMAND ...");
   for (size_t i = 0; i < sizeof commands / sizeof commands[0]; i++) lc_cli_print_usage(stdout, commands[i], 0);
   puts("  SCRIPT.lua [args...]   run a Lua script (also: script FILE [args...])\n"
+       "  --quiet COMMAND ...    any of these without progress bars (scripts see lodcast.quiet)\n"
        "  version\n"
        "  help [COMMAND]         this, or one command's options in full");
 }
@@ -118,8 +120,17 @@ static void install_signal_handlers(void)
 
 int main(int argc, char **argv)
 {
+  /* `lodcast --quiet COMMAND ...`: no progress bars (lc_cli_quiet); scripts see lodcast.quiet */
+  if (argc >= 2 && strcmp(argv[1], "--quiet") == 0) {
+    setenv("LODCAST_QUIET", "1", 1);
+    argv[1] = argv[0];
+    argc--, argv++;
+  }
   if (argc < 2) return lc_cli_usage_error(NULL, "no command");
   install_signal_handlers();
+  /* A writer still open at exit (a script's video when it calls os.exit
+     without closing it) never finished: its temporary file goes too. */
+  atexit(lc_remove_temp_files);
   int status = dispatch(argc - 1, argv + 1);
   /* Results are on stdout: a full disk or a closed pipe is a failure too. */
   if (fflush(stdout) != 0 && status == 0) status = lc_cli_failure(NULL, "cannot write the results to stdout");
