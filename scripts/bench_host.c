@@ -86,10 +86,11 @@ static lc_Selection select_or_die(Bench *bn, const lc_LodOptions *lo, int reuse)
 static lc_Camera orbit(const lc_BrickHeader *h, int i)
 {
   lc_Camera c = {.up = {0, 0, 1}, .fov = 35};
-  double r = 0, a = -1.2 + 0.01 * i;
+  double r = 0, a = -1.2 + 0.01 * i, lo[3], hi[3];
+  lc_brick_world_bounds(h, lo, hi);
   for (int k = 0; k < 3; k++) {
-    c.target[k] = 0.5 * h->dims[k] * h->spacing[k];
-    r += c.target[k] * c.target[k];
+    c.target[k] = 0.5 * (lo[k] + hi[k]);
+    r += 0.25 * (hi[k] - lo[k]) * (hi[k] - lo[k]);
   }
   r = 2.2 * sqrt(r);
   c.eye[0] = c.target[0] + r * cos(a), c.eye[1] = c.target[1] + r * sin(a), c.eye[2] = c.target[2] + 0.4 * r;
