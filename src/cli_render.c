@@ -47,7 +47,8 @@ static const lc_CliOption options[] = {
   {.name = "--size", .kind = LC_CLI_SIZE, .offset = offsetof(RenderArgs, size), .value = "WxH",
    .help = "image size in pixels (default 512x512)", .lo = 1, .hi = LC_MAX_IMAGE_SIDE},
   {.name = "--tf", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, tf), .value = "PRESET|FILE.lua",
-   .help = "a preset (ct-skin-bone, the default, ct-skin, ct-bone, mri) or a Lua file returning {value, r, g, b, a} points"},
+   .help = "a preset (ct-skin-bone, the default; `lodcast help render` lists them) or a TF file (Lua) returning "
+           "{value, r, g, b, a} points or a lodcast.tf"},
   {.name = "--eye", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.eye), .value = "x,y,z",
    .help = "camera position in mm (default: in front, on -y, the whole volume in view)", .lo = -LC_CLI_UNBOUNDED,
    .hi = LC_CLI_UNBOUNDED},
@@ -115,14 +116,35 @@ static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
   return LC_CLI_PROCEED;
 }
 
-/* A preset name or a TF file (FILE.lua). 0, 2 for an unknown preset, 1 for a bad file. */
+static int is_tf_file(const char *name)
+{
+  size_t len = strlen(name);
+  return len > 4 && strcmp(name + len - 4, ".lua") == 0;
+}
+
+/* A TF file (FILE.lua) loaded into tf, or a preset name checked (the preset is
+   made for the volume once it is open: tf_for_volume). 0, 2 for an unknown
+   preset, 1 for a bad file. */
 static int load_tf(const char *name, lc_TF *tf)
 {
   lc_Err err = {0};
-  size_t len = strlen(name);
-  if (len > 4 && strcmp(name + len - 4, ".lua") == 0)
-    return lc_tf_load_lua(name, tf, &err) == LC_OK ? 0 : lc_cli_failure(NAME, "%s", err.msg);
-  return lc_tf_preset(tf, name, &err) == LC_OK ? 0 : lc_cli_usage_error(NAME, "%s", err.msg);
+  if (is_tf_file(name)) return lc_tf_load_lua(name, tf, &err) == LC_OK ? 0 : lc_cli_failure(NAME, "%s", err.msg);
+  for (const char *k = lc_tf_preset_names(); *k;) {
+    size_t len = strcspn(k, ",");
+    if (len == strlen(name) && strncmp(k, name, len) == 0) return 0;
+    k += len;
+    k += strspn(k, ", ");
+  }
+  return lc_cli_usage_error(NAME, "unknown transfer function preset '%s' (known: %s)", name, lc_tf_preset_names());
+}
+
+/* The TF as it is for b: the preset made for b (its units, its histogram), or
+   the file's points with their units settled (lc_tf_for_volume). */
+static int tf_for_volume(const char *name, const lc_Brick *b, lc_TF *tf, lc_Err *err)
+{
+  if (!is_tf_file(name)) return lc_tf_preset_for(tf, name, b, err);
+  lc_tf_for_volume(tf, b);
+  return LC_OK;
 }
 
 /* Parses argv into a and loads the TF into tf (a->opt.tf points at it), checking
@@ -255,6 +277,10 @@ static int run_render(int argc, char **argv)
   lc_Brick *b = NULL;
   if (lc_atomic_check_not_input(a.output, input, &err) != LC_OK) goto fail;
   if (!(b = lc_brick_open(input, &err))) goto fail;
+  if (tf_for_volume(a.tf, b, &tf, &err) != LC_OK) {
+    status = 2;
+    goto fail;
+  }
   uint32_t levels = lc_brick_header(b)->levels;
   if ((uint32_t)a.opt.level >= levels) {
     lc_fail(&err, LC_E_RANGE, "--level %d: %s has levels 0..%u", a.opt.level, input, levels - 1);
@@ -292,6 +318,10 @@ const lc_CliCommand lc_cli_render = {
   .summary = "Draws one frame of a brick file with OpenCL (or the CPU reference) and writes it as a PNG.",
   .options = options,
   .notes = "Positions are world mm: the volume's box is [0, N * spacing]. --lod, --threshold and --budget pick\n"
-           "each block's level as Lua's opts.lod does; without them every block is at --level.\n",
+           "each block's level as Lua's opts.lod does; without them every block is at --level.\n"
+           "Presets: ct-skin, ct-bone, ct-skin-bone (in HU on a CT in HU, else fractions of the range), mri;\n"
+           "ct-soft-tissue, ct-lung, ct-vessels (a CT in HU only); auto-skin, auto-bone, auto-skin-bone, auto-mri\n"
+           "(the fraction presets between the 1st and 99.9th percentiles of the volume's histogram). TF points\n"
+           "without raw= are in HU on a CT in HU, fractions of the range elsewhere (docs/LUA.md).\n",
   .run = run_render,
 };

@@ -312,29 +312,102 @@ void lc_brick_level_dims(const lc_BrickHeader *h, int level, uint32_t out[3]);
    out_path. An out_path that is b's own file is LC_E_USAGE. */
 int lc_export_nrrd(lc_Brick *b, int level, const char *out_path, lc_Err *err);
 
+/* ==== The whole volume's histogram and units ==== */
+
+/* A histogram of the whole volume's L0 voxels, in input units. */
+typedef struct lc_Histogram {
+  uint32_t bins;
+  uint64_t *counts;          /* bins counts */
+  double *edges;             /* bins + 1, non-decreasing: bin i holds the values in [edges[i], edges[i + 1]);
+                                a bin of no stored value (a stored range narrower than the bins) is empty */
+  uint64_t total;            /* the sum of counts: every voxel of the volume */
+} lc_Histogram;
+
+/* The whole volume's histogram in `bins` bins (0: the file's own count per
+   block), summed from the block histograms of b's table: no voxel is read.
+   Output bin j merges the file's bins floor(j N / bins) .. floor((j + 1) N /
+   bins) - 1 of N, so its count is exact and its edges are file bin edges
+   (offset + scale * the bin's first stored value): unequal when bins does not
+   divide N. More bins than N is LC_E_USAGE naming the file; LC_E_NOMEM. On
+   failure *out is zeroed. Free with lc_histogram_free. */
+int lc_brick_volume_histogram(const lc_Brick *b, uint32_t bins, lc_Histogram *out, lc_Err *err);
+
+/* Frees h's arrays and zeroes it; safe twice. */
+void lc_histogram_free(lc_Histogram *h);
+
+/* The value (input units) below which p percent (0..100, clamped) of the
+   voxels lie, linear inside the bin where the cumulative count reaches p: exact
+   to within that bin's width. 0 gives edges[0], 100 the last non-empty bin's end. */
+double lc_histogram_percentile(const lc_Histogram *h, double p);
+
+/* The units of a volume's values. The brick file records none: lc_volume_units
+   reads them off the header. */
+typedef enum lc_Units { LC_UNITS_NONE = 0, LC_UNITS_HU = 1 } lc_Units;
+
+/* LC_UNITS_HU (a CT in Hounsfield units) when the input type is an integer one
+   (after any NIfTI scaling) and the input's minimum before prep's --range
+   clamp lies in [-3072, -900] (air is -1000; scanners pad outside the field of
+   view with -1024, -2000 or -3024) and its maximum in [0, 32767]; else
+   LC_UNITS_NONE (u8 data, float data, a CT stored with air at 0). */
+lc_Units lc_volume_units(const lc_BrickHeader *h);
+
+/* "HU" or "none". */
+const char *lc_units_name(lc_Units u);
+
+/* Parses "HU" or "none": 0 and *out set, or -1 (out untouched). */
+int lc_units_parse(const char *name, lc_Units *out);
+
 /* ==== Transfer functions ==== */
 
 #define LC_TF_MAX_POINTS 256
 #define LC_TF_DEFAULT_SIZE 1024   /* the least table lc_RenderOptions.tf_size = 0 makes */
 #define LC_TF_MAX_SIZE 65536
 
+/* What a TF's point values are in: fractions of the volume's range
+   [min, max], input units, or the data's own units where the volume has any
+   (lc_volume_units: HU for a CT in Hounsfield units; input units then) and
+   fractions where it has none. lc_tf_for_volume settles LC_TF_DATA_UNITS for
+   one volume. */
+typedef enum lc_TfUnits { LC_TF_NORMALISED = 0, LC_TF_INPUT = 1, LC_TF_DATA_UNITS = 2 } lc_TfUnits;
+
 /* Piecewise-linear RGBA over the value normalised to [0, 1] between the data's
    minimum and maximum (or over raw input units), held constant beyond the end
    points; straight (not premultiplied) colour; opacity for a step of one voxel. */
 typedef struct lc_TF {
   int npoints;
-  int raw_units;                       /* point values are input units, not [0, 1] */
+  int raw_units;                       /* what the renderers read: point values are input units, not [0, 1] */
+  lc_TfUnits units;                    /* as asked; LC_TF_DATA_UNITS reads as normalised until lc_tf_for_volume */
   double value[LC_TF_MAX_POINTS];      /* non-decreasing */
   double rgba[LC_TF_MAX_POINTS][4];    /* each in [0, 1] */
 } lc_TF;
 
 /* Builds *tf from n points {value, r, g, b, a}: values finite and non-decreasing,
-   components in [0, 1], 1 <= n <= LC_TF_MAX_POINTS. On failure *tf is unspecified. */
-int lc_tf_init(lc_TF *tf, const double (*points)[5], int n, int raw_units, lc_Err *err);
+   components in [0, 1], 1 <= n <= LC_TF_MAX_POINTS; units as lc_TfUnits (0 and 1,
+   the raw_units flag of old, keep their meaning). On failure *tf is unspecified. */
+int lc_tf_init(lc_TF *tf, const double (*points)[5], int n, lc_TfUnits units, lc_Err *err);
 
-/* Fills *tf with a preset ("ct-skin", "ct-bone", "ct-skin-bone", "mri");
-   LC_E_USAGE naming the known presets when there is no such one. */
+/* Settles tf->raw_units for volume b: input units for LC_TF_INPUT, and for
+   LC_TF_DATA_UNITS when b's values have units (lc_volume_units); else normalised. */
+void lc_tf_for_volume(lc_TF *tf, const lc_Brick *b);
+
+/* Fills *tf with a preset without a volume to go by: "ct-skin", "ct-bone",
+   "ct-skin-bone" and "mri" as fractions of the range (tuned on the bundled u8
+   chest), the HU-only CT presets ("ct-soft-tissue", "ct-lung", "ct-vessels") in
+   HU. LC_E_USAGE naming the known presets when there is no such one, or when
+   the preset reads a volume's histogram (the "auto-*" ones). */
 int lc_tf_preset(lc_TF *tf, const char *name, lc_Err *err);
+
+/* Fills *tf with preset `name` as it is for volume b: in a volume in HU every
+   "ct-*" preset has its HU definition (window values after 3D Slicer's CT
+   presets); in one without units the fraction presets are as lc_tf_preset's,
+   the HU-only ones are LC_E_USAGE naming b and its range, and the "auto-*"
+   presets are placed at percentiles of b's whole-volume histogram
+   (lc_brick_volume_histogram). LC_E_USAGE for an unknown name. */
+int lc_tf_preset_for(lc_TF *tf, const char *name, const lc_Brick *b, lc_Err *err);
+
+/* lc_tf_preset_for for data in `units` without a volume: LC_UNITS_HU gives the
+   HU definitions; the "auto-*" presets, which need a histogram, are LC_E_USAGE. */
+int lc_tf_preset_in(lc_TF *tf, const char *name, lc_Units units, lc_Err *err);
 
 /* The preset names, comma-separated (a static string). */
 const char *lc_tf_preset_names(void);

@@ -13,9 +13,10 @@
 #define VOLUME "lodcast.Volume"
 #define RENDERER "lodcast.Renderer"
 #define IMAGE "lodcast.Image"
-#define TF "lodcast.TF"
+#define TF LC_LUA_TF
 #define CAMERA "lodcast.Camera"
 #define HOLD "lodcast.Hold"
+#define HISTOGRAM "lodcast.Histogram"
 
 /* A NULL handle is a closed object: each constructor makes the userdata
    closed first and opens it last, so an error in between leaks nothing.
@@ -204,6 +205,69 @@ static int volume_path(lua_State *L)
   return 1;
 }
 
+/* vol.units: "HU" for a CT in Hounsfield units, else "none" (lc_volume_units). */
+static int volume_units(lua_State *L)
+{
+  lua_pushstring(L, lc_units_name(lc_volume_units(volume_header(L))));
+  return 1;
+}
+
+/* The whole-volume histogram in `bins` bins (0: the file's; argument `arg`
+   in messages), in a userdata whose __gc frees its arrays. */
+static lc_Histogram *push_histogram(lua_State *L, lua_Integer bins, int arg)
+{
+  lc_Brick *b = checkvolume(L, 1);
+  luaL_argcheck(L, bins >= 0 && bins <= LC_MAX_BINS, arg, "bins must be 1..256 (or absent: the file's own)");
+  lc_Histogram *hist = lua_newuserdatauv(L, sizeof *hist, 0);
+  memset(hist, 0, sizeof *hist);
+  luaL_setmetatable(L, HISTOGRAM);
+  lc_Err err = {0};
+  if (lc_brick_volume_histogram(b, (uint32_t)bins, hist, &err) != LC_OK) {
+    if (err.code == LC_E_USAGE) luaL_argerror(L, arg, err.msg);
+    luaL_error(L, "%s", err.msg);
+  }
+  return hist;
+}
+
+static int histogram_gc(lua_State *L)
+{
+  lc_histogram_free(luaL_checkudata(L, 1, HISTOGRAM));
+  return 0;
+}
+
+/* vol:histogram([bins]): the counts and the bins + 1 edges (input units) of
+   the whole volume, from the file's block histograms. */
+static int volume_histogram(lua_State *L)
+{
+  lc_Histogram *hist = push_histogram(L, luaL_optinteger(L, 2, 0), 2);
+  lua_createtable(L, (int)hist->bins, 0);
+  for (uint32_t i = 0; i < hist->bins; i++) {
+    lua_pushinteger(L, (lua_Integer)hist->counts[i]);
+    lua_rawseti(L, -2, (lua_Integer)i + 1);
+  }
+  lua_createtable(L, (int)hist->bins + 1, 0);
+  for (uint32_t i = 0; i <= hist->bins; i++) {
+    lua_pushnumber(L, hist->edges[i]);
+    lua_rawseti(L, -2, (lua_Integer)i + 1);
+  }
+  return 2;
+}
+
+/* vol:percentile(p, ...): for each p (0..100) the value below which p percent
+   of the voxels lie, from the whole-volume histogram. */
+static int volume_percentile(lua_State *L)
+{
+  int n = lua_gettop(L) - 1;
+  luaL_argcheck(L, n >= 1, 2, "percentile needs at least one p (0..100)");
+  for (int i = 2; i <= n + 1; i++) {
+    double p = luaL_checknumber(L, i);
+    luaL_argcheck(L, p >= 0 && p <= 100, i, "a percentile is 0..100");
+  }
+  lc_Histogram *hist = push_histogram(L, 0, 1);
+  for (int i = 2; i <= n + 1; i++) lua_pushnumber(L, lc_histogram_percentile(hist, lua_tonumber(L, i)));
+  return n;
+}
+
 static int volume_tostring(lua_State *L)
 {
   LVolume *v = tovolume(L, 1);
@@ -287,13 +351,22 @@ static int l_tf_new(lua_State *L)
   return 1;
 }
 
+/* lodcast.tf.preset(name [, vol | "HU" | "none"]): for a volume (its units
+   and histogram), for data in those units, or without either (lc_tf_preset). */
 static int l_tf_preset(lua_State *L)
 {
   const char *name = luaL_checkstring(L, 1);
+  lc_Units units = LC_UNITS_NONE;
+  const LVolume *vol = luaL_testudata(L, 2, VOLUME);
+  if (vol && !vol->brick) closed_error(L, VOLUME);
+  if (!vol && !lua_isnoneornil(L, 2) && lc_units_parse(luaL_checkstring(L, 2), &units) != 0)
+    return luaL_argerror(L, 2, "a lodcast.Volume or the units \"HU\" or \"none\"");
   lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
   luaL_setmetatable(L, TF);
   lc_Err err = {0};
-  if (lc_tf_preset(tf, name, &err) != LC_OK) return luaL_argerror(L, 1, err.msg);
+  int rc = vol ? lc_tf_preset_for(tf, name, vol->brick, &err)
+               : lua_isnoneornil(L, 2) ? lc_tf_preset(tf, name, &err) : lc_tf_preset_in(tf, name, units, &err);
+  if (rc != LC_OK) return luaL_argerror(L, 1, err.msg);
   return 1;
 }
 
@@ -328,9 +401,18 @@ static int tf_points(lua_State *L)
   return 1;
 }
 
+/* tf.raw: true when the points are in input units (raw = true). */
 static int tf_raw(lua_State *L)
 {
-  lua_pushboolean(L, totf(L, 1)->raw_units);
+  lua_pushboolean(L, totf(L, 1)->units == LC_TF_INPUT);
+  return 1;
+}
+
+/* tf.units: "input", "normalised" or "data" (the data's own units where it has any). */
+static int tf_units(lua_State *L)
+{
+  static const char *const names[] = {"normalised", "input", "data"};
+  lua_pushstring(L, names[totf(L, 1)->units]);
   return 1;
 }
 
@@ -414,7 +496,7 @@ static void read_camera_at(lua_State *L, int i, lc_Camera *cam, const char *what
   else luaL_error(L, "%s must be a lodcast.camera or a table, got %s", what, luaL_typename(L, i));
 }
 
-static void read_view(lua_State *L, int t, lc_RenderOptions *opt)
+static void read_view(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
 {
   if (lua_getfield(L, t, "camera") == LUA_TNIL) luaL_error(L, "options need camera=");
   read_camera_at(L, lua_gettop(L), &opt->camera, "option 'camera'");
@@ -423,11 +505,16 @@ static void read_view(lua_State *L, int t, lc_RenderOptions *opt)
   if (lua_type(L, -1) == LUA_TSTRING) {
     lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
     lc_Err err = {0};
-    if (lc_tf_preset(tf, lua_tostring(L, -2), &err) != LC_OK) luaL_error(L, "%s", err.msg);
+    if (lc_tf_preset_for(tf, lua_tostring(L, -2), b, &err) != LC_OK) luaL_error(L, "%s", err.msg);
     lua_remove(L, -2);
     opt->tf = tf;
   } else if (luaL_testudata(L, -1, TF)) {
-    opt->tf = lua_touserdata(L, -1);
+    /* a copy with its units settled for b, so the caller's TF serves any volume */
+    lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
+    *tf = *(const lc_TF *)lua_touserdata(L, -2);
+    lc_tf_for_volume(tf, b);
+    lua_remove(L, -2);
+    opt->tf = tf;
   } else {
     luaL_error(L, "option 'tf' must be a lodcast.tf or a preset name, got %s", luaL_typename(L, -1));
   }
@@ -863,7 +950,7 @@ static int renderer_render(lua_State *L)
   opt.height = r->height;
   opt.mode = read_mode(L, 3, r->mode);
   opt.progress = 1; /* shown only for a frame over a second, on a terminal */
-  read_view(L, 3, &opt);
+  read_view(L, 3, b, &opt);
   read_shading(L, 3, &opt);
   int lod_stats = read_levels(L, 3, tovolume(L, 2), &opt) ? lua_gettop(L) : 0;
   lc_Err err = {0};
@@ -920,7 +1007,7 @@ static int l_reference(lua_State *L)
   lc_lua_check_options(L, 2, "reference", options, 0);
   lc_RenderOptions opt = lc_render_defaults();
   read_size(L, 2, &opt);
-  read_view(L, 2, &opt);
+  read_view(L, 2, b, &opt);
   read_shading(L, 2, &opt);
   lc_Err err = {0};
   if (!v->reference && !(v->reference = lc_reference_new(b, &err))) return lc_lua_fail(L, err.code, &err);
@@ -947,7 +1034,7 @@ static int l_select(lua_State *L)
   lc_lua_check_options(L, 2, "select", options, 0);
   lc_RenderOptions ro = lc_render_defaults();
   read_size(L, 2, &ro);
-  read_view(L, 2, &ro);
+  read_view(L, 2, b, &ro);
   lc_LodOptions lo = {.tf = ro.tf, .camera = ro.camera, .width = ro.width, .height = ro.height};
   lc_lua_lod_options(L, 2, b, &lo);
   lc_Selection sel;
@@ -1004,11 +1091,13 @@ static void new_types(lua_State *L)
   static const luaL_Reg none[] = {{NULL, NULL}};
   static const luaL_Reg volume_meta[] = {{"__gc", volume_close}, {"__close", volume_close},
                                          {"__tostring", volume_tostring}, {NULL, NULL}};
-  static const luaL_Reg volume_methods[] = {{"close", volume_close}, {NULL, NULL}};
+  static const luaL_Reg volume_methods[] = {{"close", volume_close}, {"histogram", volume_histogram},
+                                            {"percentile", volume_percentile}, {NULL, NULL}};
   static const luaL_Reg volume_properties[] = {{"dims", volume_dims}, {"grid", volume_grid},
                                                {"spacing", volume_spacing}, {"range", volume_range},
                                                {"block", volume_block}, {"nlevels", volume_nlevels},
-                                               {"nblocks", volume_nblocks}, {"path", volume_path}, {NULL, NULL}};
+                                               {"nblocks", volume_nblocks}, {"path", volume_path},
+                                               {"units", volume_units}, {NULL, NULL}};
   static const luaL_Reg renderer_meta[] = {{"__gc", renderer_close}, {"__close", renderer_close},
                                            {"__tostring", renderer_tostring}, {NULL, NULL}};
   static const luaL_Reg renderer_methods[] = {{"render", renderer_render}, {"close", renderer_close}, {NULL, NULL}};
@@ -1021,19 +1110,70 @@ static void new_types(lua_State *L)
                                            {"close", image_close}, {NULL, NULL}};
   static const luaL_Reg image_properties[] = {{"width", image_width}, {"height", image_height},
                                               {"stats", image_stats}, {NULL, NULL}};
-  static const luaL_Reg tf_properties[] = {{"points", tf_points}, {"raw", tf_raw}, {NULL, NULL}};
   static const luaL_Reg camera_properties[] = {{"eye", camera_eye}, {"target", camera_target}, {"up", camera_up},
                                                {"fov", camera_fov}, {"ortho_height", camera_ortho_height},
                                                {NULL, NULL}};
   new_type(L, VOLUME, volume_meta, volume_methods, volume_properties);
   new_type(L, RENDERER, renderer_meta, renderer_methods, renderer_properties);
   new_type(L, IMAGE, image_meta, image_methods, image_properties);
-  new_type(L, TF, none, none, tf_properties);
   new_type(L, CAMERA, none, none, camera_properties);
   luaL_newmetatable(L, HOLD);
   lua_pushcfunction(L, hold_end);
   lua_setfield(L, -2, "__close");
   lua_pop(L, 1);
+  luaL_newmetatable(L, HISTOGRAM);
+  lua_pushcfunction(L, histogram_gc);
+  lua_setfield(L, -2, "__gc");
+  lua_pop(L, 1);
+}
+
+/* Runs lua/lodcast/NAME.lua of the data folder (text only) with one result. */
+static void run_library_file(lua_State *L, const char *name)
+{
+  char dir[4096];
+  if (lc_data_dir(dir, sizeof dir) != 0)
+    luaL_error(L, "lodcast.tf's helpers need the Lua library (lua/lodcast/%s.lua): set LODCAST_DATA", name);
+  lua_pushfstring(L, "%s/lua/lodcast/%s.lua", dir, name);
+  if (luaL_loadfilex(L, lua_tostring(L, -1), "t") != LUA_OK) lua_error(L);
+  lua_remove(L, -2);
+  lua_call(L, 0, 1);
+}
+
+/* __index of lodcast.tf: the first key it lacks loads its Lua helpers
+   (tf_helpers.lua, given the table and colormaps.lua's maps) into it. */
+static int tf_table_index(lua_State *L)
+{
+  if (lua_getfield(L, LUA_REGISTRYINDEX, "lodcast.tf_helpers") == LUA_TNIL) {
+    lua_pushboolean(L, 1);
+    lua_setfield(L, LUA_REGISTRYINDEX, "lodcast.tf_helpers");
+    run_library_file(L, "tf_helpers");
+    lua_pushvalue(L, 1);
+    run_library_file(L, "colormaps");
+    lua_call(L, 2, 0);
+  }
+  lua_settop(L, 2);
+  lua_rawget(L, 1);
+  return 1;
+}
+
+void lc_lua_push_tf_table(lua_State *L)
+{
+  static const luaL_Reg none[] = {{NULL, NULL}};
+  static const luaL_Reg tf_properties[] = {{"points", tf_points}, {"raw", tf_raw}, {"units", tf_units},
+                                           {NULL, NULL}};
+  new_type(L, TF, none, none, tf_properties);
+  /* lodcast.tf{points} builds a TF; lodcast.tf.preset(name) looks one up. */
+  lua_newtable(L);
+  lua_pushcfunction(L, l_tf_preset);
+  lua_setfield(L, -2, "preset");
+  push_preset_names(L);
+  lua_setfield(L, -2, "presets");
+  lua_newtable(L);
+  lua_pushcfunction(L, l_tf_new);
+  lua_setfield(L, -2, "__call");
+  lua_pushcfunction(L, tf_table_index);
+  lua_setfield(L, -2, "__index");
+  lua_setmetatable(L, -2);
 }
 
 int luaopen_lodcast(lua_State *L)
@@ -1044,16 +1184,7 @@ int luaopen_lodcast(lua_State *L)
                                        {NULL, NULL}};
   new_types(L);
   luaL_newlib(L, functions);
-  /* lodcast.tf{points} builds a TF; lodcast.tf.preset(name) looks one up. */
-  lua_newtable(L);
-  lua_pushcfunction(L, l_tf_preset);
-  lua_setfield(L, -2, "preset");
-  push_preset_names(L);
-  lua_setfield(L, -2, "presets");
-  lua_newtable(L);
-  lua_pushcfunction(L, l_tf_new);
-  lua_setfield(L, -2, "__call");
-  lua_setmetatable(L, -2);
+  lc_lua_push_tf_table(L);
   lua_setfield(L, -2, "tf");
   lua_newtable(L);
   lua_pushcfunction(L, l_image_load);

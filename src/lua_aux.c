@@ -173,8 +173,14 @@ void lc_lua_read_tf(lua_State *L, int t, const char *what, lc_TF *tf)
 {
   static const char *const options[] = {"raw", NULL};
   t = lua_absindex(L, t);
+  const lc_TF *made = luaL_testudata(L, t, LC_LUA_TF);
+  if (made) {
+    *tf = *made;
+    return;
+  }
   if (!lua_istable(L, t))
-    luaL_error(L, "%s: expected a table of points {value, r, g, b, a}, got %s", what, luaL_typename(L, t));
+    luaL_error(L, "%s: expected a table of points {value, r, g, b, a} or a lodcast.tf, got %s", what,
+               luaL_typename(L, t));
   lc_lua_check_options(L, t, what, options, 1);
   int n = (int)luaL_len(L, t);
   if (n < 1 || n > LC_TF_MAX_POINTS) luaL_error(L, "%s: needs 1..%d points, got %d", what, LC_TF_MAX_POINTS, n);
@@ -191,8 +197,12 @@ void lc_lua_read_tf(lua_State *L, int t, const char *what, lc_TF *tf)
     }
     lua_pop(L, 1);
   }
-  int raw = lc_lua_opt_boolean(L, t, "raw", 0);
+  /* raw = true: input units; raw = false: fractions of the range; absent: the
+     data's own units where it has any (settled per volume). */
+  lc_TfUnits units = LC_TF_DATA_UNITS;
+  if (lua_getfield(L, t, "raw") != LUA_TNIL) units = lc_lua_opt_boolean(L, t, "raw", 0) ? LC_TF_INPUT : LC_TF_NORMALISED;
+  lua_pop(L, 1);
   lc_Err err = {0};
-  if (lc_tf_init(tf, (const double(*)[5])points, n, raw, &err) != LC_OK) luaL_error(L, "%s: %s", what, err.msg);
+  if (lc_tf_init(tf, (const double(*)[5])points, n, units, &err) != LC_OK) luaL_error(L, "%s: %s", what, err.msg);
   lua_pop(L, 1);
 }

@@ -44,8 +44,12 @@ const char *lc_lua_status_name(int code);
    returns 3, the count of results. */
 int lc_lua_fail(lua_State *L, int code, const lc_Err *err);
 
-/* Reads the TF point list at t ({value, r, g, b, a} entries and raw = true|false,
-   nothing else) into tf; raises "WHAT: ..." naming the point on any error. */
+/* The metatable name of TF userdata (an lc_TF each). */
+#define LC_LUA_TF "lodcast.TF"
+
+/* Reads the TF at t into tf: a lodcast.tf (copied), or a point list
+   ({value, r, g, b, a} entries and raw = true|false, nothing else; raw absent
+   is LC_TF_DATA_UNITS); raises "WHAT: ..." naming the point on any error. */
 void lc_lua_read_tf(lua_State *L, int t, const char *what, lc_TF *tf);
 
 #endif

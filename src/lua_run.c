@@ -216,7 +216,8 @@ static void refuse_function(lua_State *L, const char *name, const char *shown)
 /* The base, math, string and table libraries, without what reaches files,
    processes, modules or stdout (each refused by name), load for text only,
    setmetatable without __gc, and string's pattern functions refused too: their
-   backtracking runs in C, out of the instruction count's reach. */
+   backtracking runs in C, out of the instruction count's reach. `lodcast`
+   holds lodcast.tf alone (the constructor, presets, window, colour maps). */
 static void open_tf_sandbox(lua_State *L)
 {
   static const luaL_Reg libs[] = {{LUA_GNAME, luaopen_base}, {LUA_MATHLIBNAME, luaopen_math},
@@ -252,6 +253,10 @@ static void open_tf_sandbox(lua_State *L)
     refuse_function(L, patterns[i], shown);
   }
   lua_pop(L, 2);
+  lua_newtable(L);
+  lc_lua_push_tf_table(L);
+  lua_setfield(L, -2, "tf");
+  lua_setglobal(L, "lodcast");
 }
 
 /* The message handler of TF files: the error as one line, no traceback. */

@@ -10,11 +10,13 @@ int lc_run_script(int argc, char **argv);
 #include "lodcast.h"
 
 /* Loads a TF file: a Lua chunk returning a list of points {value, r, g, b, a}
-   (with `raw = true` in the list for raw input units). A TF file is data, not
-   a program: it runs in a fresh sandboxed state (the base, math, string and
-   table libraries; no io, os, package, debug, dofile, loadfile, require, print,
-   binary chunks, string patterns or __gc), stopped after 2 * 10^7
-   instructions or 64 MiB.
+   (`raw = true` in the list: input units; `raw = false`: fractions of the
+   range; neither: the data's own units, settled per volume by
+   lc_tf_for_volume) or a lodcast.tf. A TF file is data, not a program: it runs
+   in a fresh sandboxed state (the base, math, string and table libraries, and
+   `lodcast.tf` with its presets, window and colour maps; no io, os, package,
+   debug, dofile, loadfile, require, print, binary chunks, string patterns or
+   __gc), stopped after 2 * 10^7 instructions or 64 MiB.
    Returns LC_OK, or LC_E_FORMAT (LC_E_NOMEM without a state) with err naming
    the file and the problem; on failure *tf is unspecified. */
 int lc_tf_load_lua(const char *path, lc_TF *tf, lc_Err *err);

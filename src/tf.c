@@ -4,12 +4,15 @@
 #include <stdlib.h>
 #include <string.h>
 
-int lc_tf_init(lc_TF *tf, const double (*points)[5], int n, int raw_units, lc_Err *err)
+int lc_tf_init(lc_TF *tf, const double (*points)[5], int n, lc_TfUnits units, lc_Err *err)
 {
   if (n < 1 || n > LC_TF_MAX_POINTS)
     return lc_fail(err, LC_E_USAGE, "a transfer function needs 1..%d points, got %d", LC_TF_MAX_POINTS, n);
+  if (units != LC_TF_NORMALISED && units != LC_TF_INPUT && units != LC_TF_DATA_UNITS)
+    return lc_fail(err, LC_E_USAGE, "transfer function units %d: not an lc_TfUnits", (int)units);
   tf->npoints = n;
-  tf->raw_units = raw_units;
+  tf->units = units;
+  tf->raw_units = units == LC_TF_INPUT;
   for (int i = 0; i < n; i++) {
     if (!isfinite(points[i][0]))
       return lc_fail(err, LC_E_USAGE, "transfer function point %d: value is not finite", i + 1);
@@ -32,9 +35,10 @@ typedef struct Preset {
   double points[8][5];
 } Preset;
 
-/* Normalised-value presets, tuned on the bundled CT (air near 0, soft tissue
-   around 0.3-0.45, bone above 0.55) and on T1 MRI (brain tissue mid-range). */
-static const Preset presets[] = {
+/* Fractions of the range, tuned on the bundled u8 CT (air near 0, soft tissue
+   around 0.3-0.45, bone above 0.55) and on T1 MRI (brain tissue mid-range):
+   the presets of volumes without units, and of every call without a volume. */
+static const Preset fraction_presets[] = {
   {"ct-skin", 4, {{0.00, 0, 0, 0, 0}, {0.24, 0.90, 0.60, 0.45, 0}, {0.32, 0.95, 0.70, 0.55, 0.08},
                   {1.00, 1.00, 0.85, 0.75, 0.10}}},
   {"ct-bone", 4, {{0.00, 0, 0, 0, 0}, {0.50, 0.90, 0.85, 0.75, 0}, {0.65, 1.00, 0.97, 0.90, 0.60},
@@ -45,15 +49,113 @@ static const Preset presets[] = {
   {"mri", 5, {{0.00, 0, 0, 0, 0}, {0.15, 0.30, 0.30, 0.60, 0}, {0.35, 0.70, 0.55, 0.50, 0.05},
               {0.60, 1.00, 0.90, 0.80, 0.30}, {1.00, 1.00, 1.00, 1.00, 0.60}}},
 };
-enum { PRESET_COUNT = sizeof presets / sizeof presets[0] };
 
-const char *lc_tf_preset_names(void) { return "ct-skin, ct-bone, ct-skin-bone, mri"; }
+/* Hounsfield units: air -1000, lung -900..-500, fat -100..-50, soft tissue
+   20..80, contrast-filled vessels 150..400, bone 300..3000. The lung and
+   vessel shapes follow 3D Slicer's CT-Lung and CT-AAA presets (colours and
+   thresholds); opacities are per voxel step here, without shading, so lower. */
+static const Preset hu_presets[] = {
+  {"ct-skin", 4, {{-1024, 0, 0, 0, 0}, {-600, 0.90, 0.60, 0.45, 0}, {-400, 0.95, 0.70, 0.55, 0.08},
+                  {3071, 1.00, 0.85, 0.75, 0.10}}},
+  {"ct-bone", 4, {{-1024, 0, 0, 0, 0}, {150, 0.90, 0.85, 0.75, 0}, {400, 1.00, 0.97, 0.90, 0.60},
+                  {3071, 1.00, 1.00, 1.00, 0.90}}},
+  {"ct-skin-bone", 6, {{-1024, 0, 0, 0, 0}, {-600, 0.85, 0.55, 0.40, 0}, {-400, 0.90, 0.62, 0.48, 0.04},
+                       {100, 0.90, 0.62, 0.48, 0.02}, {350, 1.00, 0.97, 0.90, 0.50},
+                       {3071, 1.00, 1.00, 1.00, 0.90}}},
+  {"ct-soft-tissue", 8, {{-1024, 0, 0, 0, 0}, {-250, 0.90, 0.80, 0.50, 0}, {-100, 0.95, 0.85, 0.55, 0.01},
+                         {-20, 0.85, 0.35, 0.30, 0.01}, {40, 0.80, 0.25, 0.20, 0.15}, {100, 0.90, 0.40, 0.30, 0.15},
+                         {200, 1.00, 1.00, 0.95, 0.02}, {3071, 1.00, 1.00, 1.00, 0.05}}},
+  {"ct-lung", 6, {{-1024, 0.30, 0.30, 1.00, 0}, {-650, 0.00, 0.00, 1.00, 0}, {-600, 0.13, 0.78, 0.07, 0.08},
+                  {-450, 0.93, 1.00, 0.11, 0.08}, {-400, 0.89, 0.25, 0.02, 0}, {3071, 1.00, 0.30, 0.30, 0}}},
+  {"ct-vessels", 6, {{-1024, 0, 0, 0, 0}, {140, 0.62, 0.36, 0.18, 0}, {170, 0.88, 0.60, 0.29, 0.30},
+                     {215, 1.00, 1.00, 1.00, 0.35}, {420, 1.00, 0.94, 0.95, 0.45}, {3071, 0.83, 0.66, 1.00, 0.45}}},
+};
 
-int lc_tf_preset(lc_TF *tf, const char *name, lc_Err *err)
+/* The fraction presets again, over the volume's robust range instead of its
+   whole one: from the AUTO_LOW-th to the AUTO_HIGH-th percentile of the
+   whole-volume histogram, so that a few outliers (as micro-CT has) or a wide
+   empty stretch of the range move nothing. */
+static const struct { const char *name, *fraction; } auto_presets[] = {
+  {"auto-skin", "ct-skin"}, {"auto-bone", "ct-bone"}, {"auto-skin-bone", "ct-skin-bone"}, {"auto-mri", "mri"}};
+#define AUTO_LOW 1.0
+#define AUTO_HIGH 99.9
+
+#define COUNT(a) ((int)(sizeof(a) / sizeof((a)[0])))
+
+const char *lc_tf_preset_names(void)
 {
-  for (int i = 0; i < PRESET_COUNT; i++)
-    if (strcmp(presets[i].name, name) == 0) return lc_tf_init(tf, presets[i].points, presets[i].n, 0, err);
+  return "ct-skin, ct-bone, ct-skin-bone, mri, ct-soft-tissue, ct-lung, ct-vessels, auto-skin, auto-bone, "
+         "auto-skin-bone, auto-mri";
+}
+
+static const Preset *find(const Preset *list, int n, const char *name)
+{
+  for (int i = 0; i < n; i++)
+    if (strcmp(list[i].name, name) == 0) return &list[i];
+  return NULL;
+}
+
+/* The fraction preset an "auto-*" name stands for, or NULL. */
+static const Preset *find_auto(const char *name)
+{
+  for (int i = 0; i < COUNT(auto_presets); i++)
+    if (strcmp(auto_presets[i].name, name) == 0)
+      return find(fraction_presets, COUNT(fraction_presets), auto_presets[i].fraction);
+  return NULL;
+}
+
+static int unknown(const char *name, lc_Err *err)
+{
   return lc_fail(err, LC_E_USAGE, "unknown transfer function preset '%s' (known: %s)", name, lc_tf_preset_names());
+}
+
+int lc_tf_preset_in(lc_TF *tf, const char *name, lc_Units units, lc_Err *err)
+{
+  const Preset *fraction = find(fraction_presets, COUNT(fraction_presets), name);
+  const Preset *hu = find(hu_presets, COUNT(hu_presets), name);
+  if (hu && (units == LC_UNITS_HU || !fraction)) return lc_tf_init(tf, hu->points, hu->n, LC_TF_INPUT, err);
+  if (fraction) return lc_tf_init(tf, fraction->points, fraction->n, LC_TF_NORMALISED, err);
+  if (find_auto(name))
+    return lc_fail(err, LC_E_USAGE, "preset '%s' is placed on a volume's histogram: give the volume", name);
+  return unknown(name, err);
+}
+
+int lc_tf_preset(lc_TF *tf, const char *name, lc_Err *err) { return lc_tf_preset_in(tf, name, LC_UNITS_NONE, err); }
+
+/* Fraction preset p over b's robust range, in input units. */
+static int preset_on_histogram(lc_TF *tf, const Preset *p, const lc_Brick *b, lc_Err *err)
+{
+  lc_Histogram hist;
+  int rc = lc_brick_volume_histogram(b, 0, &hist, err);
+  if (rc != LC_OK) return rc;
+  const double lo = lc_histogram_percentile(&hist, AUTO_LOW), hi = lc_histogram_percentile(&hist, AUTO_HIGH);
+  lc_histogram_free(&hist);
+  double points[8][5];
+  for (int i = 0; i < p->n; i++) {
+    memcpy(points[i], p->points[i], sizeof points[i]);
+    points[i][0] = lo + p->points[i][0] * (hi - lo);
+  }
+  return lc_tf_init(tf, (const double(*)[5])points, p->n, LC_TF_INPUT, err);
+}
+
+int lc_tf_preset_for(lc_TF *tf, const char *name, const lc_Brick *b, lc_Err *err)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  const lc_Units units = lc_volume_units(h);
+  const Preset *p = find_auto(name);
+  if (p) return preset_on_histogram(tf, p, b, err);
+  if (units != LC_UNITS_HU && find(hu_presets, COUNT(hu_presets), name) &&
+      !find(fraction_presets, COUNT(fraction_presets), name))
+    return lc_fail(err, LC_E_USAGE, "preset '%s' is in HU, but %s is not a CT in HU (%s values %g .. %g; "
+                   "presets for it: ct-skin, ct-bone, ct-skin-bone, mri, auto-*)", name, lc_brick_path(b),
+                   lc_voxel_name(h->input_type), h->input_min, h->input_max);
+  return lc_tf_preset_in(tf, name, units, err);
+}
+
+void lc_tf_for_volume(lc_TF *tf, const lc_Brick *b)
+{
+  tf->raw_units = tf->units == LC_TF_INPUT ||
+                  (tf->units == LC_TF_DATA_UNITS && lc_volume_units(lc_brick_header(b)) != LC_UNITS_NONE);
 }
 
 /* Normalised value v on the TF's own scale: a raw-unit TF is evaluated at the

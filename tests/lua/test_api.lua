@@ -187,13 +187,15 @@ test("tf{points} validation", function()
 end)
 
 test("tf.preset of an unknown name lists the presets", function()
-  expect_error(function() lodcast.tf.preset("ct-lung") end,
-               {"ct-lung", "ct-skin", "ct-bone", "ct-skin-bone", "mri"}, "unknown preset")
+  local known = {"ct-skin", "ct-bone", "ct-skin-bone", "mri", "ct-soft-tissue", "ct-lung", "ct-vessels",
+                 "auto-skin", "auto-bone", "auto-skin-bone", "auto-mri"}
+  expect_error(function() lodcast.tf.preset("ct-liver") end, {"ct-liver", table.unpack(known)}, "unknown preset")
   local presets = lodcast.tf.presets
-  expect(#presets == 4, "%d presets listed", #presets)
+  expect(#presets == #known, "%d presets listed", #presets)
   for i, name in ipairs(presets) do
-    expect(lodcast.tf.preset(name), "preset %s listed but missing", name)
-    expect(({"ct-skin", "ct-bone", "ct-skin-bone", "mri"})[i] == name, "presets[%d] is %s", i, name)
+    -- the auto-* presets are placed on a volume's histogram; the others need none
+    expect(lodcast.tf.preset(name, name:sub(1, 5) == "auto-" and vol or nil), "preset %s listed but missing", name)
+    expect(known[i] == name, "presets[%d] is %s", i, name)
   end
   local n = 0
   for _ in pairs(presets) do n = n + 1 end
