@@ -14,8 +14,9 @@
    prints one summary line. On failure nothing is left at OUT.lcv (nor its OUT.lcv.tmp.XXXXXX). */
 extern const lc_CliCommand lc_cli_prep;
 
-/* `info FILE.lcv [--json] [--block I]`: prints a brick file's header and sizes per
-   level, or one block's metadata, as text or as one JSON object. */
+/* `info FILE.lcv [--json] [--block I | --histogram [--bins N]]`: prints a brick
+   file's header and sizes per level, one block's metadata, or the whole
+   volume's histogram and percentiles, as text or as one JSON object. */
 extern const lc_CliCommand lc_cli_info;
 
 /* `export FILE.lcv --level L -o OUT.nrrd`: writes the volume at one uniform level
@@ -33,5 +34,10 @@ extern const lc_CliCommand lc_cli_render;
    Sizes that differ are a failure of the world (1). On failure nothing is left
    at OUT.png. */
 extern const lc_CliCommand lc_cli_diff;
+
+/* `tfplot FILE.lcv --tf T -o OUT.png [--size WxH] [--bins N] [--range LO,HI]`:
+   draws a TF over the whole volume's histogram as a PNG and prints one line.
+   On failure nothing is left at OUT.png. */
+extern const lc_CliCommand lc_cli_tfplot;
 
 #endif

@@ -1,5 +1,5 @@
-/* `lodcast info`: a brick file's header and sizes per level, or one block's
-   metadata, as text or JSON. */
+/* `lodcast info`: a brick file's header and sizes per level, one block's
+   metadata, or the whole volume's histogram, as text or JSON. */
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -36,6 +36,7 @@ static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, "input type:   %s\n", lc_voxel_name(h->input_type));
   fprintf(out, "stored type:  %s\n", lc_voxel_name(h->stored_type));
   fprintf(out, "value range:  %.9g .. %.9g\n", h->value_min, h->value_max);
+  fprintf(out, "units:        %s\n", lc_units_name(lc_volume_units(h)));
   if (h->range.kind != LC_RANGE_ALL) {
     const char *p = h->range.kind == LC_RANGE_PERCENTILES ? "p" : "";
     fprintf(out, "clamp:        %.9g .. %.9g (--range %s%g,%s%g) of input %.9g .. %.9g: %llu voxels below, %llu above\n",
@@ -165,9 +166,54 @@ static void print_block(FILE *out, const lc_Brick *b, uint32_t block, int json)
   fprintf(out, "\n");
 }
 
+/* The percentiles --histogram prints. */
+static const double shown_percentiles[] = {0.1, 1, 5, 25, 50, 75, 95, 99, 99.9};
+enum { SHOWN_PERCENTILES = sizeof shown_percentiles / sizeof shown_percentiles[0] };
+
+/* The whole-volume histogram of b (from the block histograms) and its
+   percentiles, as text (a row per bin with a bar) or as one JSON object. */
+static void print_histogram(FILE *out, const lc_Brick *b, const lc_Histogram *hist, int json)
+{
+  const char *units = lc_units_name(lc_volume_units(lc_brick_header(b)));
+  if (json) {
+    fprintf(out, "{\"file\": ");
+    print_json_string(out, lc_brick_path(b));
+    fprintf(out, ", \"units\": \"%s\", \"bins\": %u, \"voxels\": %llu", units, hist->bins,
+            (unsigned long long)hist->total);
+    for (uint32_t i = 0; i <= hist->bins; i++) print_json_number(out, i ? ", " : ", \"edges\": [", hist->edges[i], "%.17g");
+    fputs("], \"counts\": [", out);
+    for (uint32_t i = 0; i < hist->bins; i++) fprintf(out, "%s%llu", i ? ", " : "", (unsigned long long)hist->counts[i]);
+    fputs("], \"percentiles\": {", out);
+    for (int i = 0; i < SHOWN_PERCENTILES; i++) {
+      fprintf(out, "%s\"%g\": ", i ? ", " : "", shown_percentiles[i]);
+      print_json_number(out, "", lc_histogram_percentile(hist, shown_percentiles[i]), "%.17g");
+    }
+    fputs("}}\n", out);
+    return;
+  }
+  uint64_t most = 1;
+  for (uint32_t i = 0; i < hist->bins; i++) most = hist->counts[i] > most ? hist->counts[i] : most;
+  fprintf(out, "histogram of %s: %u bins, %llu voxels, values in input units (units: %s); bar: log count\n",
+          lc_brick_path(b), hist->bins, (unsigned long long)hist->total, units);
+  fprintf(out, "%14s %14s %14s %8s\n", "from", "to (excl.)", "count", "share");
+  for (uint32_t i = 0; i < hist->bins; i++) {
+    const uint64_t c = hist->counts[i];
+    const int bar = c ? 1 + (int)lround(39.0 * log((double)c) / log((double)most > 1 ? (double)most : 2.0)) : 0;
+    fprintf(out, "%14.6g %14.6g %14llu %7.3f%% %.*s\n", hist->edges[i], hist->edges[i + 1], (unsigned long long)c,
+            hist->total ? 100.0 * (double)c / (double)hist->total : 0.0, bar,
+            "########################################");
+  }
+  fputs("percentiles:", out);
+  for (int i = 0; i < SHOWN_PERCENTILES; i++)
+    fprintf(out, "  p%g %.6g", shown_percentiles[i], lc_histogram_percentile(hist, shown_percentiles[i]));
+  fputs("\n", out);
+}
+
 typedef struct InfoArgs {
   int json;
   uint32_t block;
+  int histogram;
+  uint32_t bins;
 } InfoArgs;
 
 static const lc_CliOption options[] = {
@@ -175,6 +221,11 @@ static const lc_CliOption options[] = {
    .help = "one JSON object instead of text"},
   {.name = "--block", .kind = LC_CLI_U32, .offset = offsetof(InfoArgs, block), .value = "I",
    .help = "one block's metadata (table entry I, Z-order)", .lo = 0, .hi = UINT32_MAX},
+  {.name = "--histogram", .kind = LC_CLI_FLAG, .offset = offsetof(InfoArgs, histogram),
+   .help = "the whole volume's histogram (summed from the block histograms) and its percentiles"},
+  {.name = "--bins", .kind = LC_CLI_U32, .offset = offsetof(InfoArgs, bins), .value = "N",
+   .help = "--histogram's bins, 1..the file's bins per block (the default): whole file bins merged", .lo = 1,
+   .hi = LC_MAX_BINS},
   {NULL},
 };
 
@@ -184,12 +235,21 @@ static int run_info(int argc, char **argv)
   lc_CliParsed p;
   int status = lc_cli_parse(&lc_cli_info, argc, argv, &a, &p);
   if (status != LC_CLI_PROCEED) return status;
+  if (lc_cli_given(&lc_cli_info, &p, "--bins") && !a.histogram)
+    return lc_cli_usage_error(NAME, "--bins goes with --histogram");
+  if (a.histogram && lc_cli_given(&lc_cli_info, &p, "--block"))
+    return lc_cli_usage_error(NAME, "--histogram is the whole volume's: not with --block");
   lc_Err err = {0};
   lc_Brick *b = lc_brick_open(p.operands[0], &err);
   if (!b) return lc_cli_failure(NAME, "%s", err.msg);
   const lc_BrickHeader *h = lc_brick_header(b);
   status = 0;
-  if (!lc_cli_given(&lc_cli_info, &p, "--block")) print_file(stdout, b, a.json);
+  if (a.histogram) {
+    lc_Histogram hist;
+    if (lc_brick_volume_histogram(b, a.bins, &hist, &err) != LC_OK) status = lc_cli_failure(NAME, "%s", err.msg);
+    else print_histogram(stdout, b, &hist, a.json);
+    lc_histogram_free(&hist);
+  } else if (!lc_cli_given(&lc_cli_info, &p, "--block")) print_file(stdout, b, a.json);
   else if (a.block < h->nblocks) print_block(stdout, b, a.block, a.json);
   else status = lc_cli_failure(NAME, "--block %u: %s has blocks 0..%u", a.block, lc_brick_path(b), h->nblocks - 1);
   lc_brick_close(b);
@@ -201,7 +261,8 @@ const lc_CliCommand lc_cli_info = {
   .operands = "FILE.lcv",
   .min_operands = 1,
   .max_operands = 1,
-  .summary = "Prints a brick file's header, sizes per level and compression, or one block's metadata.",
+  .summary = "Prints a brick file's header, sizes per level and compression, one block's metadata, or the whole "
+             "volume's histogram.",
   .options = options,
   .run = run_info,
 };

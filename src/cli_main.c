@@ -23,8 +23,8 @@ static const lc_CliCommand paths_command = {
   .run = run_paths,
 };
 
-static const lc_CliCommand *const commands[] = {&lc_cli_prep, &lc_cli_info,  &lc_cli_export,
-                                                &lc_cli_render, &lc_cli_diff, &paths_command};
+static const lc_CliCommand *const commands[] = {&lc_cli_prep,   &lc_cli_info, &lc_cli_export, &lc_cli_render,
+                                                &lc_cli_tfplot, &lc_cli_diff, &paths_command};
 
 static int run_paths(int argc, char **argv)
 {

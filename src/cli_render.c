@@ -8,7 +8,7 @@
 #include "atomic_file.h"
 #include "cli_commands.h"
 #include "lodcast.h"
-#include "lua_run.h"
+#include "cli_tf.h"
 #include "paths.h"
 
 static const char NAME[] = "render";
@@ -116,37 +116,6 @@ static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
   return LC_CLI_PROCEED;
 }
 
-static int is_tf_file(const char *name)
-{
-  size_t len = strlen(name);
-  return len > 4 && strcmp(name + len - 4, ".lua") == 0;
-}
-
-/* A TF file (FILE.lua) loaded into tf, or a preset name checked (the preset is
-   made for the volume once it is open: tf_for_volume). 0, 2 for an unknown
-   preset, 1 for a bad file. */
-static int load_tf(const char *name, lc_TF *tf)
-{
-  lc_Err err = {0};
-  if (is_tf_file(name)) return lc_tf_load_lua(name, tf, &err) == LC_OK ? 0 : lc_cli_failure(NAME, "%s", err.msg);
-  for (const char *k = lc_tf_preset_names(); *k;) {
-    size_t len = strcspn(k, ",");
-    if (len == strlen(name) && strncmp(k, name, len) == 0) return 0;
-    k += len;
-    k += strspn(k, ", ");
-  }
-  return lc_cli_usage_error(NAME, "unknown transfer function preset '%s' (known: %s)", name, lc_tf_preset_names());
-}
-
-/* The TF as it is for b: the preset made for b (its units, its histogram), or
-   the file's points with their units settled (lc_tf_for_volume). */
-static int tf_for_volume(const char *name, const lc_Brick *b, lc_TF *tf, lc_Err *err)
-{
-  if (!is_tf_file(name)) return lc_tf_preset_for(tf, name, b, err);
-  lc_tf_for_volume(tf, b);
-  return LC_OK;
-}
-
 /* Parses argv into a and loads the TF into tf (a->opt.tf points at it), checking
    everything that needs no file. LC_CLI_PROCEED, or the exit status. */
 static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliParsed *p)
@@ -158,7 +127,7 @@ static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliPars
   a->opt.sampling = (lc_Sampling)a->sampling;
   a->opt.camera.ortho = given(p, "--ortho") > given(p, "--fov");
   if ((status = resolve_lod(a, p)) != LC_CLI_PROCEED) return status;
-  if ((status = load_tf(a->tf, tf)) != 0) return status;
+  if ((status = lc_cli_load_tf(NAME, a->tf, tf)) != 0) return status;
   a->opt.tf = tf;
   lc_Err err = {0};
   if (lc_render_check_options(&a->opt, &err) != LC_OK) return lc_cli_usage_error(NAME, "%s", err.msg);
@@ -277,7 +246,7 @@ static int run_render(int argc, char **argv)
   lc_Brick *b = NULL;
   if (lc_atomic_check_not_input(a.output, input, &err) != LC_OK) goto fail;
   if (!(b = lc_brick_open(input, &err))) goto fail;
-  if (tf_for_volume(a.tf, b, &tf, &err) != LC_OK) {
+  if (lc_cli_tf_for_volume(a.tf, b, &tf, &err) != LC_OK) {
     status = 2;
     goto fail;
   }

@@ -416,6 +416,28 @@ const char *lc_tf_preset_names(void);
    is [vmin, vmax] (used when the TF is in raw units). */
 void lc_tf_eval(const lc_TF *tf, double v, double vmin, double vmax, double rgba[4]);
 
+/* How lc_tf_plot draws. */
+typedef struct lc_TfPlotOptions {
+  uint32_t width, height;    /* at least 240 x 140 */
+  uint32_t bins;             /* histogram bins (lc_brick_volume_histogram); 0: the file's */
+  int has_range;             /* plot [lo, hi] (input units) instead of the volume's range */
+  double lo, hi;
+  const char *title;         /* a line at the top; may be NULL */
+} lc_TfPlotOptions;
+
+/* 640 x 360, the file's bins, the volume's range, no title. */
+lc_TfPlotOptions lc_tf_plot_defaults(void);
+
+/* tf over b's whole-volume histogram, as users design TFs: log counts as grey
+   bars (right axis in decades), the opacity curve (left axis, 0..1) with the
+   TF's points in their colours, a colour bar of the TF's colour and of that
+   colour at a one-voxel step's opacity over black, the value axis in input
+   units named by lc_volume_units. tf is evaluated as the renderers do (settle
+   LC_TF_DATA_UNITS with lc_tf_for_volume first). A new opaque image (free
+   with lc_image_free), or NULL with err set: a size out of range
+   (LC_E_RANGE), a bad range or bin count (LC_E_USAGE), LC_E_NOMEM. */
+lc_Image *lc_tf_plot(const lc_Brick *b, const lc_TF *tf, const lc_TfPlotOptions *opt, lc_Err *err);
+
 /* ==== Cameras ==== */
 
 /* Look-at camera (OpenGL's convention): f = normalize(target - eye),

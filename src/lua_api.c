@@ -496,28 +496,32 @@ static void read_camera_at(lua_State *L, int i, lc_Camera *cam, const char *what
   else luaL_error(L, "%s must be a lodcast.camera or a table, got %s", what, luaL_typename(L, i));
 }
 
+/* The TF at index i (a lodcast.tf or a preset name) as it is for b, pushed as
+   a new TF userdata (the caller's TF stays as it was, for any volume). */
+static const lc_TF *push_tf_for(lua_State *L, int i, const lc_Brick *b)
+{
+  i = lua_absindex(L, i);
+  lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
+  if (lua_type(L, i) == LUA_TSTRING) {
+    lc_Err err = {0};
+    if (lc_tf_preset_for(tf, lua_tostring(L, i), b, &err) != LC_OK) luaL_error(L, "%s", err.msg);
+  } else if (luaL_testudata(L, i, TF)) {
+    *tf = *(const lc_TF *)lua_touserdata(L, i);
+    lc_tf_for_volume(tf, b);
+  } else {
+    luaL_error(L, "option 'tf' must be a lodcast.tf or a preset name, got %s", luaL_typename(L, i));
+  }
+  return tf;
+}
+
 static void read_view(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
 {
   if (lua_getfield(L, t, "camera") == LUA_TNIL) luaL_error(L, "options need camera=");
   read_camera_at(L, lua_gettop(L), &opt->camera, "option 'camera'");
   lua_pop(L, 1);
   if (lua_getfield(L, t, "tf") == LUA_TNIL) luaL_error(L, "options need tf=");
-  if (lua_type(L, -1) == LUA_TSTRING) {
-    lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
-    lc_Err err = {0};
-    if (lc_tf_preset_for(tf, lua_tostring(L, -2), b, &err) != LC_OK) luaL_error(L, "%s", err.msg);
-    lua_remove(L, -2);
-    opt->tf = tf;
-  } else if (luaL_testudata(L, -1, TF)) {
-    /* a copy with its units settled for b, so the caller's TF serves any volume */
-    lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
-    *tf = *(const lc_TF *)lua_touserdata(L, -2);
-    lc_tf_for_volume(tf, b);
-    lua_remove(L, -2);
-    opt->tf = tf;
-  } else {
-    luaL_error(L, "option 'tf' must be a lodcast.tf or a preset name, got %s", luaL_typename(L, -1));
-  }
+  opt->tf = push_tf_for(L, -1, b);
+  lua_remove(L, -2);
 }
 
 /* step=, ert=, tf_size=, background=: how samples are shaded and composited. */
@@ -1020,6 +1024,45 @@ static int l_reference(lua_State *L)
   return 1;
 }
 
+/* lodcast.tfplot(vol, tf [, {width=, height=, bins=, range = {lo, hi}, title=}]):
+   an image of tf over the volume's histogram (lc_tf_plot). */
+static int l_tfplot(lua_State *L)
+{
+  static const char *const options[] = {"width", "height", "bins", "range", "title", NULL};
+  lc_Brick *b = checkvolume(L, 1);
+  lua_settop(L, 3);
+  if (lua_isnil(L, 3)) {
+    lua_newtable(L);
+    lua_replace(L, 3);
+  }
+  luaL_checktype(L, 3, LUA_TTABLE);
+  hold(L, &tovolume(L, 1)->busy);
+  lc_lua_check_options(L, 3, "tfplot", options, 0);
+  lc_TfPlotOptions opt = lc_tf_plot_defaults();
+  opt.width = (uint32_t)lc_lua_opt_integer(L, 3, "width", opt.width, 1, LC_MAX_IMAGE_SIDE);
+  opt.height = (uint32_t)lc_lua_opt_integer(L, 3, "height", opt.height, 1, LC_MAX_IMAGE_SIDE);
+  opt.bins = (uint32_t)lc_lua_opt_integer(L, 3, "bins", 0, 0, LC_MAX_BINS);
+  opt.title = lc_lua_opt_string(L, 3, "title", NULL);
+  if (lua_getfield(L, 3, "range") != LUA_TNIL) {
+    double range[2];
+    if (!lua_istable(L, -1) || lua_rawlen(L, -1) != 2 || lua_geti(L, -1, 1) != LUA_TNUMBER ||
+        lua_geti(L, -2, 2) != LUA_TNUMBER)
+      return luaL_error(L, "tfplot: range must be {lo, hi} (numbers)");
+    range[0] = lua_tonumber(L, -2), range[1] = lua_tonumber(L, -1);
+    lua_pop(L, 2);
+    opt.has_range = 1, opt.lo = range[0], opt.hi = range[1];
+  }
+  lua_pop(L, 1);
+  const lc_TF *tf = push_tf_for(L, 2, b);
+  LImage *im = push_image(L);
+  lc_Err err = {0};
+  if (!(im->image = lc_tf_plot(b, tf, &opt, &err))) {
+    if (err.code == LC_E_NOMEM) return lc_lua_fail(L, err.code, &err);
+    return luaL_error(L, "tfplot: %s", err.msg);
+  }
+  return 1;
+}
+
 /* lodcast.select(vol, {camera=, tf=, width=, height=, policy=, threshold=,
    level=, budget_mb=}): the selection's stats, with `levels` the list of each
    block's level (false when culled). */
@@ -1180,7 +1223,8 @@ int luaopen_lodcast(lua_State *L)
 {
   static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess}, {"camera", l_camera},
                                        {"renderer", l_renderer}, {"reference", l_reference}, {"diff", l_diff},
-                                       {"select", l_select}, {"check_options", lc_lua_check_options_function},
+                                       {"select", l_select}, {"tfplot", l_tfplot},
+                                       {"check_options", lc_lua_check_options_function},
                                        {NULL, NULL}};
   new_types(L);
   luaL_newlib(L, functions);
