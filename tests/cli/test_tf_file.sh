@@ -3,7 +3,8 @@
 # files, processes, modules or stdout fails naming what is not allowed; an
 # endless loop, a huge table or a finalizer stops within a bounded time with
 # one clear line; precompiled chunks are refused. A normal TF file (using math,
-# string and table) and every preset still render. Scripts are not sandboxed.
+# string and table, and lodcast.tf's helpers) and every preset still render.
+# Scripts are not sandboxed.
 set -u
 : "${LODCAST:?}" "${LODCAST_TEST_DATA:?}" "${LODCAST_TMP:?}"
 work=$(mktemp -d "$LODCAST_TMP/tf_file.XXXXXX")
@@ -79,7 +80,44 @@ check "tf-computed-renders" test -s "$work/computed.png"
 printf 'return {raw = true, {0, 0, 0, 0, 0}, {300, 1, 0.5, 0.3, 0}, {1200, 1, 1, 1, 0.8}}\n' >"$work/raw.lua"
 $R -o "$work/raw.png" --tf "$work/raw.lua" >/dev/null
 check "tf-raw-renders" test -s "$work/raw.png"
-for preset in ct-skin ct-bone ct-skin-bone mri; do
+# TF files may use lodcast.tf (the constructor, presets, window, colour maps), and
+# nothing else of lodcast; their points are in the data's units unless raw= says.
+"$LODCAST" prep "$LODCAST_TEST_DATA/ct-abdomen-122x101x112-i32/example_ct.nii.gz" -o "$work/ct.lcv" --quiet >/dev/null
+C="$LODCAST render $work/ct.lcv --size 24x24 --reference"
+tf_file() { printf '%s\n' "$2" >"$work/$1.lua"; }
+tf_file window 'return lodcast.tf.window{center = 300, width = 200, colormap = "viridis", opacity = 0.6}'
+tf_file window-raw 'return lodcast.tf.window{center = 300, width = 200, colormap = "viridis", opacity = 0.6, raw = true}'
+tf_file window-normalised 'return lodcast.tf.window{center = 300, width = 200, colormap = "viridis", opacity = 0.6, raw = false}'
+for name in window window-raw window-normalised; do $C -o "$work/$name.png" --tf "$work/$name.lua" >/dev/null; done
+check "tf-file-window-renders" test -s "$work/window.png"
+check "tf-file-window-in-hu-on-a-ct-in-hu" cmp -s "$work/window.png" "$work/window-raw.png"
+check "tf-file-window-raw-false-differs" bash -c "! cmp -s '$work/window.png' '$work/window-normalised.png'"
+tf_file preset-hu 'return lodcast.tf.preset("ct-bone", "HU")'
+$C -o "$work/preset-hu.png" --tf "$work/preset-hu.lua" >/dev/null
+$C -o "$work/preset-cli.png" --tf ct-bone >/dev/null
+check "tf-file-hu-preset-is-the-cli-preset" cmp -s "$work/preset-hu.png" "$work/preset-cli.png"
+tf_file colormap 'local m = lodcast.tf.colormaps["cool-warm"]
+assert(#m == 256 and lodcast.tf.windows.lung.center == -600)
+return {raw = true, {200, m[1][1], m[1][2], m[1][3], 0}, {400, m[256][1], m[256][2], m[256][3], 0.5}}'
+$C -o "$work/colormap.png" --tf "$work/colormap.lua" >/dev/null
+check "tf-file-colormaps-and-windows" test -s "$work/colormap.png"
+tf_file only-tf 'assert(lodcast.open == nil and lodcast.renderer == nil and lodcast.preprocess == nil and lodcast.files == nil)
+return lodcast.tf{{0, 0, 0, 0, 0}, {1, 1, 1, 1, 1}}'
+$R -o "$work/only-tf.png" --tf "$work/only-tf.lua" >/dev/null
+check "tf-file-lodcast-holds-only-tf" test -s "$work/only-tf.png"
+tf_file head-default 'return {{0.2, 0, 0, 0, 0}, {0.6, 1, 0.8, 0.6, 0.5}}'
+tf_file head-normalised 'return {raw = false, {0.2, 0, 0, 0, 0}, {0.6, 1, 0.8, 0.6, 0.5}}'
+$R -o "$work/head-default.png" --tf "$work/head-default.lua" >/dev/null
+$R -o "$work/head-normalised.png" --tf "$work/head-normalised.lua" >/dev/null
+check "tf-file-fractions-by-default-without-units" cmp -s "$work/head-default.png" "$work/head-normalised.png"
+not_allowed window-then-io "local w = lodcast.tf.window{center = 0, width = 1}
+io.open('$work/touched', 'w')" 'io\.open'
+not_allowed helpers-then-require "local m = lodcast.tf.colormaps
+require('lodcast.files')" 'require'
+tf_file window-bad 'return lodcast.tf.window{center = 0, width = -1}'
+expect_tf_error window-bad 'width must be positive'
+
+for preset in ct-skin ct-bone ct-skin-bone mri auto-skin auto-bone auto-skin-bone auto-mri; do
   rm -f "$work/p.png"
   $R -o "$work/p.png" --tf "$preset" >/dev/null
   check "preset-$preset-renders" test -s "$work/p.png"
