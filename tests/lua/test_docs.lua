@@ -89,6 +89,7 @@ local modules = {
   ["lodcast.path"] = require "lodcast.path", ["lodcast.files"] = require "lodcast.files",
 }
 local _ = lodcast.sheet
+local _ = lodcast.tf.window -- lodcast.tf's helpers load on first use
 
 -- prefix in the document -> the object of that type
 local objects = {vol = vol, r = renderer, img = img, tf = tf, cam = camera}
@@ -147,6 +148,8 @@ test("every option of every function is documented", function()
     ["path.keyframes"] = function() lodcast.path.keyframes(bad) end,
     ["path.keyframes key"] = function() lodcast.path.keyframes{with_bad{}, {}} end,
     sheet = function() lodcast.sheet(with_bad{images = {image}}) end,
+    tfplot = function() lodcast.tfplot(vol, tf, bad) end,
+    ["tf.window"] = function() lodcast.tf.window(with_bad{center = 0, width = 1}) end,
   }
   local missing = {}
   for fname, fn in pairs(cases) do find_missing(missing, known_options(fn), option_documented, "options of " .. fname) end
