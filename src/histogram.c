@@ -1,4 +1,7 @@
-#include "histogram.h"
+/* The whole volume's histogram, summed from the per-block histograms of the
+   brick file's table (no voxel is read), its percentiles, and the units a
+   volume's values are in as far as its header shows (lodcast.h). */
+#include "lodcast.h"
 
 #include <math.h>
 #include <stdlib.h>

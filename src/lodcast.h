@@ -344,11 +344,12 @@ double lc_histogram_percentile(const lc_Histogram *h, double p);
    reads them off the header. */
 typedef enum lc_Units { LC_UNITS_NONE = 0, LC_UNITS_HU = 1 } lc_Units;
 
-/* LC_UNITS_HU (a CT in Hounsfield units) when the input type is an integer one
-   (after any NIfTI scaling) and the input's minimum before prep's --range
-   clamp lies in [-3072, -900] (air is -1000; scanners pad outside the field of
-   view with -1024, -2000 or -3024) and its maximum in [0, 32767]; else
-   LC_UNITS_NONE (u8 data, float data, a CT stored with air at 0). */
+/* LC_UNITS_HU (a CT in Hounsfield units) when the input voxel type is an
+   integer one (whatever NIfTI scaling maps it to) and the input's minimum
+   before prep's --range clamp lies in [-3072, -900] (air is -1000; scanners
+   pad outside the field of view with -1024, -2000 or -3024) and its maximum in
+   [0, 32767]; else LC_UNITS_NONE (u8 data, float data, a CT stored with air
+   at 0). */
 lc_Units lc_volume_units(const lc_BrickHeader *h);
 
 /* "HU" or "none". */

@@ -1187,12 +1187,12 @@ static void run_library_file(lua_State *L, const char *name)
 static int tf_table_index(lua_State *L)
 {
   if (lua_getfield(L, LUA_REGISTRYINDEX, "lodcast.tf_helpers") == LUA_TNIL) {
-    lua_pushboolean(L, 1);
-    lua_setfield(L, LUA_REGISTRYINDEX, "lodcast.tf_helpers");
     run_library_file(L, "tf_helpers");
     lua_pushvalue(L, 1);
     run_library_file(L, "colormaps");
     lua_call(L, 2, 0);
+    lua_pushboolean(L, 1); /* loaded: only after it worked, so a failure says so again */
+    lua_setfield(L, LUA_REGISTRYINDEX, "lodcast.tf_helpers");
   }
   lua_settop(L, 2);
   lua_rawget(L, 1);

@@ -1,4 +1,7 @@
-#include "tfplot.h"
+/* A TF drawn over the whole volume's histogram, where users design TFs
+   (lc_tf_plot, lodcast.h): log counts as grey bars, the opacity curve and its
+   points, a colour bar, axes in the data's units. */
+#include "lodcast.h"
 
 #include <math.h>
 #include <stdio.h>
@@ -148,7 +151,8 @@ lc_Image *lc_tf_plot(const lc_Brick *b, const lc_TF *tf, const lc_TfPlotOptions 
             LC_MAX_IMAGE_SIDE, MIN_H, LC_MAX_IMAGE_SIDE);
     return NULL;
   }
-  double lo = h->value_min, hi = h->value_max + h->quant_scale; /* the last bin ends one step past the maximum */
+  /* the last bin ends one step past the maximum; a constant volume gets a unit of room */
+  double lo = h->value_min, hi = h->value_max + (h->quant_scale > 0 ? h->quant_scale : 1.0);
   if (opt->has_range) lo = opt->lo, hi = opt->hi;
   if (!(isfinite(lo) && isfinite(hi) && lo < hi)) {
     lc_fail(err, LC_E_USAGE, "a TF plot's range %g .. %g: needs finite lo < hi", lo, hi);
