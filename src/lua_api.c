@@ -8,6 +8,8 @@
 #include "lodcast.h"
 #include "lua_aux.h"
 #include "lua_lod.h"
+#include "lua_progress.h"
+#include "lua_video.h"
 #include "paths.h"
 
 #define VOLUME "lodcast.Volume"
@@ -604,7 +606,7 @@ static void apply_prefetch(lua_State *L, int t, const LVolume *v, lc_LodOptions 
 static void apply_lod(lua_State *L, int t, const LVolume *v, lc_RenderOptions *opt)
 {
   const lc_Brick *b = v->brick;
-  static const char *const options[] = {"policy", "threshold", "level", "budget_mb", NULL};
+  static const char *const options[] = {"policy", "threshold", "level", "budget", "budget_mb", NULL};
   if (lua_getfield(L, t, "lod") != LUA_TTABLE)
     luaL_error(L, "option 'lod' must be a table of lod options, got %s", luaL_typename(L, -1));
   int lt = lua_gettop(L);
@@ -953,7 +955,8 @@ static int renderer_render(lua_State *L)
   opt.width = r->width;
   opt.height = r->height;
   opt.mode = read_mode(L, 3, r->mode);
-  opt.progress = 1; /* shown only for a frame over a second, on a terminal */
+  /* shown only for a frame over a second, on a terminal, unless quiet or under a batch's bar */
+  opt.progress = !lc_lua_frame_progress_off(L);
   read_view(L, 3, b, &opt);
   read_shading(L, 3, &opt);
   int lod_stats = read_levels(L, 3, tovolume(L, 2), &opt) ? lua_gettop(L) : 0;
@@ -1064,12 +1067,12 @@ static int l_tfplot(lua_State *L)
 }
 
 /* lodcast.select(vol, {camera=, tf=, width=, height=, policy=, threshold=,
-   level=, budget_mb=}): the selection's stats, with `levels` the list of each
+   level=, budget= or budget_mb=}): the selection's stats, with `levels` the list of each
    block's level (false when culled). */
 static int l_select(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "width", "height", "policy", "threshold", "level",
-                                        "budget_mb", NULL};
+                                        "budget", "budget_mb", NULL};
   lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   lua_settop(L, 2);
@@ -1236,5 +1239,9 @@ int luaopen_lodcast(lua_State *L)
   lua_pushcfunction(L, l_image_new);
   lua_setfield(L, -2, "new");
   lua_setfield(L, -2, "image");
+  /* lodcast.video, lodcast.progress and lodcast.quiet (`lodcast --quiet`: $LODCAST_QUIET) */
+  lc_lua_open_video(L);
+  const char *quiet = getenv("LODCAST_QUIET");
+  lc_lua_open_progress(L, quiet && *quiet && strcmp(quiet, "0") != 0);
   return 1;
 }
