@@ -13,11 +13,10 @@ function abdomen.open(out_dir)
   return files.prepped(abdomen.input, out_dir .. "/ct-abdomen.lcv")
 end
 
--- A camera from the front (+y here: the NIfTI orientation is not applied) with
--- the head up (+z), a little to the side.
+-- A camera from the front (+y: the NIfTI's world is RAS) with the head up
+-- (+z), a little to the patient's left, around the volume's world centre.
 function abdomen.front_camera(vol)
-  local c = {}
-  for i = 1, 3 do c[i] = vol.dims[i] * vol.spacing[i] / 2 end
+  local c = vol.center
   return lodcast.camera{eye = {c[1] - 200, c[2] + 950, c[3] + 120}, target = c, up = {0, 0, 1}, fov = 26}
 end
 

@@ -21,8 +21,8 @@ local out_dir = lodcast.files.dirname(out)
 
 local vol = chest.open(out_dir)
 
-local eye, centre = chest.front_view(vol)
-local camera = lodcast.camera{eye = eye, target = centre, up = {0, 0, -1}, fov = 28}
+local eye, centre, up = chest.front_view(vol)
+local camera = lodcast.camera{eye = eye, target = centre, up = up, fov = 28}
 
 -- The reference (the slow step) and each level, under a bar on a terminal;
 -- the table is printed once they are done, so the bar never cuts its lines.

@@ -56,9 +56,10 @@ local chest_tfs = {
   }},
 }
 
+-- Each from the front, a little to the side (abdomen.lua, chest.lua).
 local ct_camera = abdomen.front_camera(ct)
-local eye, centre = chest.front_view(cx)
-local chest_camera = lodcast.camera{eye = eye, target = centre, up = {0, 0, -1}, fov = 28}
+local eye, centre, up = chest.front_view(cx)
+local chest_camera = lodcast.camera{eye = eye, target = centre, up = up, fov = 28}
 
 local renderer = lodcast.renderer{width = SIZE, height = SIZE}
 local images, labels, plots, plot_labels = {}, {}, {}, {}

@@ -12,7 +12,7 @@
 -- the image side the view and hybrid policies measure pixels in; TF
 -- (ct-skin-bone) a preset; INPUT a volume file instead of the bundled CT chest
 -- (samples/data), seen from -y with the whole volume in a 28 degree view, as
--- `lodcast render` does by default. The chest is seen from the samples' front
+-- `lodcast render` does by default for a file without a named space. The chest is seen from the samples' front
 -- view (samples/chest.lua).
 
 local out_dir = arg[1] or "out"
@@ -34,8 +34,8 @@ else
   local chest = require "chest"
   name = "CT chest"
   vol = chest.open(out_dir)
-  local eye, centre = chest.front_view(vol)
-  camera = lodcast.camera{eye = eye, target = centre, up = {0, 0, -1}, fov = 28}
+  local eye, centre, up = chest.front_view(vol)
+  camera = lodcast.camera{eye = eye, target = centre, up = up, fov = 28}
 end
 local coarsest = vol.nlevels - 1
 local NEARLY = 0.95

@@ -16,11 +16,10 @@ local chest = lodcast.files.prepped(DATA .. "/ct-chest-256x256x133-u8/LIDC2.mha"
 local head = lodcast.files.prepped(DATA .. "/ct-head-64x64x93-i16/quarter.nhdr", TMP .. "/head.lcv")
 local renderer = lodcast.renderer{width = SIZE, height = SIZE}
 
--- A camera on the whole volume from +y.
+-- A camera on the whole volume from +y, around its world centre.
 local function front(vol)
-  local c = {}
-  for i = 1, 3 do c[i] = vol.dims[i] * vol.spacing[i] / 2 end
-  return lodcast.camera{eye = {c[1], c[2] + 4 * c[2] + 600, c[3]}, target = c, up = {0, 0, 1}, fov = 30}
+  local c, half_y = vol.center, (vol.bounds[2][2] - vol.bounds[1][2]) / 2
+  return lodcast.camera{eye = {c[1], c[2] + 4 * half_y + 600, c[3]}, target = c, up = {0, 0, 1}, fov = 30}
 end
 
 local function render(vol, tf) return renderer:render(vol, {camera = front(vol), tf = tf}) end
