@@ -1,5 +1,5 @@
-/* `lodcast info`: a brick file's header and sizes per level, or one block's
-   metadata, as text or JSON. */
+/* `lodcast info`: a brick file's header and sizes per level, one block's
+   metadata, or the whole volume's histogram, as text or JSON. */
 #include <math.h>
 #include <stddef.h>
 #include <stdio.h>
@@ -26,6 +26,18 @@ static void level_totals(const lc_Brick *b, LevelTotals *t)
   }
 }
 
+/* The index -> world affine (rows of [A | origin], voxel centres) and the world box. */
+static void print_text_orientation(FILE *out, const lc_BrickHeader *h)
+{
+  double lo[3], hi[3];
+  lc_brick_world_bounds(h, lo, hi);
+  fprintf(out, "space:        %s\n", lc_space_name(h->space));
+  for (int r = 0; r < 3; r++)
+    fprintf(out, "%s[%12.6g %12.6g %12.6g | %12.6g ]%s\n", r ? "              " : "affine:       ", h->affine[r][0],
+            h->affine[r][1], h->affine[r][2], h->origin[r], r ? "" : "  world = A * (i, j, k) + origin, voxel centres");
+  fprintf(out, "world box:    %.6g .. %.6g x %.6g .. %.6g x %.6g .. %.6g mm\n", lo[0], hi[0], lo[1], hi[1], lo[2], hi[2]);
+}
+
 static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
@@ -33,9 +45,11 @@ static void print_text(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, "file:         %s (%llu bytes)\n", lc_brick_path(b), (unsigned long long)file_bytes);
   fprintf(out, "dims:         %u x %u x %u\n", h->dims[0], h->dims[1], h->dims[2]);
   fprintf(out, "spacing:      %g x %g x %g mm\n", h->spacing[0], h->spacing[1], h->spacing[2]);
+  print_text_orientation(out, h);
   fprintf(out, "input type:   %s\n", lc_voxel_name(h->input_type));
   fprintf(out, "stored type:  %s\n", lc_voxel_name(h->stored_type));
   fprintf(out, "value range:  %.9g .. %.9g\n", h->value_min, h->value_max);
+  fprintf(out, "units:        %s\n", lc_units_name(lc_volume_units(h)));
   if (h->range.kind != LC_RANGE_ALL) {
     const char *p = h->range.kind == LC_RANGE_PERCENTILES ? "p" : "";
     fprintf(out, "clamp:        %.9g .. %.9g (--range %s%g,%s%g) of input %.9g .. %.9g: %llu voxels below, %llu above\n",
@@ -106,7 +120,15 @@ static void print_json(FILE *out, const lc_Brick *b, const LevelTotals *t)
   fprintf(out, ", \"file_bytes\": %llu, \"dims\": [%u, %u, %u], ",
           (unsigned long long)(h->data_offset + h->data_bytes), h->dims[0], h->dims[1], h->dims[2]);
   for (int a = 0; a < 3; a++) print_json_number(out, a ? ", " : "\"spacing\": [", h->spacing[a], "%.17g");
-  fprintf(out, "], \"input_type\": \"%s\", \"stored_type\": \"%s\", ", lc_voxel_name(h->input_type),
+  fprintf(out, "], \"version\": %u, \"space\": \"%s\", \"affine\": [", h->version, lc_space_name(h->space));
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) print_json_number(out, c ? ", " : r ? "], [" : "[", h->affine[r][c], "%.17g");
+  for (int r = 0; r < 3; r++) print_json_number(out, r ? ", " : "]], \"origin\": [", h->origin[r], "%.17g");
+  double lo[3], hi[3];
+  lc_brick_world_bounds(h, lo, hi);
+  for (int r = 0; r < 3; r++) print_json_number(out, r ? ", " : "], \"bounds\": [[", lo[r], "%.17g");
+  for (int r = 0; r < 3; r++) print_json_number(out, r ? ", " : "], [", hi[r], "%.17g");
+  fprintf(out, "]], \"input_type\": \"%s\", \"stored_type\": \"%s\", ", lc_voxel_name(h->input_type),
           lc_voxel_name(h->stored_type));
   print_json_number(out, "\"range\": [", h->value_min, "%.17g");
   print_json_number(out, ", ", h->value_max, "%.17g");
@@ -165,9 +187,54 @@ static void print_block(FILE *out, const lc_Brick *b, uint32_t block, int json)
   fprintf(out, "\n");
 }
 
+/* The percentiles --histogram prints. */
+static const double shown_percentiles[] = {0.1, 1, 5, 25, 50, 75, 95, 99, 99.9};
+enum { SHOWN_PERCENTILES = sizeof shown_percentiles / sizeof shown_percentiles[0] };
+
+/* The whole-volume histogram of b (from the block histograms) and its
+   percentiles, as text (a row per bin with a bar) or as one JSON object. */
+static void print_histogram(FILE *out, const lc_Brick *b, const lc_Histogram *hist, int json)
+{
+  const char *units = lc_units_name(lc_volume_units(lc_brick_header(b)));
+  if (json) {
+    fprintf(out, "{\"file\": ");
+    print_json_string(out, lc_brick_path(b));
+    fprintf(out, ", \"units\": \"%s\", \"bins\": %u, \"voxels\": %llu", units, hist->bins,
+            (unsigned long long)hist->total);
+    for (uint32_t i = 0; i <= hist->bins; i++) print_json_number(out, i ? ", " : ", \"edges\": [", hist->edges[i], "%.17g");
+    fputs("], \"counts\": [", out);
+    for (uint32_t i = 0; i < hist->bins; i++) fprintf(out, "%s%llu", i ? ", " : "", (unsigned long long)hist->counts[i]);
+    fputs("], \"percentiles\": {", out);
+    for (int i = 0; i < SHOWN_PERCENTILES; i++) {
+      fprintf(out, "%s\"%g\": ", i ? ", " : "", shown_percentiles[i]);
+      print_json_number(out, "", lc_histogram_percentile(hist, shown_percentiles[i]), "%.17g");
+    }
+    fputs("}}\n", out);
+    return;
+  }
+  uint64_t most = 1;
+  for (uint32_t i = 0; i < hist->bins; i++) most = hist->counts[i] > most ? hist->counts[i] : most;
+  fprintf(out, "histogram of %s: %u bins, %llu voxels, values in input units (units: %s); bar: log count\n",
+          lc_brick_path(b), hist->bins, (unsigned long long)hist->total, units);
+  fprintf(out, "%14s %14s %14s %8s\n", "from", "to (excl.)", "count", "share");
+  for (uint32_t i = 0; i < hist->bins; i++) {
+    const uint64_t c = hist->counts[i];
+    const int bar = c ? 1 + (int)lround(39.0 * log((double)c) / log((double)most > 1 ? (double)most : 2.0)) : 0;
+    fprintf(out, "%14.6g %14.6g %14llu %7.3f%% %.*s\n", hist->edges[i], hist->edges[i + 1], (unsigned long long)c,
+            hist->total ? 100.0 * (double)c / (double)hist->total : 0.0, bar,
+            "########################################");
+  }
+  fputs("percentiles:", out);
+  for (int i = 0; i < SHOWN_PERCENTILES; i++)
+    fprintf(out, "  p%g %.6g", shown_percentiles[i], lc_histogram_percentile(hist, shown_percentiles[i]));
+  fputs("\n", out);
+}
+
 typedef struct InfoArgs {
   int json;
   uint32_t block;
+  int histogram;
+  uint32_t bins;
 } InfoArgs;
 
 static const lc_CliOption options[] = {
@@ -175,6 +242,11 @@ static const lc_CliOption options[] = {
    .help = "one JSON object instead of text"},
   {.name = "--block", .kind = LC_CLI_U32, .offset = offsetof(InfoArgs, block), .value = "I",
    .help = "one block's metadata (table entry I, Z-order)", .lo = 0, .hi = UINT32_MAX},
+  {.name = "--histogram", .kind = LC_CLI_FLAG, .offset = offsetof(InfoArgs, histogram),
+   .help = "the whole volume's histogram (summed from the block histograms) and its percentiles"},
+  {.name = "--bins", .kind = LC_CLI_U32, .offset = offsetof(InfoArgs, bins), .value = "N",
+   .help = "--histogram's bins, 1..the file's bins per block (the default): whole file bins merged", .lo = 1,
+   .hi = LC_MAX_BINS},
   {NULL},
 };
 
@@ -184,12 +256,21 @@ static int run_info(int argc, char **argv)
   lc_CliParsed p;
   int status = lc_cli_parse(&lc_cli_info, argc, argv, &a, &p);
   if (status != LC_CLI_PROCEED) return status;
+  if (lc_cli_given(&lc_cli_info, &p, "--bins") && !a.histogram)
+    return lc_cli_usage_error(NAME, "--bins goes with --histogram");
+  if (a.histogram && lc_cli_given(&lc_cli_info, &p, "--block"))
+    return lc_cli_usage_error(NAME, "--histogram is the whole volume's: not with --block");
   lc_Err err = {0};
   lc_Brick *b = lc_brick_open(p.operands[0], &err);
   if (!b) return lc_cli_failure(NAME, "%s", err.msg);
   const lc_BrickHeader *h = lc_brick_header(b);
   status = 0;
-  if (!lc_cli_given(&lc_cli_info, &p, "--block")) print_file(stdout, b, a.json);
+  if (a.histogram) {
+    lc_Histogram hist;
+    if (lc_brick_volume_histogram(b, a.bins, &hist, &err) != LC_OK) status = lc_cli_failure(NAME, "%s", err.msg);
+    else print_histogram(stdout, b, &hist, a.json);
+    lc_histogram_free(&hist);
+  } else if (!lc_cli_given(&lc_cli_info, &p, "--block")) print_file(stdout, b, a.json);
   else if (a.block < h->nblocks) print_block(stdout, b, a.block, a.json);
   else status = lc_cli_failure(NAME, "--block %u: %s has blocks 0..%u", a.block, lc_brick_path(b), h->nblocks - 1);
   lc_brick_close(b);
@@ -201,7 +282,8 @@ const lc_CliCommand lc_cli_info = {
   .operands = "FILE.lcv",
   .min_operands = 1,
   .max_operands = 1,
-  .summary = "Prints a brick file's header, sizes per level and compression, or one block's metadata.",
+  .summary = "Prints a brick file's header, sizes per level and compression, one block's metadata, or the whole "
+             "volume's histogram.",
   .options = options,
   .run = run_info,
 };

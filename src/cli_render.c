@@ -8,7 +8,7 @@
 #include "atomic_file.h"
 #include "cli_commands.h"
 #include "lodcast.h"
-#include "lua_run.h"
+#include "cli_tf.h"
 #include "paths.h"
 
 static const char NAME[] = "render";
@@ -19,6 +19,8 @@ typedef struct RenderArgs {
   uint32_t size[2];
   int sampling, reference, verbose;
   int lod, policy; /* lod: a selection picks the levels, with lc_LodPolicy policy */
+  int view;        /* lc_View, when --view is given */
+  int no_fill;     /* --no-fill: the budget only coarsens the policy's choice */
   double threshold, budget_mb;
   double shade[4];  /* --shade: ambient, diffuse, specular, shininess */
   double gradient_opacity[2];
@@ -39,6 +41,14 @@ static int parse_policy(const char *word, int *out)
   return 0;
 }
 
+static int parse_view(const char *word, int *out)
+{
+  lc_View view;
+  if (lc_view_parse(word, &view) != 0) return -1;
+  *out = (int)view;
+  return 0;
+}
+
 /* The ranges are those the engine enforces (lc_render_check_options,
    lc_camera_check, lc_lod_select), given here too so a bad value is bad usage,
    with its range, before any file is opened. --level's upper end depends on
@@ -49,14 +59,20 @@ static const lc_CliOption options[] = {
   {.name = "--size", .kind = LC_CLI_SIZE, .offset = offsetof(RenderArgs, size), .value = "WxH",
    .help = "image size in pixels (default 512x512)", .lo = 1, .hi = LC_MAX_IMAGE_SIDE},
   {.name = "--tf", .kind = LC_CLI_STRING, .offset = offsetof(RenderArgs, tf), .value = "PRESET|FILE.lua",
-   .help = "a preset (ct-skin-bone, the default, ct-skin, ct-bone, mri) or a Lua file returning {value, r, g, b, a} points"},
+   .help = "a preset (ct-skin-bone, the default; `lodcast help render` lists them) or a TF file (Lua) returning "
+           "{value, r, g, b, a} points or a lodcast.tf"},
+  {.name = "--view", .kind = LC_CLI_ENUM, .offset = offsetof(RenderArgs, view),
+   .value = "anterior|posterior|left|right|superior|inferior",
+   .help = "look from this side of the patient, the whole volume in view (default anterior when the file names its "
+           "anatomical space)", .parse = parse_view},
   {.name = "--eye", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.eye), .value = "x,y,z",
-   .help = "camera position in mm (default: in front, on -y, the whole volume in view)", .lo = -LC_CLI_UNBOUNDED,
-   .hi = LC_CLI_UNBOUNDED},
+   .help = "camera position in world mm (default: from --view, else from -y, the whole volume in view)",
+   .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
   {.name = "--target", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.target), .value = "x,y,z",
    .help = "the point looked at (default: the volume's centre)", .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
   {.name = "--up", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.camera.up), .value = "x,y,z",
-   .help = "the up direction (default 0,0,1)", .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
+   .help = "the up direction (default 0,0,1: superior; anterior for --view superior or inferior)",
+   .lo = -LC_CLI_UNBOUNDED, .hi = LC_CLI_UNBOUNDED},
   {.name = "--fov", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, opt.camera.fov), .value = "DEG",
    .help = "perspective, vertical field of view in degrees (default 30)", .lo = LC_CLI_POSITIVE, .hi = 180,
    .hi_open = 1},
@@ -78,8 +94,11 @@ static const lc_CliOption options[] = {
    .help = "the policy's threshold (default: the policy's own, shown in the summary)", .lo = 0,
    .hi = LC_CLI_UNBOUNDED},
   {.name = "--budget", .kind = LC_CLI_DOUBLE, .offset = offsetof(RenderArgs, budget_mb), .value = "MB",
-   .help = "fit the selection into MB (2^20 bytes) of voxels; without --lod, the hybrid policy",
+   .help = "fit the selection into MB (2^20 bytes) of voxels, refining past the policy's choice to fill it; "
+           "without --lod, the hybrid policy",
    .lo = LC_CLI_POSITIVE, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--no-fill", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, no_fill),
+   .help = "with --budget: a cap that only coarsens the policy's choice where it is over, never refines it"},
   {.name = "--background", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.background), .value = "r,g,b",
    .help = "background colour (default 0,0,0)", .lo = 0, .hi = 1},
   {.name = "--shade", .kind = LC_CLI_QUAD, .offset = offsetof(RenderArgs, shade), .value = "A,D,S,N",
@@ -114,6 +133,7 @@ static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
   a->lod = given(p, "--lod") || given(p, "--threshold") || given(p, "--budget");
   if (a->reference && (a->lod || given(p, "--level")))
     return lc_cli_usage_error(NAME, "--reference draws every block at L0: no --level, --lod, --threshold or --budget");
+  if (a->no_fill && !given(p, "--budget")) return lc_cli_usage_error(NAME, "--no-fill needs --budget MB");
   if (!a->lod) return LC_CLI_PROCEED;
   if (!given(p, "--lod")) a->policy = LC_LOD_HYBRID; /* Lua's opts.lod default */
   if (given(p, "--level") && a->policy != LC_LOD_FIXED)
@@ -123,18 +143,6 @@ static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
     return lc_cli_usage_error(NAME, "--threshold does not apply to --lod fixed");
   if (!given(p, "--threshold")) a->threshold = lc_lod_default_threshold(a->policy);
   return LC_CLI_PROCEED;
-}
-
-/* A preset name or a TF file (FILE.lua, which may light the volume too: *look).
-   0, 2 for an unknown preset, 1 for a bad file. */
-static int load_tf(const char *name, lc_TF *tf, lc_TfLook *look)
-{
-  lc_Err err = {0};
-  size_t len = strlen(name);
-  *look = (lc_TfLook){0};
-  if (len > 4 && strcmp(name + len - 4, ".lua") == 0)
-    return lc_tf_load_lua(name, tf, look, &err) == LC_OK ? 0 : lc_cli_failure(NAME, "%s", err.msg);
-  return lc_tf_preset(tf, name, &err) == LC_OK ? 0 : lc_cli_usage_error(NAME, "%s", err.msg);
 }
 
 /* Lighting and gradient opacity: the TF file's, unless the options say. */
@@ -162,7 +170,7 @@ static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliPars
   a->opt.camera.ortho = given(p, "--ortho") > given(p, "--fov");
   if ((status = resolve_lod(a, p)) != LC_CLI_PROCEED) return status;
   lc_TfLook look;
-  if ((status = load_tf(a->tf, tf, &look)) != 0) return status;
+  if ((status = lc_cli_load_tf(NAME, a->tf, tf, &look)) != 0) return status;
   a->opt.tf = tf;
   resolve_look(a, p, &look);
   lc_Err err = {0};
@@ -170,30 +178,38 @@ static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliPars
   return LC_CLI_PROCEED;
 }
 
-/* The default view, for what the options leave out: from -y with z up, the
-   whole volume in a 30 degree view (index space: orientation matrices in
-   headers are not applied). */
-static void default_camera(const lc_BrickHeader *h, const lc_CliParsed *p, lc_Camera *c)
+/* The default view, for what the options leave out: with --view, or when the
+   file names its anatomical space, from that side (anterior by default, as 3D
+   Slicer opens a volume; lc_camera_frame); otherwise from -y with z up. Either
+   way the whole volume is in a 30 degree view around its world centre, and a
+   given --target moves the view with it. */
+static int default_camera(const lc_BrickHeader *h, const RenderArgs *a, const lc_CliParsed *p, lc_Camera *c,
+                          lc_Err *err)
 {
-  double radius = 0;
+  lc_Camera framed;
+  lc_FrameOptions fo = lc_frame_defaults(given(p, "--view") ? (lc_View)a->view : LC_VIEW_ANTERIOR);
+  fo.fov = c->ortho ? 30.0 : c->fov;
+  if (given(p, "--view") || h->space != LC_SPACE_UNKNOWN) {
+    fo.aspect = (double)a->opt.width / a->opt.height;
+    int rc = lc_camera_frame(h, &fo, &framed, err);
+    if (rc != LC_OK) return rc;
+  } else {
+    double lo[3], hi[3], radius = 0;
+    lc_brick_world_bounds(h, lo, hi);
+    for (int i = 0; i < 3; i++) {
+      framed.target[i] = 0.5 * (lo[i] + hi[i]);
+      radius += 0.25 * (hi[i] - lo[i]) * (hi[i] - lo[i]);
+      framed.eye[i] = framed.target[i];
+      framed.up[i] = i == 2;
+    }
+    framed.eye[1] -= sqrt(radius) / sin(fo.fov * 3.14159265358979323846 / 360.0);
+  }
   for (int i = 0; i < 3; i++) {
-    double half = 0.5 * h->dims[i] * h->spacing[i];
-    if (!given(p, "--target")) c->target[i] = half;
-    radius += half * half;
+    if (!given(p, "--target")) c->target[i] = framed.target[i];
+    if (!given(p, "--eye")) c->eye[i] = c->target[i] + framed.eye[i] - framed.target[i];
+    if (!given(p, "--up")) c->up[i] = framed.up[i];
   }
-  radius = sqrt(radius);
-  double fov = c->ortho ? 30.0 : c->fov;
-  double dist = radius / sin(fov * 3.14159265358979323846 / 360.0);
-  if (!given(p, "--eye")) {
-    c->eye[0] = c->target[0];
-    c->eye[1] = c->target[1] - dist;
-    c->eye[2] = c->target[2];
-  }
-  if (!given(p, "--up")) {
-    c->up[0] = 0;
-    c->up[1] = 0;
-    c->up[2] = 1;
-  }
+  return LC_OK;
 }
 
 /* Selects the levels a->opt is drawn with into sel. LC_OK, or a status with
@@ -202,8 +218,8 @@ static int select_levels(const RenderArgs *a, const lc_Brick *b, lc_Selection *s
 {
   const lc_RenderOptions *o = &a->opt;
   lc_LodOptions lo = {.policy = (lc_LodPolicy)a->policy, .threshold = a->threshold, .level = o->level,
-                      .budget_mb = a->budget_mb, .tf = o->tf, .camera = o->camera, .width = o->width,
-                      .height = o->height};
+                      .budget_mb = a->budget_mb, .budget_no_fill = a->no_fill, .tf = o->tf, .camera = o->camera,
+                      .width = o->width, .height = o->height};
   return lc_lod_select(b, &lo, sel, err);
 }
 
@@ -245,7 +261,7 @@ static void print_summary(const RenderArgs *a, const char *input, const lc_Brick
   if (a->lod) {
     printf(", lod %s", lc_lod_policy_name((lc_LodPolicy)a->policy));
     if (a->policy != LC_LOD_FIXED) printf(" threshold %g", a->threshold);
-    if (a->budget_mb > 0) printf(" budget %g MB", a->budget_mb);
+    if (a->budget_mb > 0) printf(" budget %g MB%s", a->budget_mb, a->no_fill ? " (no fill)" : "");
     printf(": %llu of %llu bytes, data reduction %.2f:1", (unsigned long long)sel->bytes,
            (unsigned long long)sel->full_bytes, sel->data_reduction);
   }
@@ -267,7 +283,7 @@ static void warn_about_rays(const lc_RenderStats *st)
 static int run_render(int argc, char **argv)
 {
   RenderArgs a = {.opt = lc_render_defaults(), .tf = "ct-skin-bone"};
-  a.opt.progress = 1; /* shown only for a frame over a second, on a terminal */
+  a.opt.progress = !lc_cli_quiet(); /* shown only for a frame over a second, on a terminal */
   a.opt.camera.fov = 30;
   a.size[0] = a.opt.width;
   a.size[1] = a.opt.height;
@@ -288,13 +304,17 @@ static int run_render(int argc, char **argv)
   lc_Brick *b = NULL;
   if (lc_atomic_check_not_input(a.output, input, &err) != LC_OK) goto fail;
   if (!(b = lc_brick_open(input, &err))) goto fail;
+  if (lc_cli_tf_for_volume(a.tf, b, &tf, &err) != LC_OK) {
+    status = 2;
+    goto fail;
+  }
   uint32_t levels = lc_brick_header(b)->levels;
   if ((uint32_t)a.opt.level >= levels) {
     lc_fail(&err, LC_E_RANGE, "--level %d: %s has levels 0..%u", a.opt.level, input, levels - 1);
     goto fail;
   }
-  default_camera(lc_brick_header(b), &p, &a.opt.camera);
-  if (lc_camera_check(&a.opt.camera, &err) != LC_OK) {
+  if (default_camera(lc_brick_header(b), &a, &p, &a.opt.camera, &err) != LC_OK ||
+      lc_camera_check(&a.opt.camera, &err) != LC_OK) {
     status = 2;
     goto fail;
   }
@@ -324,7 +344,12 @@ const lc_CliCommand lc_cli_render = {
   .max_operands = 1,
   .summary = "Draws one frame of a brick file with OpenCL (or the CPU reference) and writes it as a PNG.",
   .options = options,
-  .notes = "Positions are world mm: the volume's box is [0, N * spacing]. --lod, --threshold and --budget pick\n"
-           "each block's level as Lua's opts.lod does; without them every block is at --level.\n",
+  .notes = "Positions are world (patient) mm, where the file's header puts the volume (`lodcast info` shows its\n"
+           "affine and world box; a file without orientation has the box [0, N * spacing]). --lod, --threshold and --budget pick\n"
+           "each block's level as Lua's opts.lod does; without them every block is at --level.\n"
+           "Presets: ct-skin, ct-bone, ct-skin-bone (in HU on a CT in HU, else fractions of the range), mri;\n"
+           "ct-soft-tissue, ct-lung, ct-vessels (a CT in HU only); auto-skin, auto-bone, auto-skin-bone, auto-mri\n"
+           "(the fraction presets between the 1st and 99.9th percentiles of the volume's histogram). TF points\n"
+           "without raw= are in HU on a CT in HU, fractions of the range elsewhere (docs/LUA.md).\n",
   .run = run_render,
 };

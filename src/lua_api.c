@@ -8,14 +8,17 @@
 #include "lodcast.h"
 #include "lua_aux.h"
 #include "lua_lod.h"
+#include "lua_progress.h"
+#include "lua_video.h"
 #include "paths.h"
 
 #define VOLUME "lodcast.Volume"
 #define RENDERER "lodcast.Renderer"
 #define IMAGE "lodcast.Image"
-#define TF "lodcast.TF"
+#define TF LC_LUA_TF
 #define CAMERA "lodcast.Camera"
 #define HOLD "lodcast.Hold"
+#define HISTOGRAM "lodcast.Histogram"
 
 /* A NULL handle is a closed object: each constructor makes the userdata
    closed first and opens it last, so an error in between leaks nothing.
@@ -169,6 +172,60 @@ static int volume_spacing(lua_State *L)
   return 1;
 }
 
+/* World placement: bounds {{lo}, {hi}}, center, radius (of the sphere around
+   the bounds), affine (rows), origin (voxel 0's centre), space. */
+static int volume_bounds(lua_State *L)
+{
+  double lo[3], hi[3];
+  lc_brick_world_bounds(volume_header(L), lo, hi);
+  lua_createtable(L, 2, 0);
+  push_vec3(L, lo);
+  lua_rawseti(L, -2, 1);
+  push_vec3(L, hi);
+  lua_rawseti(L, -2, 2);
+  return 1;
+}
+
+static int volume_center(lua_State *L)
+{
+  double c[3];
+  lc_brick_world_centre(volume_header(L), c);
+  push_vec3(L, c);
+  return 1;
+}
+
+static int volume_radius(lua_State *L)
+{
+  double lo[3], hi[3], r2 = 0;
+  lc_brick_world_bounds(volume_header(L), lo, hi);
+  for (int a = 0; a < 3; a++) r2 += 0.25 * (hi[a] - lo[a]) * (hi[a] - lo[a]);
+  lua_pushnumber(L, sqrt(r2));
+  return 1;
+}
+
+static int volume_affine(lua_State *L)
+{
+  const lc_BrickHeader *h = volume_header(L);
+  lua_createtable(L, 3, 0);
+  for (int r = 0; r < 3; r++) {
+    push_vec3(L, h->affine[r]);
+    lua_rawseti(L, -2, r + 1);
+  }
+  return 1;
+}
+
+static int volume_origin(lua_State *L)
+{
+  push_vec3(L, volume_header(L)->origin);
+  return 1;
+}
+
+static int volume_space(lua_State *L)
+{
+  lua_pushstring(L, lc_space_name(volume_header(L)->space));
+  return 1;
+}
+
 static int volume_range(lua_State *L)
 {
   const lc_BrickHeader *h = volume_header(L);
@@ -202,6 +259,69 @@ static int volume_path(lua_State *L)
 {
   lua_pushstring(L, lc_brick_path(checkvolume(L, 1)));
   return 1;
+}
+
+/* vol.units: "HU" for a CT in Hounsfield units, else "none" (lc_volume_units). */
+static int volume_units(lua_State *L)
+{
+  lua_pushstring(L, lc_units_name(lc_volume_units(volume_header(L))));
+  return 1;
+}
+
+/* The whole-volume histogram in `bins` bins (0: the file's; argument `arg`
+   in messages), in a userdata whose __gc frees its arrays. */
+static lc_Histogram *push_histogram(lua_State *L, lua_Integer bins, int arg)
+{
+  lc_Brick *b = checkvolume(L, 1);
+  luaL_argcheck(L, bins >= 0 && bins <= LC_MAX_BINS, arg, "bins must be 1..256 (or absent: the file's own)");
+  lc_Histogram *hist = lua_newuserdatauv(L, sizeof *hist, 0);
+  memset(hist, 0, sizeof *hist);
+  luaL_setmetatable(L, HISTOGRAM);
+  lc_Err err = {0};
+  if (lc_brick_volume_histogram(b, (uint32_t)bins, hist, &err) != LC_OK) {
+    if (err.code == LC_E_USAGE) luaL_argerror(L, arg, err.msg);
+    luaL_error(L, "%s", err.msg);
+  }
+  return hist;
+}
+
+static int histogram_gc(lua_State *L)
+{
+  lc_histogram_free(luaL_checkudata(L, 1, HISTOGRAM));
+  return 0;
+}
+
+/* vol:histogram([bins]): the counts and the bins + 1 edges (input units) of
+   the whole volume, from the file's block histograms. */
+static int volume_histogram(lua_State *L)
+{
+  lc_Histogram *hist = push_histogram(L, luaL_optinteger(L, 2, 0), 2);
+  lua_createtable(L, (int)hist->bins, 0);
+  for (uint32_t i = 0; i < hist->bins; i++) {
+    lua_pushinteger(L, (lua_Integer)hist->counts[i]);
+    lua_rawseti(L, -2, (lua_Integer)i + 1);
+  }
+  lua_createtable(L, (int)hist->bins + 1, 0);
+  for (uint32_t i = 0; i <= hist->bins; i++) {
+    lua_pushnumber(L, hist->edges[i]);
+    lua_rawseti(L, -2, (lua_Integer)i + 1);
+  }
+  return 2;
+}
+
+/* vol:percentile(p, ...): for each p (0..100) the value below which p percent
+   of the voxels lie, from the whole-volume histogram. */
+static int volume_percentile(lua_State *L)
+{
+  int n = lua_gettop(L) - 1;
+  luaL_argcheck(L, n >= 1, 2, "percentile needs at least one p (0..100)");
+  for (int i = 2; i <= n + 1; i++) {
+    double p = luaL_checknumber(L, i);
+    luaL_argcheck(L, p >= 0 && p <= 100, i, "a percentile is 0..100");
+  }
+  lc_Histogram *hist = push_histogram(L, 0, 1);
+  for (int i = 2; i <= n + 1; i++) lua_pushnumber(L, lc_histogram_percentile(hist, lua_tonumber(L, i)));
+  return n;
 }
 
 static int volume_tostring(lua_State *L)
@@ -287,13 +407,22 @@ static int l_tf_new(lua_State *L)
   return 1;
 }
 
+/* lodcast.tf.preset(name [, vol | "HU" | "none"]): for a volume (its units
+   and histogram), for data in those units, or without either (lc_tf_preset). */
 static int l_tf_preset(lua_State *L)
 {
   const char *name = luaL_checkstring(L, 1);
+  lc_Units units = LC_UNITS_NONE;
+  const LVolume *vol = luaL_testudata(L, 2, VOLUME);
+  if (vol && !vol->brick) closed_error(L, VOLUME);
+  if (!vol && !lua_isnoneornil(L, 2) && lc_units_parse(luaL_checkstring(L, 2), &units) != 0)
+    return luaL_argerror(L, 2, "a lodcast.Volume or the units \"HU\" or \"none\"");
   lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
   luaL_setmetatable(L, TF);
   lc_Err err = {0};
-  if (lc_tf_preset(tf, name, &err) != LC_OK) return luaL_argerror(L, 1, err.msg);
+  int rc = vol ? lc_tf_preset_for(tf, name, vol->brick, &err)
+               : lua_isnoneornil(L, 2) ? lc_tf_preset(tf, name, &err) : lc_tf_preset_in(tf, name, units, &err);
+  if (rc != LC_OK) return luaL_argerror(L, 1, err.msg);
   return 1;
 }
 
@@ -328,9 +457,18 @@ static int tf_points(lua_State *L)
   return 1;
 }
 
+/* tf.raw: true when the points are in input units (raw = true). */
 static int tf_raw(lua_State *L)
 {
-  lua_pushboolean(L, totf(L, 1)->raw_units);
+  lua_pushboolean(L, totf(L, 1)->units == LC_TF_INPUT);
+  return 1;
+}
+
+/* tf.units: "input", "normalised" or "data" (the data's own units where it has any). */
+static int tf_units(lua_State *L)
+{
+  static const char *const names[] = {"normalised", "input", "data"};
+  lua_pushstring(L, names[totf(L, 1)->units]);
   return 1;
 }
 
@@ -358,11 +496,48 @@ static void camera_from_table(lua_State *L, int t, lc_Camera *cam)
 
 static int l_camera(lua_State *L)
 {
-  luaL_checktype(L, 1, LUA_TTABLE);
+  /* Called as lodcast.camera{...}: argument 1 is the lodcast.camera table itself. */
+  if (!lua_istable(L, 2)) luaL_error(L, "bad argument #1 to 'camera' (table expected, got %s)", luaL_typename(L, 2));
   lc_Camera *cam = lua_newuserdatauv(L, sizeof *cam, 0);
   memset(cam, 0, sizeof *cam);
   luaL_setmetatable(L, CAMERA);
-  camera_from_table(L, 1, cam);
+  camera_from_table(L, 2, cam);
+  return 1;
+}
+
+/* lodcast.camera.frame(vol [, {view=, fov=, ortho=, margin=, aspect=, box=}]). */
+static int l_camera_frame(lua_State *L)
+{
+  static const char *const options[] = {"view", "fov", "ortho", "margin", "aspect", "box", NULL};
+  const lc_BrickHeader *h = lc_brick_header(checkvolume(L, 1));
+  if (lua_isnoneornil(L, 2)) lua_newtable(L);
+  else luaL_checktype(L, 2, LUA_TTABLE);
+  lc_lua_check_options(L, 2, "camera.frame", options, 0);
+  lc_View view;
+  const char *name = lc_lua_opt_string(L, 2, "view", "anterior");
+  if (lc_view_parse(name, &view) != 0)
+    luaL_error(L, "camera.frame: view '%s' is not one of %s", name, lc_view_names());
+  lc_FrameOptions fo = lc_frame_defaults(view);
+  fo.fov = lc_lua_opt_number(L, 2, "fov", fo.fov);
+  fo.ortho = lc_lua_opt_boolean(L, 2, "ortho", 0);
+  fo.margin = lc_lua_opt_number(L, 2, "margin", fo.margin);
+  fo.aspect = lc_lua_opt_number(L, 2, "aspect", fo.aspect);
+  if (lua_getfield(L, 2, "box") != LUA_TNIL) {
+    const int box = lua_gettop(L);
+    if (!lua_istable(L, box)) luaL_error(L, "option 'box' must be a table {{x0, y0, z0}, {x1, y1, z1}}");
+    lua_geti(L, box, 1);
+    read_vec3(L, lua_gettop(L), "option 'box'[1]", fo.box_lo);
+    lua_geti(L, box, 2);
+    read_vec3(L, lua_gettop(L), "option 'box'[2]", fo.box_hi);
+    lua_pop(L, 2);
+    fo.has_box = 1;
+  }
+  lua_pop(L, 1);
+  lc_Camera *cam = lua_newuserdatauv(L, sizeof *cam, 0);
+  memset(cam, 0, sizeof *cam);
+  luaL_setmetatable(L, CAMERA);
+  lc_Err err = {0};
+  if (lc_camera_frame(h, &fo, cam, &err) != LC_OK) luaL_error(L, "camera.%s", err.msg);
   return 1;
 }
 
@@ -414,23 +589,32 @@ static void read_camera_at(lua_State *L, int i, lc_Camera *cam, const char *what
   else luaL_error(L, "%s must be a lodcast.camera or a table, got %s", what, luaL_typename(L, i));
 }
 
-static void read_view(lua_State *L, int t, lc_RenderOptions *opt)
+/* The TF at index i (a lodcast.tf or a preset name) as it is for b, pushed as
+   a new TF userdata (the caller's TF stays as it was, for any volume). */
+static const lc_TF *push_tf_for(lua_State *L, int i, const lc_Brick *b)
+{
+  i = lua_absindex(L, i);
+  lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
+  if (lua_type(L, i) == LUA_TSTRING) {
+    lc_Err err = {0};
+    if (lc_tf_preset_for(tf, lua_tostring(L, i), b, &err) != LC_OK) luaL_error(L, "%s", err.msg);
+  } else if (luaL_testudata(L, i, TF)) {
+    *tf = *(const lc_TF *)lua_touserdata(L, i);
+    lc_tf_for_volume(tf, b);
+  } else {
+    luaL_error(L, "option 'tf' must be a lodcast.tf or a preset name, got %s", luaL_typename(L, i));
+  }
+  return tf;
+}
+
+static void read_view(lua_State *L, int t, const lc_Brick *b, lc_RenderOptions *opt)
 {
   if (lua_getfield(L, t, "camera") == LUA_TNIL) luaL_error(L, "options need camera=");
   read_camera_at(L, lua_gettop(L), &opt->camera, "option 'camera'");
   lua_pop(L, 1);
   if (lua_getfield(L, t, "tf") == LUA_TNIL) luaL_error(L, "options need tf=");
-  if (lua_type(L, -1) == LUA_TSTRING) {
-    lc_TF *tf = lua_newuserdatauv(L, sizeof *tf, 0);
-    lc_Err err = {0};
-    if (lc_tf_preset(tf, lua_tostring(L, -2), &err) != LC_OK) luaL_error(L, "%s", err.msg);
-    lua_remove(L, -2);
-    opt->tf = tf;
-  } else if (luaL_testudata(L, -1, TF)) {
-    opt->tf = lua_touserdata(L, -1);
-  } else {
-    luaL_error(L, "option 'tf' must be a lodcast.tf or a preset name, got %s", luaL_typename(L, -1));
-  }
+  opt->tf = push_tf_for(L, -1, b);
+  lua_remove(L, -2);
 }
 
 /* step=, ert=, tf_size=, background=: how samples are taken and composited. */
@@ -565,7 +749,7 @@ static void apply_prefetch(lua_State *L, int t, const LVolume *v, lc_LodOptions 
 static void apply_lod(lua_State *L, int t, const LVolume *v, lc_RenderOptions *opt)
 {
   const lc_Brick *b = v->brick;
-  static const char *const options[] = {"policy", "threshold", "level", "budget_mb", NULL};
+  static const char *const options[] = {"policy", "threshold", "level", "budget", "budget_mb", NULL};
   if (lua_getfield(L, t, "lod") != LUA_TTABLE)
     luaL_error(L, "option 'lod' must be a table of lod options, got %s", luaL_typename(L, -1));
   int lt = lua_gettop(L);
@@ -915,8 +1099,9 @@ static int renderer_render(lua_State *L)
   opt.width = r->width;
   opt.height = r->height;
   opt.mode = read_mode(L, 3, r->mode);
-  opt.progress = 1; /* shown only for a frame over a second, on a terminal */
-  read_view(L, 3, &opt);
+  /* shown only for a frame over a second, on a terminal, unless quiet or under a batch's bar */
+  opt.progress = !lc_lua_frame_progress_off(L);
+  read_view(L, 3, b, &opt);
   read_compositing(L, 3, &opt);
   read_look(L, 3, "render", &opt);
   int lod_stats = read_levels(L, 3, tovolume(L, 2), &opt) ? lua_gettop(L) : 0;
@@ -974,7 +1159,7 @@ static int l_reference(lua_State *L)
   lc_lua_check_options(L, 2, "reference", options, 0);
   lc_RenderOptions opt = lc_render_defaults();
   read_size(L, 2, &opt);
-  read_view(L, 2, &opt);
+  read_view(L, 2, b, &opt);
   read_compositing(L, 2, &opt);
   read_look(L, 2, "reference", &opt);
   lc_Err err = {0};
@@ -988,13 +1173,52 @@ static int l_reference(lua_State *L)
   return 1;
 }
 
+/* lodcast.tfplot(vol, tf [, {width=, height=, bins=, range = {lo, hi}, title=}]):
+   an image of tf over the volume's histogram (lc_tf_plot). */
+static int l_tfplot(lua_State *L)
+{
+  static const char *const options[] = {"width", "height", "bins", "range", "title", NULL};
+  lc_Brick *b = checkvolume(L, 1);
+  lua_settop(L, 3);
+  if (lua_isnil(L, 3)) {
+    lua_newtable(L);
+    lua_replace(L, 3);
+  }
+  luaL_checktype(L, 3, LUA_TTABLE);
+  hold(L, &tovolume(L, 1)->busy);
+  lc_lua_check_options(L, 3, "tfplot", options, 0);
+  lc_TfPlotOptions opt = lc_tf_plot_defaults();
+  opt.width = (uint32_t)lc_lua_opt_integer(L, 3, "width", opt.width, 1, LC_MAX_IMAGE_SIDE);
+  opt.height = (uint32_t)lc_lua_opt_integer(L, 3, "height", opt.height, 1, LC_MAX_IMAGE_SIDE);
+  opt.bins = (uint32_t)lc_lua_opt_integer(L, 3, "bins", 0, 0, LC_MAX_BINS);
+  opt.title = lc_lua_opt_string(L, 3, "title", NULL);
+  if (lua_getfield(L, 3, "range") != LUA_TNIL) {
+    double range[2];
+    if (!lua_istable(L, -1) || lua_rawlen(L, -1) != 2 || lua_geti(L, -1, 1) != LUA_TNUMBER ||
+        lua_geti(L, -2, 2) != LUA_TNUMBER)
+      return luaL_error(L, "tfplot: range must be {lo, hi} (numbers)");
+    range[0] = lua_tonumber(L, -2), range[1] = lua_tonumber(L, -1);
+    lua_pop(L, 2);
+    opt.has_range = 1, opt.lo = range[0], opt.hi = range[1];
+  }
+  lua_pop(L, 1);
+  const lc_TF *tf = push_tf_for(L, 2, b);
+  LImage *im = push_image(L);
+  lc_Err err = {0};
+  if (!(im->image = lc_tf_plot(b, tf, &opt, &err))) {
+    if (err.code == LC_E_NOMEM) return lc_lua_fail(L, err.code, &err);
+    return luaL_error(L, "tfplot: %s", err.msg);
+  }
+  return 1;
+}
+
 /* lodcast.select(vol, {camera=, tf=, width=, height=, policy=, threshold=,
-   level=, budget_mb=}): the selection's stats, with `levels` the list of each
+   level=, budget= or budget_mb=}): the selection's stats, with `levels` the list of each
    block's level (false when culled). */
 static int l_select(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "width", "height", "policy", "threshold", "level",
-                                        "budget_mb", NULL};
+                                        "budget", "budget_mb", NULL};
   lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);
   lua_settop(L, 2);
@@ -1002,7 +1226,7 @@ static int l_select(lua_State *L)
   lc_lua_check_options(L, 2, "select", options, 0);
   lc_RenderOptions ro = lc_render_defaults();
   read_size(L, 2, &ro);
-  read_view(L, 2, &ro);
+  read_view(L, 2, b, &ro);
   lc_LodOptions lo = {.tf = ro.tf, .camera = ro.camera, .width = ro.width, .height = ro.height};
   lc_lua_lod_options(L, 2, b, &lo);
   lc_Selection sel;
@@ -1059,11 +1283,16 @@ static void new_types(lua_State *L)
   static const luaL_Reg none[] = {{NULL, NULL}};
   static const luaL_Reg volume_meta[] = {{"__gc", volume_close}, {"__close", volume_close},
                                          {"__tostring", volume_tostring}, {NULL, NULL}};
-  static const luaL_Reg volume_methods[] = {{"close", volume_close}, {NULL, NULL}};
+  static const luaL_Reg volume_methods[] = {{"close", volume_close}, {"histogram", volume_histogram},
+                                            {"percentile", volume_percentile}, {NULL, NULL}};
   static const luaL_Reg volume_properties[] = {{"dims", volume_dims}, {"grid", volume_grid},
                                                {"spacing", volume_spacing}, {"range", volume_range},
                                                {"block", volume_block}, {"nlevels", volume_nlevels},
-                                               {"nblocks", volume_nblocks}, {"path", volume_path}, {NULL, NULL}};
+                                               {"nblocks", volume_nblocks}, {"path", volume_path},
+                                               {"units", volume_units},
+                                               {"bounds", volume_bounds}, {"center", volume_center},
+                                               {"radius", volume_radius}, {"affine", volume_affine},
+                                               {"origin", volume_origin}, {"space", volume_space}, {NULL, NULL}};
   static const luaL_Reg renderer_meta[] = {{"__gc", renderer_close}, {"__close", renderer_close},
                                            {"__tostring", renderer_tostring}, {NULL, NULL}};
   static const luaL_Reg renderer_methods[] = {{"render", renderer_render}, {"close", renderer_close}, {NULL, NULL}};
@@ -1076,29 +1305,58 @@ static void new_types(lua_State *L)
                                            {"close", image_close}, {NULL, NULL}};
   static const luaL_Reg image_properties[] = {{"width", image_width}, {"height", image_height},
                                               {"stats", image_stats}, {NULL, NULL}};
-  static const luaL_Reg tf_properties[] = {{"points", tf_points}, {"raw", tf_raw}, {NULL, NULL}};
   static const luaL_Reg camera_properties[] = {{"eye", camera_eye}, {"target", camera_target}, {"up", camera_up},
                                                {"fov", camera_fov}, {"ortho_height", camera_ortho_height},
                                                {NULL, NULL}};
   new_type(L, VOLUME, volume_meta, volume_methods, volume_properties);
   new_type(L, RENDERER, renderer_meta, renderer_methods, renderer_properties);
   new_type(L, IMAGE, image_meta, image_methods, image_properties);
-  new_type(L, TF, none, none, tf_properties);
   new_type(L, CAMERA, none, none, camera_properties);
   luaL_newmetatable(L, HOLD);
   lua_pushcfunction(L, hold_end);
   lua_setfield(L, -2, "__close");
   lua_pop(L, 1);
+  luaL_newmetatable(L, HISTOGRAM);
+  lua_pushcfunction(L, histogram_gc);
+  lua_setfield(L, -2, "__gc");
+  lua_pop(L, 1);
 }
 
-int luaopen_lodcast(lua_State *L)
+/* Runs lua/lodcast/NAME.lua of the data folder (text only) with one result. */
+static void run_library_file(lua_State *L, const char *name)
 {
-  static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess}, {"camera", l_camera},
-                                       {"renderer", l_renderer}, {"reference", l_reference}, {"diff", l_diff},
-                                       {"select", l_select}, {"check_options", lc_lua_check_options_function},
-                                       {NULL, NULL}};
-  new_types(L);
-  luaL_newlib(L, functions);
+  char dir[4096];
+  if (lc_data_dir(dir, sizeof dir) != 0)
+    luaL_error(L, "lodcast.tf's helpers need the Lua library (lua/lodcast/%s.lua): set LODCAST_DATA", name);
+  lua_pushfstring(L, "%s/lua/lodcast/%s.lua", dir, name);
+  if (luaL_loadfilex(L, lua_tostring(L, -1), "t") != LUA_OK) lua_error(L);
+  lua_remove(L, -2);
+  lua_call(L, 0, 1);
+}
+
+/* __index of lodcast.tf: the first key it lacks loads its Lua helpers
+   (tf_helpers.lua, given the table and colormaps.lua's maps) into it. */
+static int tf_table_index(lua_State *L)
+{
+  if (lua_getfield(L, LUA_REGISTRYINDEX, "lodcast.tf_helpers") == LUA_TNIL) {
+    run_library_file(L, "tf_helpers");
+    lua_pushvalue(L, 1);
+    run_library_file(L, "colormaps");
+    lua_call(L, 2, 0);
+    lua_pushboolean(L, 1); /* loaded: only after it worked, so a failure says so again */
+    lua_setfield(L, LUA_REGISTRYINDEX, "lodcast.tf_helpers");
+  }
+  lua_settop(L, 2);
+  lua_rawget(L, 1);
+  return 1;
+}
+
+void lc_lua_push_tf_table(lua_State *L)
+{
+  static const luaL_Reg none[] = {{NULL, NULL}};
+  static const luaL_Reg tf_properties[] = {{"points", tf_points}, {"raw", tf_raw}, {"units", tf_units},
+                                           {NULL, NULL}};
+  new_type(L, TF, none, none, tf_properties);
   /* lodcast.tf{points} builds a TF; lodcast.tf.preset(name) looks one up. */
   lua_newtable(L);
   lua_pushcfunction(L, l_tf_preset);
@@ -1108,7 +1366,21 @@ int luaopen_lodcast(lua_State *L)
   lua_newtable(L);
   lua_pushcfunction(L, l_tf_new);
   lua_setfield(L, -2, "__call");
+  lua_pushcfunction(L, tf_table_index);
+  lua_setfield(L, -2, "__index");
   lua_setmetatable(L, -2);
+}
+
+int luaopen_lodcast(lua_State *L)
+{
+  static const luaL_Reg functions[] = {{"open", l_open}, {"preprocess", l_preprocess},
+                                       {"renderer", l_renderer}, {"reference", l_reference}, {"diff", l_diff},
+                                       {"select", l_select}, {"tfplot", l_tfplot},
+                                       {"check_options", lc_lua_check_options_function},
+                                       {NULL, NULL}};
+  new_types(L);
+  luaL_newlib(L, functions);
+  lc_lua_push_tf_table(L);
   lua_setfield(L, -2, "tf");
   lua_newtable(L);
   lua_pushcfunction(L, l_image_load);
@@ -1116,5 +1388,18 @@ int luaopen_lodcast(lua_State *L)
   lua_pushcfunction(L, l_image_new);
   lua_setfield(L, -2, "new");
   lua_setfield(L, -2, "image");
+  /* lodcast.camera{...} builds a camera; lodcast.camera.frame(vol, opts) frames a volume. */
+  lua_newtable(L);
+  lua_pushcfunction(L, l_camera_frame);
+  lua_setfield(L, -2, "frame");
+  lua_newtable(L);
+  lua_pushcfunction(L, l_camera);
+  lua_setfield(L, -2, "__call");
+  lua_setmetatable(L, -2);
+  lua_setfield(L, -2, "camera");
+  /* lodcast.video, lodcast.progress and lodcast.quiet (`lodcast --quiet`: $LODCAST_QUIET) */
+  lc_lua_open_video(L);
+  const char *quiet = getenv("LODCAST_QUIET");
+  lc_lua_open_progress(L, quiet && *quiet && strcmp(quiet, "0") != 0);
   return 1;
 }

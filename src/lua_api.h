@@ -11,6 +11,11 @@
 /* Opens the module and leaves it on the stack (the package.preload loader). */
 int luaopen_lodcast(lua_State *L);
 
+/* Registers the lodcast.TF type and pushes the table lodcast.tf (callable:
+   lodcast.tf{points}; preset, presets, and the helpers of lua/lodcast/
+   tf_helpers.lua, loaded on first use): all a TF file may reach. */
+void lc_lua_push_tf_table(lua_State *L);
+
 /* Field `shading` of the table at t into *out: true (VTK's lighting,
    lc_shading_defaults), false (off), or {ambient=, diffuse=, specular=,
    shininess=} (on, the fields left out at VTK's); nil leaves *out as it was.

@@ -14,6 +14,7 @@
 #include "clock.h"
 #include "pool.h"
 #include "render.h"
+#include "space.h"
 #include "tf.h"
 
 struct lc_Reference {
@@ -66,7 +67,8 @@ typedef struct Frame {
   const lc_Reference *ref;
   const lc_RenderOptions *opt;
   lc_CameraBasis cam;
-  double step_world, value_scale, value_bias, box[3];
+  double step_world, value_scale, value_bias, box[3]; /* box: dims, in voxel units */
+  lc_Space space;
   double grad_to_world[9], data_scale; /* lc_gradient_to_world; data units per stored unit */
   lc_Image *img;
   atomic_uint_fast64_t samples, rays_in_volume, rays_capped;
@@ -114,17 +116,20 @@ static void gradient_at(const lc_Reference *ref, const double p[3], double g[3])
 }
 
 /* The kernel's shade() in double: gradient opacity on rgba's uncorrected
-   opacity, then the lighting of lc_Shading for a ray along dir (world, unit).
-   Returns the opacity corrected for the step. */
+   opacity, then the lighting of lc_Shading for a ray along dir (voxel units
+   per world unit along a unit world direction, so that g.dir, g the gradient
+   per voxel, is the world gradient's dot product with it). Returns the
+   opacity corrected for the step. */
 static double shade_sample(const Frame *f, const double p[3], const double dir[3], double rgba[4])
 {
   const lc_RenderOptions *opt = f->opt;
-  double g[3], gw[3], len = 0, along = 0;
+  double g[3], len = 0, along = 0;
   gradient_at(f->ref, p, g);
   for (int r = 0; r < 3; r++) {
-    gw[r] = f->grad_to_world[3 * r] * g[0] + f->grad_to_world[3 * r + 1] * g[1] + f->grad_to_world[3 * r + 2] * g[2];
-    len += gw[r] * gw[r];
-    along += gw[r] * dir[r];
+    const double gw = f->grad_to_world[3 * r] * g[0] + f->grad_to_world[3 * r + 1] * g[1] +
+                      f->grad_to_world[3 * r + 2] * g[2];
+    len += gw * gw;
+    along += g[r] * dir[r];
   }
   len = sqrt(len);
   if (opt->gradient_opacity.on) {
@@ -168,7 +173,10 @@ static void render_row(void *ctx, int worker, size_t y)
   const int gradients = lc_render_needs_gradients(opt);
   for (uint32_t x = 0; x < opt->width; x++) {
     double o[3], dir[3], t0, t1, color[3] = {0, 0, 0}, alpha = 0;
-    lc_camera_ray(&f->cam, opt->width, opt->height, x, (uint32_t)y, o, dir);
+    double world_o[3], world_dir[3];
+    lc_camera_ray(&f->cam, opt->width, opt->height, x, (uint32_t)y, world_o, world_dir);
+    lc_space_to_cell(&f->space, world_o, o); /* in voxel units, t still world length */
+    lc_space_vector_to_cell(&f->space, world_dir, dir);
     const double phase = opt->jitter ? (double)lc_jitter_phase(x, (uint32_t)y) : 0.5;
     if (ray_box(o, dir, f->box, &t0, &t1)) {
       in_volume++;
@@ -180,7 +188,7 @@ static void render_row(void *ctx, int worker, size_t y)
           break;
         }
         double p[3];
-        for (int a = 0; a < 3; a++) p[a] = (o[a] + t * dir[a]) / h->spacing[a];
+        for (int a = 0; a < 3; a++) p[a] = o[a] + t * dir[a];
         double v = trilinear(f->ref, p) * f->value_scale + f->value_bias, rgba[4];
         lc_tf_eval(opt->tf, v, h->value_min, h->value_max, rgba);
         double a = gradients && rgba[3] > 0 ? shade_sample(f, p, dir, rgba) : 1.0 - pow(1.0 - rgba[3], opt->step);
@@ -217,7 +225,8 @@ int lc_reference_render(lc_Reference *ref, const lc_RenderOptions *opt, lc_Image
   lc_gradient_to_world(h, f.grad_to_world);
   f.data_scale = f.value_scale * (h->value_max - h->value_min);
   f.step_world = lc_render_step_world(opt, h);
-  for (int a = 0; a < 3; a++) f.box[a] = h->dims[a] * h->spacing[a];
+  for (int a = 0; a < 3; a++) f.box[a] = h->dims[a];
+  lc_space_from_header(h, &f.space);
   if (!(f.img = lc_image_new(opt->width, opt->height, err))) return err ? err->code : LC_E_NOMEM;
   lc_Pool *pool = lc_pool_new(lc_cpu_count());
   if (!pool) {

@@ -3,6 +3,8 @@
 #include <math.h>
 #include <string.h>
 
+#include "space.h"
+
 lc_RenderOptions lc_render_defaults(void)
 {
   return (lc_RenderOptions){.width = 512, .height = 512, .tf_size = 0, .step = 0.5,
@@ -19,13 +21,15 @@ int lc_render_needs_gradients(const lc_RenderOptions *opt)
   return opt->shading.on || opt->gradient_opacity.on;
 }
 
-/* One function maps gradients for the kernel and the reference alike. The
-   index -> world linear part comes from the spacing today, diag(spacing), so
-   G = diag(1 / spacing). */
+/* One function maps gradients for the kernel and the reference alike: G is
+   the transposed inverse of the index -> world linear part (space.c: the
+   header's affine, diag(spacing) for a file without orientation). */
 void lc_gradient_to_world(const lc_BrickHeader *h, double g[9])
 {
-  for (int i = 0; i < 9; i++) g[i] = 0;
-  for (int a = 0; a < 3; a++) g[4 * a] = 1.0 / h->spacing[a];
+  double lin[3][3], inv[3][3];
+  lc_space_linear(h, lin, inv);
+  for (int r = 0; r < 3; r++)
+    for (int c = 0; c < 3; c++) g[3 * r + c] = inv[c][r];
 }
 
 static int check_shading(const lc_RenderOptions *opt, lc_Err *err)

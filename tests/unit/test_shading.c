@@ -13,6 +13,7 @@
 #include "check.h"
 #include "lodcast.h"
 #include "render.h"
+#include "space.h"
 
 static char tmpdir[1024];
 static lc_Renderer *renderer;
@@ -54,8 +55,29 @@ static lc_Brick *prep_made(const char *name, int n, const char *spacings, uint32
   return prep_file(path, name, block);
 }
 
-/* Looking at the volume's centre along `dir` (unit), from `dist` times the
-   box's half diagonal. */
+/* Maps a camera set in the volume's own frame (voxel units times spacing, the
+   box [0, dims * spacing)) into world through the file's affine (as
+   test_render.c does: the chest's MetaImage flips y and z). */
+static lc_Camera in_world(const lc_BrickHeader *h, lc_Camera c)
+{
+  lc_Space s;
+  lc_space_from_header(h, &s);
+  double eye[3], target[3], up[3], zero[3] = {0, 0, 0}, origin[3];
+  for (int a = 0; a < 3; a++) {
+    eye[a] = c.eye[a] / h->spacing[a];
+    target[a] = c.target[a] / h->spacing[a];
+    up[a] = c.up[a] / h->spacing[a];
+  }
+  lc_space_to_world(&s, eye, c.eye);
+  lc_space_to_world(&s, target, c.target);
+  lc_space_to_world(&s, up, c.up);
+  lc_space_to_world(&s, zero, origin);
+  for (int a = 0; a < 3; a++) c.up[a] -= origin[a];
+  return c;
+}
+
+/* Looking at the volume's centre along `dir` (unit, in the volume's own
+   frame), from `dist` times the box's half diagonal. */
 static lc_Camera view(const lc_BrickHeader *h, const double dir[3], double dist, int ortho)
 {
   lc_Camera c = {.fov = 30, .ortho = ortho, .up = {0, 0, 1}};
@@ -67,7 +89,7 @@ static lc_Camera view(const lc_BrickHeader *h, const double dir[3], double dist,
   r = sqrt(r);
   for (int a = 0; a < 3; a++) c.eye[a] = c.target[a] - dir[a] * dist * r;
   c.ortho_height = 2.2 * r;
-  return c;
+  return in_world(h, c);
 }
 
 static lc_RenderOptions shaded_options(const lc_Brick *b, const lc_TF *tf, const double dir[3], int ortho,
