@@ -3,8 +3,9 @@
    and orthographic, shading and gradient opacity, the shortcuts against the
    general path), both against the colour Blinn-Phong predicts for a linear
    ramp (whose gradient is known: with anisotropic spacing too, and a constant
-   volume for the zero gradient), gradient opacity against the TF it amounts
-   to, jitter's phases and the same jitter in both renderers, and bad options. */
+   volume for the zero gradient, and a sheared affine), a turned and moved
+   volume lit as the axis-aligned one, gradient opacity against the TF it amounts to, jitter's
+   phases and the same jitter in both renderers, and bad options. */
 #include <stdint.h>
 #include <string.h>
 #include <unistd.h>
@@ -37,22 +38,31 @@ static lc_Brick *prep_file(const char *input, const char *name, uint32_t block)
   return b;
 }
 
-/* An n^3 u8 volume of value(x, y, z) with NRRD spacings, in blocks of `block`. */
-static lc_Brick *prep_made(const char *name, int n, const char *spacings, uint32_t block,
-                           uint8_t (*value)(int, int, int))
+/* An n^3 u8 volume of value(x, y, z) with the NRRD geometry lines given, in
+   blocks of `block`. */
+static lc_Brick *prep_placed(const char *name, int n, const char *geometry, uint32_t block,
+                             uint8_t (*value)(int, int, int))
 {
   char path[1200];
   snprintf(path, sizeof path, "%s/%s.nrrd", tmpdir, name);
   FILE *f = fopen(path, "wb");
   CHECK(f != NULL, "%s: cannot write", path);
   if (!f) return NULL;
-  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: %d %d %d\nspacings: %s\nencoding: raw\n\n", n, n, n,
-          spacings);
+  fprintf(f, "NRRD0004\ntype: uchar\ndimension: 3\nsizes: %d %d %d\n%sencoding: raw\n\n", n, n, n, geometry);
   for (int z = 0; z < n; z++)
     for (int y = 0; y < n; y++)
       for (int x = 0; x < n; x++) fputc(value(x, y, z), f);
   fclose(f);
   return prep_file(path, name, block);
+}
+
+/* The same with NRRD spacings ("1 1 2.5"): no orientation. */
+static lc_Brick *prep_made(const char *name, int n, const char *spacings, uint32_t block,
+                           uint8_t (*value)(int, int, int))
+{
+  char geometry[200];
+  snprintf(geometry, sizeof geometry, "spacings: %s\n", spacings);
+  return prep_placed(name, n, geometry, block, value);
 }
 
 /* Maps a camera set in the volume's own frame (voxel units times spacing, the
@@ -208,6 +218,58 @@ static void test_ball(const char *spacings)
   lc_brick_close(b);
 }
 
+/* The ball with spacing 1 x 1 x 2.5 axis-aligned, and the same voxels turned
+   (space directions: a rotation by 30 degrees about z after 20 about x, times
+   the spacing) and moved: lit from the same camera relative to the volume
+   (test_render.c's mapping through the affine), the images are one, kernel
+   (II and NB) and reference alike. (A rotation leaves |G g| as it is, so this
+   shows the lit ray setup follows the affine; the sheared ramp below shows G.) */
+static void test_turned_affine(void)
+{
+  const double cz = cos(M_PI / 6), sz = sin(M_PI / 6), cx = cos(M_PI / 9), sx = sin(M_PI / 9);
+  const double rot[3][3] = {{cz, -sz * cx, sz * sx}, {sz, cz * cx, -cz * sx}, {0, sx, cx}}, spacing[3] = {1, 1, 2.5};
+  char geometry[600];
+  int len = snprintf(geometry, sizeof geometry, "space: right-anterior-superior\nspace directions:");
+  for (int c = 0; c < 3; c++)
+    len += snprintf(geometry + len, sizeof geometry - (size_t)len, " (%.17g,%.17g,%.17g)", rot[0][c] * spacing[c],
+                    rot[1][c] * spacing[c], rot[2][c] * spacing[c]);
+  snprintf(geometry + len, sizeof geometry - (size_t)len, "\nspace origin: (-40,25,300)\n");
+  lc_Brick *plain = prep_made("ball-plain", 32, "1 1 2.5", 16, ball);
+  lc_Brick *turned = prep_placed("ball-turned", 32, geometry, 16, ball);
+  lc_Err err = {0};
+  lc_Reference *ref[2] = {plain ? lc_reference_new(plain, &err) : NULL, turned ? lc_reference_new(turned, &err) : NULL};
+  CHECK(ref[0] && ref[1], "references: %s", err.msg);
+  const double points[3][5] = {{0.0, 0, 0, 0, 0}, {0.3, 0.9, 0.6, 0.4, 0.05}, {0.6, 1, 1, 1, 0.6}};
+  lc_TF tf;
+  lc_tf_init(&tf, points, 3, 0, &err);
+  const double dir[3] = {-0.6, 0.64, -0.48};
+  for (int k = 0; k < 3 && ref[0] && ref[1]; k++) {
+    lc_Image *img[2] = {NULL, NULL};
+    for (int v = 0; v < 2; v++) {
+      lc_Brick *b = v ? turned : plain;
+      lc_RenderOptions opt = shaded_options(b, &tf, dir, 0, 96);
+      opt.sampling = k == 1 ? LC_NB : LC_II;
+      int rc = k == 2 ? lc_reference_render(ref[v], &opt, &img[v], NULL, &err)
+                      : lc_render(renderer, b, &opt, &img[v], NULL, &err);
+      CHECK(rc == LC_OK, "turned ball: %s", err.msg);
+    }
+    lc_DiffStats d;
+    const char *what = k == 0 ? "II" : k == 1 ? "NB" : "reference";
+    if (img[0] && img[1] && lc_image_diff(img[0], img[1], &d, NULL, &err) == LC_OK) {
+      printf("  lit ball turned and moved, %s: mean dE76 %.3f max %.3f from the axis-aligned one\n", what,
+             d.de76_mean, d.de76_max);
+      CHECK(d.de76_mean < 0.05 && d.de76_max < 2, "lit ball turned, %s: mean dE76 %.3f max %.3f", what, d.de76_mean,
+            d.de76_max);
+    }
+    lc_image_free(img[0]);
+    lc_image_free(img[1]);
+  }
+  lc_reference_free(ref[0]);
+  lc_reference_free(ref[1]);
+  lc_brick_close(plain);
+  lc_brick_close(turned);
+}
+
 /* The ramp 4x + 3z: an index-space gradient (4, 0, 3), in world units
    (4 / sx, 0, 3 / sz). */
 static uint8_t ramp(int x, int y, int z)
@@ -291,6 +353,76 @@ static void test_ramp_colour(const char *spacings, const double s[3], uint32_t b
     if (rc == LC_OK)
       CHECK(centre_error(img, 0.5 * 0.8) <= 0.5, "constant volume, %s: zero gradient lit %.2f levels from %.1f",
             k ? "reference" : "kernel", centre_error(img, 0.4), 0.4 * 255);
+    lc_image_free(img);
+  }
+  lc_reference_free(ref);
+  lc_brick_close(b);
+}
+
+/* The ramp 4x + 3z under a sheared affine (space directions (1,0,0.6),
+   (0,1,0), (0.4,0,2)): its world gradient is A^-T (4, 0, 3), not what the
+   column norms alone (the spacing) would give; an orthographic view lit with
+   VTK's lighting shows Blinn-Phong's grey for that normal, kernel and
+   reference, and the normal without the shear would be more than 3 levels
+   off. */
+static void test_sheared_ramp(void)
+{
+  const double A[3][3] = {{1, 0, 0.4}, {0, 1, 0}, {0.6, 0, 2}}; /* columns: the axes' directions */
+  char geometry[400];
+  snprintf(geometry, sizeof geometry, "space: right-anterior-superior\nspace directions: (%g,%g,%g) (%g,%g,%g) "
+           "(%g,%g,%g)\nspace origin: (5,-3,7)\n", A[0][0], A[1][0], A[2][0], A[0][1], A[1][1], A[2][1], A[0][2],
+           A[1][2], A[2][2]);
+  lc_Brick *b = prep_placed("ramp-sheared", 32, geometry, 16, ramp);
+  lc_Err err = {0};
+  lc_Reference *ref = b ? lc_reference_new(b, &err) : NULL;
+  CHECK(!b || ref, "reference: %s", err.msg);
+  if (!ref) {
+    lc_brick_close(b);
+    return;
+  }
+  const double grey[2][5] = {{0, 0.5, 0.5, 0.5, 1}, {1, 0.5, 0.5, 0.5, 1}};
+  lc_TF tf;
+  lc_tf_init(&tf, grey, 2, 0, &err);
+  const double len = sqrt(0.6 * 0.6 + 1 + 0.5 * 0.5), dir[3] = {0.6 / len, 1 / len, -0.5 / len};
+  lc_RenderOptions opt = shaded_options(b, &tf, dir, 1, 64);
+  opt.camera.ortho_height = 12;
+  double d[3], dn = 0;
+  for (int a = 0; a < 3; a++) {
+    d[a] = opt.camera.target[a] - opt.camera.eye[a];
+    dn += d[a] * d[a];
+  }
+  /* A^-T g by solving A^T n = g; column norms alone: g_i / |A e_i|. */
+  const double g[3] = {4, 0, 3};
+  double At[3][3], n[3], naive[3], nl = 0, nv = 0, c = 0, ci = 0;
+  for (int r = 0; r < 3; r++)
+    for (int k = 0; k < 3; k++) At[r][k] = A[k][r];
+  const double det = At[0][0] * (At[1][1] * At[2][2] - At[1][2] * At[2][1]) -
+                     At[0][1] * (At[1][0] * At[2][2] - At[1][2] * At[2][0]) +
+                     At[0][2] * (At[1][0] * At[2][1] - At[1][1] * At[2][0]);
+  for (int i = 0; i < 3; i++) { /* Cramer's rule */
+    double M[3][3];
+    memcpy(M, At, sizeof M);
+    for (int r = 0; r < 3; r++) M[r][i] = g[r];
+    n[i] = (M[0][0] * (M[1][1] * M[2][2] - M[1][2] * M[2][1]) - M[0][1] * (M[1][0] * M[2][2] - M[1][2] * M[2][0]) +
+            M[0][2] * (M[1][0] * M[2][1] - M[1][1] * M[2][0])) / det;
+    const double norm = sqrt(A[0][i] * A[0][i] + A[1][i] * A[1][i] + A[2][i] * A[2][i]);
+    naive[i] = g[i] / norm;
+    nl += n[i] * n[i];
+    nv += naive[i] * naive[i];
+  }
+  for (int a = 0; a < 3; a++) c += n[a] * d[a], ci += naive[a] * d[a];
+  c = fabs(c) / sqrt(nl * dn), ci = fabs(ci) / sqrt(nv * dn);
+  const double want = 0.5 * (0.1 + 0.7 * c) + 0.2 * pow(c, 10), without = 0.5 * (0.1 + 0.7 * ci) + 0.2 * pow(ci, 10);
+  CHECK(fabs(want - without) * 255 > 3, "the shear moves the lit grey by %.1f levels only", fabs(want - without) * 255);
+  for (int k = 0; k < 2; k++) {
+    lc_Image *img = NULL;
+    int rc = k ? lc_reference_render(ref, &opt, &img, NULL, &err) : lc_render(renderer, b, &opt, &img, NULL, &err);
+    CHECK(rc == LC_OK, "sheared ramp: %s", err.msg);
+    if (rc != LC_OK) continue;
+    const double e = centre_error(img, want);
+    printf("  ramp, sheared affine, %s: lit grey %.2f levels from Blinn-Phong's %.1f (without the shear %.1f)\n",
+           k ? "reference" : "II", e, 255 * want, 255 * without);
+    CHECK(e <= 1.5, "sheared ramp, %s: %.2f levels from %.1f", k ? "reference" : "II", e, 255 * want);
     lc_image_free(img);
   }
   lc_reference_free(ref);
@@ -499,6 +631,8 @@ int main(void)
   test_ramp_colour("1 1 3", (const double[3]){1, 1, 3}, 16);
   test_ramp_colour("2 1 1", (const double[3]){2, 1, 1}, 32);
   test_gradient_opacity();
+  test_turned_affine();
+  test_sheared_ramp();
   if (chest) test_shortcuts(chest, &skin_bone);
   if (chest) test_jitter(chest, &skin_bone);
   if (chest) test_bad_options(chest, &skin_bone);
