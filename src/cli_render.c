@@ -22,6 +22,8 @@ typedef struct RenderArgs {
   int view;        /* lc_View, when --view is given */
   int no_fill;     /* --no-fill: the budget only coarsens the policy's choice */
   double threshold, budget_mb;
+  double shade[4];  /* --shade: ambient, diffuse, specular, shininess */
+  double gradient_opacity[2];
 } RenderArgs;
 
 static int parse_sampling(const char *word, int *out)
@@ -99,6 +101,14 @@ static const lc_CliOption options[] = {
    .help = "with --budget: a cap that only coarsens the policy's choice where it is over, never refines it"},
   {.name = "--background", .kind = LC_CLI_TRIPLE, .offset = offsetof(RenderArgs, opt.background), .value = "r,g,b",
    .help = "background colour (default 0,0,0)", .lo = 0, .hi = 1},
+  {.name = "--shade", .kind = LC_CLI_QUAD, .offset = offsetof(RenderArgs, shade), .value = "A,D,S,N",
+   .help = "light samples: Blinn-Phong by a headlight, ambient A, diffuse D, specular S in 0..1, shininess N "
+           "(default VTK's 0.1,0.7,0.2,10; overrides a TF file's shading)", .lo = 0, .hi = 128, .optional_value = 1},
+  {.name = "--gradient-opacity", .kind = LC_CLI_PAIR, .offset = offsetof(RenderArgs, gradient_opacity),
+   .value = "LO,HI", .help = "opacity times a ramp of the gradient magnitude, 0 at LO, 1 at HI (data units per mm)",
+   .lo = 0, .hi = LC_CLI_UNBOUNDED},
+  {.name = "--jitter", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, opt.jitter),
+   .help = "each pixel's first sample a fixed fraction of a step in, from a hash of the pixel (no wood-grain rings)"},
   {.name = "--tf-size", .kind = LC_CLI_U32, .offset = offsetof(RenderArgs, opt.tf_size), .value = "N",
    .help = "TF table entries (default: 8 per narrowest gap between the TF's points, 1024..65536)", .lo = 2,
    .hi = LC_TF_MAX_SIZE},
@@ -135,6 +145,19 @@ static int resolve_lod(RenderArgs *a, const lc_CliParsed *p)
   return LC_CLI_PROCEED;
 }
 
+/* Lighting and gradient opacity: the TF file's, unless the options say. */
+static void resolve_look(RenderArgs *a, const lc_CliParsed *p, const lc_TfLook *look)
+{
+  a->opt.shading = look->shading;
+  a->opt.gradient_opacity = look->gradient_opacity;
+  if (given(p, "--shade"))
+    a->opt.shading = (lc_Shading){.on = 1, .ambient = a->shade[0], .diffuse = a->shade[1],
+                                  .specular = a->shade[2], .shininess = a->shade[3]};
+  if (given(p, "--gradient-opacity"))
+    a->opt.gradient_opacity = (lc_GradientOpacity){.on = 1, .lo = a->gradient_opacity[0],
+                                                   .hi = a->gradient_opacity[1]};
+}
+
 /* Parses argv into a and loads the TF into tf (a->opt.tf points at it), checking
    everything that needs no file. LC_CLI_PROCEED, or the exit status. */
 static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliParsed *p)
@@ -146,8 +169,10 @@ static int read_args(int argc, char **argv, RenderArgs *a, lc_TF *tf, lc_CliPars
   a->opt.sampling = (lc_Sampling)a->sampling;
   a->opt.camera.ortho = given(p, "--ortho") > given(p, "--fov");
   if ((status = resolve_lod(a, p)) != LC_CLI_PROCEED) return status;
-  if ((status = lc_cli_load_tf(NAME, a->tf, tf)) != 0) return status;
+  lc_TfLook look;
+  if ((status = lc_cli_load_tf(NAME, a->tf, tf, &look)) != 0) return status;
   a->opt.tf = tf;
+  resolve_look(a, p, &look);
   lc_Err err = {0};
   if (lc_render_check_options(&a->opt, &err) != LC_OK) return lc_cli_usage_error(NAME, "%s", err.msg);
   return LC_CLI_PROCEED;
@@ -230,6 +255,9 @@ static void print_summary(const RenderArgs *a, const char *input, const lc_Brick
          (unsigned long long)st->samples, (unsigned long long)st->atlas_bytes);
   for (uint32_t k = 0; k < h->levels; k++) printf("%s%u", k ? "/" : "", st->blocks_per_level[k]);
   printf(" (%u culled)", st->culled);
+  if (a->opt.shading.on) printf(", lit");
+  if (a->opt.gradient_opacity.on) printf(", gradient opacity");
+  if (a->opt.jitter) printf(", jittered");
   if (a->lod) {
     printf(", lod %s", lc_lod_policy_name((lc_LodPolicy)a->policy));
     if (a->policy != LC_LOD_FIXED) printf(" threshold %g", a->threshold);
@@ -260,6 +288,9 @@ static int run_render(int argc, char **argv)
   a.size[0] = a.opt.width;
   a.size[1] = a.opt.height;
   a.sampling = a.opt.sampling;
+  const lc_Shading vtk = lc_shading_defaults();
+  const double shade[4] = {vtk.ambient, vtk.diffuse, vtk.specular, vtk.shininess};
+  memcpy(a.shade, shade, sizeof shade);
   lc_TF tf;
   lc_CliParsed p;
   int status = read_args(argc, argv, &a, &tf, &p);

@@ -11,10 +11,11 @@ static int is_tf_file(const char *name)
   return len > 4 && strcmp(name + len - 4, ".lua") == 0;
 }
 
-int lc_cli_load_tf(const char *cmd, const char *name, lc_TF *tf)
+int lc_cli_load_tf(const char *cmd, const char *name, lc_TF *tf, lc_TfLook *look)
 {
   lc_Err err = {0};
-  if (is_tf_file(name)) return lc_tf_load_lua(name, tf, &err) == LC_OK ? 0 : lc_cli_failure(cmd, "%s", err.msg);
+  if (look) *look = (lc_TfLook){0};
+  if (is_tf_file(name)) return lc_tf_load_lua(name, tf, look, &err) == LC_OK ? 0 : lc_cli_failure(cmd, "%s", err.msg);
   for (const char *k = lc_tf_preset_names(); *k;) {
     size_t len = strcspn(k, ",");
     if (len == strlen(name) && strncmp(k, name, len) == 0) return 0;

@@ -56,7 +56,7 @@ static int run_tfplot(int argc, char **argv)
     return lc_cli_usage_error(NAME, "--range %s: needs LO,HI, two finite numbers with LO < HI", a.range);
   opt.has_range = a.range != NULL;
   lc_TF tf;
-  if ((status = lc_cli_load_tf(NAME, a.tf, &tf)) != 0) return status;
+  if ((status = lc_cli_load_tf(NAME, a.tf, &tf, NULL)) != 0) return status;
   const char *input = p.operands[0];
   char title[1200];
   snprintf(title, sizeof title, "%s: --tf %s", input, a.tf);
