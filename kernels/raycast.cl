@@ -3,7 +3,8 @@
    host). Built with -DLC_ATLAS_T=uchar or ushort, and with -DLC_GRADIENTS for
    the variant that lights samples and weighs their opacity by the gradient
    (built only when a frame asks for either, so unshaded frames run the plain
-   loop). One work item per pixel. */
+   loop), and with -DLC_PREINT for pre-integrated TF tables (tf then holds
+   n x n segment tables, n = fp->tf_size). One work item per pixel. */
 
 /* Trilinear fetch inside one brick of n^3 voxels at `base`; q is the position in
    the brick's own voxel units less half a voxel (voxel i's centre at q = i),
@@ -270,6 +271,35 @@ static float4 tf_lookup(global const float4 *tf, uint size, float v)
   return mix(tf[i], tf[i + 1], x - (float)i);
 }
 
+#ifdef LC_PREINT
+/* The segment from value `front` to value `back` in an n x n pre-integrated
+   table (entry [back * n + front]: associated colour, opacity), bilinear on
+   the associated colour as Engel et al. do; returned straight. */
+static float4 tf_lookup_segment(global const float4 *tf, uint n, float front, float back)
+{
+  float2 x = clamp((float2)(front, back), 0.0f, 1.0f) * (float)(n - 1);
+  uint2 i = min(convert_uint2(x), (uint2)(n - 2));
+  float2 t = x - convert_float2(i);
+  uint p = i.y * n + i.x;
+  float4 c = mix(mix(tf[p], tf[p + 1], t.x), mix(tf[p + n], tf[p + n + 1], t.x), t.y);
+  return (float4)(c.w > 0.0f ? c.xyz / c.w : (float3)(0.0f), c.w);
+}
+
+/* The stored value of the ray's sample k, wherever it lies (the sample before
+   skipped space ends: the front of the next segment). */
+static float sample_value(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                          constant lc_FrameParams *fp, float3 p_first, float3 p_step, float k)
+{
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  int3 own = clamp(convert_int3(floor((p_first + k * p_step) * (1.0f / (float)fp->block))), (int3)(0), gmax);
+  lc_BrickRef ref = bricks[(uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z)];
+  if (fp->sampling != LC_SAMPLING_II) return block_sample(atlas, fp, own, ref, p_first, p_step, k);
+  BlockView v = block_view(fp, ref, own, p_first, p_step);
+  uint unused = 0;
+  return ii_sample(atlas, bricks, fp, &v, p_first, p_step, k, &unused);
+}
+#endif
+
 /* The first k whose sample t0 + (k + phase) step is at or past t. */
 static uint first_sample_past(float t, float t0, float step, float phase)
 {
@@ -330,6 +360,12 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     float3 p_first = po + (t0 + phase * step) * pd, p_step = step * pd;
     uint k = 0;
     int opaque = 0;
+#ifdef LC_PREINT
+    /* The segment ending at sample k starts at the previous sample (front,
+       2^j_front base steps back); the first has none and takes its own value. */
+    float front = 0.0f;
+    uint j_front = 0, has_front = 0;
+#endif
     /* One pass of the outer loop per block the ray crosses (per cell where
        some of the block's cells are skipped). */
     while (!opaque && samples < fp->max_samples) {
@@ -347,6 +383,13 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
         if (mask != 0xffu) exit = fmin(box_exit(po, pd, cell_lo, cell_lo + 0.5f * B), t1);
         if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
           k = max(k + 1, first_sample_past(exit, t0, step, phase));
+#ifdef LC_PREINT
+          /* The next segment starts at the last sample skipped, one base step back. */
+          has_front = t0 + ((float)k + phase) * step < t1;
+          if (has_front)
+            front = sample_value(atlas, bricks, fp, p_first, p_step, (float)(k - 1)) * fp->value_scale + fp->value_bias;
+          j_front = 0;
+#endif
           continue;
         }
       }
@@ -360,12 +403,21 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
                         ? ii_sample(atlas, bricks, fp, &v, p_first, p_step, (float)k, &blended)
                         : brick_fetch(atlas, v.offset, v.n, v.ray.first + (float)k * v.ray.step);
         uint j = fp->adaptive ? adaptive_shift(v.level, k_block_exit, k) : 0u;
-        float4 c = tf_lookup(tf + j * fp->tf_size, fp->tf_size, raw * fp->value_scale + fp->value_bias);
+        float value = raw * fp->value_scale + fp->value_bias;
+#ifdef LC_PREINT
+        uint j_seg = j_front; /* the segment's length, whose table it takes */
+        float4 c = tf_lookup_segment(tf + j_seg * fp->tf_size * fp->tf_size, fp->tf_size, has_front ? front : value,
+                                     value);
+        front = value, j_front = j, has_front = 1;
+#else
+        uint j_seg = j;       /* the step ahead, whose table it takes */
+        float4 c = tf_lookup(tf + j * fp->tf_size, fp->tf_size, value);
+#endif
 #ifdef LC_GRADIENTS
         if (c.w > 0.0f) { /* a transparent sample stays so: no gradient needed */
           float3 bp = v.ray.first + (float)k * v.ray.step;
           float3 g = gradient_at(atlas, bricks, fp, &v, p_first + (float)k * p_step, bp);
-          c = shade(fp, c, g, pd, fp->step_voxels * (float)(1u << j));
+          c = shade(fp, c, g, pd, fp->step_voxels * (float)(1u << j_seg));
         }
 #endif
         samples++;

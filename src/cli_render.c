@@ -109,6 +109,9 @@ static const lc_CliOption options[] = {
    .lo = 0, .hi = LC_CLI_UNBOUNDED},
   {.name = "--jitter", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, opt.jitter),
    .help = "each pixel's first sample a fixed fraction of a step in, from a hash of the pixel (no wood-grain rings)"},
+  {.name = "--preintegrate", .kind = LC_CLI_FLAG, .offset = offsetof(RenderArgs, opt.preintegrate),
+   .help = "pre-integrated TF: each sample takes the TF integrated over the values since the previous one, "
+           "so features thinner than a step show (256x256 tables)"},
   {.name = "--tf-size", .kind = LC_CLI_U32, .offset = offsetof(RenderArgs, opt.tf_size), .value = "N",
    .help = "TF table entries (default: 8 per narrowest gap between the TF's points, 1024..65536)", .lo = 2,
    .hi = LC_TF_MAX_SIZE},
@@ -258,6 +261,7 @@ static void print_summary(const RenderArgs *a, const char *input, const lc_Brick
   if (a->opt.shading.on) printf(", lit");
   if (a->opt.gradient_opacity.on) printf(", gradient opacity");
   if (a->opt.jitter) printf(", jittered");
+  if (a->opt.preintegrate) printf(", pre-integrated");
   if (a->lod) {
     printf(", lod %s", lc_lod_policy_name((lc_LodPolicy)a->policy));
     if (a->policy != LC_LOD_FIXED) printf(" threshold %g", a->threshold);

@@ -694,7 +694,21 @@ typedef struct lc_RenderOptions {
   int jitter;                /* each pixel's first sample at a fixed fraction of a step in [0, 1)
                                 from the entry, a hash of the pixel's coordinates, not at 1/2: the
                                 same image every time, without wood-grain rings */
+  int preintegrate;          /* each sample takes the segment from the previous sample (Engel et al.
+                                2001): the TF integrated over the values between the two, so a
+                                feature narrower than a step is not missed; a ray's first sample
+                                (and the first after skipped space, where the skipped sample is
+                                fetched) has its own segment. The OpenCL renderer looks segments
+                                up in LC_PREINT_SIZE^2 tables (its pre-integrated kernel, built on
+                                first use); the CPU reference integrates each one in double */
 } lc_RenderOptions;
+
+/* Pre-integrated tables: entries per axis over the normalised value (a
+   table of 256^2 RGBA floats is 1 MiB, one per adaptive step length).
+   Exact on the stored values of u8 data over 0..255; on u16 a feature
+   narrower than 1/255 of the range is spread over one table cell (its
+   integral kept by the cells across it), not missed. */
+#define LC_PREINT_SIZE 256u
 
 /* No ray takes more samples than this (lc_RenderStats.rays_capped counts the
    rays stopped there): a bound on the work of a frame however fine the step

@@ -670,12 +670,14 @@ void lc_lua_read_gradient_opacity(lua_State *L, int t, const char *what, lc_Grad
   lua_pop(L, 1);
 }
 
-/* shading=, gradient_opacity=, jitter=: lighting, opacity by gradient, first-sample offsets. */
+/* shading=, gradient_opacity=, jitter=, preintegrate=: lighting, opacity by
+   gradient, first-sample offsets, pre-integrated segments. */
 static void read_look(lua_State *L, int t, const char *what, lc_RenderOptions *opt)
 {
   lc_lua_read_shading(L, t, what, &opt->shading);
   lc_lua_read_gradient_opacity(L, t, what, &opt->gradient_opacity);
   opt->jitter = lc_lua_opt_boolean(L, t, "jitter", 0);
+  opt->preintegrate = lc_lua_opt_boolean(L, t, "preintegrate", 0);
 }
 
 /* width= and height= for the calls that have no renderer. */
@@ -1087,7 +1089,7 @@ static int renderer_render(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background", "sampling",
                                         "adaptive", "level", "levels", "lod", "mode", "prefetch", "shading",
-                                        "gradient_opacity", "jitter", NULL};
+                                        "gradient_opacity", "jitter", "preintegrate", NULL};
   LRenderer *r = checkrenderer(L, 1);
   lc_Brick *b = checkvolume(L, 2);
   luaL_checktype(L, 3, LUA_TTABLE);
@@ -1150,7 +1152,8 @@ static int renderer_tostring(lua_State *L)
 static int l_reference(lua_State *L)
 {
   static const char *const options[] = {"camera", "tf", "step", "ert", "tf_size", "background",
-                                        "width", "height", "shading", "gradient_opacity", "jitter", NULL};
+                                        "width", "height", "shading", "gradient_opacity", "jitter", "preintegrate",
+                                        NULL};
   LVolume *v = tovolume(L, 1);
   lc_Brick *b = checkvolume(L, 1);
   luaL_checktype(L, 2, LUA_TTABLE);

@@ -32,9 +32,9 @@ struct lc_Renderer {
   lc_CLContext cl;
   char device[520];
   char *source;                 /* lc_shared.h + raycast.cl */
-  cl_program program[2][2];     /* [plain, gradients] per stored type ([0] uchar, [1] ushort); each
-                                   built on first use, so unshaded frames never build the gradient one */
-  cl_kernel kernel[2][2];
+  cl_program program[2][2][2];  /* [plain, pre-integrated][plain, gradients] per stored type ([0] uchar,
+                                   [1] ushort); each built on first use, so plain frames build no other */
+  cl_kernel kernel[2][2][2];
   lc_Resident *resident;
   lc_StreamConfig stream_cfg;
   lc_Stream *stream;            /* of the volume rendered last, whose brick it retains */
@@ -127,11 +127,12 @@ void lc_renderer_free(lc_Renderer *r)
   free(r->priority);
   lc_stream_free(r->stream);
   lc_brick_close(r->streamed);
-  for (int g = 0; g < 2; g++)
-    for (int i = 0; i < 2; i++) {
-      if (r->kernel[g][i]) clReleaseKernel(r->kernel[g][i]);
-      if (r->program[g][i]) clReleaseProgram(r->program[g][i]);
-    }
+  for (int p = 0; p < 2; p++)
+    for (int g = 0; g < 2; g++)
+      for (int i = 0; i < 2; i++) {
+        if (r->kernel[p][g][i]) clReleaseKernel(r->kernel[p][g][i]);
+        if (r->program[p][g][i]) clReleaseProgram(r->program[p][g][i]);
+      }
   lc_cl_close(&r->cl);
   free(r->source);
   free(r);
@@ -139,19 +140,20 @@ void lc_renderer_free(lc_Renderer *r)
 
 const char *lc_renderer_device(const lc_Renderer *r) { return r->device; }
 
-/* The kernel for the stored type, with gradients (lighting, gradient opacity) or without. */
-static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, lc_Err *err)
+/* The kernel for the stored type, with gradients (lighting, gradient opacity)
+   or without, with pre-integrated TF tables or the plain ones. */
+static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, int preint, lc_Err *err)
 {
-  int i = stored == LC_U16, g = gradients != 0;
-  if (r->kernel[g][i]) return r->kernel[g][i];
+  int i = stored == LC_U16, g = gradients != 0, p = preint != 0;
+  if (r->kernel[p][g][i]) return r->kernel[p][g][i];
   char options[128];
-  snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s", i ? "ushort" : "uchar",
-           g ? " -DLC_GRADIENTS" : "");
-  if (lc_cl_build(&r->cl, r->source, options, &r->program[g][i], err) != LC_OK) return NULL;
+  snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s%s", i ? "ushort" : "uchar",
+           g ? " -DLC_GRADIENTS" : "", p ? " -DLC_PREINT" : "");
+  if (lc_cl_build(&r->cl, r->source, options, &r->program[p][g][i], err) != LC_OK) return NULL;
   cl_int status;
-  r->kernel[g][i] = clCreateKernel(r->program[g][i], "raycast", &status);
+  r->kernel[p][g][i] = clCreateKernel(r->program[p][g][i], "raycast", &status);
   if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
-  return r->kernel[g][i];
+  return r->kernel[p][g][i];
 }
 
 static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
@@ -235,7 +237,7 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->block = h->block;
   fp->ortho = (lc_u32)cam->ortho;
   fp->sampling = opt->sampling == LC_II ? LC_SAMPLING_II : LC_SAMPLING_NB;
-  fp->tf_size = opt->tf_size;
+  fp->tf_size = opt->preintegrate ? LC_PREINT_SIZE : opt->tf_size;
   fp->shortcuts = 1;
   fp->adaptive = opt->adaptive != 0;
   fp->max_samples = LC_MAX_SAMPLES_PER_RAY;
@@ -251,13 +253,14 @@ static uint32_t value_index(const lc_BrickHeader *h, uint32_t values, uint32_t v
 }
 
 /* skip[i] bit c = 1 when every baked TF entry that a value reconstruction in
-   cell c of block i can mix (lc_resident_cell_reach) has zero opacity; one
-   entry of slack on each side covers the table's interpolation. Per stored
+   cell c of block i can mix (lc_resident_cell_reach) has zero opacity; `slack`
+   entries on each side cover the interpolation of the table the kernel reads
+   (one for the plain one; a pre-integrated one's cell is wider). Per stored
    value, the count of visible entries below the first entry a range from it
    reaches and up to the last one a range to it reaches make each cell two
    lookups. Returns LC_E_NOMEM when the counts cannot be had. */
 static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
-                          uint8_t *skip, lc_Err *err)
+                          int slack, uint8_t *skip, lc_Err *err)
 {
   const uint32_t values = h->stored_max - h->stored_min + 1;
   uint32_t *visible = malloc(sizeof *visible * ((size_t)size + 1)); /* visible[e]: entries < e with alpha > 0 */
@@ -272,7 +275,7 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
   for (uint32_t e = 0; e < size; e++) visible[e + 1] = visible[e] + (table[4 * e + 3] != 0.0f);
   for (uint32_t v = 0; v < values; v++) {
     const double x = lc_brick_normalise(h, h->stored_min + v) * (size - 1);
-    const int first = (int)floor(x) - 1, last = (int)ceil(x) + 1;
+    const int first = (int)floor(x) - slack, last = (int)ceil(x) + slack;
     below[v] = visible[first < 0 ? 0 : first];
     upto[v] = visible[(last > (int)size - 1 ? (int)size - 1 : last) + 1];
   }
@@ -314,10 +317,11 @@ static cl_int cast(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, int pr
   return st;
 }
 
-/* Sets the kernel's arguments and runs it; the image and the per-row counts
-   (ROW_COUNTS * height) come back in out and row_counts. */
+/* Sets the kernel's arguments and runs it (tf_table: tf_floats floats); the
+   image and the per-row counts (ROW_COUNTS * height) come back in out and
+   row_counts. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
-                      uint32_t tf_tables, const uint8_t *skip, uint32_t nblocks, int progress, lc_Image *out,
+                      size_t tf_floats, const uint8_t *skip, uint32_t nblocks, int progress, lc_Image *out,
                       uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
@@ -325,7 +329,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   cl_mem all[5] = {NULL, NULL, NULL, NULL, NULL};
   cl_mem params = clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *fp, (void *)fp, &st);
   cl_mem tf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                               sizeof(float) * 4 * fp->tf_size * tf_tables, (void *)tf_table, &st)
+                                               sizeof(float) * tf_floats, (void *)tf_table, &st)
                                 : NULL;
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
@@ -496,7 +500,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   if (rc == LC_OK) rc = lc_render_check_step(opt, h, err);
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &cam, err);
   if (rc != LC_OK) return rc;
-  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), err);
+  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), opt->preintegrate, err);
   if (!k) return err ? err->code : LC_E_IO;
 
   levels = malloc(h->nblocks);
@@ -515,21 +519,29 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
 
   t = lc_now();
   if ((rc = make_resident(r, b, opt, &cam, levels, culled, &st, err)) != LC_OK) goto done;
-  /* Adaptive steps of 2^j base steps take table j, baked for that length. */
+  /* Adaptive steps of 2^j base steps take table j, baked for that length;
+     the plain tables also tell empty space under a pre-integrated frame (a
+     segment between two transparent values of one interval is transparent). */
   if (r->no_caching) lc_tf_bake_free(&r->baked);
+  const uint32_t preint_size = opt->preintegrate ? LC_PREINT_SIZE : 0;
   if ((rc = lc_tf_bake_cached(&r->baked, opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size,
-                              (uint32_t)tables, &st.tf_reused, err)) != LC_OK)
+                              (uint32_t)tables, preint_size, &st.tf_reused, err)) != LC_OK)
     goto done;
   const float *tf_table = r->baked.table;
   if (r->no_shortcuts) memset(skip, 0, h->nblocks);
-  else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size, skip, err)) != LC_OK) goto done;
+  else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size,
+                                preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
+                                err)) != LC_OK)
+    goto done;
   for (uint32_t i = 0; i < h->nblocks; i++) skip[i] |= culled[i] ? 0xff : 0;
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
-  rc = run_kernel(r, k, &fp, tf_table, (uint32_t)tables, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
+  const float *kernel_tf = preint_size ? r->baked.preint : tf_table;
+  const size_t kernel_tf_floats = 4 * (size_t)tables * (preint_size ? preint_size * preint_size : opt->tf_size);
+  rc = run_kernel(r, k, &fp, kernel_tf, kernel_tf_floats, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
                   &st.ms_readback, err);
   for (uint32_t y = 0; y < opt->height; y++) {
     st.samples += row_samples[y];

@@ -1,6 +1,9 @@
 /* The CPU reference renderer: the same optical model as the kernels in double
    precision, at full resolution (L0) with trilinear reconstruction, any step,
-   one thread per CPU. It is the ground truth for every error figure. */
+   one thread per CPU. It is the ground truth for every error figure. With
+   preintegrate it integrates each segment between two samples itself
+   (lc_tf_preintegrate at the two values), where the kernel interpolates a
+   table of such segments. */
 #include "lodcast.h"
 
 #include <math.h>
@@ -120,7 +123,7 @@ static void gradient_at(const lc_Reference *ref, const double p[3], double g[3])
    per world unit along a unit world direction, so that g.dir, g the gradient
    per voxel, is the world gradient's dot product with it). Returns the
    opacity corrected for the step. */
-static double shade_sample(const Frame *f, const double p[3], const double dir[3], double rgba[4])
+static double shade_sample(const Frame *f, const double p[3], const double dir[3], double rgba[4], double steps)
 {
   const lc_RenderOptions *opt = f->opt;
   double g[3], len = 0, along = 0;
@@ -142,7 +145,26 @@ static double shade_sample(const Frame *f, const double p[3], const double dir[3
     const double ndv = lit ? fmin(fabs(along) / len, 1) : 1, spec = lit ? s->specular * pow(ndv, s->shininess) : 0;
     for (int c = 0; c < 3; c++) rgba[c] = fmin(rgba[c] * (s->ambient + s->diffuse * ndv) + spec, 1);
   }
-  return 1.0 - pow(1.0 - rgba[3], opt->step);
+  return 1.0 - pow(1.0 - rgba[3], steps);
+}
+
+/* The straight colour and opacity (corrected for opt->step) of the sample at
+   value v, with front the previous sample's value (pre-integrated: the
+   segment between them; NAN for a ray's first sample, its own segment).
+   Returns the opacity, rgba its colour. */
+static double classify(const Frame *f, double front, double v, double rgba[4])
+{
+  const lc_RenderOptions *opt = f->opt;
+  const lc_BrickHeader *h = &f->ref->h;
+  if (!opt->preintegrate) {
+    lc_tf_eval(opt->tf, v, h->value_min, h->value_max, rgba);
+    return 1.0 - pow(1.0 - rgba[3], opt->step);
+  }
+  lc_tf_preintegrate(opt->tf, h->value_min, h->value_max, isnan(front) ? v : front, v, opt->step, rgba);
+  const double a = rgba[3];
+  for (int c = 0; c < 3; c++) rgba[c] = a > 0 ? rgba[c] / a : 0;
+  rgba[3] = 1.0 - pow(1.0 - a, 1.0 / opt->step); /* per voxel, as a TF's opacity is (for shading) */
+  return a;
 }
 
 /* Slab test with axis-parallel components handled explicitly; 0 on a miss. */
@@ -168,7 +190,6 @@ static void render_row(void *ctx, int worker, size_t y)
   (void)worker;
   Frame *f = ctx;
   const lc_RenderOptions *opt = f->opt;
-  const lc_BrickHeader *h = &f->ref->h;
   uint64_t samples = 0, in_volume = 0, capped = 0;
   const int gradients = lc_render_needs_gradients(opt);
   for (uint32_t x = 0; x < opt->width; x++) {
@@ -180,6 +201,7 @@ static void render_row(void *ctx, int worker, size_t y)
     const double phase = opt->jitter ? (double)lc_jitter_phase(x, (uint32_t)y) : 0.5;
     if (ray_box(o, dir, f->box, &t0, &t1)) {
       in_volume++;
+      double front = NAN;
       for (uint64_t k = 0;; k++) {
         double t = t0 + (k + phase) * f->step_world;
         if (t >= t1) break;
@@ -190,8 +212,9 @@ static void render_row(void *ctx, int worker, size_t y)
         double p[3];
         for (int a = 0; a < 3; a++) p[a] = o[a] + t * dir[a];
         double v = trilinear(f->ref, p) * f->value_scale + f->value_bias, rgba[4];
-        lc_tf_eval(opt->tf, v, h->value_min, h->value_max, rgba);
-        double a = gradients && rgba[3] > 0 ? shade_sample(f, p, dir, rgba) : 1.0 - pow(1.0 - rgba[3], opt->step);
+        double a = classify(f, front, v, rgba);
+        if (gradients && a > 0) a = shade_sample(f, p, dir, rgba, opt->step);
+        front = v;
         samples++;
         for (int c = 0; c < 3; c++) color[c] += (1 - alpha) * a * rgba[c];
         alpha += (1 - alpha) * a;

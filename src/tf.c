@@ -191,6 +191,95 @@ void lc_tf_bake(const lc_TF *tf, double vmin, double vmax, double step, uint32_t
   }
 }
 
+/* Transmittance per voxel below this counts as this: the extinction of an
+   opaque TF point (a = 1) is then finite (27.6 per voxel), and its segments'
+   opacity 1 - 1e-12 per voxel. */
+#define MIN_TRANSMITTANCE 1e-12
+
+/* The mean extinction -ln(1 - a) over a stretch where a goes linearly from
+   a0 to a1: with u = 1 - a, the mean of -ln u is 1 - (u1 ln u1 - u0 ln u0) / (u1 - u0). */
+static double mean_extinction(double a0, double a1)
+{
+  const double u0 = fmax(1.0 - a0, MIN_TRANSMITTANCE), u1 = fmax(1.0 - a1, MIN_TRANSMITTANCE);
+  if (fabs(u1 - u0) < 1e-6 * fmin(u0, u1)) return -log(0.5 * (u0 + u1)); /* the formula cancels there */
+  return 1.0 - (u1 * log(u1) - u0 * log(u0)) / (u1 - u0);
+}
+
+/* The TF on the normalised interval [u0, u1] between two of its points (or
+   beyond them), where it is linear: its RGBA at both ends, from two points
+   inside, so that a vertical step at an end (two points at one value) takes
+   the side this piece is on. */
+static void piece_ends(const lc_TF *tf, double vmin, double vmax, double u0, double u1, double e0[4], double e1[4])
+{
+  double q1[4], q3[4];
+  lc_tf_eval(tf, u0 + 0.25 * (u1 - u0), vmin, vmax, q1);
+  lc_tf_eval(tf, u0 + 0.75 * (u1 - u0), vmin, vmax, q3);
+  for (int k = 0; k < 4; k++) {
+    e0[k] = fmin(fmax(1.5 * q1[k] - 0.5 * q3[k], 0.0), 1.0);
+    e1[k] = fmin(fmax(1.5 * q3[k] - 0.5 * q1[k], 0.0), 1.0);
+  }
+}
+
+/* The TF's points inside the open interval between sf and sb, normalised, in
+   the order a segment from sf to sb meets them, between sf and sb: returns
+   how many values cuts holds (LC_TF_MAX_POINTS + 2 at most). */
+static int segment_cuts(const lc_TF *tf, double vmin, double vmax, double sf, double sb, double *cuts)
+{
+  const double lo = fmin(sf, sb), hi = fmax(sf, sb);
+  int n = 0;
+  cuts[n++] = sf;
+  for (int i = 0; i < tf->npoints; i++) {
+    const int p = sb > sf ? i : tf->npoints - 1 - i;
+    const double x = tf->raw_units ? (tf->value[p] - vmin) / (vmax - vmin) : tf->value[p];
+    if (x > lo && x < hi && x != cuts[n - 1]) cuts[n++] = x;
+  }
+  cuts[n++] = sb;
+  return n;
+}
+
+void lc_tf_preintegrate(const lc_TF *tf, double vmin, double vmax, double sf, double sb, double length,
+                        double rgba[4])
+{
+  if (sf == sb || (tf->raw_units && !(vmax > vmin))) { /* one value all along (a constant volume: lc_tf_eval's) */
+    lc_tf_eval(tf, sf, vmin, vmax, rgba);
+    const double a = 1.0 - pow(1.0 - rgba[3], length);
+    for (int k = 0; k < 3; k++) rgba[k] *= a;
+    rgba[3] = a;
+    return;
+  }
+  double cuts[LC_TF_MAX_POINTS + 2], color[3] = {0, 0, 0}, clear = 1.0;
+  const int ncuts = segment_cuts(tf, vmin, vmax, sf, sb, cuts);
+  const double per_value = length / fabs(sb - sf); /* voxels of ray per unit of normalised value */
+  /* Each piece (the TF linear on it) in sub-steps, each with its exact optical
+     depth and its middle's colour: the colour's error is second order in the
+     sub-step, whose count grows with the piece's depth and width. */
+  for (int i = 0; i + 1 < ncuts && clear > MIN_TRANSMITTANCE; i++) {
+    double e0[4], e1[4];
+    piece_ends(tf, vmin, vmax, cuts[i], cuts[i + 1], e0, e1);
+    const double width = fabs(cuts[i + 1] - cuts[i]), depth = per_value * width * mean_extinction(e0[3], e1[3]);
+    const int m = 1 + (int)fmin(255.0, ceil(16.0 * depth + 64.0 * width));
+    for (int j = 0; j < m && clear > MIN_TRANSMITTANCE; j++) {
+      const double t0 = (double)j / m, t1 = (double)(j + 1) / m, tm = 0.5 * (t0 + t1);
+      const double a0 = e0[3] + t0 * (e1[3] - e0[3]), a1 = e0[3] + t1 * (e1[3] - e0[3]);
+      const double a = 1.0 - exp(-per_value * width / m * mean_extinction(a0, a1));
+      for (int k = 0; k < 3; k++) color[k] += clear * a * (e0[k] + tm * (e1[k] - e0[k]));
+      clear *= 1.0 - a;
+    }
+  }
+  for (int k = 0; k < 3; k++) rgba[k] = color[k];
+  rgba[3] = 1.0 - clear;
+}
+
+void lc_tf_bake_preintegrated(const lc_TF *tf, double vmin, double vmax, double step, uint32_t n, float *table)
+{
+  for (uint32_t b = 0; b < n; b++)
+    for (uint32_t f = 0; f < n; f++) {
+      double rgba[4];
+      lc_tf_preintegrate(tf, vmin, vmax, (double)f / (n - 1), (double)b / (n - 1), step, rgba);
+      for (int k = 0; k < 4; k++) table[4 * ((size_t)b * n + f) + k] = (float)rgba[k];
+    }
+}
+
 int lc_tf_same(const lc_TF *a, const lc_TF *b)
 {
   return a->npoints == b->npoints && a->raw_units == b->raw_units &&
@@ -201,24 +290,35 @@ int lc_tf_same(const lc_TF *a, const lc_TF *b)
 static int same_double(double a, double b) { return memcmp(&a, &b, sizeof a) == 0; }
 
 int lc_tf_bake_cached(lc_TfBake *c, const lc_TF *tf, double vmin, double vmax, double step, uint32_t size,
-                      uint32_t tables, int *reused, lc_Err *err)
+                      uint32_t tables, uint32_t preint_size, int *reused, lc_Err *err)
 {
   *reused = c->table && lc_tf_same(&c->tf, tf) && same_double(c->vmin, vmin) && same_double(c->vmax, vmax) &&
-            same_double(c->step, step) && c->size == size && c->tables == tables;
+            same_double(c->step, step) && c->size == size && c->tables == tables && c->preint_size == preint_size;
   if (*reused) return LC_OK;
   lc_tf_bake_free(c);
-  if (!(c->table = malloc(sizeof(float) * 4 * size * (size_t)tables))) return lc_fail(err, LC_E_NOMEM, "out of memory");
-  for (uint32_t j = 0; j < tables; j++)
+  const size_t preint_entries = (size_t)preint_size * preint_size;
+  c->table = malloc(sizeof(float) * 4 * size * (size_t)tables);
+  c->preint = preint_size ? malloc(sizeof(float) * 4 * preint_entries * tables) : NULL;
+  if (!c->table || (preint_size && !c->preint)) {
+    lc_tf_bake_free(c);
+    return lc_fail(err, LC_E_NOMEM, "out of memory");
+  }
+  for (uint32_t j = 0; j < tables; j++) {
     lc_tf_bake(tf, vmin, vmax, step * (double)(1u << j), size, c->table + (size_t)j * 4 * size);
+    if (preint_size)
+      lc_tf_bake_preintegrated(tf, vmin, vmax, step * (double)(1u << j), preint_size,
+                               c->preint + (size_t)j * 4 * preint_entries);
+  }
   c->tf = *tf;
   c->vmin = vmin, c->vmax = vmax, c->step = step;
-  c->size = size, c->tables = tables;
+  c->size = size, c->tables = tables, c->preint_size = preint_size;
   return LC_OK;
 }
 
 void lc_tf_bake_free(lc_TfBake *c)
 {
   free(c->table);
+  free(c->preint);
   memset(c, 0, sizeof *c);
 }
 
