@@ -205,6 +205,21 @@ static double mean_extinction(double a0, double a1)
   return 1.0 - (u1 * log(u1) - u0 * log(u0)) / (u1 - u0);
 }
 
+/* Where along a stretch (0 at a0, 1 at a1, a linear) its emission, the
+   extinction -ln(1 - a), has its centroid: int t (-ln u) dt / int -ln u dt
+   with u = 1 - a, from u ln u's and u^2 ln u's antiderivatives; 1/2 where
+   the extinction hardly changes. So a stretch's colour is the mean of its
+   points weighted as its emission weights them (toward an opaque end). */
+static double emission_centroid(double a0, double a1)
+{
+  const double u0 = fmax(1.0 - a0, MIN_TRANSMITTANCE), u1 = fmax(1.0 - a1, MIN_TRANSMITTANCE), du = u1 - u0;
+  const double mean = mean_extinction(a0, a1);
+  if (fabs(du) < 1e-4 * fmin(u0, u1) || !(mean > 0)) return 0.5;
+  const double g = 0.5 * (u1 * u1 * log(u1) - u0 * u0 * log(u0)) - 0.25 * (u1 * u1 - u0 * u0);
+  const double hh = u1 * log(u1) - u1 - (u0 * log(u0) - u0);
+  return fmin(fmax(-(g - u0 * hh) / (du * du) / mean, 0.0), 1.0);
+}
+
 /* The TF on the normalised interval [u0, u1] between two of its points (or
    beyond them), where it is linear: its RGBA at both ends, from two points
    inside, so that a vertical step at an end (two points at one value) takes
@@ -251,16 +266,18 @@ void lc_tf_preintegrate(const lc_TF *tf, double vmin, double vmax, double sf, do
   const int ncuts = segment_cuts(tf, vmin, vmax, sf, sb, cuts);
   const double per_value = length / fabs(sb - sf); /* voxels of ray per unit of normalised value */
   /* Each piece (the TF linear on it) in sub-steps, each with its exact optical
-     depth and its middle's colour: the colour's error is second order in the
-     sub-step, whose count grows with the piece's depth and width. */
+     depth and its colour at its emission's centroid: what is left is the
+     attenuation inside a sub-step, second order in it, whose count grows with
+     the piece's depth and width. */
   for (int i = 0; i + 1 < ncuts && clear > MIN_TRANSMITTANCE; i++) {
     double e0[4], e1[4];
     piece_ends(tf, vmin, vmax, cuts[i], cuts[i + 1], e0, e1);
     const double width = fabs(cuts[i + 1] - cuts[i]), depth = per_value * width * mean_extinction(e0[3], e1[3]);
     const int m = 1 + (int)fmin(255.0, ceil(16.0 * depth + 64.0 * width));
     for (int j = 0; j < m && clear > MIN_TRANSMITTANCE; j++) {
-      const double t0 = (double)j / m, t1 = (double)(j + 1) / m, tm = 0.5 * (t0 + t1);
+      const double t0 = (double)j / m, t1 = (double)(j + 1) / m;
       const double a0 = e0[3] + t0 * (e1[3] - e0[3]), a1 = e0[3] + t1 * (e1[3] - e0[3]);
+      const double tm = t0 + emission_centroid(a0, a1) / m;
       const double a = 1.0 - exp(-per_value * width / m * mean_extinction(a0, a1));
       for (int k = 0; k < 3; k++) color[k] += clear * a * (e0[k] + tm * (e1[k] - e0[k]));
       clear *= 1.0 - a;

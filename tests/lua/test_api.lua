@@ -684,6 +684,24 @@ test("shading, gradient_opacity and jitter: the renderer and the reference agree
   r:close()
 end)
 
+test("preintegrate: the renderer and the reference agree; a thin TF spike at step 2 shows, where plain sampling misses it", function()
+  local r = assert(lodcast.renderer{width = SIZE, height = SIZE})
+  local spike = lodcast.tf{{0, 0, 0, 0, 0}, {0.50, 1, 0.8, 0.6, 0}, {0.51, 1, 0.8, 0.6, 1}, {0.52, 1, 0.8, 0.6, 0}}
+  local o = {camera = head_camera(), tf = spike, step = 2, width = SIZE, height = SIZE}
+  local fine = assert(lodcast.reference(vol, {camera = o.camera, tf = spike, step = 0.05, width = SIZE, height = SIZE}))
+  o.preintegrate = true
+  local ref = assert(lodcast.reference(vol, o))
+  o.width, o.height = nil, nil
+  local img = assert(r:render(vol, o))
+  o.preintegrate = false
+  local plain = assert(r:render(vol, o))
+  local d, caught, missed = lodcast.diff(img, ref).de76, lodcast.diff(img, fine).de76, lodcast.diff(plain, fine).de76
+  expect(d.mean < 0.5, "preintegrate: renderer vs reference mean %.3f", d.mean)
+  expect(caught.mean < 0.5 * missed.mean, "against step 0.05: pre-integrated mean %.3f, plain %.3f", caught.mean,
+    missed.mean)
+  r:close()
+end)
+
 test("shading and gradient_opacity misuse names the option", function()
   local cases = {
     {{shading = "on"}, "option 'shading' must be a table"},
@@ -694,6 +712,7 @@ test("shading and gradient_opacity misuse names the option", function()
     {{gradient_opacity = {1}}, "option 'gradient_opacity' must be {lo, hi}"},
     {{gradient_opacity = {5, 1}}, "must have 0 <= lo <= hi"},
     {{jitter = 1}, "option 'jitter' must be a boolean"},
+    {{preintegrate = "yes"}, "option 'preintegrate' must be a boolean"},
   }
   for _, c in ipairs(cases) do
     expect_error(function() return render(c[1]) end, c[2], c[2])
