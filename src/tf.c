@@ -1,8 +1,11 @@
 #include "tf.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
+
+#include "pool.h"
 
 int lc_tf_init(lc_TF *tf, const double (*points)[5], int n, lc_TfUnits units, lc_Err *err)
 {
@@ -196,28 +199,36 @@ void lc_tf_bake(const lc_TF *tf, double vmin, double vmax, double step, uint32_t
    opacity 1 - 1e-12 per voxel. */
 #define MIN_TRANSMITTANCE 1e-12
 
-/* The mean extinction -ln(1 - a) over a stretch where a goes linearly from
-   a0 to a1: with u = 1 - a, the mean of -ln u is 1 - (u1 ln u1 - u0 ln u0) / (u1 - u0). */
-static double mean_extinction(double a0, double a1)
+/* Transmittance u = 1 - a at a stretch's end, with its log (each end's
+   shared by the two sub-steps beside it: one log per sub-step). */
+typedef struct Clear {
+  double u, log_u;
+} Clear;
+
+static Clear clear_at(double a)
 {
-  const double u0 = fmax(1.0 - a0, MIN_TRANSMITTANCE), u1 = fmax(1.0 - a1, MIN_TRANSMITTANCE);
-  if (fabs(u1 - u0) < 1e-6 * fmin(u0, u1)) return -log(0.5 * (u0 + u1)); /* the formula cancels there */
-  return 1.0 - (u1 * log(u1) - u0 * log(u0)) / (u1 - u0);
+  const double u = fmax(1.0 - a, MIN_TRANSMITTANCE);
+  return (Clear){u, log(u)};
 }
 
-/* Where along a stretch (0 at a0, 1 at a1, a linear) its emission, the
-   extinction -ln(1 - a), has its centroid: int t (-ln u) dt / int -ln u dt
-   with u = 1 - a, from u ln u's and u^2 ln u's antiderivatives; 1/2 where
-   the extinction hardly changes. So a stretch's colour is the mean of its
-   points weighted as its emission weights them (toward an opaque end). */
-static double emission_centroid(double a0, double a1)
+/* The mean extinction -ln u over a stretch where u goes linearly from c0.u to
+   c1.u, 1 - (u1 ln u1 - u0 ln u0) / (u1 - u0), and where along it (0 at c0,
+   1 at c1) the extinction has its centroid, int t (-ln u) dt / int -ln u dt,
+   from u^2 ln u's antiderivative too: a stretch's colour is the mean of its
+   points weighted as its emission weights them (toward an opaque end). Where
+   u hardly changes the formulas cancel: the mean of the logs, and 1/2. */
+static double mean_extinction(Clear c0, Clear c1, double *centroid)
 {
-  const double u0 = fmax(1.0 - a0, MIN_TRANSMITTANCE), u1 = fmax(1.0 - a1, MIN_TRANSMITTANCE), du = u1 - u0;
-  const double mean = mean_extinction(a0, a1);
-  if (fabs(du) < 1e-4 * fmin(u0, u1) || !(mean > 0)) return 0.5;
-  const double g = 0.5 * (u1 * u1 * log(u1) - u0 * u0 * log(u0)) - 0.25 * (u1 * u1 - u0 * u0);
-  const double hh = u1 * log(u1) - u1 - (u0 * log(u0) - u0);
-  return fmin(fmax(-(g - u0 * hh) / (du * du) / mean, 0.0), 1.0);
+  const double du = c1.u - c0.u;
+  if (fabs(du) < 1e-4 * fmin(c0.u, c1.u)) {
+    *centroid = 0.5;
+    return -0.5 * (c0.log_u + c1.log_u);
+  }
+  const double h0 = c0.u * c0.log_u, h1 = c1.u * c1.log_u, mean = 1.0 - (h1 - h0) / du;
+  const double g = 0.5 * (c1.u * h1 - c0.u * h0) - 0.25 * (c1.u * c1.u - c0.u * c0.u);
+  const double hh = h1 - c1.u - (h0 - c0.u);
+  *centroid = mean > 0 ? fmin(fmax(-(g - c0.u * hh) / (du * du) / mean, 0.0), 1.0) : 0.5;
+  return mean;
 }
 
 /* The TF on the normalised interval [u0, u1] between two of its points (or
@@ -272,29 +283,55 @@ void lc_tf_preintegrate(const lc_TF *tf, double vmin, double vmax, double sf, do
   for (int i = 0; i + 1 < ncuts && clear > MIN_TRANSMITTANCE; i++) {
     double e0[4], e1[4];
     piece_ends(tf, vmin, vmax, cuts[i], cuts[i + 1], e0, e1);
-    const double width = fabs(cuts[i + 1] - cuts[i]), depth = per_value * width * mean_extinction(e0[3], e1[3]);
+    if (e0[3] == 0 && e1[3] == 0) continue; /* no emission, no attenuation */
+    double unused;
+    const double width = fabs(cuts[i + 1] - cuts[i]);
+    const double depth = per_value * width * mean_extinction(clear_at(e0[3]), clear_at(e1[3]), &unused);
     const int m = 1 + (int)fmin(255.0, ceil(16.0 * depth + 64.0 * width));
+    Clear c0 = clear_at(e0[3]);
     for (int j = 0; j < m && clear > MIN_TRANSMITTANCE; j++) {
       const double t0 = (double)j / m, t1 = (double)(j + 1) / m;
-      const double a0 = e0[3] + t0 * (e1[3] - e0[3]), a1 = e0[3] + t1 * (e1[3] - e0[3]);
-      const double tm = t0 + emission_centroid(a0, a1) / m;
-      const double a = 1.0 - exp(-per_value * width / m * mean_extinction(a0, a1));
+      const Clear c1 = clear_at(e0[3] + t1 * (e1[3] - e0[3]));
+      double centroid;
+      const double a = 1.0 - exp(-per_value * width / m * mean_extinction(c0, c1, &centroid));
+      const double tm = t0 + centroid / m;
       for (int k = 0; k < 3; k++) color[k] += clear * a * (e0[k] + tm * (e1[k] - e0[k]));
       clear *= 1.0 - a;
+      c0 = c1;
     }
   }
   for (int k = 0; k < 3; k++) rgba[k] = color[k];
   rgba[3] = 1.0 - clear;
 }
 
+typedef struct PreintBake {
+  const lc_TF *tf;
+  double vmin, vmax, step;
+  uint32_t n;
+  float *table;
+} PreintBake;
+
+static void bake_preint_row(void *ctx, int worker, size_t b)
+{
+  (void)worker;
+  const PreintBake *p = ctx;
+  for (uint32_t f = 0; f < p->n; f++) {
+    double rgba[4];
+    lc_tf_preintegrate(p->tf, p->vmin, p->vmax, (double)f / (p->n - 1), (double)b / (p->n - 1), p->step, rgba);
+    for (int k = 0; k < 4; k++) p->table[4 * (b * p->n + f) + k] = (float)rgba[k];
+  }
+}
+
 void lc_tf_bake_preintegrated(const lc_TF *tf, double vmin, double vmax, double step, uint32_t n, float *table)
 {
-  for (uint32_t b = 0; b < n; b++)
-    for (uint32_t f = 0; f < n; f++) {
-      double rgba[4];
-      lc_tf_preintegrate(tf, vmin, vmax, (double)f / (n - 1), (double)b / (n - 1), step, rgba);
-      for (int k = 0; k < 4; k++) table[4 * ((size_t)b * n + f) + k] = (float)rgba[k];
-    }
+  PreintBake p = {tf, vmin, vmax, step, n, table};
+  lc_Pool *pool = n >= 64 ? lc_pool_new(lc_cpu_count()) : NULL; /* a 256^2 table is some 0.2 s of one core */
+  if (pool) {
+    lc_pool_start(pool, bake_preint_row, &p, n);
+    lc_pool_free(pool); /* waits for the rows */
+    return;
+  }
+  for (uint32_t b = 0; b < n; b++) bake_preint_row(&p, 0, b);
 }
 
 int lc_tf_same(const lc_TF *a, const lc_TF *b)
