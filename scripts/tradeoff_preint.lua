@@ -12,7 +12,8 @@
 -- pre-integrated (each segment integrated in double: at that step it has
 -- converged where plain sampling has not yet for the spike; the table's
 -- header line gives the plain reference's distance to it). Kernel ms: the
--- median over --runs (default 3) of img.stats.ms.render; bake ms: the first
+-- median over --runs (default 3) of img.stats.ms.render, plain and
+-- pre-integrated frames rendered in turns; bake ms: the first
 -- frame's img.stats.ms.upload at that step (the TF tables are baked anew when
 -- the step changes; the atlas is resident already). It prints markdown
 -- tables and writes, in DIR (default out/tradeoff):
@@ -64,20 +65,24 @@ for _, name in ipairs(wanted) do
     lines[#lines + 1] = "| ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |"
     if what == "spike" then assert(ref:save(format("%s/%s_spike_step2_reference.png", opt.out, name))) end
     for _, step in ipairs(STEPS) do
-      local ms, diffs, bake = {}, {}, nil
-      for _, pre in ipairs{false, true} do
-        local times, img = {}, nil
-        for run = 1, opt.runs + 1 do -- the first run bakes the tables (and at the first step builds the kernel)
-          if img then img:close() end
-          img = assert(renderer:render(vol, {camera = camera, tf = tf, step = step, level = 0, preintegrate = pre}))
-          if run == 1 and pre then bake = img.stats.ms.upload end
-          if run > 1 then times[#times + 1] = img.stats.ms.render end
+      -- plain and pre-integrated frames in turns, so that the machine's load falls on both alike; the
+      -- first round bakes the tables (and at the first step builds the kernels) and is left out
+      local times, imgs, bake = {{}, {}}, {}, nil
+      for run = 1, opt.runs + 1 do
+        for m, pre in ipairs{false, true} do
+          if imgs[m] then imgs[m]:close() end
+          imgs[m] = assert(renderer:render(vol, {camera = camera, tf = tf, step = step, level = 0, preintegrate = pre}))
+          if run == 1 and pre then bake = imgs[m].stats.ms.upload end
+          if run > 1 then times[m][#times[m] + 1] = imgs[m].stats.ms.render end
         end
-        ms[#ms + 1], diffs[#diffs + 1] = measure.median(times), lodcast.diff(img, ref)
+      end
+      local ms, diffs = {}, {}
+      for m, pre in ipairs{false, true} do
+        ms[m], diffs[m] = measure.median(times[m]), lodcast.diff(imgs[m], ref)
         if what == "spike" and step == 2 then
-          assert(img:save(format("%s/%s_spike_step2_%s.png", opt.out, name, pre and "preint" or "plain")))
+          assert(imgs[m]:save(format("%s/%s_spike_step2_%s.png", opt.out, name, pre and "preint" or "plain")))
         end
-        img:close()
+        imgs[m]:close()
       end
       lines[#lines + 1] = format("| %g | %.0f | %.0f | %.0f | %s | %s |", step, ms[1], ms[2], bake, de(diffs[1]),
                                  de(diffs[2]))

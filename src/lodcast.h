@@ -704,10 +704,12 @@ typedef struct lc_RenderOptions {
 } lc_RenderOptions;
 
 /* Pre-integrated tables: entries per axis over the normalised value (a
-   table of 256^2 RGBA floats is 1 MiB, one per adaptive step length).
-   Exact on the stored values of u8 data over 0..255; on u16 a feature
-   narrower than 1/255 of the range is spread over one table cell (its
-   integral kept by the cells across it), not missed. */
+   table of 256^2 RGBA floats is 1 MiB; an adaptive frame of a volume with
+   L0..L4 takes 5). One entry per stored value of u8 data whose values span
+   0..255; on u16 (and u8 over a narrower range) a feature narrower than a
+   table cell is spread over that cell, bilinearly, its integral kept by the
+   entries across it: blurred by a cell, not missed. 512^2 would be 4 MiB per
+   table and four times the bake. */
 #define LC_PREINT_SIZE 256u
 
 /* No ray takes more samples than this (lc_RenderStats.rays_capped counts the

@@ -51,6 +51,23 @@ $L -o "$work/tf.png" --tf "$work/tf.lua" >/dev/null
 check "render-tf-file" is_png "$work/tf.png"
 check "tf-file-changes-image" bash -c "! cmp -s '$work/a.png' '$work/tf.png'"
 
+# --preintegrate: a spike 2 % of the range wide at step 2, kernel and reference
+# pre-integrated within 0.5 mean dE76, the summary says so, and the image is not
+# the plain one (which steps over most of the spike).
+printf 'return {{0.39, 1, 0.8, 0.6, 0}, {0.4, 1, 0.8, 0.6, 1}, {0.41, 1, 0.8, 0.6, 0}}\n' >"$work/spike.lua"
+$L -o "$work/pre.png" --tf "$work/spike.lua" --step 2 --preintegrate >"$work/pre.out"
+$L -o "$work/pre_ref.png" --tf "$work/spike.lua" --step 2 --preintegrate --reference >/dev/null
+$L -o "$work/spike_plain.png" --tf "$work/spike.lua" --step 2 >/dev/null
+check "preintegrate-in-summary" grep -q ", pre-integrated" "$work/pre.out"
+check "preintegrate-kernel-close-to-reference" bash -c "'$LODCAST' diff '$work/pre.png' '$work/pre_ref.png' --json | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+assert d[\"de76\"][\"mean\"] < 0.5, d'"
+check "preintegrate-changes-image" bash -c "'$LODCAST' diff '$work/pre.png' '$work/spike_plain.png' --json | python3 -c '
+import json, sys
+d = json.load(sys.stdin)
+assert d[\"de76\"][\"mean\"] > 1, d'"
+
 printf 'return {{0, 0, 0, 0, 2}}\n' >"$work/bad_tf.lua"
 expect_error "tf-file-bad-point" "bad_tf.lua.*outside" "$work/x1.png" $L -o "$work/x1.png" --tf "$work/bad_tf.lua"
 printf 'return 42\n' >"$work/num_tf.lua"
