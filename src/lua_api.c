@@ -1244,40 +1244,6 @@ static int l_select(lua_State *L)
 
 /* ---- module ---- */
 
-/* Every type's __index: its method table first, then the getter of the
-   property (called with the object); nil for any other key. */
-static int index_methods_then_properties(lua_State *L)
-{
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(2)) == LUA_TNIL) return 1;
-  lua_pushvalue(L, 1);
-  lua_call(L, 1, 1);
-  return 1;
-}
-
-/* The metatable of type `name`: the metamethods in meta, and __index over the
-   methods and properties tables, which are also its `methods` and
-   `properties` fields (what the docs test walks). */
-static void new_type(lua_State *L, const char *name, const luaL_Reg *meta, const luaL_Reg *methods,
-                     const luaL_Reg *properties)
-{
-  luaL_newmetatable(L, name);
-  luaL_setfuncs(L, meta, 0);
-  lua_newtable(L);
-  luaL_setfuncs(L, methods, 0);
-  lua_pushvalue(L, -1);
-  lua_setfield(L, -3, "methods");
-  lua_newtable(L);
-  luaL_setfuncs(L, properties, 0);
-  lua_pushvalue(L, -1);
-  lua_setfield(L, -4, "properties");
-  lua_pushcclosure(L, index_methods_then_properties, 2);
-  lua_setfield(L, -2, "__index");
-  lua_pop(L, 1);
-}
-
 static void new_types(lua_State *L)
 {
   static const luaL_Reg none[] = {{NULL, NULL}};
@@ -1308,10 +1274,10 @@ static void new_types(lua_State *L)
   static const luaL_Reg camera_properties[] = {{"eye", camera_eye}, {"target", camera_target}, {"up", camera_up},
                                                {"fov", camera_fov}, {"ortho_height", camera_ortho_height},
                                                {NULL, NULL}};
-  new_type(L, VOLUME, volume_meta, volume_methods, volume_properties);
-  new_type(L, RENDERER, renderer_meta, renderer_methods, renderer_properties);
-  new_type(L, IMAGE, image_meta, image_methods, image_properties);
-  new_type(L, CAMERA, none, none, camera_properties);
+  lc_lua_new_type(L, VOLUME, volume_meta, volume_methods, volume_properties);
+  lc_lua_new_type(L, RENDERER, renderer_meta, renderer_methods, renderer_properties);
+  lc_lua_new_type(L, IMAGE, image_meta, image_methods, image_properties);
+  lc_lua_new_type(L, CAMERA, none, none, camera_properties);
   luaL_newmetatable(L, HOLD);
   lua_pushcfunction(L, hold_end);
   lua_setfield(L, -2, "__close");
@@ -1356,7 +1322,7 @@ void lc_lua_push_tf_table(lua_State *L)
   static const luaL_Reg none[] = {{NULL, NULL}};
   static const luaL_Reg tf_properties[] = {{"points", tf_points}, {"raw", tf_raw}, {"units", tf_units},
                                            {NULL, NULL}};
-  new_type(L, TF, none, none, tf_properties);
+  lc_lua_new_type(L, TF, none, none, tf_properties);
   /* lodcast.tf{points} builds a TF; lodcast.tf.preset(name) looks one up. */
   lua_newtable(L);
   lua_pushcfunction(L, l_tf_preset);

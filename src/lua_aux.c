@@ -206,3 +206,37 @@ void lc_lua_read_tf(lua_State *L, int t, const char *what, lc_TF *tf)
   if (lc_tf_init(tf, (const double(*)[5])points, n, units, &err) != LC_OK) luaL_error(L, "%s: %s", what, err.msg);
   lua_pop(L, 1);
 }
+
+/* Every type's __index: its method table first, then the getter of the
+   property (called with the object); nil for any other key. */
+static int index_methods_then_properties(lua_State *L)
+{
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;
+  lua_pushvalue(L, 2);
+  if (lua_rawget(L, lua_upvalueindex(2)) == LUA_TNIL) return 1;
+  lua_pushvalue(L, 1);
+  lua_call(L, 1, 1);
+  return 1;
+}
+
+/* The metatable of type `name`: the metamethods in meta, and __index over the
+   methods and properties tables, which are also its `methods` and
+   `properties` fields (what the docs test walks). */
+void lc_lua_new_type(lua_State *L, const char *name, const luaL_Reg *meta, const luaL_Reg *methods,
+                     const luaL_Reg *properties)
+{
+  luaL_newmetatable(L, name);
+  luaL_setfuncs(L, meta, 0);
+  lua_newtable(L);
+  luaL_setfuncs(L, methods, 0);
+  lua_pushvalue(L, -1);
+  lua_setfield(L, -3, "methods");
+  lua_newtable(L);
+  luaL_setfuncs(L, properties, 0);
+  lua_pushvalue(L, -1);
+  lua_setfield(L, -4, "properties");
+  lua_pushcclosure(L, index_methods_then_properties, 2);
+  lua_setfield(L, -2, "__index");
+  lua_pop(L, 1);
+}

@@ -6,6 +6,7 @@
 #ifndef LC_LUA_AUX_H
 #define LC_LUA_AUX_H
 
+#include <lauxlib.h>
 #include <lua.h>
 
 #include "lodcast.h"
@@ -51,5 +52,11 @@ int lc_lua_fail(lua_State *L, int code, const lc_Err *err);
    ({value, r, g, b, a} entries and raw = true|false, nothing else; raw absent
    is LC_TF_DATA_UNITS); raises "WHAT: ..." naming the point on any error. */
 void lc_lua_read_tf(lua_State *L, int t, const char *what, lc_TF *tf);
+
+/* Registers the metatable of type `name`: the metamethods in meta, and
+   __index over the methods, then the properties (functions of the object),
+   which are also its `methods` and `properties` fields (what the docs test walks). */
+void lc_lua_new_type(lua_State *L, const char *name, const luaL_Reg *meta, const luaL_Reg *methods,
+                     const luaL_Reg *properties);
 
 #endif

@@ -4,6 +4,7 @@
 #include <stdio.h>
 #include <string.h>
 
+#include "lua_aux.h"
 #include "progress.h"
 
 #define PROGRESS "lodcast.Progress"
@@ -107,35 +108,12 @@ static int progress_shown(lua_State *L)
   return 1;
 }
 
-static int progress_index(lua_State *L)
-{
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(2)) == LUA_TNIL) return 1;
-  lua_pushvalue(L, 1);
-  lua_call(L, 1, 1);
-  return 1;
-}
-
 void lc_lua_open_progress(lua_State *L, int quiet_default)
 {
   static const luaL_Reg meta[] = {{"__gc", progress_done}, {"__close", progress_done}, {NULL, NULL}};
   static const luaL_Reg methods[] = {{"step", progress_step}, {"done", progress_done}, {NULL, NULL}};
   static const luaL_Reg properties[] = {{"count", progress_count}, {"shown", progress_shown}, {NULL, NULL}};
-  luaL_newmetatable(L, PROGRESS);
-  luaL_setfuncs(L, meta, 0);
-  lua_newtable(L);
-  luaL_setfuncs(L, methods, 0);
-  lua_pushvalue(L, -1);
-  lua_setfield(L, -3, "methods");
-  lua_newtable(L);
-  luaL_setfuncs(L, properties, 0);
-  lua_pushvalue(L, -1);
-  lua_setfield(L, -4, "properties");
-  lua_pushcclosure(L, progress_index, 2);
-  lua_setfield(L, -2, "__index");
-  lua_pop(L, 1);
+  lc_lua_new_type(L, PROGRESS, meta, methods, properties);
   lua_pushcfunction(L, l_progress);
   lua_setfield(L, -2, "progress");
   lua_pushboolean(L, quiet_default);

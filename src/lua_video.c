@@ -153,36 +153,13 @@ static int video_tostring(lua_State *L)
 
 /* __index over methods, then properties (called with the object), as
    lua_api.c's types do. */
-static int video_index(lua_State *L)
-{
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(1)) != LUA_TNIL) return 1;
-  lua_pushvalue(L, 2);
-  if (lua_rawget(L, lua_upvalueindex(2)) == LUA_TNIL) return 1;
-  lua_pushvalue(L, 1);
-  lua_call(L, 1, 1);
-  return 1;
-}
-
 void lc_lua_open_video(lua_State *L)
 {
   static const luaL_Reg meta[] = {{"__gc", video_gc}, {"__close", video_close_scope},
                                   {"__tostring", video_tostring}, {NULL, NULL}};
   static const luaL_Reg methods[] = {{"add", video_add}, {"close", video_close}, {NULL, NULL}};
   static const luaL_Reg properties[] = {{"frames", video_frames}, {"closed", video_closed}, {NULL, NULL}};
-  luaL_newmetatable(L, VIDEO);
-  luaL_setfuncs(L, meta, 0);
-  lua_newtable(L);
-  luaL_setfuncs(L, methods, 0);
-  lua_pushvalue(L, -1);
-  lua_setfield(L, -3, "methods");
-  lua_newtable(L);
-  luaL_setfuncs(L, properties, 0);
-  lua_pushvalue(L, -1);
-  lua_setfield(L, -4, "properties");
-  lua_pushcclosure(L, video_index, 2);
-  lua_setfield(L, -2, "__index");
-  lua_pop(L, 1);
+  lc_lua_new_type(L, VIDEO, meta, methods, properties);
   lua_newtable(L);
   lua_pushcfunction(L, l_video_open);
   lua_setfield(L, -2, "open");
