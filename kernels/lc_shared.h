@@ -46,7 +46,8 @@ typedef struct lc_FrameParams {
   lc_u32 block;           /* B */
   lc_u32 ortho;
   lc_u32 sampling;        /* LC_SAMPLING_NB or LC_SAMPLING_II */
-  lc_u32 tf_size;
+  lc_u32 tf_size;         /* entries per TF table (the pre-integrated build, -DLC_PREINT: per axis of
+                             its n x n tables) */
   lc_u32 shortcuts;       /* 0: every II sample weighs all 8 blocks (the general path that the
                              shortcuts must agree with; tests only) */
   lc_u32 adaptive;        /* steps of 2^level base steps in coarse blocks (thesis eq. 3.26-3.27) */
