@@ -289,22 +289,19 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
   return j;
 }
 
-/* skip[i] bit c: cell c of block i (lc_shared.h) is culled, or every value
-   reconstruction there can mix is fully transparent under the TF, so its
-   samples would add nothing: the ray jumps to the first sample past it (the
-   same sample positions as without the jump). 0xff skips the whole block.
-   row_samples[y] counts row y's samples, row_samples[height + y] those of them
-   that weighed all 8 blocks, row_samples[2 height + y] its rays that cross the
-   box, row_samples[3 height + y] those stopped at fp->max_samples. */
-kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                    global const lc_BrickRef *bricks, global const uchar *skip,
-                    global const float4 *tf, global uchar4 *image, global uint *row_samples)
+/* A pixel's ray po + t pd in voxel units, t in world units (lc_shared.h),
+   entering the box at t0 and leaving at t1: sample k lies at
+   t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step. */
+typedef struct PixelRay {
+  float3 po, pd, p_first, p_step;
+  float t0, t1, phase;
+} PixelRay;
+
+/* Sets up pixel (x, y)'s ray; returns whether it crosses the volume's box. */
+static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
 {
-  uint x = get_global_id(0), y = get_global_id(1);
-  if (x >= fp->width || y >= fp->height) return;
   float sx = 2.0f * ((float)x + 0.5f) / (float)fp->width - 1.0f;
   float sy = 1.0f - 2.0f * ((float)y + 0.5f) / (float)fp->height;
-  /* The ray po + t pd in voxel units, t in world units (lc_shared.h). */
   float3 f = vload3(0, fp->forward), n = vload3(0, fp->normal);
   float a = sx * fp->aspect * (fp->ortho ? fp->half_height : fp->tan_half_fov);
   float b = sy * (fp->ortho ? fp->half_height : fp->tan_half_fov);
@@ -316,56 +313,97 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   } else if (fp->ortho) {
     po += lateral;
   }
-  float B = (float)fp->block;
+  r->po = po;
+  r->pd = pd;
+  r->t0 = r->t1 = 0.0f;
+  uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &r->t0, &r->t1);
+  r->phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
+  r->p_first = po + (r->t0 + r->phase * fp->step_world) * pd;
+  r->p_step = fp->step_world * pd;
+  return in_volume;
+}
+
+/* The ray's next run of samples from sample *k on, at most samples_left of
+   them: the block that sample *k lies in (the cell, where some of the block's
+   cells are skipped). skip[i] bit c: cell c of block i (lc_shared.h) is culled,
+   or every value reconstruction there can mix is fully transparent under the
+   TF, so its samples would add nothing: *k jumps to the first sample past it
+   (the same sample positions as without the jump); 0xff skips the whole block.
+   Sets *v, *k_end (the run is k < *k_end, but at least one sample, so rounding
+   at a face cannot stall the ray) and *k_block_exit (where the block ends, in
+   samples); returns 0 when the ray leaves the box first. */
+static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const uchar *skip,
+                    const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
+{
+  const float B = (float)fp->block, step = fp->step_world;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  for (;;) {
+    float t = r->t0 + ((float)*k + r->phase) * step;
+    if (t >= r->t1) return 0;
+    float3 p = r->p_first + (float)*k * r->p_step;
+    int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
+    uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
+    float3 lo = convert_float3(own) * B;
+    float block_end = fmin(box_exit(r->po, r->pd, lo, lo + B), r->t1), exit = block_end;
+    uint mask = skip[index];
+    if (mask) {
+      int3 cell = clamp(convert_int3(floor((p - lo) * (2.0f / B))), (int3)(0), (int3)(1));
+      float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
+      if (mask != 0xffu) exit = fmin(box_exit(r->po, r->pd, cell_lo, cell_lo + 0.5f * B), r->t1);
+      if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
+        *k = max(*k + 1, first_sample_past(exit, r->t0, step, r->phase));
+        continue;
+      }
+    }
+    *v = block_view(fp, bricks[index], own, r->p_first, r->p_step);
+    *k_end = min(first_sample_past(exit, r->t0, step, r->phase), *k + samples_left);
+    *k_block_exit = (block_end - r->t0) / step - r->phase;
+    return 1;
+  }
+}
+
+/* The pixel's colour: the composited samples over the background. */
+static uchar4 pixel_colour(constant lc_FrameParams *fp, float3 color, float alpha)
+{
+  float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
+  return (uchar4)(convert_uchar3_sat_rte(out * 255.0f), 255);
+}
+
+/* One work item per pixel. row_samples[y] counts row y's samples,
+   row_samples[height + y] those of them that weighed all 8 blocks,
+   row_samples[2 height + y] its rays that cross the box,
+   row_samples[3 height + y] those stopped at fp->max_samples. */
+kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
+                    global const lc_BrickRef *bricks, global const uchar *skip,
+                    global const float4 *tf, global uchar4 *image, global uint *row_samples)
+{
+  uint x = get_global_id(0), y = get_global_id(1);
+  if (x >= fp->width || y >= fp->height) return;
   float3 color = (float3)(0.0f);
   float alpha = 0.0f;
   uint samples = 0, blended = 0;
-  float t0, t1;
-  uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &t0, &t1);
+  PixelRay ray;
+  uint in_volume = pixel_ray(fp, x, y, &ray);
   if (in_volume) {
-    const float step = fp->step_world;
-    /* Sample k lies at t0 + (k + phase) step: phase 1/2, or the pixel's jitter. */
-    const float phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
-    float3 p_first = po + (t0 + phase * step) * pd, p_step = step * pd;
-    uint k = 0;
+    uint k = 0, k_end;
+    float k_block_exit;
+    BlockView v;
     int opaque = 0;
-    /* One pass of the outer loop per block the ray crosses (per cell where
-       some of the block's cells are skipped). */
-    while (!opaque && samples < fp->max_samples) {
-      float t = t0 + ((float)k + phase) * step;
-      if (t >= t1) break;
-      float3 p = p_first + (float)k * p_step;
-      int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
-      uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
-      float3 lo = convert_float3(own) * B;
-      float block_end = fmin(box_exit(po, pd, lo, lo + B), t1), exit = block_end;
-      uint mask = skip[index];
-      if (mask) {
-        int3 cell = clamp(convert_int3(floor((p - lo) * (2.0f / B))), (int3)(0), (int3)(1));
-        float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
-        if (mask != 0xffu) exit = fmin(box_exit(po, pd, cell_lo, cell_lo + 0.5f * B), t1);
-        if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
-          k = max(k + 1, first_sample_past(exit, t0, step, phase));
-          continue;
-        }
-      }
-      BlockView v = block_view(fp, bricks[index], own, p_first, p_step);
-      /* Within the cell or block, and within the ray's samples left (the outer
-         loop runs only while some are): each sample moves k on by at least 1. */
-      uint k_end = min(first_sample_past(exit, t0, step, phase), k + (fp->max_samples - samples));
-      float k_block_exit = (block_end - t0) / step - phase;
-      do { /* at least one sample, so rounding at a face cannot stall the ray */
+    /* One run per block the ray crosses (per cell where some of the block's
+       cells are skipped); each sample moves k on by at least 1. */
+    while (!opaque && samples < fp->max_samples &&
+           next_run(fp, bricks, skip, &ray, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
+      do {
         float raw = fp->sampling == LC_SAMPLING_II
-                        ? ii_sample(atlas, bricks, fp, &v, p_first, p_step, (float)k, &blended)
+                        ? ii_sample(atlas, bricks, fp, &v, ray.p_first, ray.p_step, (float)k, &blended)
                         : brick_fetch(atlas, v.offset, v.n, v.ray.first + (float)k * v.ray.step);
         uint j = fp->adaptive ? adaptive_shift(v.level, k_block_exit, k) : 0u;
         float4 c = tf_lookup(tf + j * fp->tf_size, fp->tf_size, raw * fp->value_scale + fp->value_bias);
 #ifdef LC_GRADIENTS
         if (c.w > 0.0f) { /* a transparent sample stays so: no gradient needed */
           float3 bp = v.ray.first + (float)k * v.ray.step;
-          float3 g = gradient_at(atlas, bricks, fp, &v, p_first + (float)k * p_step, bp);
-          c = shade(fp, c, g, pd, fp->step_voxels * (float)(1u << j));
+          float3 g = gradient_at(atlas, bricks, fp, &v, ray.p_first + (float)k * ray.p_step, bp);
+          c = shade(fp, c, g, ray.pd, fp->step_voxels * (float)(1u << j));
         }
 #endif
         samples++;
@@ -376,8 +414,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
       } while (!opaque && k < k_end);
     }
   }
-  float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
-  image[y * fp->width + x] = (uchar4)(convert_uchar3_sat_rte(out * 255.0f), 255);
+  image[y * fp->width + x] = pixel_colour(fp, color, alpha);
   atomic_add(&row_samples[y], samples);
   atomic_add(&row_samples[fp->height + y], blended);
   if (in_volume) atomic_inc(&row_samples[2 * fp->height + y]);
