@@ -86,6 +86,12 @@ typedef struct lc_BrickRef {
    anything (src/raycast.c); 0xff skips the whole block. */
 #define LC_CELLS 8u
 
+/* NB frames without gradients on a CPU device: LC_PACKET rays of a row per
+   work item (raycast_packet, built with -DLC_PACKET=LC_PACKET_CPU), so that a
+   packet's lanes fill the SIMD registers; 1 elsewhere (raycast, one ray per
+   work item). */
+#define LC_PACKET_CPU 16
+
 /* Gradients: central differences one L0 voxel apart along each index axis,
    each value reconstructed as the samples are (NB or II). Below this length
    (stored units per L0 voxel) a gradient counts as zero: such a sample is lit

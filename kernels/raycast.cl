@@ -420,3 +420,135 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   if (in_volume) atomic_inc(&row_samples[2 * fp->height + y]);
   if (samples >= fp->max_samples) atomic_inc(&row_samples[3 * fp->height + y]);
 }
+
+#if LC_PACKET > 1
+/* NB for CPUs: one work item marches the rays of LC_PACKET neighbouring pixels
+   of a row in lockstep, one sample per live ray per pass, so that the sample's
+   arithmetic (position, trilinear weights and mix, compositing) is on vectors
+   of LC_PACKET lanes, which a CPU compiler keeps in SIMD registers (PoCL does
+   not vectorise raycast's divergent loop across work items). Finding a ray's
+   next run (next_run: blocks, skipped cells) and the voxel and TF reads are per
+   lane. The same samples, the same sums as raycast's NB path. Lane state lives
+   in arrays of LC_PACKET, read as vectors by vloadP and per lane by index. */
+#define LC_CAT(a, b) a##b
+#define LC_VEC(t, n) LC_CAT(t, n)
+#define floatP LC_VEC(float, LC_PACKET)
+#define intP LC_VEC(int, LC_PACKET)
+#define uintP LC_VEC(uint, LC_PACKET)
+#define vloadP LC_VEC(vload, LC_PACKET)
+#define vstoreP LC_VEC(vstore, LC_PACKET)
+#define convert_floatP LC_VEC(convert_float, LC_PACKET)
+#define convert_intP LC_VEC(convert_int, LC_PACKET)
+#define as_uintP LC_VEC(as_uint, LC_PACKET)
+
+kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
+                           global const lc_BrickRef *bricks, global const uchar *skip,
+                           global const float4 *tf, global uchar4 *image, global uint *row_samples)
+{
+  uint x0 = get_global_id(0) * LC_PACKET, y = get_global_id(1);
+  if (x0 >= fp->width || y >= fp->height) return;
+  PixelRay ray[LC_PACKET];
+  /* Per lane: the run's brick ray (first, step), brick (offset, edge n, level),
+     where the block ends (k_exit) and the run (k < k_end); live: -1 while the
+     ray marches, need: -1 when it needs its next run. A lane that is not live
+     keeps a valid brick (at first voxel 0 of edge 1), so its reads stay in the
+     atlas, and adds nothing. */
+  float fx[LC_PACKET], fy[LC_PACKET], fz[LC_PACKET], sx[LC_PACKET], sy[LC_PACKET], sz[LC_PACKET];
+  float k_exit[LC_PACKET];
+  uint offset[LC_PACKET], level[LC_PACKET], k[LC_PACKET], k_end[LC_PACKET], samples[LC_PACKET];
+  int n[LC_PACKET], live[LC_PACKET], need[LC_PACKET], in_volume[LC_PACKET];
+  for (int l = 0; l < LC_PACKET; l++) {
+    in_volume[l] = x0 + l < fp->width && pixel_ray(fp, x0 + l, y, &ray[l]);
+    live[l] = need[l] = in_volume[l] ? -1 : 0;
+    fx[l] = fy[l] = fz[l] = sx[l] = sy[l] = sz[l] = k_exit[l] = 0.0f;
+    offset[l] = level[l] = k[l] = k_end[l] = samples[l] = 0;
+    n[l] = 1;
+  }
+  floatP red = 0.0f, green = 0.0f, blue = 0.0f, alpha = 0.0f;
+  for (;;) {
+    if (any(vloadP(0, need)))
+      for (int l = 0; l < LC_PACKET; l++)
+        if (need[l]) {
+          BlockView v;
+          live[l] = samples[l] < fp->max_samples &&
+                            next_run(fp, bricks, skip, &ray[l], &k[l], fp->max_samples - samples[l], &v, &k_end[l],
+                                     &k_exit[l])
+                        ? -1
+                        : 0;
+          need[l] = 0;
+          if (!live[l]) continue;
+          fx[l] = v.ray.first.x, fy[l] = v.ray.first.y, fz[l] = v.ray.first.z;
+          sx[l] = v.ray.step.x, sy[l] = v.ray.step.y, sz[l] = v.ray.step.z;
+          offset[l] = v.offset, n[l] = v.n, level[l] = v.level;
+        }
+    intP on = vloadP(0, live);
+    if (!any(on)) break;
+    /* brick_fetch on every lane; an edge-1 brick reads its one voxel 8 times. */
+    uintP kv = vloadP(0, k);
+    floatP kf = convert_floatP(kv);
+    intP nv = vloadP(0, n), wide = nv > 1;
+    floatP top = convert_floatP(nv - 1);
+    floatP qx = clamp(vloadP(0, fx) + kf * vloadP(0, sx), 0.0f, top);
+    floatP qy = clamp(vloadP(0, fy) + kf * vloadP(0, sy), 0.0f, top);
+    floatP qz = clamp(vloadP(0, fz) + kf * vloadP(0, sz), 0.0f, top);
+    intP ix = max(min(convert_intP(qx), nv - 2), 0), iy = max(min(convert_intP(qy), nv - 2), 0);
+    intP iz = max(min(convert_intP(qz), nv - 2), 0);
+    floatP tx = qx - convert_floatP(ix), ty = qy - convert_floatP(iy), tz = qz - convert_floatP(iz);
+    intP dx = wide & 1, row = wide & nv, slice = row * nv;
+    uint p[LC_PACKET], px[LC_PACKET], py[LC_PACKET], pz[LC_PACKET];
+    vstoreP(vloadP(0, offset) + as_uintP(ix + row * iy + slice * iz), 0, p);
+    vstoreP(as_uintP(dx), 0, px);
+    vstoreP(as_uintP(row), 0, py);
+    vstoreP(as_uintP(slice), 0, pz);
+    float c000[LC_PACKET], c100[LC_PACKET], c010[LC_PACKET], c110[LC_PACKET];
+    float c001[LC_PACKET], c101[LC_PACKET], c011[LC_PACKET], c111[LC_PACKET];
+#pragma unroll
+    for (int l = 0; l < LC_PACKET; l++) { /* unrolled, so that the arrays are vectors built lane by lane */
+      uint o = p[l], r = py[l], s = pz[l];
+      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
+      o += s;
+      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
+    }
+    floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
+    floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
+    floatP value = mix(mix(c00, c10, ty), mix(c01, c11, ty), tz) * fp->value_scale + fp->value_bias;
+    float vl[LC_PACKET], cr[LC_PACKET], cg[LC_PACKET], cb[LC_PACKET], ca[LC_PACKET];
+    uint stride[LC_PACKET];
+    vstoreP(value, 0, vl);
+#pragma unroll
+    for (int l = 0; l < LC_PACKET; l++) {
+      uint j = fp->adaptive ? adaptive_shift(level[l], k_exit[l], k[l]) : 0u;
+      float4 s = tf_lookup(tf + j * fp->tf_size, fp->tf_size, vl[l]);
+      cr[l] = s.x, cg[l] = s.y, cb[l] = s.z, ca[l] = s.w;
+      stride[l] = 1u << j;
+    }
+    floatP w = (1.0f - alpha) * select((floatP)(0.0f), vloadP(0, ca), on);
+    red += w * vloadP(0, cr);
+    green += w * vloadP(0, cg);
+    blue += w * vloadP(0, cb);
+    alpha += w;
+    uintP step = as_uintP(on) & vloadP(0, stride);
+    kv += step;
+    vstoreP(kv, 0, k);
+    vstoreP(vloadP(0, samples) + (as_uintP(on) & 1u), 0, samples);
+    on &= alpha < fp->ert;
+    vstoreP(on, 0, live);
+    vstoreP(on & (kv >= vloadP(0, k_end)), 0, need);
+  }
+  float r[LC_PACKET], g[LC_PACKET], b[LC_PACKET], a[LC_PACKET];
+  vstoreP(red, 0, r);
+  vstoreP(green, 0, g);
+  vstoreP(blue, 0, b);
+  vstoreP(alpha, 0, a);
+  uint total = 0, crossing = 0, capped = 0;
+  for (int l = 0; l < LC_PACKET && x0 + l < fp->width; l++) {
+    image[y * fp->width + x0 + l] = pixel_colour(fp, (float3)(r[l], g[l], b[l]), a[l]);
+    total += samples[l];
+    crossing += in_volume[l] ? 1u : 0u;
+    capped += samples[l] >= fp->max_samples ? 1u : 0u;
+  }
+  atomic_add(&row_samples[y], total);
+  atomic_add(&row_samples[2 * fp->height + y], crossing);
+  atomic_add(&row_samples[3 * fp->height + y], capped);
+}
+#endif

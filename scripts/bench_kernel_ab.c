@@ -4,23 +4,26 @@
    up to 2x). For kernels whose lc_FrameParams agree on the fields both read (a
    newer struct that only adds fields after the older one's, as the lighting
    fields did). Prints per brick file the median and min kernel ms
-   (lc_RenderStats.ms_render) of A and B over an orbit at L0, ii, step 0.5, and
-   the median of B/A per frame.
+   (lc_RenderStats.ms_render) of A and B over an orbit at L0, ii (nb with -n),
+   step 0.5, and the median of B/A per frame.
 
      make build/bench/bench_kernel_ab
-     build/bench/bench_kernel_ab [-j] [-s] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
+     build/bench/bench_kernel_ab [-j] [-s] [-n] [-1] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
 
    e.g. A = kernels/ of a checkout of main, B = kernels/ of this one.
 
    TF is a preset name, or "bonsai" for scripts/bench_render.lua's bonsai TF.
    With -j, B's frames are jittered, with -s lit (VTK's lighting): with A = B,
-   what each costs. Frame 1 (kernel build, atlas upload) is left out. */
+   what each costs. With -1, A casts one ray per work item where B casts the
+   device's packets (lc_renderer_set_packet; nb frames only): with A = B, what
+   packets gain. Frame 1 (kernel build, atlas upload) is left out. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "lodcast.h"
+#include "render.h"
 
 static int by_value(const void *a, const void *b)
 {
@@ -61,13 +64,15 @@ static lc_Camera orbit(const lc_BrickHeader *h, int i, int n)
 
 int main(int argc, char **argv)
 {
-  int jitter_b = 0, lit_b = 0;
+  int jitter_b = 0, lit_b = 0, nb = 0, one_ray_a = 0;
   for (; argc > 1 && argv[1][0] == '-'; argc--, argv++) {
     jitter_b |= strcmp(argv[1], "-j") == 0;
     lit_b |= strcmp(argv[1], "-s") == 0;
+    nb |= strcmp(argv[1], "-n") == 0;
+    one_ray_a |= strcmp(argv[1], "-1") == 0;
   }
   if (argc < 7 || (argc - 5) % 2) {
-    fprintf(stderr, "usage: bench_kernel_ab [-j] [-s] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]\n");
+    fprintf(stderr, "usage: bench_kernel_ab [-j] [-s] [-n] [-1] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]\n");
     return 2;
   }
   const int frames = atoi(argv[3]), size = atoi(argv[4]);
@@ -80,9 +85,11 @@ int main(int argc, char **argv)
       return 1;
     }
   }
+  if (one_ray_a) lc_renderer_set_packet(r[0], 1);
   double *ms = malloc(sizeof *ms * 3 * (size_t)frames);
-  printf("kernel A %s, B %s%s%s: %dx%d, orbit of %d frames, L0, ii, step 0.5; kernel ms, frames 2..%d\n", argv[1],
-         argv[2], jitter_b ? " jittered" : "", lit_b ? " lit" : "", size, size, frames, frames);
+  printf("kernel A %s%s, B %s%s%s: %dx%d, orbit of %d frames, L0, %s, step 0.5; kernel ms, frames 2..%d\n", argv[1],
+         one_ray_a ? " (one ray per work item)" : "", argv[2], jitter_b ? " jittered" : "", lit_b ? " lit" : "", size,
+         size, frames, nb ? "nb" : "ii", frames);
   for (int f = 5; f + 1 < argc; f += 2) {
     lc_Brick *b = lc_brick_open(argv[f], &err);
     lc_TF tf;
@@ -96,6 +103,7 @@ int main(int argc, char **argv)
       opt.width = opt.height = (uint32_t)size;
       opt.tf = &tf;
       opt.camera = orbit(lc_brick_header(b), i, frames);
+      opt.sampling = nb ? LC_NB : LC_II;
       double t[2];
       for (int k = 0; k < 2; k++) {
         opt.jitter = k == 1 && jitter_b;

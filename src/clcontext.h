@@ -15,6 +15,7 @@ typedef struct lc_CLContext {
   cl_command_queue queue;
   char platform_name[256], device_name[256];
   cl_ulong global_mem, max_alloc;
+  cl_device_type type;
 } lc_CLContext;
 
 /* Opens a device. selector (NULL or "" for the first device) is a device index

@@ -35,6 +35,8 @@ struct lc_Renderer {
   cl_program program[2][2];     /* [plain, gradients] per stored type ([0] uchar, [1] ushort); each
                                    built on first use, so unshaded frames never build the gradient one */
   cl_kernel kernel[2][2];
+  cl_kernel packet_kernel[2];   /* raycast_packet per stored type, in program[0][i] when packet > 1 */
+  int packet;                   /* rays per work item in NB frames without gradients */
   lc_Resident *resident;
   lc_StreamConfig stream_cfg;
   lc_Stream *stream;            /* of the volume rendered last, whose brick it retains */
@@ -51,6 +53,31 @@ struct lc_Renderer {
 
 void lc_renderer_set_shortcuts(lc_Renderer *r, int on) { r->no_shortcuts = !on; }
 void lc_renderer_set_caching(lc_Renderer *r, int on) { r->no_caching = !on; }
+
+/* Drops the plain programs (the gradient ones never hold the packet kernel). */
+static void release_plain_kernels(lc_Renderer *r)
+{
+  for (int i = 0; i < 2; i++) {
+    if (r->packet_kernel[i]) clReleaseKernel(r->packet_kernel[i]);
+    if (r->kernel[0][i]) clReleaseKernel(r->kernel[0][i]);
+    if (r->program[0][i]) clReleaseProgram(r->program[0][i]);
+    r->packet_kernel[i] = r->kernel[0][i] = NULL;
+    r->program[0][i] = NULL;
+  }
+}
+
+/* CPUs get packets: PoCL keeps one ray per work item in scalar registers, while
+   a packet's lanes fill its SIMD registers; GPUs already run a work group's
+   rays in lockstep, and take one ray per work item. */
+static int default_packet(const lc_Renderer *r) { if (getenv("LCP")) return atoi(getenv("LCP")); return r->cl.type & CL_DEVICE_TYPE_CPU ? LC_PACKET_CPU : 1; }
+
+void lc_renderer_set_packet(lc_Renderer *r, int width)
+{
+  int want = width > 0 ? width : default_packet(r);
+  if (want == r->packet) return;
+  release_plain_kernels(r);
+  r->packet = want;
+}
 
 static char *read_text(const char *path, lc_Err *err)
 {
@@ -112,6 +139,7 @@ lc_Renderer *lc_renderer_new(const lc_RendererConfig *cfg, lc_Err *err)
   if (cfg->cache_mb > 0) r->stream_cfg.cache_bytes = (uint64_t)(cfg->cache_mb * (1 << 20));
   r->stream_cfg.io_threads = cfg->io_threads;
   snprintf(r->device, sizeof r->device, "%s / %s", r->cl.platform_name, r->cl.device_name);
+  r->packet = default_packet(r);
   if (cfg->verbose) fprintf(stderr, "lodcast: OpenCL device: %s\n", r->device);
   return r;
 fail:
@@ -127,11 +155,11 @@ void lc_renderer_free(lc_Renderer *r)
   free(r->priority);
   lc_stream_free(r->stream);
   lc_brick_close(r->streamed);
-  for (int g = 0; g < 2; g++)
-    for (int i = 0; i < 2; i++) {
-      if (r->kernel[g][i]) clReleaseKernel(r->kernel[g][i]);
-      if (r->program[g][i]) clReleaseProgram(r->program[g][i]);
-    }
+  release_plain_kernels(r);
+  for (int i = 0; i < 2; i++) {
+    if (r->kernel[1][i]) clReleaseKernel(r->kernel[1][i]);
+    if (r->program[1][i]) clReleaseProgram(r->program[1][i]);
+  }
   lc_cl_close(&r->cl);
   free(r->source);
   free(r);
@@ -139,19 +167,28 @@ void lc_renderer_free(lc_Renderer *r)
 
 const char *lc_renderer_device(const lc_Renderer *r) { return r->device; }
 
-/* The kernel for the stored type, with gradients (lighting, gradient opacity) or without. */
-static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, lc_Err *err)
+/* The kernel for the stored type, with gradients (lighting, gradient opacity)
+   or without; NB frames without gradients take the packet kernel when r casts
+   packets (*packet: the rays per work item of the kernel returned). */
+static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, lc_Sampling sampling, int *packet,
+                            lc_Err *err)
 {
-  int i = stored == LC_U16, g = gradients != 0;
-  if (r->kernel[g][i]) return r->kernel[g][i];
-  char options[128];
-  snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s", i ? "ushort" : "uchar",
-           g ? " -DLC_GRADIENTS" : "");
-  if (lc_cl_build(&r->cl, r->source, options, &r->program[g][i], err) != LC_OK) return NULL;
-  cl_int status;
-  r->kernel[g][i] = clCreateKernel(r->program[g][i], "raycast", &status);
-  if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
-  return r->kernel[g][i];
+  int i = stored == LC_U16, g = gradients != 0, packets = !g && r->packet > 1;
+  if (!r->kernel[g][i]) {
+    char options[128];
+    snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s -DLC_PACKET=%d",
+             i ? "ushort" : "uchar", g ? " -DLC_GRADIENTS" : "", packets ? r->packet : 1);
+    if (lc_cl_build(&r->cl, r->source, options, &r->program[g][i], err) != LC_OK) return NULL;
+    cl_int status;
+    r->kernel[g][i] = clCreateKernel(r->program[g][i], "raycast", &status);
+    if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
+    if (packets) {
+      r->packet_kernel[i] = clCreateKernel(r->program[g][i], "raycast_packet", &status);
+      if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
+    }
+  }
+  *packet = packets && sampling == LC_NB ? r->packet : 1;
+  return *packet > 1 ? r->packet_kernel[i] : r->kernel[g][i];
 }
 
 static double ms_since(double t) { return 1000.0 * (lc_now() - t); }
@@ -296,17 +333,20 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
    8192 rays of at most 2^18. */
 enum { ROW_COUNTS = 4 };
 
-/* Casts the frame, in bands of rows when a progress bar is to be shown (a
-   launch has no progress of its own), else in one launch. */
-static cl_int cast(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, int progress)
+/* Casts the frame with k (packet rays of a row per work item), in bands of rows
+   when a progress bar is to be shown (a launch has no progress of its own),
+   else in one launch. */
+static cl_int cast(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, int progress)
 {
   lc_Progress bar;
   lc_progress_begin_count(&bar, "render", "rows", 1.0, progress);
   const uint32_t bands = bar.enabled ? 16 : 1, rows = (fp->height + bands - 1) / bands;
   cl_int st = CL_SUCCESS;
   for (uint32_t y = 0; y < fp->height && st == CL_SUCCESS; y += rows) {
-    size_t offset[2] = {0, y}, global[2] = {fp->width, y + rows < fp->height ? rows : fp->height - y};
-    st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, offset, global, NULL, 0, NULL, NULL);
+    const size_t group = packet > 1 ? (size_t)atoi(getenv("LCG") ? getenv("LCG") : "1") : 1, items = (fp->width + packet - 1) / packet;
+    size_t offset[2] = {0, y}, global[2] = {(items + group - 1) / group * group, y + rows < fp->height ? rows : fp->height - y};
+    size_t local[2] = {group, 1};
+    st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, offset, global, packet > 1 ? local : NULL, 0, NULL, NULL);
     if (st == CL_SUCCESS) st = clFinish(r->cl.queue);
     lc_progress_update(&bar, y + global[1], fp->height);
   }
@@ -316,7 +356,7 @@ static cl_int cast(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, int pr
 
 /* Sets the kernel's arguments and runs it; the image and the per-row counts
    (ROW_COUNTS * height) come back in out and row_counts. */
-static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, const float *tf_table,
+static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, const float *tf_table,
                       uint32_t tf_tables, const uint8_t *skip, uint32_t nblocks, int progress, lc_Image *out,
                       uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
 {
@@ -339,7 +379,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, const lc_FrameParams *fp, con
   for (cl_uint i = 0; i < 7 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
   if ((rc = lc_cl_check(st, "clSetKernelArg", err)) != LC_OK) goto done;
   double t = lc_now();
-  if ((rc = lc_cl_check(cast(r, k, fp, progress), "ray casting kernel", err)) != LC_OK) goto done;
+  if ((rc = lc_cl_check(cast(r, k, packet, fp, progress), "ray casting kernel", err)) != LC_OK) goto done;
   *ms_render = ms_since(t);
   t = lc_now();
   st = clEnqueueReadBuffer(r->cl.queue, image, CL_TRUE, 0, (size_t)fp->width * fp->height * 4, out->rgba, 0, NULL, NULL);
@@ -496,7 +536,8 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   if (rc == LC_OK) rc = lc_render_check_step(opt, h, err);
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &cam, err);
   if (rc != LC_OK) return rc;
-  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), err);
+  int packet;
+  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), opt->sampling, &packet, err);
   if (!k) return err ? err->code : LC_E_IO;
 
   levels = malloc(h->nblocks);
@@ -529,7 +570,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
-  rc = run_kernel(r, k, &fp, tf_table, (uint32_t)tables, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
+  rc = run_kernel(r, k, packet, &fp, tf_table, (uint32_t)tables, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
                   &st.ms_readback, err);
   for (uint32_t y = 0; y < opt->height; y++) {
     st.samples += row_samples[y];
