@@ -445,8 +445,9 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
                            global const lc_BrickRef *bricks, global const uchar *skip,
                            global const float4 *tf, global uchar4 *image, global uint *row_samples)
 {
-  uint x0 = get_global_id(0) * LC_PACKET, y = get_global_id(1);
-  if (x0 >= fp->width || y >= fp->height) return;
+  const uint cols = LC_PACKET / LC_PACKET_ROWS;
+  uint x0 = get_global_id(0) * cols, y0 = get_global_id(1) * LC_PACKET_ROWS;
+  if (x0 >= fp->width || y0 >= fp->height) return;
   PixelRay ray[LC_PACKET];
   /* Per lane: the run's brick ray (first, step), brick (offset, edge n, level),
      where the block ends (k_exit) and the run (k < k_end); live: -1 while the
@@ -458,7 +459,8 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   uint offset[LC_PACKET], level[LC_PACKET], k[LC_PACKET], k_end[LC_PACKET], samples[LC_PACKET];
   int n[LC_PACKET], live[LC_PACKET], need[LC_PACKET], in_volume[LC_PACKET];
   for (int l = 0; l < LC_PACKET; l++) {
-    in_volume[l] = x0 + l < fp->width && pixel_ray(fp, x0 + l, y, &ray[l]);
+    uint x = x0 + l % cols, y = y0 + l / cols;
+    in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
     live[l] = need[l] = in_volume[l] ? -1 : 0;
     fx[l] = fy[l] = fz[l] = sx[l] = sy[l] = sz[l] = k_exit[l] = 0.0f;
     offset[l] = level[l] = k[l] = k_end[l] = samples[l] = 0;
@@ -488,9 +490,9 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     floatP kf = convert_floatP(kv);
     intP nv = vloadP(0, n), wide = nv > 1;
     floatP top = convert_floatP(nv - 1);
-    floatP qx = clamp(vloadP(0, fx) + kf * vloadP(0, sx), 0.0f, top);
-    floatP qy = clamp(vloadP(0, fy) + kf * vloadP(0, sy), 0.0f, top);
-    floatP qz = clamp(vloadP(0, fz) + kf * vloadP(0, sz), 0.0f, top);
+    floatP qx = clamp(vloadP(0, fx) + kf * vloadP(0, sx), (floatP)(0.0f), top);
+    floatP qy = clamp(vloadP(0, fy) + kf * vloadP(0, sy), (floatP)(0.0f), top);
+    floatP qz = clamp(vloadP(0, fz) + kf * vloadP(0, sz), (floatP)(0.0f), top);
     intP ix = max(min(convert_intP(qx), nv - 2), 0), iy = max(min(convert_intP(qy), nv - 2), 0);
     intP iz = max(min(convert_intP(qz), nv - 2), 0);
     floatP tx = qx - convert_floatP(ix), ty = qy - convert_floatP(iy), tz = qz - convert_floatP(iz);
@@ -540,15 +542,17 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   vstoreP(green, 0, g);
   vstoreP(blue, 0, b);
   vstoreP(alpha, 0, a);
-  uint total = 0, crossing = 0, capped = 0;
-  for (int l = 0; l < LC_PACKET && x0 + l < fp->width; l++) {
-    image[y * fp->width + x0 + l] = pixel_colour(fp, (float3)(r[l], g[l], b[l]), a[l]);
-    total += samples[l];
-    crossing += in_volume[l] ? 1u : 0u;
-    capped += samples[l] >= fp->max_samples ? 1u : 0u;
+  for (uint row = 0, y = y0; row < LC_PACKET_ROWS && y < fp->height; row++, y++) {
+    uint total = 0, crossing = 0, capped = 0;
+    for (uint l = row * cols, x = x0; l < (row + 1) * cols && x < fp->width; l++, x++) {
+      image[y * fp->width + x] = pixel_colour(fp, (float3)(r[l], g[l], b[l]), a[l]);
+      total += samples[l];
+      crossing += in_volume[l] ? 1u : 0u;
+      capped += samples[l] >= fp->max_samples ? 1u : 0u;
+    }
+    atomic_add(&row_samples[y], total);
+    atomic_add(&row_samples[2 * fp->height + y], crossing);
+    atomic_add(&row_samples[3 * fp->height + y], capped);
   }
-  atomic_add(&row_samples[y], total);
-  atomic_add(&row_samples[2 * fp->height + y], crossing);
-  atomic_add(&row_samples[3 * fp->height + y], capped);
 }
 #endif

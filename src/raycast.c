@@ -69,11 +69,20 @@ static void release_plain_kernels(lc_Renderer *r)
 /* CPUs get packets: PoCL keeps one ray per work item in scalar registers, while
    a packet's lanes fill its SIMD registers; GPUs already run a work group's
    rays in lockstep, and take one ray per work item. */
-static int default_packet(const lc_Renderer *r) { if (getenv("LCP")) return atoi(getenv("LCP")); return r->cl.type & CL_DEVICE_TYPE_CPU ? LC_PACKET_CPU : 1; }
+static int default_packet(const lc_Renderer *r) { return r->cl.type & CL_DEVICE_TYPE_CPU ? LC_PACKET_CPU : 1; }
+
+/* A packet's tile of pixels, as square as it can be (4x4 for 16): nearby rays
+   cross the same blocks and stop at much the same depth, so lanes idle less. */
+static int packet_rows(int packet)
+{
+  int rows = 1;
+  while (4 * rows * rows <= packet) rows *= 2;
+  return rows;
+}
 
 void lc_renderer_set_packet(lc_Renderer *r, int width)
 {
-  int want = width > 0 ? width : default_packet(r);
+  int want = width == 2 || width == 4 || width == 8 || width == 16 ? width : width == 1 ? 1 : default_packet(r);
   if (want == r->packet) return;
   release_plain_kernels(r);
   r->packet = want;
@@ -176,8 +185,8 @@ static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, 
   int i = stored == LC_U16, g = gradients != 0, packets = !g && r->packet > 1;
   if (!r->kernel[g][i]) {
     char options[128];
-    snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s -DLC_PACKET=%d",
-             i ? "ushort" : "uchar", g ? " -DLC_GRADIENTS" : "", packets ? r->packet : 1);
+    snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s -DLC_PACKET=%d -DLC_PACKET_ROWS=%d",
+             i ? "ushort" : "uchar", g ? " -DLC_GRADIENTS" : "", packets ? r->packet : 1, packet_rows(r->packet));
     if (lc_cl_build(&r->cl, r->source, options, &r->program[g][i], err) != LC_OK) return NULL;
     cl_int status;
     r->kernel[g][i] = clCreateKernel(r->program[g][i], "raycast", &status);
@@ -333,22 +342,27 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
    8192 rays of at most 2^18. */
 enum { ROW_COUNTS = 4 };
 
-/* Casts the frame with k (packet rays of a row per work item), in bands of rows
-   when a progress bar is to be shown (a launch has no progress of its own),
-   else in one launch. */
+/* Casts the frame with k, one work item per tile of packet pixels
+   (packet_rows(packet) rows high), in bands of rows when a progress bar is to
+   be shown (a launch has no progress of its own), else in one launch. Packets
+   go in work groups of one: PoCL gives every work item of a larger group its
+   own copy of the lane arrays on the thread's stack (15 MB for its default
+   32x128 group, which overflows it). */
 static cl_int cast(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, int progress)
 {
   lc_Progress bar;
   lc_progress_begin_count(&bar, "render", "rows", 1.0, progress);
-  const uint32_t bands = bar.enabled ? 16 : 1, rows = (fp->height + bands - 1) / bands;
+  const uint32_t tile_rows = (uint32_t)packet_rows(packet), tile_cols = (uint32_t)packet / tile_rows;
+  const uint32_t bands = bar.enabled ? 16 : 1;
+  const uint32_t rows = ((fp->height + bands - 1) / bands + tile_rows - 1) / tile_rows * tile_rows;
   cl_int st = CL_SUCCESS;
   for (uint32_t y = 0; y < fp->height && st == CL_SUCCESS; y += rows) {
-    const size_t group = packet > 1 ? (size_t)atoi(getenv("LCG") ? getenv("LCG") : "1") : 1, items = (fp->width + packet - 1) / packet;
-    size_t offset[2] = {0, y}, global[2] = {(items + group - 1) / group * group, y + rows < fp->height ? rows : fp->height - y};
-    size_t local[2] = {group, 1};
-    st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, offset, global, packet > 1 ? local : NULL, 0, NULL, NULL);
+    const uint32_t band = y + rows < fp->height ? rows : fp->height - y;
+    size_t offset[2] = {0, y / tile_rows};
+    size_t global[2] = {(fp->width + tile_cols - 1) / tile_cols, (band + tile_rows - 1) / tile_rows}, one[2] = {1, 1};
+    st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, offset, global, packet > 1 ? one : NULL, 0, NULL, NULL);
     if (st == CL_SUCCESS) st = clFinish(r->cl.queue);
-    lc_progress_update(&bar, y + global[1], fp->height);
+    lc_progress_update(&bar, y + band, fp->height);
   }
   lc_progress_end(&bar, fp->height);
   return st;

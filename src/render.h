@@ -27,10 +27,10 @@ void lc_renderer_set_shortcuts(lc_Renderer *r, int on);
 void lc_renderer_set_caching(lc_Renderer *r, int on);
 
 /* For tests and benchmarks: NB frames without gradients are cast by packets
-   of `width` rays per work item (raycast_packet in kernels/raycast.cl) when
-   width > 1, one ray per work item when it is 1; 0 restores the device's
-   default (LC_PACKET_CPU on CPU devices, else 1). The kernels are rebuilt on
-   the next frame. */
+   of `width` rays per work item (raycast_packet in kernels/raycast.cl) for
+   width 2, 4, 8 or 16, by one ray per work item for 1; any other width
+   restores the device's default (LC_PACKET_CPU on CPU devices, else 1). The
+   plain kernels are rebuilt on the next frame. */
 void lc_renderer_set_packet(lc_Renderer *r, int width);
 
 /* 1 when opt lights samples or weighs opacity by the gradient: the frame

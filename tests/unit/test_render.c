@@ -471,6 +471,101 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
   free(board);
 }
 
+/* opt rendered by packets of `width` rays per work item (1: one ray per item). */
+static int render_packet(lc_Brick *b, const lc_RenderOptions *opt, int width, lc_Image **img, lc_RenderStats *st,
+                         lc_Err *err)
+{
+  lc_renderer_set_packet(renderer, width);
+  int rc = lc_render(renderer, b, opt, img, st, err);
+  lc_renderer_set_packet(renderer, 0);
+  return rc;
+}
+
+/* The packet kernel (NB frames on CPUs) against the one-ray kernel, per packet
+   width: at L0, on a checkerboard of L0 and L2 and one of L0 and L4 (bricks of
+   one voxel), adaptive on the first checkerboard, jittered at L0, each with the
+   shortcuts (empty-space skipping) on and off, at a size that leaves partial
+   tiles. The same rays in the box, the samples within 1e-5 of each other and
+   no pixel more than 1 dE76 apart: under -cl-fast-relaxed-math the compiler
+   fuses multiplies and adds differently in vector code, so a sum may differ in
+   its last bit, a channel by one level (0.51 dE76 seen) and a ray may stop one
+   sample sooner or later at ERT or a face (5 in 3.1 million seen). The bound is shown to reject a
+   wrong level: the checkerboard moves pixels by more. II frames take the
+   one-ray kernel whatever the width: the same bytes. */
+static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3],
+                                        double dist)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  lc_RenderOptions base = options_for(b, tf, dir, dist, 128);
+  base.width = 125, base.height = 97;
+  uint8_t *board2 = checkerboard(h, 2), *board4 = checkerboard(h, 4);
+  struct { const char *what; const uint8_t *levels; int adaptive, jitter; lc_Sampling sampling; } cases[] = {
+      {"nb L0", NULL, 0, 0, LC_NB},           {"nb L0 jittered", NULL, 0, 1, LC_NB},
+      {"nb L0/L2", board2, 0, 0, LC_NB},      {"nb L0/L2 adaptive", board2, 1, 0, LC_NB},
+      {"nb L0/L4", board4, 0, 0, LC_NB},      {"ii L0/L2", board2, 0, 0, LC_II},
+  };
+  const int widths[] = {4, 8, 16};
+  lc_Err err = {0};
+  lc_Image *l0 = NULL;
+  for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++)
+    for (int shortcuts = 1; shortcuts >= 0; shortcuts--) {
+      lc_RenderOptions opt = base;
+      opt.levels = cases[c].levels;
+      opt.adaptive = cases[c].adaptive;
+      opt.jitter = cases[c].jitter;
+      opt.sampling = cases[c].sampling;
+      lc_renderer_set_shortcuts(renderer, shortcuts);
+      lc_Image *one = NULL;
+      lc_RenderStats s1;
+      int rc = render_packet(b, &opt, 1, &one, &s1, &err);
+      CHECK(rc == LC_OK, "%s, %s: one ray per item: %s", name, cases[c].what, err.msg);
+      double worst = 0, worst_samples = 0;
+      for (size_t w = 0; rc == LC_OK && w < sizeof widths / sizeof widths[0]; w++) {
+        lc_Image *packed = NULL;
+        lc_RenderStats sp;
+        lc_DiffStats d;
+        rc = render_packet(b, &opt, widths[w], &packed, &sp, &err);
+        if (rc == LC_OK) rc = lc_image_diff(packed, one, &d, NULL, &err);
+        CHECK(rc == LC_OK, "%s, %s, packets of %d: %s", name, cases[c].what, widths[w], err.msg);
+        if (rc == LC_OK) {
+          worst = fmax(worst, d.de76_max);
+          const double apart = fabs((double)sp.samples - (double)s1.samples);
+          worst_samples = fmax(worst_samples, apart);
+          CHECK(apart <= 1e-5 * (double)s1.samples && sp.rays_in_volume == s1.rays_in_volume &&
+                    sp.rays_capped == s1.rays_capped,
+                "%s, %s, shortcuts %d, packets of %d: %llu samples, %llu rays in the box; one ray per item: %llu, %llu",
+                name, cases[c].what, shortcuts, widths[w], (unsigned long long)sp.samples,
+                (unsigned long long)sp.rays_in_volume, (unsigned long long)s1.samples,
+                (unsigned long long)s1.rays_in_volume);
+          if (opt.sampling == LC_II)
+            CHECK(memcmp(packed->rgba, one->rgba, (size_t)4 * opt.width * opt.height) == 0,
+                  "%s, %s, packets of %d: ii frames must take the one-ray kernel", name, cases[c].what, widths[w]);
+          else
+            CHECK(d.de76_max <= 1.0, "%s, %s, shortcuts %d, packets of %d: max dE76 %.3f against one ray per item",
+                  name, cases[c].what, shortcuts, widths[w], d.de76_max);
+        }
+        lc_image_free(packed);
+      }
+      if (rc == LC_OK)
+        printf("  %s %s, shortcuts %s: packets of 4, 8, 16 against one ray per item: max dE76 %.3f, samples %llu "
+               "(at most %.0f apart)\n", name, cases[c].what, shortcuts ? "on" : "off", worst,
+               (unsigned long long)s1.samples, worst_samples);
+      if (rc == LC_OK && c == 0 && shortcuts) l0 = one;
+      else if (rc == LC_OK && c == 2 && shortcuts && l0) {
+        lc_DiffStats d;
+        CHECK(lc_image_diff(one, l0, &d, NULL, &err) == LC_OK && d.de76_max > 1.0,
+              "%s: L0/L2 against L0 max dE76 %.3f: the bound must reject a wrong level", name, d.de76_max);
+        lc_image_free(one);
+      } else {
+        lc_image_free(one);
+      }
+    }
+  lc_renderer_set_shortcuts(renderer, 1);
+  lc_image_free(l0);
+  free(board2);
+  free(board4);
+}
+
 /* Empty-space skipping by cells: in a 32^3 volume of zeros with one 4^3 cube
    of 200 in a corner, every block neighbours the cube's, so skipping whole
    blocks would skip nothing; by cells (half a block per axis) only the cube's
@@ -1138,6 +1233,8 @@ int main(void)
   if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
+  if (chest) test_packet_matches_one_ray(chest, "chest (u8)", &skin_bone, oblique, 2.0);
+  if (head) test_packet_matches_one_ray(head, "CT head (u16)", &bone, oblique, 1.5);
   test_cell_skipping();
   test_constant_volume();
   test_sample_cap();
