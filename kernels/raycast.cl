@@ -3,7 +3,11 @@
    host). Built with -DLC_ATLAS_T=uchar or ushort, and with -DLC_GRADIENTS for
    the variant that lights samples and weighs their opacity by the gradient
    (built only when a frame asks for either, so unshaded frames run the plain
-   loop). One work item per pixel. */
+   loop). raycast casts one ray per work item; with -DLC_PACKET=P (P = 2, 4, 8
+   or 16, and -DLC_PACKET_ROWS) the build also holds raycast_packet, NB
+   without gradients for CPUs: one work item per tile of P rays, marched on
+   vectors of P lanes. Both share the ray set-up, the runs between skipped
+   cells, the TF lookup and the pixel colour. */
 
 /* Trilinear fetch inside one brick of n^3 voxels at `base`; q is the position in
    the brick's own voxel units less half a voxel (voxel i's centre at q = i),
@@ -422,14 +426,17 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 }
 
 #if LC_PACKET > 1
-/* NB for CPUs: one work item marches the rays of LC_PACKET neighbouring pixels
-   of a row in lockstep, one sample per live ray per pass, so that the sample's
+/* NB for CPUs: one work item marches the rays of a tile of LC_PACKET pixels,
+   LC_PACKET_ROWS rows high, in lockstep, one sample per live ray per pass, so that the sample's
    arithmetic (position, trilinear weights and mix, compositing) is on vectors
    of LC_PACKET lanes, which a CPU compiler keeps in SIMD registers (PoCL does
    not vectorise raycast's divergent loop across work items). Finding a ray's
    next run (next_run: blocks, skipped cells) and the voxel and TF reads are per
-   lane. The same samples, the same sums as raycast's NB path. Lane state lives
-   in arrays of LC_PACKET, read as vectors by vloadP and per lane by index. */
+   lane. The same samples, the same sums as raycast's NB path (but for how the
+   compiler fuses multiplies and adds). Lane state lives in arrays of
+   LC_PACKET, read as vectors by vloadP and per lane by index; the loops over
+   lanes in the sample are unrolled, so that its arrays become vectors built
+   lane by lane rather than stack stores read back as vectors (1.5x faster). */
 #define LC_CAT(a, b) a##b
 #define LC_VEC(t, n) LC_CAT(t, n)
 #define floatP LC_VEC(float, LC_PACKET)

@@ -1,7 +1,7 @@
 -- make bench-ceiling: lodcast's ray caster against its ceiling, a plain C loop
 -- that takes the same samples (scripts/bench_ceiling.c).
 --
---   lodcast scripts/bench_ceiling.lua --lodcast=BIN --ceiling=BIN
+--   lodcast scripts/bench_ceiling.lua --lodcast=BIN --ceiling=BIN [--before=BIN]
 --       [--frames=12] [--size=512] [--threads=CPUS] [--dir=DIR]
 --
 -- For each dataset, an orbit of --frames cameras at L0 with NB sampling, step 0.5.
@@ -12,8 +12,11 @@
 -- median over frames of each one's Msamples/s (samples over the time of the ray loop:
 -- lodcast's img.stats.ms.render), lodcast's fraction of the C loop's rate (the target
 -- is 1 or more), and the largest mean Delta E (CIE76) between the two images of one
--- frame, which shows they compute the same thing. With --dir the brick files and the
--- images are kept there; otherwise they go to a temporary folder removed at the end.
+-- frame, which shows they compute the same thing. With --before, a second lodcast
+-- (an older build, with its own kernels) takes its turn in every frame too, and gets
+-- a row of its own (dataset name with "<"), so a change is measured in one run.
+-- With --dir the brick files and the images are kept there; otherwise they go to a
+-- temporary folder removed at the end.
 local opt = {frames = 12, size = 512, threads = 0}
 for _, a in ipairs(arg) do
   local k, v = a:match("^%-%-([%w_]+)=(.*)$")
@@ -83,15 +86,19 @@ print(string.format("lodcast: %s; C loop: %d threads, -O3 -march=native -ffast-m
 probe:close()
 print(string.format("%-9s %14s %14s %9s %11s %11s %9s %9s %10s %9s", "dataset", "samples lc", "samples C",
   "max diff", "lc ms", "C ms", "lc Ms/s", "C Ms/s", "lc / C", "max dE76"))
+local frame_script = " " .. q(lodcast.files.dirname(arg[0]) .. "/bench_ceiling_frame.lua")
+local order = opt.before and {"lc", "c", "before"} or {"lc", "c"}
 for _, d in ipairs(datasets) do
   local side = {
-    lc = {cmd = q(opt.lodcast) .. " scripts/bench_ceiling_frame.lua", samples = 0, ms = {}, rate = {}},
+    lc = {cmd = q(opt.lodcast) .. frame_script, samples = 0, ms = {}, rate = {}},
     c = {cmd = q(opt.ceiling) .. " --threads=" .. opt.threads, samples = 0, ms = {}, rate = {}},
+    before = opt.before and {cmd = q(opt.before) .. frame_script, samples = 0, ms = {}, rate = {}},
   }
   local max_diff, max_de = 0, 0
   for i, cam in ipairs(d.cams) do
     local frame = {}
-    for _, name in ipairs(i % 2 == 1 and {"lc", "c"} or {"c", "lc"}) do
+    for turn = 0, #order - 1 do -- each side first in turn
+      local name = order[(i + turn - 1) % #order + 1]
       local s = side[name]
       local png = string.format("%s/%s-%02d-%s.png", work, d.name, i, name)
       local samples, ms = run(s.cmd .. " " .. frame_args(d.file, d.tf, cam, png))
@@ -106,6 +113,12 @@ for _, d in ipairs(datasets) do
   local lc_rate, c_rate = median(side.lc.rate), median(side.c.rate)
   print(string.format("%-9s %14d %14d %8.3f%% %11.1f %11.1f %9.1f %9.1f %10.2f %9.4f", d.name, side.lc.samples,
     side.c.samples, 100 * max_diff, median(side.lc.ms), median(side.c.ms), lc_rate, c_rate, lc_rate / c_rate, max_de))
+  if opt.before then
+    local b = side.before
+    local rate = median(b.rate)
+    print(string.format("%-9s %14d %14d %9s %11.1f %11.1f %9.1f %9.1f %10.2f %9s", "<" .. d.name, b.samples,
+      side.c.samples, "", median(b.ms), median(side.c.ms), rate, c_rate, rate / c_rate, ""))
+  end
 end
 print("samples: over the orbit; max diff: the largest per-frame difference; ms and Ms/s: medians over frames")
 if not opt.dir then os.execute("rm -rf " .. q(work)) end
