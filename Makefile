@@ -30,8 +30,12 @@ LIB_SRC  := $(filter-out $(FRONT_SRC),$(wildcard src/*.c))
 LIB_OBJ  := $(LIB_SRC:src/%.c=$(BUILD)/obj/%.o)
 TEST_SRC := $(wildcard tests/unit/test_*.c)
 TEST_BIN := $(TEST_SRC:tests/unit/%.c=$(BUILD)/tests/%)
+# Fuzz targets (tests/fuzz/fuzz_NAME.c): each is also a test binary,
+# test_fuzz_NAME, that replays tests/fuzz/corpus/NAME without libFuzzer.
+FUZZ_TARGETS := $(patsubst tests/fuzz/fuzz_%.c,%,$(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_REPLAY  := $(FUZZ_TARGETS:%=$(BUILD)/tests/test_fuzz_%)
 
-.PHONY: all deps test demo install bench-prep bench-render bench-ceiling bench-lod bench-host bench-stream bench-peers tradeoff figure-sampling asan ubsan tsan clean
+.PHONY: all deps test demo install fuzz bench-prep bench-render bench-ceiling bench-lod bench-host bench-stream bench-peers tradeoff figure-sampling asan ubsan tsan clean
 
 all: $(BUILD)/lodcast
 
@@ -66,10 +70,32 @@ $(BUILD)/tests/test_cli_options: tests/unit/test_cli_options.c $(BUILD)/obj/cli_
 	@mkdir -p $(BUILD)/deps
 	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc -Itests/unit $(LDFLAGS) $< $(BUILD)/obj/cli_options.o -o $@ $(LDLIBS)
 
+# The front ends without main, for programs that call them (the fuzz targets).
+$(BUILD)/libfront.a: $(filter-out $(BUILD)/obj/cli_main.o,$(FRONT_OBJ))
+	@rm -f $@
+	ar rcs $@ $^
+
+$(BUILD)/obj/fuzz_replay.o: tests/fuzz/replay.c
+	@mkdir -p $(dir $@)
+	$(CC) $(CFLAGS) $(DEPFLAGS) -c $< -o $@
+
+$(BUILD)/tests/test_fuzz_%: tests/fuzz/fuzz_%.c $(BUILD)/obj/fuzz_replay.o $(BUILD)/libfront.a $(BUILD)/liblodcast.a
+	@mkdir -p $(dir $@)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc -Itests/fuzz $(LDFLAGS) $< $(BUILD)/obj/fuzz_replay.o $(BUILD)/libfront.a \
+	  $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
+# The libFuzzer binaries (clang only; `make fuzz` builds them into build-fuzz).
+$(BUILD)/fuzz/fuzz_%: tests/fuzz/fuzz_%.c $(BUILD)/libfront.a $(BUILD)/liblodcast.a
+	@mkdir -p $(dir $@)
+	@mkdir -p $(BUILD)/deps
+	$(CC) $(CFLAGS) $(LINKDEPS) -Isrc -Itests/fuzz -fsanitize=fuzzer $(LDFLAGS) $< $(BUILD)/libfront.a \
+	  $(BUILD)/liblodcast.a -o $@ $(LDLIBS)
+
 JOBS ?= $(shell nproc 2>/dev/null || echo 2)
 
 test: deps
-	@$(MAKE) -s --no-print-directory -j$(JOBS) $(BUILD)/lodcast $(TEST_BIN)
+	@$(MAKE) -s --no-print-directory -j$(JOBS) $(BUILD)/lodcast $(TEST_BIN) $(FUZZ_REPLAY)
 	@LODCAST_BUILD_FLAGS="$(OPT) $(LDFLAGS)" bash tests/run.sh $(BUILD)
 
 demo: deps
@@ -165,6 +191,21 @@ install: $(BUILD)/lodcast $(BUILD)/liblodcast.a
 	install -m 644 $(BUILD)/liblodcast.a $(DESTDIR)$(PREFIX)/lib/liblodcast.a
 	sed 's|@PREFIX@|$(abspath $(PREFIX))|' src/lodcast.pc.in > $(DESTDIR)$(PREFIX)/lib/pkgconfig/lodcast.pc
 
+# Every fuzz target for FUZZ_SECONDS each, one after the other, built with
+# clang, libFuzzer, ASan and UBSan into build-fuzz (tests/fuzz/run.sh: each
+# grows a copy of its corpus in build-fuzz/corpus and prints its executions;
+# FUZZ_MERGE=1 merges what is new back into tests/fuzz/corpus).
+FUZZ_SECONDS ?= 60
+FUZZ_FLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fsanitize=fuzzer-no-link \
+  -Wno-missing-field-initializers
+fuzz: deps
+	@clang -fsanitize=fuzzer -x c /dev/null -o /dev/null 2>/dev/null || \
+	  (printf 'int LLVMFuzzerTestOneInput(void){return 0;}' | clang -fsanitize=fuzzer -x c - -o /dev/null 2>/dev/null) || \
+	  bash scripts/deps.sh clang libclang-rt-14-dev
+	@$(MAKE) -s --no-print-directory -j$(JOBS) BUILD=build-fuzz CC=clang OPT="$(FUZZ_FLAGS)" \
+	  LDFLAGS="-fsanitize=address,undefined" $(FUZZ_TARGETS:%=build-fuzz/fuzz/fuzz_%)
+	@bash tests/fuzz/run.sh build-fuzz $(FUZZ_SECONDS) $(FUZZ_TARGETS)
+
 # Sanitizer builds go to their own folders and run the same tests.
 asan:
 	@$(MAKE) -s --no-print-directory test BUILD=build-asan OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
@@ -180,6 +221,6 @@ tsan: deps
 	@LODCAST_SUITES="$(TSAN_SUITES)" bash tests/run.sh build-tsan
 
 clean:
-	rm -rf build build-asan build-ubsan build-tsan
+	rm -rf build build-asan build-ubsan build-tsan build-fuzz
 
 -include $(wildcard $(BUILD)/obj/*.d $(BUILD)/deps/*.d)

@@ -157,8 +157,10 @@ static int check_header(const char *path, lc_Err *err)
   uint64_t consumed = 0;
   int rc = LC_OK, in_list = 0;
   long n = read_line(f, line, sizeof line, &consumed);
-  if (n < 4 || strncmp(line, "NRRD", 4) != 0) {
-    rc = lc_fail(err, LC_E_FORMAT, "%s: not a NRRD file (it does not start with NRRD000N)", path);
+  /* The whole magic, as teem knows it: on another version line teem fails
+     and leaks what it had allocated (found by tests/fuzz/fuzz_nrrd.c). */
+  if (n != 8 || strncmp(line, "NRRD000", 7) != 0 || line[7] < '1' || line[7] > '5') {
+    rc = lc_fail(err, LC_E_FORMAT, "%s: not a NRRD file (it does not start with NRRD0001..NRRD0005)", path);
     goto done;
   }
   for (unsigned lineno = 2; (n = read_line(f, line, sizeof line, &consumed)) >= 0; lineno++) {

@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Temporary files at the extremes (issue 10): two preps to one output at once,
 # symlinks planted at the old fixed temporary names (OUT.tmp, OUT.tmp.data),
-# output paths near PATH_MAX, an output that is the input, and SIGTERM/SIGINT
-# in the middle of a prep. Every run either succeeds with a whole file or fails
-# with one clear line; none leaves a OUT.tmp* file or touches another file.
+# output paths near PATH_MAX, an output that is the input, SIGTERM/SIGINT in
+# the middle of a prep, and SIGKILL while one replaces an existing output.
+# Every run either succeeds with a whole file or fails with one clear line;
+# none leaves a OUT.tmp* file (but the SIGKILLed one) or touches another file.
 set -u
 : "${LODCAST:?}" "${LODCAST_TMP:?}"
 LC=$LODCAST
@@ -159,6 +160,25 @@ for sig in TERM INT; do
     ok "sig$sig-removes-temporaries"
   else fail "sig$sig-removes-temporaries" "temporaries seen $seen, exit $rc (want $want), left: $(leftovers "$out" | tr '\n' ' ')"; fi
 done
+
+# SIGKILL (which no handler sees) while prep replaces an existing output, once
+# its temporary exists: the old file is still there, byte for byte, and opens.
+# The killed run's temporary stays (nothing can remove it), under a name no
+# reader takes for the output.
+out=$T/replaced.lcv
+prep gen:noise:24,24,24:5 -o "$out" && cp "$out" "$T/replaced.orig"
+"$LC" prep gen:noise:256,256,256 -o "$out" --quiet --threads 1 >/dev/null 2>&1 &
+pid=$!
+for _ in $(seq 600); do [ -n "$(leftovers "$out")" ] && break; sleep 0.05; done
+seen=$(leftovers "$out" | wc -l)
+sleep 0.2
+kill -s KILL "$pid"
+wait "$pid"
+rc=$?
+if [ "$seen" -ge 1 ] && [ "$rc" -eq 137 ] && cmp -s "$out" "$T/replaced.orig" && "$LC" info "$out" >/dev/null 2>&1; then
+  ok "sigkill-leaves-the-old-output-intact"
+else fail "sigkill-leaves-the-old-output-intact" "temporaries seen $seen, exit $rc (want 137), $(cmp "$out" "$T/replaced.orig" 2>&1)"; fi
+leftovers "$out" | xargs -r rm -f
 
 rm -rf "$T"
 finish

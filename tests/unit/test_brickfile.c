@@ -1,7 +1,8 @@
 /* The file round trip: prep real raw files of odd dims, then every level of
    every block decodes to what brute force computes from the input, the
    metadata matches, and export reproduces L0 bit for bit; the file does not
-   depend on prep's thread count. */
+   depend on prep's thread count; damaged and single-byte-flipped copies are
+   read correctly or refused with a clear error. */
 #include <pthread.h>
 #include <stdint.h>
 #include <string.h>
@@ -467,6 +468,126 @@ static void check_damaged_files(void)
   free(copy);
 }
 
+/* Single flipped bytes: a real brick file with one byte changed at many
+   offsets (every header byte, 200 spread over the block table, 200 over the
+   frames and the first bytes of every frame), each byte XOR 0xFF and with
+   one bit flipped. Each copy must be read correctly or refused with a clear
+   error: the open fails with a message that names the file, or the header,
+   every block's metadata and histogram are the original's and every level
+   decodes to the original's bytes or fails with such a message. Each copy is
+   checked in a child of its own, which must not die. */
+enum { FLIP_REFUSED, FLIP_READ, FLIP_CHANGED_META, FLIP_CHANGED_DATA, FLIP_UNCLEAR };
+
+static int same_meta(const lc_Brick *a, const lc_Brick *b)
+{
+  const lc_BrickHeader *h = lc_brick_header(a);
+  if (memcmp(h, lc_brick_header(b), sizeof *h) != 0) return 0;
+  for (uint32_t e = 0; e < h->nblocks; e++) {
+    const lc_BlockMeta *x = lc_brick_block(a, e), *y = lc_brick_block(b, e);
+    if (memcmp(x->pos, y->pos, sizeof x->pos) != 0 || x->min != y->min || x->max != y->max || x->mean != y->mean ||
+        memcmp(x->rms, y->rms, sizeof x->rms[0] * h->levels) != 0 ||
+        memcmp(x->offset, y->offset, sizeof x->offset[0] * h->levels) != 0 ||
+        memcmp(x->csize, y->csize, sizeof x->csize[0] * h->levels) != 0 ||
+        memcmp(lc_brick_histogram(a, e), lc_brick_histogram(b, e), sizeof(uint32_t) * h->bins) != 0)
+      return 0;
+  }
+  return 1;
+}
+
+/* What a flipped copy at path does against the original (levels: every level
+   of every block decoded, one after the other). */
+static int flip_outcome(const lc_Brick *orig, const uint8_t *levels, const char *path)
+{
+  lc_Err err = {0};
+  lc_Brick *c = lc_brick_open(path, &err);
+  if (!c) return strncmp(err.msg, path, strlen(path)) == 0 && strlen(err.msg) > strlen(path) + 2 ? FLIP_REFUSED
+                                                                                              : FLIP_UNCLEAR;
+  int outcome = FLIP_READ;
+  if (!same_meta(orig, c)) outcome = FLIP_CHANGED_META;
+  const lc_BrickHeader *h = lc_brick_header(orig);
+  uint8_t *buf = malloc((size_t)lc_brick_level_bytes(h, 0));
+  size_t at = 0;
+  for (uint32_t e = 0; buf && outcome == FLIP_READ && e < h->nblocks; e++)
+    for (uint32_t l = 0; outcome == FLIP_READ && l < h->levels; l++) {
+      size_t n = (size_t)lc_brick_level_bytes(h, (int)l);
+      err.msg[0] = 0;
+      if (lc_brick_read_level(c, NULL, e, (int)l, buf, &err) == LC_OK) {
+        if (memcmp(buf, levels + at, n) != 0) outcome = FLIP_CHANGED_DATA;
+      } else if (strncmp(err.msg, path, strlen(path)) != 0) outcome = FLIP_UNCLEAR;
+      at += n;
+    }
+  free(buf);
+  lc_brick_close(c);
+  return outcome;
+}
+
+static void check_single_byte_flips(void)
+{
+  const uint32_t d[3] = {20, 17, 13};
+  static uint16_t v[20 * 17 * 13];
+  for (size_t i = 0; i < sizeof v / sizeof v[0]; i++) v[i] = (uint16_t)(i % 7 == 0 ? 3000 : (i * 40503u) % 1024);
+  lc_Brick *b = prep_raw("flips.raw", v, sizeof v, d, LC_U16, 8, 16, 1);
+  if (!b) return;
+  const lc_BrickHeader *h = lc_brick_header(b);
+  size_t n;
+  uint8_t *orig = read_whole(lc_brick_path(b), &n), *levels = malloc((size_t)all_levels_bytes(h));
+  uint8_t *copy = malloc(n);
+  CHECK(orig && levels && copy, "flips: read %s", lc_brick_path(b));
+  if (!orig || !levels || !copy) return;
+  size_t at = 0;
+  lc_Err err = {0};
+  for (uint32_t e = 0; e < h->nblocks; e++)
+    for (uint32_t l = 0; l < h->levels; l++) {
+      CHECK(lc_brick_read_level(b, NULL, e, (int)l, levels + at, &err) == LC_OK, "flips: original: %s", err.msg);
+      at += (size_t)lc_brick_level_bytes(h, (int)l);
+    }
+  /* The offsets: the whole header, spread over table and frames, each frame's start. */
+  size_t offsets[1024], count = 0;
+  for (size_t o = 0; o < h->table_offset; o++) offsets[count++] = o;
+  for (int i = 0; i < 200; i++) offsets[count++] = (size_t)(h->table_offset + h->table_bytes * (uint64_t)i / 200);
+  for (int i = 0; i < 200; i++) offsets[count++] = (size_t)(h->data_offset + h->data_bytes * (uint64_t)i / 200);
+  for (uint32_t e = 0; e < h->nblocks && count + 8 <= sizeof offsets / sizeof *offsets; e++)
+    for (int k = 0; k < 8; k++) offsets[count++] = (size_t)(h->data_offset + lc_brick_block(b, e)->offset[0]) + (size_t)k * 3;
+  char bad[1200];
+  tmp_path(bad, sizeof bad, "flipped.lcv");
+  int tally[5] = {0}, killed = 0;
+  for (size_t i = 0; i < count; i++)
+    for (int variant = 0; variant < 2; variant++) {
+      memcpy(copy, orig, n);
+      copy[offsets[i]] ^= variant ? (uint8_t)(1u << (offsets[i] % 8)) : 0xFF;
+      FILE *o = fopen(bad, "wb");
+      if (!o || fwrite(copy, 1, n, o) != n || fclose(o) != 0) abort();
+      const pid_t pid = fork();
+      if (pid == 0) {
+        alarm(20);
+        _exit(flip_outcome(b, levels, bad));
+      }
+      int status = 0;
+      waitpid(pid, &status, 0);
+      if (!WIFEXITED(status)) {
+        killed++;
+        CHECK(0, "flip at byte %zu (%s): the reader died", offsets[i], variant ? "one bit" : "xor 0xff");
+        continue;
+      }
+      int r = WEXITSTATUS(status);
+      tally[r < 5 ? r : FLIP_UNCLEAR]++;
+      CHECK(r == FLIP_REFUSED || r == FLIP_READ, "flip at byte %zu (%s): %s", offsets[i],
+            variant ? "one bit" : "xor 0xff",
+            r == FLIP_CHANGED_META ? "opened with other metadata" : r == FLIP_CHANGED_DATA ? "a level decoded to other data"
+                                                                                        : "an error that does not name the file");
+    }
+  printf("  single flipped bytes: %zu copies: %d refused at open, %d opened (every level the original's or refused), "
+         "%d wrong, %d killed\n", 2 * count, tally[FLIP_REFUSED], tally[FLIP_READ],
+         tally[FLIP_CHANGED_META] + tally[FLIP_CHANGED_DATA] + tally[FLIP_UNCLEAR], killed);
+  CHECK(tally[FLIP_REFUSED] > 0 && tally[FLIP_READ] > 0, "flips: both outcomes reached (%d refused, %d opened)",
+        tally[FLIP_REFUSED], tally[FLIP_READ]);
+  unlink(bad);
+  free(orig);
+  free(copy);
+  free(levels);
+  lc_brick_close(b);
+}
+
 int main(void)
 {
   CHECK_RNG_SEED(987654321ull);
@@ -486,6 +607,7 @@ int main(void)
   check_thread_count_invariance();
   check_normalise();
   check_damaged_files();
+  check_single_byte_flips();
   char cmd[1200];
   snprintf(cmd, sizeof cmd, "rm -rf '%s'", tmpdir);
   if (system(cmd) != 0) return 1;
