@@ -196,19 +196,27 @@ install: $(BUILD)/lodcast $(BUILD)/liblodcast.a
 # grows a copy of its corpus in build-fuzz/corpus and prints its executions;
 # FUZZ_MERGE=1 merges what is new back into tests/fuzz/corpus).
 FUZZ_SECONDS ?= 60
-FUZZ_FLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fsanitize=fuzzer-no-link \
-  -Wno-missing-field-initializers
+FUZZ_FLAGS := -O1 -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=undefined \
+  -fsanitize=fuzzer-no-link -Wno-missing-field-initializers
 fuzz: deps
-	@clang -fsanitize=fuzzer -x c /dev/null -o /dev/null 2>/dev/null || \
-	  (printf 'int LLVMFuzzerTestOneInput(void){return 0;}' | clang -fsanitize=fuzzer -x c - -o /dev/null 2>/dev/null) || \
+	@printf 'int LLVMFuzzerTestOneInput(void){return 0;}' | clang -fsanitize=fuzzer -x c - -o /dev/null 2>/dev/null || \
 	  bash scripts/deps.sh clang libclang-rt-14-dev
 	@$(MAKE) -s --no-print-directory -j$(JOBS) BUILD=build-fuzz CC=clang OPT="$(FUZZ_FLAGS)" \
 	  LDFLAGS="-fsanitize=address,undefined" $(FUZZ_TARGETS:%=build-fuzz/fuzz/fuzz_%)
 	@bash tests/fuzz/run.sh build-fuzz $(FUZZ_SECONDS) $(FUZZ_TARGETS)
 
-# Sanitizer builds go to their own folders and run the same tests.
+# Sanitizer builds go to their own folders and run the same tests (the fuzz
+# corpora too). asan is ASan with UBSan at -O1, where gcc's -Wuse-after-free
+# sees the most (.ci/run passes CI=true, so it is an error there). UB stops
+# the program (halt_on_error), so a suite fails on it rather than only printing
+# it. LeakSanitizer stays on, with use_tls=0: scanning the thread-local storage
+# of PoCL's worker threads, alive at exit, its tracer dies ("Tracer caught
+# signal 11", test_render exits 1 with every case passed); nothing else of
+# lodcast's or PoCL's needs a suppression.
+SAN_ENV := LSAN_OPTIONS=use_tls=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 asan:
-	@$(MAKE) -s --no-print-directory test BUILD=build-asan OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
+	@$(SAN_ENV) $(MAKE) -s --no-print-directory test BUILD=build-asan \
+	  OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
 ubsan:
 	@$(MAKE) -s --no-print-directory test BUILD=build-ubsan OPT="-O1 -g -fsanitize=undefined -fno-sanitize-recover=undefined"
 # ThreadSanitizer runs the threaded suites (the cache, the stream's workers and

@@ -65,7 +65,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
   FILE *f = fopen(path, "wb");
   if (!f) abort();
   fwrite(head, 1, sizeof head, f);
+  fseek(f, (long)h.table_offset, SEEK_SET);
   fwrite(entry, 1, (size_t)h.table_bytes, f);
+  fseek(f, (long)h.data_offset, SEEK_SET);
   fwrite(base_frames, 1, (size_t)base_header.data_bytes, f);
   if ((size && fwrite(data, 1, size, f) != size) || fclose(f) != 0) abort();
   free(entry);
