@@ -171,6 +171,12 @@ static int check_header(const char *path, lc_Err *err)
       in_list = 0;
       continue;
     }
+    /* teem's messages print its lines with %s past such a byte (a heap
+       overflow found by tests/fuzz/fuzz_nrrd.c). */
+    if (strlen(line) != ((size_t)n < sizeof line - 1 ? (size_t)n : sizeof line - 1)) {
+      rc = lc_fail(err, LC_E_FORMAT, "%s: line %u of the NRRD header holds a NUL byte", path, lineno);
+      goto done;
+    }
     const char *value;
     int field = in_list ? nrrdField_unknown : header_field(line, &value);
     /* teem only stores these: they may be long. */
