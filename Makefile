@@ -212,8 +212,9 @@ fuzz: deps
 # it. LeakSanitizer stays on, with use_tls=0: scanning the thread-local storage
 # of PoCL's worker threads, alive at exit, its tracer dies ("Tracer caught
 # signal 11", test_render exits 1 with every case passed); nothing else of
-# lodcast's or PoCL's needs a suppression.
-SAN_ENV := LSAN_OPTIONS=use_tls=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+# lodcast's or PoCL's needs a suppression. print_suppressions=0 keeps LSan's
+# note on its own built-in ones off stderr, which suites check is empty.
+SAN_ENV := LSAN_OPTIONS=use_tls=0:print_suppressions=0 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
 asan:
 	@$(SAN_ENV) $(MAKE) -s --no-print-directory test BUILD=build-asan \
 	  OPT="-O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer" LDFLAGS="-fsanitize=address,undefined"
