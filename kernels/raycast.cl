@@ -4,7 +4,11 @@
    the variant that lights samples and weighs their opacity by the gradient
    (built only when a frame asks for either, so unshaded frames run the plain
    loop), and with -DLC_PREINT for pre-integrated TF tables (tf then holds
-   n x n segment tables, n = fp->tf_size). One work item per pixel. */
+   n x n segment tables, n = fp->tf_size). raycast casts one ray per work item; with -DLC_PACKET=P (P = 2, 4, 8
+   or 16, and -DLC_PACKET_ROWS) the build also holds raycast_packet, NB
+   without gradients for CPUs: one work item per tile of P rays, marched on
+   vectors of P lanes. Both share the ray set-up, the runs between skipped
+   cells, the TF lookup and the pixel colour. */
 
 /* Trilinear fetch inside one brick of n^3 voxels at `base`; q is the position in
    the brick's own voxel units less half a voxel (voxel i's centre at q = i),
@@ -319,22 +323,19 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
   return j;
 }
 
-/* skip[i] bit c: cell c of block i (lc_shared.h) is culled, or every value
-   reconstruction there can mix is fully transparent under the TF, so its
-   samples would add nothing: the ray jumps to the first sample past it (the
-   same sample positions as without the jump). 0xff skips the whole block.
-   row_samples[y] counts row y's samples, row_samples[height + y] those of them
-   that weighed all 8 blocks, row_samples[2 height + y] its rays that cross the
-   box, row_samples[3 height + y] those stopped at fp->max_samples. */
-kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                    global const lc_BrickRef *bricks, global const uchar *skip,
-                    global const float4 *tf, global uchar4 *image, global uint *row_samples)
+/* A pixel's ray po + t pd in voxel units, t in world units (lc_shared.h),
+   entering the box at t0 and leaving at t1: sample k lies at
+   t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step. */
+typedef struct PixelRay {
+  float3 po, pd, p_first, p_step;
+  float t0, t1, phase;
+} PixelRay;
+
+/* Sets up pixel (x, y)'s ray; returns whether it crosses the volume's box. */
+static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
 {
-  uint x = get_global_id(0), y = get_global_id(1);
-  if (x >= fp->width || y >= fp->height) return;
   float sx = 2.0f * ((float)x + 0.5f) / (float)fp->width - 1.0f;
   float sy = 1.0f - 2.0f * ((float)y + 0.5f) / (float)fp->height;
-  /* The ray po + t pd in voxel units, t in world units (lc_shared.h). */
   float3 f = vload3(0, fp->forward), n = vload3(0, fp->normal);
   float a = sx * fp->aspect * (fp->ortho ? fp->half_height : fp->tan_half_fov);
   float b = sy * (fp->ortho ? fp->half_height : fp->tan_half_fov);
@@ -346,61 +347,103 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   } else if (fp->ortho) {
     po += lateral;
   }
-  float B = (float)fp->block;
+  r->po = po;
+  r->pd = pd;
+  r->t0 = r->t1 = 0.0f;
+  uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &r->t0, &r->t1);
+  r->phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
+  r->p_first = po + (r->t0 + r->phase * fp->step_world) * pd;
+  r->p_step = fp->step_world * pd;
+  return in_volume;
+}
+
+/* The ray's next run of samples from sample *k on, at most samples_left of
+   them: the block that sample *k lies in (the cell, where some of the block's
+   cells are skipped). skip[i] bit c: cell c of block i (lc_shared.h) is culled,
+   or every value reconstruction there can mix is fully transparent under the
+   TF, so its samples would add nothing: *k jumps to the first sample past it
+   (the same sample positions as without the jump); 0xff skips the whole block.
+   Sets *v, *k_end (the run is k < *k_end, but at least one sample, so rounding
+   at a face cannot stall the ray) and *k_block_exit (where the block ends, in
+   samples); returns 0 when the ray leaves the box first. */
+static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const uchar *skip,
+                    const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
+{
+  const float B = (float)fp->block, step = fp->step_world;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  for (;;) {
+    float t = r->t0 + ((float)*k + r->phase) * step;
+    if (t >= r->t1) return 0;
+    float3 p = r->p_first + (float)*k * r->p_step;
+    int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
+    uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
+    float3 lo = convert_float3(own) * B;
+    float block_end = fmin(box_exit(r->po, r->pd, lo, lo + B), r->t1), exit = block_end;
+    uint mask = skip[index];
+    if (mask) {
+      int3 cell = clamp(convert_int3(floor((p - lo) * (2.0f / B))), (int3)(0), (int3)(1));
+      float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
+      if (mask != 0xffu) exit = fmin(box_exit(r->po, r->pd, cell_lo, cell_lo + 0.5f * B), r->t1);
+      if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
+        *k = max(*k + 1, first_sample_past(exit, r->t0, step, r->phase));
+        continue;
+      }
+    }
+    *v = block_view(fp, bricks[index], own, r->p_first, r->p_step);
+    *k_end = min(first_sample_past(exit, r->t0, step, r->phase), *k + samples_left);
+    *k_block_exit = (block_end - r->t0) / step - r->phase;
+    return 1;
+  }
+}
+
+/* The pixel's colour: the composited samples over the background. */
+static uchar4 pixel_colour(constant lc_FrameParams *fp, float3 color, float alpha)
+{
+  float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
+  return (uchar4)(convert_uchar3_sat_rte(out * 255.0f), 255);
+}
+
+/* One work item per pixel. row_samples[y] counts row y's samples,
+   row_samples[height + y] those of them that weighed all 8 blocks,
+   row_samples[2 height + y] its rays that cross the box,
+   row_samples[3 height + y] those stopped at fp->max_samples. */
+kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
+                    global const lc_BrickRef *bricks, global const uchar *skip,
+                    global const float4 *tf, global uchar4 *image, global uint *row_samples)
+{
+  uint x = get_global_id(0), y = get_global_id(1);
+  if (x >= fp->width || y >= fp->height) return;
   float3 color = (float3)(0.0f);
   float alpha = 0.0f;
   uint samples = 0, blended = 0;
-  float t0, t1;
-  uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &t0, &t1);
+  PixelRay ray;
+  uint in_volume = pixel_ray(fp, x, y, &ray);
   if (in_volume) {
-    const float step = fp->step_world;
-    /* Sample k lies at t0 + (k + phase) step: phase 1/2, or the pixel's jitter. */
-    const float phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
-    float3 p_first = po + (t0 + phase * step) * pd, p_step = step * pd;
-    uint k = 0;
+    uint k = 0, k_end;
+    float k_block_exit;
+    BlockView v;
     int opaque = 0;
 #ifdef LC_PREINT
     /* The segment ending at sample k starts at the previous sample (front,
-       2^j_front base steps back); the first has none and takes its own value. */
+       2^j_front base steps back); the first has none and takes its own value.
+       k_asked: where the run was asked from, so that a skip shows. */
     float front = 0.0f;
-    uint j_front = 0, has_front = 0;
+    uint j_front = 0, has_front = 0, k_asked = 0;
 #endif
-    /* One pass of the outer loop per block the ray crosses (per cell where
-       some of the block's cells are skipped). */
-    while (!opaque && samples < fp->max_samples) {
-      float t = t0 + ((float)k + phase) * step;
-      if (t >= t1) break;
-      float3 p = p_first + (float)k * p_step;
-      int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
-      uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
-      float3 lo = convert_float3(own) * B;
-      float block_end = fmin(box_exit(po, pd, lo, lo + B), t1), exit = block_end;
-      uint mask = skip[index];
-      if (mask) {
-        int3 cell = clamp(convert_int3(floor((p - lo) * (2.0f / B))), (int3)(0), (int3)(1));
-        float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
-        if (mask != 0xffu) exit = fmin(box_exit(po, pd, cell_lo, cell_lo + 0.5f * B), t1);
-        if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
-          k = max(k + 1, first_sample_past(exit, t0, step, phase));
+    /* One run per block the ray crosses (per cell where some of the block's
+       cells are skipped); each sample moves k on by at least 1. */
+    while (!opaque && samples < fp->max_samples &&
+           next_run(fp, bricks, skip, &ray, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
 #ifdef LC_PREINT
-          /* The next segment starts at the last sample skipped, one base step back. */
-          has_front = t0 + ((float)k + phase) * step < t1;
-          if (has_front)
-            front = sample_value(atlas, bricks, fp, p_first, p_step, (float)(k - 1)) * fp->value_scale + fp->value_bias;
-          j_front = 0;
-#endif
-          continue;
-        }
+      if (k != k_asked) { /* after skipped cells the segment starts at the last sample skipped */
+        front = sample_value(atlas, bricks, fp, ray.p_first, ray.p_step, (float)(k - 1)) * fp->value_scale +
+                fp->value_bias;
+        j_front = 0, has_front = 1;
       }
-      BlockView v = block_view(fp, bricks[index], own, p_first, p_step);
-      /* Within the cell or block, and within the ray's samples left (the outer
-         loop runs only while some are): each sample moves k on by at least 1. */
-      uint k_end = min(first_sample_past(exit, t0, step, phase), k + (fp->max_samples - samples));
-      float k_block_exit = (block_end - t0) / step - phase;
-      do { /* at least one sample, so rounding at a face cannot stall the ray */
+#endif
+      do {
         float raw = fp->sampling == LC_SAMPLING_II
-                        ? ii_sample(atlas, bricks, fp, &v, p_first, p_step, (float)k, &blended)
+                        ? ii_sample(atlas, bricks, fp, &v, ray.p_first, ray.p_step, (float)k, &blended)
                         : brick_fetch(atlas, v.offset, v.n, v.ray.first + (float)k * v.ray.step);
         uint j = fp->adaptive ? adaptive_shift(v.level, k_block_exit, k) : 0u;
         float value = raw * fp->value_scale + fp->value_bias;
@@ -416,8 +459,8 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #ifdef LC_GRADIENTS
         if (c.w > 0.0f) { /* a transparent sample stays so: no gradient needed */
           float3 bp = v.ray.first + (float)k * v.ray.step;
-          float3 g = gradient_at(atlas, bricks, fp, &v, p_first + (float)k * p_step, bp);
-          c = shade(fp, c, g, pd, fp->step_voxels * (float)(1u << j_seg));
+          float3 g = gradient_at(atlas, bricks, fp, &v, ray.p_first + (float)k * ray.p_step, bp);
+          c = shade(fp, c, g, ray.pd, fp->step_voxels * (float)(1u << j_seg));
         }
 #endif
         samples++;
@@ -426,12 +469,153 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
         opaque = alpha >= fp->ert;
         k += 1u << j;
       } while (!opaque && k < k_end);
+#ifdef LC_PREINT
+      k_asked = k;
+#endif
     }
   }
-  float3 out = clamp(color + (1.0f - alpha) * vload3(0, fp->background), 0.0f, 1.0f);
-  image[y * fp->width + x] = (uchar4)(convert_uchar3_sat_rte(out * 255.0f), 255);
+  image[y * fp->width + x] = pixel_colour(fp, color, alpha);
   atomic_add(&row_samples[y], samples);
   atomic_add(&row_samples[fp->height + y], blended);
   if (in_volume) atomic_inc(&row_samples[2 * fp->height + y]);
   if (samples >= fp->max_samples) atomic_inc(&row_samples[3 * fp->height + y]);
 }
+
+#if LC_PACKET > 1
+/* NB for CPUs: one work item marches the rays of a tile of LC_PACKET pixels,
+   LC_PACKET_ROWS rows high, in lockstep, one sample per live ray per pass, so that the sample's
+   arithmetic (position, trilinear weights and mix, compositing) is on vectors
+   of LC_PACKET lanes, which a CPU compiler keeps in SIMD registers (PoCL does
+   not vectorise raycast's divergent loop across work items). Finding a ray's
+   next run (next_run: blocks, skipped cells) and the voxel and TF reads are per
+   lane. The same samples, the same sums as raycast's NB path (but for how the
+   compiler fuses multiplies and adds). Lane state lives in arrays of
+   LC_PACKET, read as vectors by vloadP and per lane by index; the loops over
+   lanes in the sample are unrolled, so that its arrays become vectors built
+   lane by lane rather than stack stores read back as vectors (1.5x faster). */
+#define LC_CAT(a, b) a##b
+#define LC_VEC(t, n) LC_CAT(t, n)
+#define floatP LC_VEC(float, LC_PACKET)
+#define intP LC_VEC(int, LC_PACKET)
+#define uintP LC_VEC(uint, LC_PACKET)
+#define vloadP LC_VEC(vload, LC_PACKET)
+#define vstoreP LC_VEC(vstore, LC_PACKET)
+#define convert_floatP LC_VEC(convert_float, LC_PACKET)
+#define convert_intP LC_VEC(convert_int, LC_PACKET)
+#define as_uintP LC_VEC(as_uint, LC_PACKET)
+
+kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
+                           global const lc_BrickRef *bricks, global const uchar *skip,
+                           global const float4 *tf, global uchar4 *image, global uint *row_samples)
+{
+  const uint cols = LC_PACKET / LC_PACKET_ROWS;
+  uint x0 = get_global_id(0) * cols, y0 = get_global_id(1) * LC_PACKET_ROWS;
+  if (x0 >= fp->width || y0 >= fp->height) return;
+  PixelRay ray[LC_PACKET];
+  /* Per lane: the run's brick ray (first, step), brick (offset, edge n, level),
+     where the block ends (k_exit) and the run (k < k_end); live: -1 while the
+     ray marches, need: -1 when it needs its next run. A lane that is not live
+     keeps a valid brick (at first voxel 0 of edge 1), so its reads stay in the
+     atlas, and adds nothing. */
+  float fx[LC_PACKET], fy[LC_PACKET], fz[LC_PACKET], sx[LC_PACKET], sy[LC_PACKET], sz[LC_PACKET];
+  float k_exit[LC_PACKET];
+  uint offset[LC_PACKET], level[LC_PACKET], k[LC_PACKET], k_end[LC_PACKET], samples[LC_PACKET];
+  int n[LC_PACKET], live[LC_PACKET], need[LC_PACKET], in_volume[LC_PACKET];
+  for (int l = 0; l < LC_PACKET; l++) {
+    uint x = x0 + l % cols, y = y0 + l / cols;
+    in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
+    live[l] = need[l] = in_volume[l] ? -1 : 0;
+    fx[l] = fy[l] = fz[l] = sx[l] = sy[l] = sz[l] = k_exit[l] = 0.0f;
+    offset[l] = level[l] = k[l] = k_end[l] = samples[l] = 0;
+    n[l] = 1;
+  }
+  floatP red = 0.0f, green = 0.0f, blue = 0.0f, alpha = 0.0f;
+  for (;;) {
+    if (any(vloadP(0, need)))
+      for (int l = 0; l < LC_PACKET; l++)
+        if (need[l]) {
+          BlockView v;
+          live[l] = samples[l] < fp->max_samples &&
+                            next_run(fp, bricks, skip, &ray[l], &k[l], fp->max_samples - samples[l], &v, &k_end[l],
+                                     &k_exit[l])
+                        ? -1
+                        : 0;
+          need[l] = 0;
+          if (!live[l]) continue;
+          fx[l] = v.ray.first.x, fy[l] = v.ray.first.y, fz[l] = v.ray.first.z;
+          sx[l] = v.ray.step.x, sy[l] = v.ray.step.y, sz[l] = v.ray.step.z;
+          offset[l] = v.offset, n[l] = v.n, level[l] = v.level;
+        }
+    intP on = vloadP(0, live);
+    if (!any(on)) break;
+    /* brick_fetch on every lane; an edge-1 brick reads its one voxel 8 times. */
+    uintP kv = vloadP(0, k);
+    floatP kf = convert_floatP(kv);
+    intP nv = vloadP(0, n), wide = nv > 1;
+    floatP top = convert_floatP(nv - 1);
+    floatP qx = clamp(vloadP(0, fx) + kf * vloadP(0, sx), (floatP)(0.0f), top);
+    floatP qy = clamp(vloadP(0, fy) + kf * vloadP(0, sy), (floatP)(0.0f), top);
+    floatP qz = clamp(vloadP(0, fz) + kf * vloadP(0, sz), (floatP)(0.0f), top);
+    intP ix = max(min(convert_intP(qx), nv - 2), 0), iy = max(min(convert_intP(qy), nv - 2), 0);
+    intP iz = max(min(convert_intP(qz), nv - 2), 0);
+    floatP tx = qx - convert_floatP(ix), ty = qy - convert_floatP(iy), tz = qz - convert_floatP(iz);
+    intP dx = wide & 1, row = wide & nv, slice = row * nv;
+    uint p[LC_PACKET], px[LC_PACKET], py[LC_PACKET], pz[LC_PACKET];
+    vstoreP(vloadP(0, offset) + as_uintP(ix + row * iy + slice * iz), 0, p);
+    vstoreP(as_uintP(dx), 0, px);
+    vstoreP(as_uintP(row), 0, py);
+    vstoreP(as_uintP(slice), 0, pz);
+    float c000[LC_PACKET], c100[LC_PACKET], c010[LC_PACKET], c110[LC_PACKET];
+    float c001[LC_PACKET], c101[LC_PACKET], c011[LC_PACKET], c111[LC_PACKET];
+#pragma unroll
+    for (int l = 0; l < LC_PACKET; l++) { /* unrolled, so that the arrays are vectors built lane by lane */
+      uint o = p[l], r = py[l], s = pz[l];
+      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
+      o += s;
+      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
+    }
+    floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
+    floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
+    floatP value = mix(mix(c00, c10, ty), mix(c01, c11, ty), tz) * fp->value_scale + fp->value_bias;
+    float vl[LC_PACKET], cr[LC_PACKET], cg[LC_PACKET], cb[LC_PACKET], ca[LC_PACKET];
+    uint stride[LC_PACKET];
+    vstoreP(value, 0, vl);
+#pragma unroll
+    for (int l = 0; l < LC_PACKET; l++) {
+      uint j = fp->adaptive ? adaptive_shift(level[l], k_exit[l], k[l]) : 0u;
+      float4 s = tf_lookup(tf + j * fp->tf_size, fp->tf_size, vl[l]);
+      cr[l] = s.x, cg[l] = s.y, cb[l] = s.z, ca[l] = s.w;
+      stride[l] = 1u << j;
+    }
+    floatP w = (1.0f - alpha) * select((floatP)(0.0f), vloadP(0, ca), on);
+    red += w * vloadP(0, cr);
+    green += w * vloadP(0, cg);
+    blue += w * vloadP(0, cb);
+    alpha += w;
+    uintP step = as_uintP(on) & vloadP(0, stride);
+    kv += step;
+    vstoreP(kv, 0, k);
+    vstoreP(vloadP(0, samples) + (as_uintP(on) & 1u), 0, samples);
+    on &= alpha < fp->ert;
+    vstoreP(on, 0, live);
+    vstoreP(on & (kv >= vloadP(0, k_end)), 0, need);
+  }
+  float r[LC_PACKET], g[LC_PACKET], b[LC_PACKET], a[LC_PACKET];
+  vstoreP(red, 0, r);
+  vstoreP(green, 0, g);
+  vstoreP(blue, 0, b);
+  vstoreP(alpha, 0, a);
+  for (uint row = 0, y = y0; row < LC_PACKET_ROWS && y < fp->height; row++, y++) {
+    uint total = 0, crossing = 0, capped = 0;
+    for (uint l = row * cols, x = x0; l < (row + 1) * cols && x < fp->width; l++, x++) {
+      image[y * fp->width + x] = pixel_colour(fp, (float3)(r[l], g[l], b[l]), a[l]);
+      total += samples[l];
+      crossing += in_volume[l] ? 1u : 0u;
+      capped += samples[l] >= fp->max_samples ? 1u : 0u;
+    }
+    atomic_add(&row_samples[y], total);
+    atomic_add(&row_samples[2 * fp->height + y], crossing);
+    atomic_add(&row_samples[3 * fp->height + y], capped);
+  }
+}
+#endif
