@@ -37,6 +37,9 @@ struct lc_Renderer {
   cl_kernel kernel[2][2];
   cl_kernel packet_kernel[2];   /* raycast_packet per stored type, in program[0][i] when packet > 1 */
   int packet;                   /* rays per work item in NB frames without gradients */
+  cl_program preint_program[2][2]; /* -DLC_PREINT builds, [plain, gradients] per stored type, on first
+                                   use (one ray per work item: packets look up the plain tables) */
+  cl_kernel preint_kernel[2][2];
   lc_Resident *resident;
   lc_StreamConfig stream_cfg;
   lc_Stream *stream;            /* of the volume rendered last, whose brick it retains */
@@ -168,6 +171,10 @@ void lc_renderer_free(lc_Renderer *r)
   for (int i = 0; i < 2; i++) {
     if (r->kernel[1][i]) clReleaseKernel(r->kernel[1][i]);
     if (r->program[1][i]) clReleaseProgram(r->program[1][i]);
+    for (int g = 0; g < 2; g++) {
+      if (r->preint_kernel[g][i]) clReleaseKernel(r->preint_kernel[g][i]);
+      if (r->preint_program[g][i]) clReleaseProgram(r->preint_program[g][i]);
+    }
   }
   lc_cl_close(&r->cl);
   free(r->source);
@@ -176,13 +183,30 @@ void lc_renderer_free(lc_Renderer *r)
 
 const char *lc_renderer_device(const lc_Renderer *r) { return r->device; }
 
+/* The pre-integrated kernel for the stored type, with gradients or without. */
+static cl_kernel preint_kernel_for(lc_Renderer *r, int i, int g, lc_Err *err)
+{
+  if (r->preint_kernel[g][i]) return r->preint_kernel[g][i];
+  char options[128];
+  snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s -DLC_PREINT -DLC_PACKET=1",
+           i ? "ushort" : "uchar", g ? " -DLC_GRADIENTS" : "");
+  if (lc_cl_build(&r->cl, r->source, options, &r->preint_program[g][i], err) != LC_OK) return NULL;
+  cl_int status;
+  r->preint_kernel[g][i] = clCreateKernel(r->preint_program[g][i], "raycast", &status);
+  if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
+  return r->preint_kernel[g][i];
+}
+
 /* The kernel for the stored type, with gradients (lighting, gradient opacity)
-   or without; NB frames without gradients take the packet kernel when r casts
+   or without, with pre-integrated TF tables or the plain ones; NB frames
+   without gradients or pre-integration take the packet kernel when r casts
    packets (*packet: the rays per work item of the kernel returned). */
-static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, lc_Sampling sampling, int *packet,
-                            lc_Err *err)
+static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, int preint, lc_Sampling sampling,
+                            int *packet, lc_Err *err)
 {
   int i = stored == LC_U16, g = gradients != 0, packets = !g && r->packet > 1;
+  *packet = 1;
+  if (preint) return preint_kernel_for(r, i, g, err);
   if (!r->kernel[g][i]) {
     char options[128];
     snprintf(options, sizeof options, "-DLC_ATLAS_T=%s -cl-fast-relaxed-math%s -DLC_PACKET=%d -DLC_PACKET_ROWS=%d",
@@ -281,7 +305,7 @@ static void fill_params(lc_FrameParams *fp, const lc_BrickHeader *h, const lc_Re
   fp->block = h->block;
   fp->ortho = (lc_u32)cam->ortho;
   fp->sampling = opt->sampling == LC_II ? LC_SAMPLING_II : LC_SAMPLING_NB;
-  fp->tf_size = opt->tf_size;
+  fp->tf_size = opt->preintegrate ? LC_PREINT_SIZE : opt->tf_size;
   fp->shortcuts = 1;
   fp->adaptive = opt->adaptive != 0;
   fp->max_samples = LC_MAX_SAMPLES_PER_RAY;
@@ -297,13 +321,14 @@ static uint32_t value_index(const lc_BrickHeader *h, uint32_t values, uint32_t v
 }
 
 /* skip[i] bit c = 1 when every baked TF entry that a value reconstruction in
-   cell c of block i can mix (lc_resident_cell_reach) has zero opacity; one
-   entry of slack on each side covers the table's interpolation. Per stored
+   cell c of block i can mix (lc_resident_cell_reach) has zero opacity; `slack`
+   entries on each side cover the interpolation of the table the kernel reads
+   (one for the plain one; a pre-integrated one's cell is wider). Per stored
    value, the count of visible entries below the first entry a range from it
    reaches and up to the last one a range to it reaches make each cell two
    lookups. Returns LC_E_NOMEM when the counts cannot be had. */
 static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
-                          uint8_t *skip, lc_Err *err)
+                          int slack, uint8_t *skip, lc_Err *err)
 {
   const uint32_t values = h->stored_max - h->stored_min + 1;
   uint32_t *visible = malloc(sizeof *visible * ((size_t)size + 1)); /* visible[e]: entries < e with alpha > 0 */
@@ -318,7 +343,7 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
   for (uint32_t e = 0; e < size; e++) visible[e + 1] = visible[e] + (table[4 * e + 3] != 0.0f);
   for (uint32_t v = 0; v < values; v++) {
     const double x = lc_brick_normalise(h, h->stored_min + v) * (size - 1);
-    const int first = (int)floor(x) - 1, last = (int)ceil(x) + 1;
+    const int first = (int)floor(x) - slack, last = (int)ceil(x) + slack;
     below[v] = visible[first < 0 ? 0 : first];
     upto[v] = visible[(last > (int)size - 1 ? (int)size - 1 : last) + 1];
   }
@@ -368,10 +393,11 @@ static cl_int cast(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams
   return st;
 }
 
-/* Sets the kernel's arguments and runs it; the image and the per-row counts
-   (ROW_COUNTS * height) come back in out and row_counts. */
+/* Sets the kernel's arguments and runs it (tf_table: tf_floats floats); the
+   image and the per-row counts (ROW_COUNTS * height) come back in out and
+   row_counts. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, const float *tf_table,
-                      uint32_t tf_tables, const uint8_t *skip, uint32_t nblocks, int progress, lc_Image *out,
+                      size_t tf_floats, const uint8_t *skip, uint32_t nblocks, int progress, lc_Image *out,
                       uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
@@ -379,7 +405,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FramePar
   cl_mem all[5] = {NULL, NULL, NULL, NULL, NULL};
   cl_mem params = clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *fp, (void *)fp, &st);
   cl_mem tf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                               sizeof(float) * 4 * fp->tf_size * tf_tables, (void *)tf_table, &st)
+                                               sizeof(float) * tf_floats, (void *)tf_table, &st)
                                 : NULL;
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
@@ -551,7 +577,8 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &cam, err);
   if (rc != LC_OK) return rc;
   int packet;
-  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), opt->sampling, &packet, err);
+  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), opt->preintegrate, opt->sampling, &packet,
+                           err);
   if (!k) return err ? err->code : LC_E_IO;
 
   levels = malloc(h->nblocks);
@@ -570,21 +597,29 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
 
   t = lc_now();
   if ((rc = make_resident(r, b, opt, &cam, levels, culled, &st, err)) != LC_OK) goto done;
-  /* Adaptive steps of 2^j base steps take table j, baked for that length. */
+  /* Adaptive steps of 2^j base steps take table j, baked for that length;
+     the plain tables also tell empty space under a pre-integrated frame (a
+     segment between two transparent values of one interval is transparent). */
   if (r->no_caching) lc_tf_bake_free(&r->baked);
+  const uint32_t preint_size = opt->preintegrate ? LC_PREINT_SIZE : 0;
   if ((rc = lc_tf_bake_cached(&r->baked, opt->tf, h->value_min, h->value_max, opt->step, opt->tf_size,
-                              (uint32_t)tables, &st.tf_reused, err)) != LC_OK)
+                              (uint32_t)tables, preint_size, &st.tf_reused, err)) != LC_OK)
     goto done;
   const float *tf_table = r->baked.table;
   if (r->no_shortcuts) memset(skip, 0, h->nblocks);
-  else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size, skip, err)) != LC_OK) goto done;
+  else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size,
+                                preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
+                                err)) != LC_OK)
+    goto done;
   for (uint32_t i = 0; i < h->nblocks; i++) skip[i] |= culled[i] ? 0xff : 0;
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
-  rc = run_kernel(r, k, packet, &fp, tf_table, (uint32_t)tables, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
+  const float *kernel_tf = preint_size ? r->baked.preint : tf_table;
+  const size_t kernel_tf_floats = 4 * (size_t)tables * (preint_size ? preint_size * preint_size : opt->tf_size);
+  rc = run_kernel(r, k, packet, &fp, kernel_tf, kernel_tf_floats, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
                   &st.ms_readback, err);
   for (uint32_t y = 0; y < opt->height; y++) {
     st.samples += row_samples[y];
