@@ -12,32 +12,13 @@
 #include <unistd.h>
 
 #include "check.h"
+#include "render_fixture.h"
 #include "lodcast.h"
 #include "render.h"
 #include "space.h"
 #include "tf.h"
 
-static char tmpdir[1024];
-static lc_Renderer *renderer;
 
-static lc_Brick *prep_file(const char *input, const char *name, uint32_t block)
-{
-  char out[1200];
-  snprintf(out, sizeof out, "%s/%s.lcv", tmpdir, name);
-  lc_Err err = {0};
-  lc_Source *src = lc_source_open(input, NULL, &err);
-  CHECK(src != NULL, "open %s: %s", input, err.msg);
-  if (!src) return NULL;
-  lc_PrepOptions opt = lc_prep_defaults();
-  opt.block = block;
-  opt.progress = 0;
-  int rc = lc_prep(src, out, &opt, NULL, &err);
-  lc_source_close(src);
-  CHECK(rc == LC_OK, "prep %s: %s", input, err.msg);
-  lc_Brick *b = rc == LC_OK ? lc_brick_open(out, &err) : NULL;
-  CHECK(b != NULL, "open brick: %s", err.msg);
-  return b;
-}
 
 /* A 64^3 u8 ball: 200 at the centre, falling 4 per voxel outwards (a smooth
    field whose level sets are spheres). */

@@ -8,33 +8,14 @@
 
 #include "brickfile.h"
 #include "check.h"
+#include "render_fixture.h"
 #include "metrics.h"
 #include "camera.h"
 #include "lodcast.h"
 #include "render.h"
 #include "space.h"
 
-static char tmpdir[1024];
-static lc_Renderer *renderer;
 
-static lc_Brick *prep_file(const char *input, const char *name, uint32_t block)
-{
-  char out[1200];
-  snprintf(out, sizeof out, "%s/%s.lcv", tmpdir, name);
-  lc_Err err = {0};
-  lc_Source *src = lc_source_open(input, NULL, &err);
-  CHECK(src != NULL, "open %s: %s", input, err.msg);
-  if (!src) return NULL;
-  lc_PrepOptions opt = lc_prep_defaults();
-  opt.block = block;
-  opt.progress = 0;
-  int rc = lc_prep(src, out, &opt, NULL, &err);
-  lc_source_close(src);
-  CHECK(rc == LC_OK, "prep %s: %s", input, err.msg);
-  lc_Brick *b = rc == LC_OK ? lc_brick_open(out, &err) : NULL;
-  CHECK(b != NULL, "open brick: %s", err.msg);
-  return b;
-}
 
 static lc_Brick *prep_data(const char *rel, const char *name, uint32_t block)
 {
@@ -59,28 +40,6 @@ static lc_Brick *prep_made(const char *name, int n, const char *spacings, uint8_
       for (int x = 0; x < n; x++) fputc(value(x, y, z), f);
   fclose(f);
   return prep_file(path, name, 16);
-}
-
-/* Maps a camera set in the volume's own frame (voxel units times spacing, the
-   box [0, dims * spacing)) into world through the file's affine, so that the
-   views below see every volume as before orientation was read (the chest's
-   MetaImage flips y and z). */
-static lc_Camera in_world(const lc_BrickHeader *h, lc_Camera c)
-{
-  lc_Space s;
-  lc_space_from_header(h, &s);
-  double eye[3], target[3], up[3], zero[3] = {0, 0, 0}, origin[3];
-  for (int a = 0; a < 3; a++) {
-    eye[a] = c.eye[a] / h->spacing[a];
-    target[a] = c.target[a] / h->spacing[a];
-    up[a] = c.up[a] / h->spacing[a];
-  }
-  lc_space_to_world(&s, eye, c.eye);
-  lc_space_to_world(&s, target, c.target);
-  lc_space_to_world(&s, up, c.up);
-  lc_space_to_world(&s, zero, origin);
-  for (int a = 0; a < 3; a++) c.up[a] -= origin[a];
-  return c;
 }
 
 /* A camera looking at the volume's centre from direction dir (unit, in the

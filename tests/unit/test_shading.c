@@ -12,31 +12,12 @@
 
 #include "../kernels/lc_shared.h"
 #include "check.h"
+#include "render_fixture.h"
 #include "lodcast.h"
 #include "render.h"
 #include "space.h"
 
-static char tmpdir[1024];
-static lc_Renderer *renderer;
 
-static lc_Brick *prep_file(const char *input, const char *name, uint32_t block)
-{
-  char out[1200];
-  snprintf(out, sizeof out, "%s/%s.lcv", tmpdir, name);
-  lc_Err err = {0};
-  lc_Source *src = lc_source_open(input, NULL, &err);
-  CHECK(src != NULL, "open %s: %s", input, err.msg);
-  if (!src) return NULL;
-  lc_PrepOptions opt = lc_prep_defaults();
-  opt.block = block;
-  opt.progress = 0;
-  int rc = lc_prep(src, out, &opt, NULL, &err);
-  lc_source_close(src);
-  CHECK(rc == LC_OK, "prep %s: %s", input, err.msg);
-  lc_Brick *b = rc == LC_OK ? lc_brick_open(out, &err) : NULL;
-  CHECK(b != NULL, "open brick: %s", err.msg);
-  return b;
-}
 
 /* An n^3 u8 volume of value(x, y, z) with the NRRD geometry lines given, in
    blocks of `block`. */
@@ -63,27 +44,6 @@ static lc_Brick *prep_made(const char *name, int n, const char *spacings, uint32
   char geometry[200];
   snprintf(geometry, sizeof geometry, "spacings: %s\n", spacings);
   return prep_placed(name, n, geometry, block, value);
-}
-
-/* Maps a camera set in the volume's own frame (voxel units times spacing, the
-   box [0, dims * spacing)) into world through the file's affine (as
-   test_render.c does: the chest's MetaImage flips y and z). */
-static lc_Camera in_world(const lc_BrickHeader *h, lc_Camera c)
-{
-  lc_Space s;
-  lc_space_from_header(h, &s);
-  double eye[3], target[3], up[3], zero[3] = {0, 0, 0}, origin[3];
-  for (int a = 0; a < 3; a++) {
-    eye[a] = c.eye[a] / h->spacing[a];
-    target[a] = c.target[a] / h->spacing[a];
-    up[a] = c.up[a] / h->spacing[a];
-  }
-  lc_space_to_world(&s, eye, c.eye);
-  lc_space_to_world(&s, target, c.target);
-  lc_space_to_world(&s, up, c.up);
-  lc_space_to_world(&s, zero, origin);
-  for (int a = 0; a < 3; a++) c.up[a] -= origin[a];
-  return c;
 }
 
 /* Looking at the volume's centre along `dir` (unit, in the volume's own
