@@ -102,11 +102,38 @@ local function json(v)
   return "{" .. table.concat(parts, ", ") .. "}"
 end
 
+-- The cameras in the frame of VTK's image, which bench_peers.py places as a file
+-- without orientation (voxel centres at (i + 1/2) spacing): p = R^T (w - origin) +
+-- spacing / 2, R the affine's directions (its columns over the spacings). A rotation
+-- (the chest's MetaImage turns y and z) keeps the image; a mirror would flip it.
+local function in_voxel_frame(vol, cams)
+  local A, o, s = vol.affine, vol.origin, vol.spacing
+  local det = A[1][1] * (A[2][2] * A[3][3] - A[2][3] * A[3][2]) - A[1][2] * (A[2][1] * A[3][3] - A[2][3] * A[3][1])
+              + A[1][3] * (A[2][1] * A[3][2] - A[2][2] * A[3][1])
+  if det < 0 then error("bench_peers: the volume's affine mirrors it; VTK's copy would be mirrored too", 0) end
+  local function direction(v)
+    local out = {}
+    for j = 1, 3 do out[j] = (A[1][j] * v[1] + A[2][j] * v[2] + A[3][j] * v[3]) / s[j] end
+    return out
+  end
+  local function point(w)
+    local p = direction{w[1] - o[1], w[2] - o[2], w[3] - o[3]}
+    for j = 1, 3 do p[j] = p[j] + 0.5 * s[j] end
+    return p
+  end
+  local out = {}
+  for i, c in ipairs(cams) do
+    out[i] = {eye = point(c.eye), target = point(c.target), up = direction(c.up), ortho_height = c.ortho_height}
+  end
+  return out
+end
+
 -- The scene for the VTK side: volume, TF, step, size, cameras and where frame 1 goes.
 local function write_scene(path, vol, nrrd, tfpoints, cams, png)
   local f = assert(io.open(path, "w"))
   assert(f:write(json{nrrd = nrrd, dims = vol.dims, spacing = vol.spacing, range = vol.range, tf = tfpoints,
-                      step = opt.step, width = opt.size, height = opt.size, cameras = cams, png = png}, "\n"))
+                      step = opt.step, width = opt.size, height = opt.size, cameras = in_voxel_frame(vol, cams),
+                      png = png}, "\n"))
   assert(f:close())
 end
 
