@@ -87,7 +87,7 @@ typedef struct lc_BrickRef {
    anything (src/raycast.c); 0xff skips the whole block. */
 #define LC_CELLS 8u
 
-/* NB frames without gradients on a CPU device: LC_PACKET rays of a row per
+/* NB and II frames without gradients on a CPU device: LC_PACKET rays of a row per
    work item (raycast_packet, built with -DLC_PACKET=LC_PACKET_CPU), so that a
    packet's lanes fill the SIMD registers; 1 elsewhere (raycast, one ray per
    work item). */

@@ -5,7 +5,7 @@
    (built only when a frame asks for either, so unshaded frames run the plain
    loop), and with -DLC_PREINT for pre-integrated TF tables (tf then holds
    n x n segment tables, n = fp->tf_size). raycast casts one ray per work item; with -DLC_PACKET=P (P = 2, 4, 8
-   or 16, and -DLC_PACKET_ROWS) the build also holds raycast_packet, NB
+   or 16, and -DLC_PACKET_ROWS) the build also holds raycast_packet, NB or II
    without gradients for CPUs: one work item per tile of P rays, marched on
    vectors of P lanes. Both share the ray set-up, the runs between skipped
    cells, the TF lookup and the pixel colour. */
@@ -488,9 +488,12 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
    of LC_PACKET lanes, which a CPU compiler keeps in SIMD registers (PoCL does
    not vectorise raycast's divergent loop across work items). Finding a ray's
    next run (next_run: blocks, skipped cells) and the voxel and TF reads are per
-   lane. The same samples, the same sums as raycast's NB path (but for how the
-   compiler fuses multiplies and adds). Lane state lives in arrays of
-   LC_PACKET, read as vectors by vloadP and per lane by index; the loops over
+   lane. II: a lane whose sample lies in its block's fast box (ii_sample's own
+   test) keeps the vector trilinear value, which is what ii_sample returns
+   there; near a face of a uniform block, cross_block_trilinear's arithmetic on
+   vectors; any other lane takes ii_sample, scalar. The same samples, the same
+   sums as raycast (but for how the compiler fuses multiplies and adds). Lane
+   state lives in arrays of LC_PACKET, read as vectors by vloadP and per lane by index; the loops over
    lanes in the sample are unrolled, so that its arrays become vectors built
    lane by lane rather than stack stores read back as vectors (1.5x faster). */
 #define LC_CAT(a, b) a##b
@@ -503,6 +506,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define convert_floatP LC_VEC(convert_float, LC_PACKET)
 #define convert_intP LC_VEC(convert_int, LC_PACKET)
 #define as_uintP LC_VEC(as_uint, LC_PACKET)
+#define as_intP LC_VEC(as_int, LC_PACKET)
 
 kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
                            global const lc_BrickRef *bricks, global const uchar *skip,
@@ -521,13 +525,24 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   float k_exit[LC_PACKET];
   uint offset[LC_PACKET], level[LC_PACKET], k[LC_PACKET], k_end[LC_PACKET], samples[LC_PACKET];
   int n[LC_PACKET], live[LC_PACKET], need[LC_PACKET], in_volume[LC_PACKET];
+  /* II: each lane's block (for ii_sample) and its fast box, read as vectors. */
+  const int ii = fp->sampling == LC_SAMPLING_II, fast = ii && fp->shortcuts;
+  BlockView view[LC_PACKET];
+  float lox[LC_PACKET], loy[LC_PACKET], loz[LC_PACKET], hix[LC_PACKET], hiy[LC_PACKET], hiz[LC_PACKET];
+  float pfx[LC_PACKET], pfy[LC_PACKET], pfz[LC_PACKET], psx[LC_PACKET], psy[LC_PACKET], psz[LC_PACKET];
+  uint blended[LC_PACKET];
+  int uni[LC_PACKET];
   for (int l = 0; l < LC_PACKET; l++) {
     uint x = x0 + l % cols, y = y0 + l / cols;
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
     live[l] = need[l] = in_volume[l] ? -1 : 0;
     fx[l] = fy[l] = fz[l] = sx[l] = sy[l] = sz[l] = k_exit[l] = 0.0f;
-    offset[l] = level[l] = k[l] = k_end[l] = samples[l] = 0;
+    offset[l] = level[l] = k[l] = k_end[l] = samples[l] = blended[l] = 0;
     n[l] = 1;
+    uni[l] = 0;
+    lox[l] = loy[l] = loz[l] = 1.0f, hix[l] = hiy[l] = hiz[l] = 0.0f; /* empty until a run sets them */
+    pfx[l] = ray[l].p_first.x, pfy[l] = ray[l].p_first.y, pfz[l] = ray[l].p_first.z;
+    psx[l] = ray[l].p_step.x, psy[l] = ray[l].p_step.y, psz[l] = ray[l].p_step.z;
   }
   floatP red = 0.0f, green = 0.0f, blue = 0.0f, alpha = 0.0f;
   for (;;) {
@@ -545,6 +560,12 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
           fx[l] = v.ray.first.x, fy[l] = v.ray.first.y, fz[l] = v.ray.first.z;
           sx[l] = v.ray.step.x, sy[l] = v.ray.step.y, sz[l] = v.ray.step.z;
           offset[l] = v.offset, n[l] = v.n, level[l] = v.level;
+          if (ii) {
+            view[l] = v;
+            uni[l] = v.uniform ? -1 : 0;
+            lox[l] = v.fast_lo.x, loy[l] = v.fast_lo.y, loz[l] = v.fast_lo.z;
+            hix[l] = v.fast_hi.x, hiy[l] = v.fast_hi.y, hiz[l] = v.fast_hi.z;
+          }
         }
     intP on = vloadP(0, live);
     if (!any(on)) break;
@@ -576,7 +597,60 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     }
     floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
     floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
-    floatP value = mix(mix(c00, c10, ty), mix(c01, c11, ty), tz) * fp->value_scale + fp->value_bias;
+    floatP raw = mix(mix(c00, c10, ty), mix(c01, c11, ty), tz);
+    if (ii) {
+      /* ii_sample's fast-box test on vectors (pf + k ps is its p); the other
+         live lanes, near a face (or all, shortcuts off), take ii_sample. */
+      intP slow = on;
+      if (fast) {
+        floatP px_ = vloadP(0, pfx) + kf * vloadP(0, psx), py_ = vloadP(0, pfy) + kf * vloadP(0, psy);
+        floatP pz_ = vloadP(0, pfz) + kf * vloadP(0, psz);
+        slow &= ~((px_ >= vloadP(0, lox)) & (py_ >= vloadP(0, loy)) & (pz_ >= vloadP(0, loz)) &
+                  (px_ <= vloadP(0, hix)) & (py_ <= vloadP(0, hiy)) & (pz_ <= vloadP(0, hiz)));
+        /* Uniform blocks (all of L0) near a face: cross_block_trilinear on
+           vectors, since at L0 most passes have such a lane. */
+        intP cross = slow & vloadP(0, uni);
+        if (any(cross)) {
+          uintP lv = vloadP(0, level);
+          floatP inv = 1.0f / convert_floatP((uintP)(1u) << lv);
+          intP cx = (int)fp->grid[0] * nv, cy = (int)fp->grid[1] * nv, cz = (int)fp->grid[2] * nv;
+          floatP gx = clamp(px_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cx - 1));
+          floatP gy = clamp(py_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cy - 1));
+          floatP gz = clamp(pz_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cz - 1));
+          intP jx = min(convert_intP(gx), max(cx - 2, 0)), jy = min(convert_intP(gy), max(cy - 2, 0));
+          intP jz = min(convert_intP(gz), max(cz - 2, 0));
+          floatP ux = gx - convert_floatP(jx), uy = gy - convert_floatP(jy), uz = gz - convert_floatP(jz);
+          intP shift = 31 - as_intP(clz(as_uintP(nv))), low = nv - 1;
+          float cc[8][LC_PACKET];
+#pragma unroll
+          for (int m = 0; m < 8; m++) {
+            intP vx = min(jx + (m & 1), cx - 1), vy = min(jy + ((m >> 1) & 1), cy - 1), vz = min(jz + (m >> 2), cz - 1);
+            intP bi = (vx >> shift) + (int)fp->grid[0] * ((vy >> shift) + (int)fp->grid[1] * (vz >> shift));
+            intP li = (vx & low) + nv * ((vy & low) + nv * (vz & low));
+            int bx[LC_PACKET], lx[LC_PACKET];
+            vstoreP(bi & cross, 0, bx); /* other lanes read block 0's first voxel */
+            vstoreP(li & cross, 0, lx);
+#pragma unroll
+            for (int l = 0; l < LC_PACKET; l++) cc[m][l] = atlas[bricks[bx[l]].offset + (uint)lx[l]];
+          }
+          floatP e00 = mix(vloadP(0, cc[0]), vloadP(0, cc[1]), ux), e10 = mix(vloadP(0, cc[2]), vloadP(0, cc[3]), ux);
+          floatP e01 = mix(vloadP(0, cc[4]), vloadP(0, cc[5]), ux), e11 = mix(vloadP(0, cc[6]), vloadP(0, cc[7]), ux);
+          raw = select(raw, mix(mix(e00, e10, uy), mix(e01, e11, uy), uz), cross);
+          slow &= ~cross;
+        }
+      }
+      if (any(slow)) {
+        int sl[LC_PACKET];
+        float rw[LC_PACKET];
+        vstoreP(slow, 0, sl);
+        vstoreP(raw, 0, rw);
+        for (int l = 0; l < LC_PACKET; l++)
+          if (sl[l])
+            rw[l] = ii_sample(atlas, bricks, fp, &view[l], ray[l].p_first, ray[l].p_step, (float)k[l], &blended[l]);
+        raw = vloadP(0, rw);
+      }
+    }
+    floatP value = raw * fp->value_scale + fp->value_bias;
     float vl[LC_PACKET], cr[LC_PACKET], cg[LC_PACKET], cb[LC_PACKET], ca[LC_PACKET];
     uint stride[LC_PACKET];
     vstoreP(value, 0, vl);
@@ -606,14 +680,16 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   vstoreP(blue, 0, b);
   vstoreP(alpha, 0, a);
   for (uint row = 0, y = y0; row < LC_PACKET_ROWS && y < fp->height; row++, y++) {
-    uint total = 0, crossing = 0, capped = 0;
+    uint total = 0, mixed = 0, crossing = 0, capped = 0;
     for (uint l = row * cols, x = x0; l < (row + 1) * cols && x < fp->width; l++, x++) {
       image[y * fp->width + x] = pixel_colour(fp, (float3)(r[l], g[l], b[l]), a[l]);
       total += samples[l];
+      mixed += blended[l];
       crossing += in_volume[l] ? 1u : 0u;
       capped += samples[l] >= fp->max_samples ? 1u : 0u;
     }
     atomic_add(&row_samples[y], total);
+    if (mixed) atomic_add(&row_samples[fp->height + y], mixed);
     atomic_add(&row_samples[2 * fp->height + y], crossing);
     atomic_add(&row_samples[3 * fp->height + y], capped);
   }

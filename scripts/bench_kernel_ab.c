@@ -15,7 +15,7 @@
    TF is a preset name, or "bonsai" for scripts/bench_render.lua's bonsai TF.
    With -j, B's frames are jittered, with -s lit (VTK's lighting): with A = B,
    what each costs. With -1, A casts one ray per work item where B casts the
-   device's packets (lc_renderer_set_packet; nb frames only): with A = B, what
+   device's packets (lc_renderer_set_packet; unlit nb and ii frames): with A = B, what
    packets gain. Frame 1 (kernel build, atlas upload) is left out. */
 #include <math.h>
 #include <stdio.h>

@@ -198,11 +198,11 @@ static cl_kernel preint_kernel_for(lc_Renderer *r, int i, int g, lc_Err *err)
 }
 
 /* The kernel for the stored type, with gradients (lighting, gradient opacity)
-   or without, with pre-integrated TF tables or the plain ones; NB frames
-   without gradients or pre-integration take the packet kernel when r casts
-   packets (*packet: the rays per work item of the kernel returned). */
-static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, int preint, lc_Sampling sampling,
-                            int *packet, lc_Err *err)
+   or without, with pre-integrated TF tables or the plain ones; NB and II
+   frames without gradients or pre-integration take the packet kernel when r
+   casts packets (II's near-face samples lane by lane) (*packet: the rays per work item of the kernel returned). */
+static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, int preint, int *packet,
+                            lc_Err *err)
 {
   int i = stored == LC_U16, g = gradients != 0, packets = !g && r->packet > 1;
   *packet = 1;
@@ -220,7 +220,7 @@ static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, 
       if (lc_cl_check(status, "clCreateKernel", err) != LC_OK) return NULL;
     }
   }
-  *packet = packets && sampling == LC_NB ? r->packet : 1;
+  *packet = packets ? r->packet : 1;
   return *packet > 1 ? r->packet_kernel[i] : r->kernel[g][i];
 }
 
@@ -577,7 +577,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   if (rc == LC_OK) rc = lc_camera_basis(&opt->camera, &cam, err);
   if (rc != LC_OK) return rc;
   int packet;
-  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), opt->preintegrate, opt->sampling, &packet,
+  cl_kernel k = kernel_for(r, h->stored_type, lc_render_needs_gradients(opt), opt->preintegrate, &packet,
                            err);
   if (!k) return err ? err->code : LC_E_IO;
 

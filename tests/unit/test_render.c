@@ -440,17 +440,21 @@ static int render_packet(lc_Brick *b, const lc_RenderOptions *opt, int width, lc
   return rc;
 }
 
-/* The packet kernel (NB frames on CPUs) against the one-ray kernel, per packet
-   width: at L0, on a checkerboard of L0 and L2 and one of L0 and L4 (bricks of
-   one voxel), adaptive on the first checkerboard, jittered at L0, each with the
-   shortcuts (empty-space skipping) on and off, at a size that leaves partial
-   tiles. The same rays in the box, the samples within 1e-5 of each other and
+/* The packet kernel (NB and II frames on CPUs) against the one-ray kernel, per
+   packet width: at L0, on a checkerboard of L0 and L2 and one of L0 and L4
+   (bricks of one voxel), adaptive on the first checkerboard, jittered at L0,
+   II at L0 and on both checkerboards, each with the shortcuts (empty-space
+   skipping) on and off, at a size that leaves partial tiles. The same rays in
+   the box, the samples and the blended II samples within 1e-5 of each other and
    no pixel more than 1 dE76 apart: under -cl-fast-relaxed-math the compiler
    fuses multiplies and adds differently in vector code, so a sum may differ in
    its last bit, a channel by one level (0.51 dE76 seen) and a ray may stop one
    sample sooner or later at ERT or a face (5 in 3.1 million seen). The bound is shown to reject a
-   wrong level: the checkerboard moves pixels by more. II frames take the
-   one-ray kernel whatever the width: the same bytes. */
+   wrong level: the checkerboard moves pixels by more; and NB in an II frame:
+   II moves the L0/L2 checkerboard's pixels by more. II near faces (the
+   blended samples, and every sample with the shortcuts off) is ii_sample on
+   the lane, so those counts must be there too: none at L0 (its blocks are
+   uniform), all with the shortcuts off. */
 static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3],
                                         double dist)
 {
@@ -461,11 +465,13 @@ static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_
   struct { const char *what; const uint8_t *levels; int adaptive, jitter; lc_Sampling sampling; } cases[] = {
       {"nb L0", NULL, 0, 0, LC_NB},           {"nb L0 jittered", NULL, 0, 1, LC_NB},
       {"nb L0/L2", board2, 0, 0, LC_NB},      {"nb L0/L2 adaptive", board2, 1, 0, LC_NB},
-      {"nb L0/L4", board4, 0, 0, LC_NB},      {"ii L0/L2", board2, 0, 0, LC_II},
+      {"nb L0/L4", board4, 0, 0, LC_NB},      {"ii L0", NULL, 0, 0, LC_II},
+      {"ii L0/L2", board2, 0, 0, LC_II},      {"ii L0/L4", board4, 0, 0, LC_II},
   };
+  const size_t nb_l0l2 = 2, ii_l0l2 = 6; /* the cases compared across */
   const int widths[] = {4, 8, 16};
   lc_Err err = {0};
-  lc_Image *l0 = NULL;
+  lc_Image *l0 = NULL, *nb_board2 = NULL;
   for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++)
     for (int shortcuts = 1; shortcuts >= 0; shortcuts--) {
       lc_RenderOptions opt = base;
@@ -478,7 +484,12 @@ static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_
       lc_RenderStats s1;
       int rc = render_packet(b, &opt, 1, &one, &s1, &err);
       CHECK(rc == LC_OK, "%s, %s: one ray per item: %s", name, cases[c].what, err.msg);
-      double worst = 0, worst_samples = 0;
+      double worst = 0, worst_samples = 0, worst_blended = 0;
+      if (rc == LC_OK && opt.sampling == LC_II)
+        CHECK(shortcuts ? s1.samples_blended <= s1.samples && (opt.levels == NULL) == (s1.samples_blended == 0)
+                        : s1.samples_blended == s1.samples,
+              "%s, %s, shortcuts %d: one ray per item blended %llu of %llu samples", name, cases[c].what, shortcuts,
+              (unsigned long long)s1.samples_blended, (unsigned long long)s1.samples);
       for (size_t w = 0; rc == LC_OK && w < sizeof widths / sizeof widths[0]; w++) {
         lc_Image *packed = NULL;
         lc_RenderStats sp;
@@ -489,38 +500,44 @@ static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_
         if (rc == LC_OK) {
           worst = fmax(worst, d.de76_max);
           const double apart = fabs((double)sp.samples - (double)s1.samples);
+          const double apart_blended = fabs((double)sp.samples_blended - (double)s1.samples_blended);
           worst_samples = fmax(worst_samples, apart);
-          CHECK(apart <= 1e-5 * (double)s1.samples && sp.rays_in_volume == s1.rays_in_volume &&
-                    sp.rays_capped == s1.rays_capped,
-                "%s, %s, shortcuts %d, packets of %d: %llu samples, %llu rays in the box; one ray per item: %llu, %llu",
+          worst_blended = fmax(worst_blended, apart_blended);
+          CHECK(apart <= 1e-5 * (double)s1.samples && apart_blended <= 1e-5 * (double)s1.samples &&
+                    sp.rays_in_volume == s1.rays_in_volume && sp.rays_capped == s1.rays_capped,
+                "%s, %s, shortcuts %d, packets of %d: %llu samples (%llu blended), %llu rays in the box; one ray per "
+                "item: %llu (%llu), %llu",
                 name, cases[c].what, shortcuts, widths[w], (unsigned long long)sp.samples,
-                (unsigned long long)sp.rays_in_volume, (unsigned long long)s1.samples,
+                (unsigned long long)sp.samples_blended, (unsigned long long)sp.rays_in_volume,
+                (unsigned long long)s1.samples, (unsigned long long)s1.samples_blended,
                 (unsigned long long)s1.rays_in_volume);
-          if (opt.sampling == LC_II)
-            CHECK(memcmp(packed->rgba, one->rgba, (size_t)4 * opt.width * opt.height) == 0,
-                  "%s, %s, packets of %d: ii frames must take the one-ray kernel", name, cases[c].what, widths[w]);
-          else
-            CHECK(d.de76_max <= 1.0, "%s, %s, shortcuts %d, packets of %d: max dE76 %.3f against one ray per item",
-                  name, cases[c].what, shortcuts, widths[w], d.de76_max);
+          CHECK(d.de76_max <= 1.0, "%s, %s, shortcuts %d, packets of %d: max dE76 %.3f against one ray per item",
+                name, cases[c].what, shortcuts, widths[w], d.de76_max);
         }
         lc_image_free(packed);
       }
       if (rc == LC_OK)
         printf("  %s %s, shortcuts %s: packets of 4, 8, 16 against one ray per item: max dE76 %.3f, samples %llu "
-               "(at most %.0f apart)\n", name, cases[c].what, shortcuts ? "on" : "off", worst,
-               (unsigned long long)s1.samples, worst_samples);
-      if (rc == LC_OK && c == 0 && shortcuts) l0 = one;
-      else if (rc == LC_OK && c == 2 && shortcuts && l0) {
-        lc_DiffStats d;
+               "(at most %.0f apart), blended %llu (at most %.0f apart)\n", name, cases[c].what,
+               shortcuts ? "on" : "off", worst, (unsigned long long)s1.samples, worst_samples,
+               (unsigned long long)s1.samples_blended, worst_blended);
+      lc_DiffStats d;
+      if (rc == LC_OK && c == 0 && shortcuts) {
+        l0 = one, one = NULL;
+      } else if (rc == LC_OK && c == nb_l0l2 && shortcuts && l0) {
         CHECK(lc_image_diff(one, l0, &d, NULL, &err) == LC_OK && d.de76_max > 1.0,
               "%s: L0/L2 against L0 max dE76 %.3f: the bound must reject a wrong level", name, d.de76_max);
-        lc_image_free(one);
-      } else {
-        lc_image_free(one);
+        nb_board2 = one, one = NULL;
+      } else if (rc == LC_OK && c == ii_l0l2 && shortcuts && nb_board2) {
+        CHECK(lc_image_diff(one, nb_board2, &d, NULL, &err) == LC_OK && d.de76_max > 1.0,
+              "%s: ii L0/L2 against nb L0/L2 max dE76 %.3f: the bound must reject nb in an ii frame", name,
+              d.de76_max);
       }
+      lc_image_free(one);
     }
   lc_renderer_set_shortcuts(renderer, 1);
   lc_image_free(l0);
+  lc_image_free(nb_board2);
   free(board2);
   free(board4);
 }
