@@ -200,7 +200,7 @@ static cl_kernel preint_kernel_for(lc_Renderer *r, int i, int g, lc_Err *err)
 /* The kernel for the stored type, with gradients (lighting, gradient opacity)
    or without, with pre-integrated TF tables or the plain ones; NB and II
    frames without gradients or pre-integration take the packet kernel when r
-   casts packets (II's near-face samples lane by lane) (*packet: the rays per work item of the kernel returned). */
+   casts packets (*packet: the rays per work item of the kernel returned). */
 static cl_kernel kernel_for(lc_Renderer *r, lc_VoxelType stored, int gradients, int preint, int *packet,
                             lc_Err *err)
 {
