@@ -1,10 +1,11 @@
 /* What the renderer suites (test_render, test_shading, test_preint) share:
-   their scratch folder and renderer, brick files made by prep, and cameras
-   set in a volume's own frame. Included once per suite, after check.h. */
+   their scratch folder and renderer, renderers on the test's device, brick
+   files made by prep, and cameras set in a volume's own frame. Included once per suite, after check.h. */
 #ifndef LC_RENDER_FIXTURE_H
 #define LC_RENDER_FIXTURE_H
 
 #include <stdio.h>
+#include <stdlib.h>
 
 #include "lodcast.h"
 #include "space.h"
@@ -53,6 +54,16 @@ static inline lc_Camera in_world(const lc_BrickHeader *h, lc_Camera c)
   lc_space_to_world(&s, zero, origin);
   for (int a = 0; a < 3; a++) c.up[a] -= origin[a];
   return c;
+}
+
+/* A renderer on the test's device with a block cache of cache_mb. */
+static inline lc_Renderer *new_renderer(double cache_mb, lc_Err *err)
+{
+  char kernels[4200];
+  const char *data = getenv("LODCAST_DATA");
+  snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
+  const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels, .cache_mb = cache_mb};
+  return lc_renderer_new(&cfg, err);
 }
 
 #endif

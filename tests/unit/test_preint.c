@@ -416,11 +416,7 @@ int main(void)
   test_segments();
   test_table();
   lc_Err err = {0};
-  char kernels[1200];
-  const char *data = getenv("LODCAST_DATA");
-  snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
-  lc_RendererConfig cfg = {.kernel_dir = kernels, .device = getenv("LODCAST_DEVICE")};
-  renderer = lc_renderer_new(&cfg, &err);
+  renderer = new_renderer(0, &err);
   CHECK(renderer != NULL, "OpenCL renderer: %s", err.msg);
   if (!renderer) return check_summary();
   lc_Brick *ball_brick = prep_made("ball", ball);

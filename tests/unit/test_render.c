@@ -849,16 +849,6 @@ static void test_determinism(lc_Brick *b, const lc_TF *tf)
   free(levels);
 }
 
-/* A renderer on the test's device with a block cache of cache_mb. */
-static lc_Renderer *new_renderer(double cache_mb, lc_Err *err)
-{
-  char kernels[4200];
-  const char *data = getenv("LODCAST_DATA");
-  snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
-  const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels, .cache_mb = cache_mb};
-  return lc_renderer_new(&cfg, err);
-}
-
 /* Renders opt with a renderer of its own, so its atlas is built from scratch. */
 static lc_Image *render_fresh(lc_Brick *b, const lc_RenderOptions *opt)
 {
