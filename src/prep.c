@@ -16,6 +16,7 @@
 #include <sys/uio.h>
 #include <unistd.h>
 #include <zlib.h>
+#define ZSTD_STATIC_LINKING_ONLY /* ZSTD_c_literalCompressionMode (zstd >= 1.5.1) */
 #include <zstd.h>
 
 #include "atomic_file.h"
@@ -30,6 +31,11 @@
 #include "zorder.h"
 
 enum {
+  /* Frames of at most this many bytes (levels 1.. of 16^3 blocks) keep their
+     literals raw: on frames this small zstd's Huffman tables take half the
+     frame's time (1 KiB frames of 512^3 u16: 5.0 -> 2.3 us each) and save
+     little (those frames 20 % larger, the file 2.6 %). */
+  RAW_LITERALS_BYTES = 2048,
   TABLE_RUN = 2048, /* table entries read back at once for its CRC */
   ENTRY_RUN = 64,   /* at most this many entries of a slab written at once */
   IOV_BATCH = 256   /* blocks' frames gathered into one write */
@@ -395,6 +401,8 @@ static int setup_workers(Prep *p, lc_Err *err)
       if (!s->cctx[k] || !s->levels[k]) return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
       ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_compressionLevel, p->opt->zstd_level);
       ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_checksumFlag, 1);
+      if (lc_brick_level_bytes(h, (int)k) <= RAW_LITERALS_BYTES)
+        ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_literalCompressionMode, ZSTD_ps_disable);
     }
   }
   return LC_OK;
