@@ -10,12 +10,17 @@ typedef struct Worker {
   pthread_t thread;
 } Worker;
 
-struct lc_Pool {
-  pthread_mutex_t lock;
-  pthread_cond_t wake, done;
+typedef struct Batch {
   lc_PoolJob job;
   void *ctx;
   size_t count, next, finished;
+} Batch;
+
+struct lc_Pool {
+  pthread_mutex_t lock;
+  pthread_cond_t wake, done;
+  Batch batches[LC_POOL_MAX_BATCHES]; /* batch i at batches[i % LC_POOL_MAX_BATCHES] */
+  size_t oldest, started;             /* batches oldest..started-1 are in flight */
   int stop, threads;
   Worker *workers;
 };
@@ -26,19 +31,30 @@ int lc_cpu_count(void)
   return n > 0 ? (int)n : 1;
 }
 
+/* The oldest batch in flight with jobs left to hand out, or NULL. */
+static Batch *batch_with_jobs(lc_Pool *p)
+{
+  for (size_t i = p->oldest; i < p->started; i++) {
+    Batch *b = &p->batches[i % LC_POOL_MAX_BATCHES];
+    if (b->next < b->count) return b;
+  }
+  return NULL;
+}
+
 static void *worker_main(void *arg)
 {
   Worker *w = arg;
   lc_Pool *p = w->pool;
   pthread_mutex_lock(&p->lock);
   for (;;) {
-    while (!p->stop && p->next >= p->count) pthread_cond_wait(&p->wake, &p->lock);
+    Batch *b;
+    while (!p->stop && !(b = batch_with_jobs(p))) pthread_cond_wait(&p->wake, &p->lock);
     if (p->stop) break;
-    size_t index = p->next++;
+    size_t index = b->next++;
     pthread_mutex_unlock(&p->lock);
-    p->job(p->ctx, w->id, index);
+    b->job(b->ctx, w->id, index);
     pthread_mutex_lock(&p->lock);
-    if (++p->finished == p->count) pthread_cond_broadcast(&p->done);
+    if (++b->finished == b->count) pthread_cond_broadcast(&p->done);
   }
   pthread_mutex_unlock(&p->lock);
   return NULL;
@@ -72,11 +88,8 @@ lc_Pool *lc_pool_new(int threads)
 void lc_pool_start(lc_Pool *p, lc_PoolJob job, void *ctx, size_t count)
 {
   pthread_mutex_lock(&p->lock);
-  p->job = job;
-  p->ctx = ctx;
-  p->count = count;
-  p->next = 0;
-  p->finished = 0;
+  p->batches[p->started % LC_POOL_MAX_BATCHES] = (Batch){.job = job, .ctx = ctx, .count = count};
+  p->started++;
   pthread_cond_broadcast(&p->wake);
   pthread_mutex_unlock(&p->lock);
 }
@@ -84,14 +97,18 @@ void lc_pool_start(lc_Pool *p, lc_PoolJob job, void *ctx, size_t count)
 void lc_pool_wait(lc_Pool *p)
 {
   pthread_mutex_lock(&p->lock);
-  while (p->finished < p->count) pthread_cond_wait(&p->done, &p->lock);
+  if (p->oldest < p->started) {
+    const Batch *b = &p->batches[p->oldest % LC_POOL_MAX_BATCHES];
+    while (b->finished < b->count) pthread_cond_wait(&p->done, &p->lock);
+    p->oldest++;
+  }
   pthread_mutex_unlock(&p->lock);
 }
 
 void lc_pool_free(lc_Pool *p)
 {
   if (!p) return;
-  lc_pool_wait(p);
+  while (p->oldest < p->started) lc_pool_wait(p); /* only the caller's thread changes them */
   pthread_mutex_lock(&p->lock);
   p->stop = 1;
   pthread_cond_broadcast(&p->wake);

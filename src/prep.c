@@ -49,15 +49,21 @@ typedef struct BlockOutput {
   lc_BlockStats stats;
 } BlockOutput;
 
-/* The compressed pyramids of one slab. Frames are packed in the order blocks
-   finish (each block's levels together), so only the memory they fill is
-   touched; they are gathered into Z-order as they are written. */
-typedef struct SlabOutput {
+typedef struct Prep Prep;
+
+/* One slab in flight: its voxels as read and its blocks' compressed pyramids.
+   Frames are packed in the order blocks finish (each block's levels
+   together), so only the memory they fill is touched; they are gathered into
+   Z-order as they are written. */
+typedef struct Slab {
+  Prep *prep;
+  void *voxels;                  /* B slices (fewer for the last slab) as read */
+  uint32_t z;                    /* its first slice */
   uint8_t *frames;               /* capacity: blocks * frames_capacity */
   atomic_size_t used;
   BlockOutput *blocks;           /* grid[0] * grid[1], row-major */
   uint32_t *hists;               /* the blocks' histograms, bins each */
-} SlabOutput;
+} Slab;
 
 typedef struct WorkerScratch {
   lc_PyramidScratch *pyramid;
@@ -66,6 +72,7 @@ typedef struct WorkerScratch {
   ZSTD_CCtx *cctx[LC_MAX_LEVELS];
   void *levels[LC_MAX_LEVELS];
   uint8_t *frames;               /* the block being compressed: frames_capacity */
+  void *converted;               /* unless identity: the block in the stored type, B^3 */
   /* The frames of the last block of one value (such as the air around a
      scan): blocks of the same value have the same frames, so they skip zstd. */
   int has_constant;
@@ -74,7 +81,7 @@ typedef struct WorkerScratch {
   uint32_t constant_csize[LC_MAX_LEVELS];
 } WorkerScratch;
 
-typedef struct Prep {
+struct Prep {
   const lc_PrepOptions *opt;
   lc_Source *src;
   const lc_Quant *q;
@@ -82,13 +89,10 @@ typedef struct Prep {
   int bytes;                     /* stored voxel width */
   int identity;                  /* stored voxels are the input's own: no conversion pass */
   size_t frames_capacity;        /* per block: sum of compressBound over levels */
-  void *native[2];               /* slab s as read goes to native[s % 2] */
-  size_t slab_bytes;             /* of each */
-  void *converted;               /* unless identity: the slab in the stored type, each block by its worker */
-  const void *slab;              /* the slab being compressed, as read */
-  uint32_t slab_z;               /* its first slice */
-  SlabOutput outputs[2];         /* slab s fills outputs[s % 2] while slab s - 1's are written */
-  SlabOutput *filling;
+  /* Slab s is slabs[s % 2]: the workers go on from slab s to slab s + 1
+     while this thread writes slab s and reads slab s + 2. */
+  Slab slabs[2];
+  size_t slab_bytes;             /* of each slab's voxels */
   WorkerScratch *scratch;
   int nworkers;
   atomic_int compress_failed;
@@ -100,7 +104,7 @@ typedef struct Prep {
   const char *tmp_path;          /* OUT.tmp.XXXXXX, for messages */
   int out;                       /* file's descriptor: table and frames go by pwrite at their offsets */
   uint64_t data_bytes;           /* frames written so far */
-} Prep;
+};
 
 lc_PrepOptions lc_prep_defaults(void)
 {
@@ -172,54 +176,60 @@ static const uint8_t *block_frames(Prep *p, WorkerScratch *w, BlockOutput *out)
 }
 
 /* The real voxels of the block whose first voxel is `first` in the slab, in
-   the stored type: the slab itself, or the block converted into the
-   converted slab (by its worker, so conversion runs in parallel too). */
-static const uint8_t *stored_block(Prep *p, size_t first, const uint32_t ext[3])
+   the stored type, with their row and slice pitches: in the slab itself, or
+   converted into the worker's block (so conversion runs in parallel too). */
+static const uint8_t *stored_block(const Prep *p, const Slab *slab, WorkerScratch *w, size_t first,
+                                   const uint32_t ext[3], size_t *pitch, size_t *slice_pitch)
 {
   const lc_SourceInfo *in = &p->src->info;
-  if (p->identity) return (const uint8_t *)p->slab + first * (size_t)p->bytes;
-  const size_t pitch = in->dims[0], slice_pitch = (size_t)in->dims[0] * in->dims[1];
-  const size_t in_bytes = lc_voxel_size(in->type);
+  *pitch = in->dims[0];
+  *slice_pitch = (size_t)in->dims[0] * in->dims[1];
+  if (p->identity) return (const uint8_t *)slab->voxels + first * (size_t)p->bytes;
+  const size_t B = p->h.block, in_bytes = lc_voxel_size(in->type);
   for (uint32_t z = 0; z < ext[2]; z++)
     for (uint32_t y = 0; y < ext[1]; y++) {
-      size_t at = first + z * slice_pitch + y * pitch;
-      lc_quant_apply(p->q, in, (const uint8_t *)p->slab + at * in_bytes, ext[0],
-                     (uint8_t *)p->converted + at * (size_t)p->bytes);
+      size_t at = first + z * *slice_pitch + y * *pitch;
+      lc_quant_apply(p->q, in, (const uint8_t *)slab->voxels + at * in_bytes, ext[0],
+                     (uint8_t *)w->converted + (z * B + y) * B * (size_t)p->bytes);
     }
-  return (const uint8_t *)p->converted + first * (size_t)p->bytes;
+  *pitch = B;
+  *slice_pitch = B * B;
+  return w->converted;
 }
 
-/* Job: builds and compresses block `index` of the slab and packs its frames
-   into the slab's. */
+/* Job: builds and compresses block `index` of slab `ctx` and packs its
+   frames into the slab's. */
 static void compress_block(void *ctx, int worker, size_t index)
 {
-  Prep *p = ctx;
+  Slab *slab = ctx;
+  Prep *p = slab->prep;
   const lc_BrickHeader *h = &p->h;
   WorkerScratch *w = &p->scratch[worker];
-  BlockOutput *out = &p->filling->blocks[index];
+  BlockOutput *out = &slab->blocks[index];
   uint32_t bx = (uint32_t)(index % h->grid[0]), by = (uint32_t)(index / h->grid[0]);
-  uint32_t pos[3] = {bx, by, p->slab_z / h->block}, ext[3];
+  uint32_t pos[3] = {bx, by, slab->z / h->block}, ext[3];
   lc_brick_block_extent(h, pos, ext);
-  const size_t pitch = h->dims[0], slice_pitch = (size_t)h->dims[0] * h->dims[1];
-  const uint8_t *l0 = stored_block(p, (size_t)by * h->block * pitch + (size_t)bx * h->block, ext);
+  size_t pitch, slice_pitch;
+  const size_t first = (size_t)by * h->block * h->dims[0] + (size_t)bx * h->block;
+  const uint8_t *l0 = stored_block(p, slab, w, first, ext, &pitch, &slice_pitch);
   lc_pyramid_build(w->pyramid, l0, pitch, slice_pitch, ext, p->bytes, h->stored_min, h->stored_max,
-                   h->bins, w->levels, &out->stats, p->filling->hists + index * h->bins);
+                   h->bins, w->levels, &out->stats, slab->hists + index * h->bins);
   const uint8_t *frames = block_frames(p, w, out);
   if (!frames) {
     atomic_store(&p->compress_failed, 1);
     return;
   }
   const size_t total = frames_bytes(h, out->csize);
-  out->at = atomic_fetch_add(&p->filling->used, total);
-  memcpy(p->filling->frames + out->at, frames, total);
+  out->at = atomic_fetch_add(&slab->used, total);
+  memcpy(slab->frames + out->at, frames, total);
 }
 
 /* Encodes the table entry of block i of a slab, pointing at its placed frames. */
-static void encode_slab_entry(const Prep *p, const SlabOutput *slab, size_t i, uint32_t slab_z, uint8_t *buf)
+static void encode_slab_entry(const Prep *p, const Slab *slab, size_t i, uint8_t *buf)
 {
   const lc_BrickHeader *h = &p->h;
   const BlockOutput *out = &slab->blocks[i];
-  lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), slab_z / h->block},
+  lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), slab->z / h->block},
                     .min = out->stats.min, .max = out->stats.max, .mean = (float)out->stats.mean};
   uint64_t at = out->offset;
   for (uint32_t k = 0; k < h->levels; k++) {
@@ -257,7 +267,7 @@ static int write_pieces(const Prep *p, int n, size_t bytes, uint64_t at)
 /* Writes a slab's frames after those of the slabs before it, its blocks in
    Z-order whichever worker finished first (so the file does not depend on the
    thread count), and records where each block's frames went. */
-static int place_slab_frames(Prep *p, SlabOutput *slab, lc_Err *err)
+static int place_slab_frames(Prep *p, Slab *slab, lc_Err *err)
 {
   const lc_BrickHeader *h = &p->h;
   const size_t row = (size_t)h->grid[0] * h->grid[1];
@@ -298,11 +308,11 @@ static int place_slab_frames(Prep *p, SlabOutput *slab, lc_Err *err)
 
 /* Writes a slab's frames, then each block's table entry at its Z-order place,
    entries that are neighbours there in one piece. */
-static int write_slab_outputs(Prep *p, SlabOutput *slab, uint32_t slab_z, lc_Err *err)
+static int write_slab_outputs(Prep *p, Slab *slab, lc_Err *err)
 {
   const lc_BrickHeader *h = &p->h;
   const size_t entry_bytes = (size_t)lc_brick_entry_bytes(h->levels, h->bins);
-  const size_t row = (size_t)h->grid[0] * h->grid[1], first = (size_t)(slab_z / h->block) * row;
+  const size_t row = (size_t)h->grid[0] * h->grid[1], first = (size_t)(slab->z / h->block) * row;
   if (place_slab_frames(p, slab, err) != LC_OK) return LC_E_IO;
   uint32_t place = 0;
   size_t pending = 0; /* entries encoded for places place.. */
@@ -315,7 +325,7 @@ static int write_slab_outputs(Prep *p, SlabOutput *slab, uint32_t slab_z, lc_Err
       pending = 0;
     }
     if (pending == 0) place = at;
-    encode_slab_entry(p, slab, i, slab_z, p->entries + pending++ * entry_bytes);
+    encode_slab_entry(p, slab, i, p->entries + pending++ * entry_bytes);
   }
   if (rc == LC_OK) rc = write_entries(p, place, pending, err);
   atomic_store(&slab->used, 0);
@@ -393,7 +403,8 @@ static int setup_workers(Prep *p, lc_Err *err)
     s->pyramid = lc_pyramid_scratch_new(h->block);
     s->frames = malloc(p->frames_capacity);
     s->constant_frames = malloc(p->frames_capacity);
-    if (!s->pyramid || !s->frames || !s->constant_frames)
+    s->converted = p->identity ? NULL : malloc(lc_level_cells(h->block, 0) * (size_t)p->bytes);
+    if (!s->pyramid || !s->frames || !s->constant_frames || (!p->identity && !s->converted))
       return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
     for (uint32_t k = 0; k < h->levels; k++) {
       s->cctx[k] = ZSTD_createCCtx();
@@ -414,9 +425,11 @@ static int setup_slab_buffers(Prep *p, lc_Err *err)
 {
   const lc_SourceInfo *in = &p->src->info;
   p->slab_bytes = (size_t)in->dims[0] * in->dims[1] * p->opt->block * lc_voxel_size(in->type);
-  p->native[0] = malloc(p->slab_bytes);
-  p->native[1] = malloc(p->slab_bytes);
-  if (!p->native[0] || !p->native[1])
+  for (int b = 0; b < 2; b++) {
+    p->slabs[b].prep = p;
+    p->slabs[b].voxels = malloc(p->slab_bytes);
+  }
+  if (!p->slabs[0].voxels || !p->slabs[1].voxels)
     return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
   p->nworkers = p->opt->threads > 0 ? p->opt->threads : lc_cpu_count();
   return LC_OK;
@@ -428,7 +441,7 @@ static void touch_slab_buffer(void *ctx, int worker, size_t index)
 {
   Prep *p = ctx;
   (void)worker;
-  memset(p->native[index], 0, p->slab_bytes);
+  memset(p->slabs[index].voxels, 0, p->slab_bytes);
 }
 
 static int setup(Prep *p, lc_Err *err)
@@ -450,20 +463,19 @@ static int setup(Prep *p, lc_Err *err)
     p->frames_capacity += ZSTD_compressBound((size_t)lc_brick_level_bytes(h, (int)k));
 
   size_t row = (size_t)h->grid[0] * h->grid[1];
-  size_t slab_voxels = (size_t)in->dims[0] * in->dims[1] * h->block;
-  p->converted = p->identity ? NULL : malloc(slab_voxels * (size_t)p->bytes);
   int have_outputs = 1;
   for (int b = 0; b < 2; b++) {
-    p->outputs[b].blocks = calloc(row, sizeof *p->outputs[b].blocks);
-    p->outputs[b].frames = malloc(row * p->frames_capacity);
-    p->outputs[b].hists = malloc(row * h->bins * sizeof *p->outputs[b].hists);
-    have_outputs &= p->outputs[b].blocks && p->outputs[b].frames && p->outputs[b].hists;
+    Slab *slab = &p->slabs[b];
+    slab->blocks = calloc(row, sizeof *slab->blocks);
+    slab->frames = malloc(row * p->frames_capacity);
+    slab->hists = malloc(row * h->bins * sizeof *slab->hists);
+    have_outputs &= slab->blocks && slab->frames && slab->hists;
   }
   p->zindex = malloc(sizeof *p->zindex * h->nblocks);
   p->slab_order = malloc(sizeof *p->slab_order * row);
   p->entries = malloc((size_t)lc_brick_entry_bytes(h->levels, h->bins) * ENTRY_RUN);
   p->iov = malloc(sizeof *p->iov * IOV_BATCH);
-  if ((!p->identity && !p->converted) || !have_outputs || !p->zindex || !p->slab_order || !p->entries ||
+  if (!have_outputs || !p->zindex || !p->slab_order || !p->entries ||
       !p->iov || zorder_index(h, p->zindex, p->slab_order) != 0)
     return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
   return setup_workers(p, err);
@@ -472,24 +484,23 @@ static int setup(Prep *p, lc_Err *err)
 static void teardown(Prep *p)
 {
   for (int b = 0; b < 2; b++) {
-    free(p->outputs[b].blocks);
-    free(p->outputs[b].frames);
-    free(p->outputs[b].hists);
+    free(p->slabs[b].voxels);
+    free(p->slabs[b].blocks);
+    free(p->slabs[b].frames);
+    free(p->slabs[b].hists);
   }
   if (p->scratch)
     for (int w = 0; w < p->nworkers; w++) {
       lc_pyramid_scratch_free(p->scratch[w].pyramid);
       free(p->scratch[w].frames);
       free(p->scratch[w].constant_frames);
+      free(p->scratch[w].converted);
       for (int k = 0; k < LC_MAX_LEVELS; k++) {
         ZSTD_freeCCtx(p->scratch[w].cctx[k]);
         free(p->scratch[w].levels[k]);
       }
     }
   free(p->scratch);
-  free(p->native[0]);
-  free(p->native[1]);
-  free(p->converted);
   free(p->zindex);
   free(p->slab_order);
   free(p->entries);
@@ -497,32 +508,37 @@ static void teardown(Prep *p)
   lc_atomic_abort(p->file);
 }
 
-/* The slab pass: while the workers compress slab s, this thread writes out
-   slab s - 1 and reads slab s + 1. */
+/* Reads the slab of first slice z into slab. */
+static int read_slab(Prep *p, Slab *slab, uint32_t z, lc_Err *err)
+{
+  const uint32_t nz = p->src->info.dims[2], B = p->h.block;
+  slab->z = z;
+  return lc_source_read(p->src, slab->voxels, nz - z < B ? nz - z : B, err);
+}
+
+/* The slab pass: this thread reads slab s + 1 and queues its blocks behind
+   slab s's, so the workers go from one to the other without waiting; then it
+   waits for slab s and writes it while they compress slab s + 1. */
 static int process_slabs(Prep *p, lc_Pool *pool, lc_Err *err)
 {
   const lc_SourceInfo *in = &p->src->info;
-  const uint32_t B = p->h.block, nz = in->dims[2];
+  const uint32_t B = p->h.block, nz = in->dims[2], nslabs = (nz + B - 1) / B;
   const size_t row = (size_t)p->h.grid[0] * p->h.grid[1];
   lc_Progress bar;
   lc_progress_begin(&bar, "prep", p->opt->progress);
-  int rc = lc_source_read(p->src, p->native[0], nz < B ? nz : B, err);
-  uint32_t s = 0;
-  for (; rc == LC_OK && s * B < nz; s++) {
-    const uint32_t z = s * B, slab_nz = nz - z < B ? nz - z : B, next = z + B;
-    p->slab_z = z;
-    p->slab = p->native[s % 2];
-    p->filling = &p->outputs[s % 2];
-    lc_pool_start(pool, compress_block, p, row);
-    if (s > 0) rc = write_slab_outputs(p, &p->outputs[(s - 1) % 2], z - B, err);
-    if (rc == LC_OK && next < nz)
-      rc = lc_source_read(p->src, p->native[(s + 1) % 2], nz - next < B ? nz - next : B, err);
+  int rc = read_slab(p, &p->slabs[0], 0, err);
+  if (rc == LC_OK) lc_pool_start(pool, compress_block, &p->slabs[0], row);
+  for (uint32_t s = 0; rc == LC_OK && s < nslabs; s++) {
+    Slab *slab = &p->slabs[s % 2], *next = &p->slabs[(s + 1) % 2];
+    if (s + 1 < nslabs && (rc = read_slab(p, next, (s + 1) * B, err)) == LC_OK)
+      lc_pool_start(pool, compress_block, next, row);
     lc_pool_wait(pool);
     if (rc == LC_OK && atomic_load(&p->compress_failed))
       rc = lc_fail(err, LC_E_NOMEM, "%s: zstd compression failed", in->name);
-    lc_progress_update(&bar, (uint64_t)(z + slab_nz) * lc_source_slice_bytes(in), p->h.input_bytes);
+    if (rc == LC_OK) rc = write_slab_outputs(p, slab, err);
+    const uint32_t done = slab->z + B < nz ? slab->z + B : nz;
+    lc_progress_update(&bar, (uint64_t)done * lc_source_slice_bytes(in), p->h.input_bytes);
   }
-  if (rc == LC_OK) rc = write_slab_outputs(p, &p->outputs[(s - 1) % 2], (s - 1) * B, err);
   lc_progress_end(&bar, p->h.input_bytes);
   return rc;
 }
