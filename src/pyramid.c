@@ -125,13 +125,14 @@ static void block_histogram(const uint16_t *wide, uint32_t B, const uint32_t ext
 /* Min and max of the real voxels into st; returns their sum of squares, from
    which every level's squared error follows (level_values). Each of
    RANGE_LANES lanes keeps its own extremes and sum, a loop compilers
-   vectorise at -O2. */
+   vectorise at -O2; the extremes are of v - 32768 as int16, since SSE2 has
+   signed 16-bit min and max but not unsigned ones. */
 enum { RANGE_LANES = 8 }; /* B >= 8: whole rows split into lanes */
 static uint64_t block_range(const uint16_t *wide, uint32_t B, const uint32_t ext[3], lc_BlockStats *st)
 {
-  uint16_t lo[RANGE_LANES], hi[RANGE_LANES];
+  int16_t lo[RANGE_LANES], hi[RANGE_LANES];
   uint64_t squares[RANGE_LANES] = {0};
-  for (int j = 0; j < RANGE_LANES; j++) lo[j] = hi[j] = wide[0];
+  for (int j = 0; j < RANGE_LANES; j++) lo[j] = hi[j] = (int16_t)(wide[0] - 32768);
   for (uint32_t z = 0; z < ext[2]; z++)
     for (uint32_t y = 0; y < ext[1]; y++) {
       const uint16_t *row = wide + ((size_t)z * B + y) * B;
@@ -139,24 +140,27 @@ static uint64_t block_range(const uint16_t *wide, uint32_t B, const uint32_t ext
       for (; x + RANGE_LANES <= ext[0]; x += RANGE_LANES)
         for (int j = 0; j < RANGE_LANES; j++) {
           uint16_t v = row[x + (size_t)j];
-          lo[j] = v < lo[j] ? v : lo[j];
-          hi[j] = v > hi[j] ? v : hi[j];
+          int16_t s = (int16_t)(v - 32768);
+          lo[j] = s < lo[j] ? s : lo[j];
+          hi[j] = s > hi[j] ? s : hi[j];
           squares[j] += (uint32_t)v * v;
         }
       for (; x < ext[0]; x++) {
         uint16_t v = row[x];
-        lo[0] = v < lo[0] ? v : lo[0];
-        hi[0] = v > hi[0] ? v : hi[0];
+        int16_t s = (int16_t)(v - 32768);
+        lo[0] = s < lo[0] ? s : lo[0];
+        hi[0] = s > hi[0] ? s : hi[0];
         squares[0] += (uint32_t)v * v;
       }
     }
-  st->min = lo[0];
-  st->max = hi[0];
+  int16_t mn = lo[0], mx = hi[0];
   for (int j = 1; j < RANGE_LANES; j++) {
-    st->min = lo[j] < st->min ? lo[j] : st->min;
-    st->max = hi[j] > st->max ? hi[j] : st->max;
+    mn = lo[j] < mn ? lo[j] : mn;
+    mx = hi[j] > mx ? hi[j] : mx;
     squares[0] += squares[j];
   }
+  st->min = (uint32_t)(mn + 32768);
+  st->max = (uint32_t)(mx + 32768);
   return squares[0];
 }
 
