@@ -13,6 +13,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/uio.h>
 #include <unistd.h>
 #include <zlib.h>
@@ -38,8 +39,26 @@ enum {
   RAW_LITERALS_BYTES = 2048,
   TABLE_RUN = 2048, /* table entries read back at once for its CRC */
   ENTRY_RUN = 64,   /* at most this many entries of a slab written at once */
-  IOV_BATCH = 256   /* blocks' frames gathered into one write */
+  IOV_BATCH = 256,  /* blocks' frames gathered into one write */
+  HUGE_PAGE = 2 << 20
 };
+
+/* A buffer of the slabs (MiBs, touched once by the workers): in huge pages
+   where the system grants them, since each first touch of a page costs a
+   fault (some 10 us on virtual machines), and 2 MiB pages take 512 times
+   fewer. NULL when out of memory; free() frees it. */
+static void *slab_alloc(size_t bytes)
+{
+#ifdef MADV_HUGEPAGE
+  if (bytes >= HUGE_PAGE) {
+    void *p = NULL;
+    if (posix_memalign(&p, HUGE_PAGE, bytes) != 0) return NULL;
+    madvise(p, bytes, MADV_HUGEPAGE); /* only advice: without it, small pages */
+    return p;
+  }
+#endif
+  return malloc(bytes);
+}
 
 /* What one block of a slab contributes: metadata, and where its frames are. */
 typedef struct BlockOutput {
@@ -427,7 +446,7 @@ static int setup_slab_buffers(Prep *p, lc_Err *err)
   p->slab_bytes = (size_t)in->dims[0] * in->dims[1] * p->opt->block * lc_voxel_size(in->type);
   for (int b = 0; b < 2; b++) {
     p->slabs[b].prep = p;
-    p->slabs[b].voxels = malloc(p->slab_bytes);
+    p->slabs[b].voxels = slab_alloc(p->slab_bytes);
   }
   if (!p->slabs[0].voxels || !p->slabs[1].voxels)
     return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
@@ -467,7 +486,7 @@ static int setup(Prep *p, lc_Err *err)
   for (int b = 0; b < 2; b++) {
     Slab *slab = &p->slabs[b];
     slab->blocks = calloc(row, sizeof *slab->blocks);
-    slab->frames = malloc(row * p->frames_capacity);
+    slab->frames = slab_alloc(row * p->frames_capacity);
     slab->hists = malloc(row * h->bins * sizeof *slab->hists);
     have_outputs &= slab->blocks && slab->frames && slab->hists;
   }
