@@ -40,6 +40,7 @@ enum {
   TABLE_RUN = 2048, /* table entries read back at once for its CRC */
   ENTRY_RUN = 64,   /* at most this many entries of a slab written at once */
   IOV_BATCH = 256,  /* blocks' frames gathered into one write */
+  RUN_BLOCKS = 8,   /* a worker claims room for this many blocks' frames at a time */
   HUGE_PAGE = 2 << 20
 };
 
@@ -71,15 +72,15 @@ typedef struct BlockOutput {
 typedef struct Prep Prep;
 
 /* One slab in flight: its voxels as read and its blocks' compressed pyramids.
-   Frames are packed in the order blocks finish (each block's levels
-   together), so only the memory they fill is touched; they are gathered into
-   Z-order as they are written. */
+   Each worker compresses straight into its run of the slab's frames, block
+   after block (each block's levels together), so only the memory they fill
+   is touched; they are gathered into Z-order as they are written. */
 typedef struct Slab {
   Prep *prep;
   void *voxels;                  /* B slices (fewer for the last slab) as read */
   uint32_t z;                    /* its first slice */
-  uint8_t *frames;               /* capacity: blocks * frames_capacity */
-  atomic_size_t used;
+  uint8_t *frames;               /* capacity: frames_room(blocks, nworkers) runs */
+  atomic_size_t used;            /* runs claimed so far, in bytes */
   BlockOutput *blocks;           /* grid[0] * grid[1], row-major */
   uint32_t *hists;               /* the blocks' histograms, bins each */
 } Slab;
@@ -90,7 +91,10 @@ typedef struct WorkerScratch {
      parameters and tables from block to block instead of rebuilding them. */
   ZSTD_CCtx *cctx[LC_MAX_LEVELS];
   void *levels[LC_MAX_LEVELS];
-  uint8_t *frames;               /* the block being compressed: frames_capacity */
+  /* The worker's run of a slab's frames: its next block's go at run_at. */
+  const Slab *run_slab;
+  uint32_t run_z;                /* the slab's first slice, since slabs[] hold every other slab */
+  uint8_t *run_at, *run_end;
   void *converted;               /* unless identity: the block in the stored type, B^3 */
   /* The frames of the last block of one value (such as the air around a
      scan): blocks of the same value have the same frames, so they skip zstd. */
@@ -108,6 +112,7 @@ struct Prep {
   int bytes;                     /* stored voxel width */
   int identity;                  /* stored voxels are the input's own: no conversion pass */
   size_t frames_capacity;        /* per block: sum of compressBound over levels */
+  size_t run_bytes;              /* RUN_BLOCKS * frames_capacity */
   /* Slab s is slabs[s % 2]: the workers go on from slab s to slab s + 1
      while this thread writes slab s and reads slab s + 2. */
   Slab slabs[2];
@@ -157,16 +162,16 @@ static size_t frames_bytes(const lc_BrickHeader *h, const uint32_t csize[])
   return total;
 }
 
-/* Compresses every level of the block the worker just built into its frames,
-   their sizes into out->csize; -1 when zstd fails. */
-static int compress_levels(Prep *p, WorkerScratch *w, BlockOutput *out)
+/* Compresses every level of the block the worker just built into dst
+   (frames_capacity), their sizes into out->csize; -1 when zstd fails. */
+static int compress_levels(Prep *p, WorkerScratch *w, uint8_t *dst, BlockOutput *out)
 {
   const lc_BrickHeader *h = &p->h;
   size_t at = 0;
   for (uint32_t k = 0; k < h->levels; k++) {
     size_t n = (size_t)lc_brick_level_bytes(h, (int)k);
     if (p->bytes == 2 && lc_host_big_endian()) lc_swap_bytes(w->levels[k], 2, n / 2);
-    size_t c = ZSTD_compress2(w->cctx[k], w->frames + at, p->frames_capacity - at, w->levels[k], n);
+    size_t c = ZSTD_compress2(w->cctx[k], dst + at, p->frames_capacity - at, w->levels[k], n);
     if (ZSTD_isError(c)) return -1;
     out->csize[k] = (uint32_t)c;
     at += c;
@@ -174,24 +179,48 @@ static int compress_levels(Prep *p, WorkerScratch *w, BlockOutput *out)
   return 0;
 }
 
-/* Compresses the block just built into the worker's frames, or for a block of
-   one value seen last time takes the cached frames; returns the frames, NULL
-   when zstd fails. */
-static const uint8_t *block_frames(Prep *p, WorkerScratch *w, BlockOutput *out)
+/* Compresses the block just built into dst (frames_capacity), or for a block
+   of one value seen last time copies the cached frames; -1 when zstd fails. */
+static int block_frames(Prep *p, WorkerScratch *w, uint8_t *dst, BlockOutput *out)
 {
   const int constant = out->stats.min == out->stats.max;
   if (constant && w->has_constant && w->constant_value == out->stats.min) {
     memcpy(out->csize, w->constant_csize, sizeof out->csize);
-    return w->constant_frames;
+    memcpy(dst, w->constant_frames, frames_bytes(&p->h, out->csize));
+    return 0;
   }
-  if (compress_levels(p, w, out) != 0) return NULL;
+  if (compress_levels(p, w, dst, out) != 0) return -1;
   if (constant) {
-    memcpy(w->constant_frames, w->frames, frames_bytes(&p->h, out->csize));
+    memcpy(w->constant_frames, dst, frames_bytes(&p->h, out->csize));
     memcpy(w->constant_csize, out->csize, sizeof out->csize);
     w->has_constant = 1;
     w->constant_value = out->stats.min;
   }
-  return w->frames;
+  return 0;
+}
+
+/* Runs a slab's frames may need: a worker claims a new run when the rest of
+   its run could not hold a block's frames, so every run it leaves behind
+   holds more than (RUN_BLOCKS - 1) * frames_capacity bytes of the slab's at
+   most blocks * frames_capacity; add one run open per worker, and no slab
+   needs more runs than it has blocks. */
+static size_t frames_room(size_t blocks, int nworkers)
+{
+  const size_t runs = blocks / (RUN_BLOCKS - 1) + (size_t)nworkers;
+  return runs < blocks ? runs : blocks;
+}
+
+/* Where the worker's next block of slab goes: on in its run, or at the start
+   of a new run of the slab's frames. */
+static uint8_t *frames_at(const Prep *p, Slab *slab, WorkerScratch *w)
+{
+  if (w->run_slab != slab || w->run_z != slab->z || (size_t)(w->run_end - w->run_at) < p->frames_capacity) {
+    w->run_slab = slab;
+    w->run_z = slab->z;
+    w->run_at = slab->frames + atomic_fetch_add(&slab->used, p->run_bytes);
+    w->run_end = w->run_at + p->run_bytes;
+  }
+  return w->run_at;
 }
 
 /* The real voxels of the block whose first voxel is `first` in the slab, in
@@ -216,8 +245,8 @@ static const uint8_t *stored_block(const Prep *p, const Slab *slab, WorkerScratc
   return w->converted;
 }
 
-/* Job: builds and compresses block `index` of slab `ctx` and packs its
-   frames into the slab's. */
+/* Job: builds and compresses block `index` of slab `ctx` into the worker's
+   run of the slab's frames. */
 static void compress_block(void *ctx, int worker, size_t index)
 {
   Slab *slab = ctx;
@@ -233,14 +262,13 @@ static void compress_block(void *ctx, int worker, size_t index)
   const uint8_t *l0 = stored_block(p, slab, w, first, ext, &pitch, &slice_pitch);
   lc_pyramid_build(w->pyramid, l0, pitch, slice_pitch, ext, p->bytes, h->stored_min, h->stored_max,
                    h->bins, w->levels, &out->stats, slab->hists + index * h->bins);
-  const uint8_t *frames = block_frames(p, w, out);
-  if (!frames) {
+  uint8_t *frames = frames_at(p, slab, w);
+  if (block_frames(p, w, frames, out) != 0) {
     atomic_store(&p->compress_failed, 1);
     return;
   }
-  const size_t total = frames_bytes(h, out->csize);
-  out->at = atomic_fetch_add(&slab->used, total);
-  memcpy(slab->frames + out->at, frames, total);
+  out->at = (size_t)(frames - slab->frames);
+  w->run_at = frames + frames_bytes(h, out->csize);
 }
 
 /* Encodes the table entry of block i of a slab, pointing at its placed frames. */
@@ -420,10 +448,9 @@ static int setup_workers(Prep *p, lc_Err *err)
   for (int w = 0; w < p->nworkers; w++) {
     WorkerScratch *s = &p->scratch[w];
     s->pyramid = lc_pyramid_scratch_new(h->block);
-    s->frames = malloc(p->frames_capacity);
     s->constant_frames = malloc(p->frames_capacity);
     s->converted = p->identity ? NULL : malloc(lc_level_cells(h->block, 0) * (size_t)p->bytes);
-    if (!s->pyramid || !s->frames || !s->constant_frames || (!p->identity && !s->converted))
+    if (!s->pyramid || !s->constant_frames || (!p->identity && !s->converted))
       return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
     for (uint32_t k = 0; k < h->levels; k++) {
       s->cctx[k] = ZSTD_createCCtx();
@@ -480,13 +507,14 @@ static int setup(Prep *p, lc_Err *err)
   p->identity = lc_quant_is_identity(p->q, in);
   for (uint32_t k = 0; k < h->levels; k++)
     p->frames_capacity += ZSTD_compressBound((size_t)lc_brick_level_bytes(h, (int)k));
+  p->run_bytes = RUN_BLOCKS * p->frames_capacity;
 
   size_t row = (size_t)h->grid[0] * h->grid[1];
   int have_outputs = 1;
   for (int b = 0; b < 2; b++) {
     Slab *slab = &p->slabs[b];
     slab->blocks = calloc(row, sizeof *slab->blocks);
-    slab->frames = slab_alloc(row * p->frames_capacity);
+    slab->frames = slab_alloc(frames_room(row, p->nworkers) * p->run_bytes);
     slab->hists = malloc(row * h->bins * sizeof *slab->hists);
     have_outputs &= slab->blocks && slab->frames && slab->hists;
   }
@@ -511,7 +539,6 @@ static void teardown(Prep *p)
   if (p->scratch)
     for (int w = 0; w < p->nworkers; w++) {
       lc_pyramid_scratch_free(p->scratch[w].pyramid);
-      free(p->scratch[w].frames);
       free(p->scratch[w].constant_frames);
       free(p->scratch[w].converted);
       for (int k = 0; k < LC_MAX_LEVELS; k++) {
