@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Benchmark of `lodcast prep` against plain `zstd -3 -T2` on the same raw voxels.
 #
-#   bash scripts/bench_prep.sh [LODCAST]        (what `make bench-prep` runs)
+#   bash scripts/bench_prep.sh [LODCAST [BASELINE]]   (`make bench-prep` runs it on build/lodcast)
 #
 # For each case (a generated 512^3 u16 volume, and bonsai 256^3 u8) the voxels are
 # written once as an uncompressed NRRD file (prep, then export level 0), so both tools
@@ -9,7 +9,9 @@
 # rounds (default 5) time `lodcast prep FILE.nrrd` and `zstd -3 -T2 FILE.nrrd >/dev/null`.
 # A small input is run several times back to back per round (so each timed sample covers
 # at least BENCH_MIN_MB, default 256 MB) and reported per run. The target is prep within
-# 1.5x of zstd's time; a 1024^3 u16 prep must peak under 512 MiB RSS.
+# 1.5x of zstd's time; a 1024^3 u16 prep must peak under 512 MiB RSS. With BASELINE (another
+# lodcast binary, such as main's), each round also times BASELINE's prep of the same file,
+# between the other two, and the output's size is given for both.
 #
 # This reports, it does not assert: it exits 0 when a target is missed and non-zero only
 # when a command fails. Timings are medians of runs made in this same run, since the
@@ -17,6 +19,7 @@
 set -euo pipefail
 
 lodcast=${1:-build/lodcast}
+baseline=${2:-}
 rounds=${BENCH_ROUNDS:-5}
 min_mb=${BENCH_MIN_MB:-256}
 repo=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
@@ -31,6 +34,10 @@ case "$rounds" in '' | *[!0-9]* | 0) die "BENCH_ROUNDS must be a positive intege
 case "$min_mb" in '' | *[!0-9]*) die "BENCH_MIN_MB must be a non-negative integer" ;; esac
 [ -x "$lodcast" ] || die "$lodcast: not an executable (build it with make)"
 lodcast=$(cd "$(dirname "$lodcast")" && pwd)/$(basename "$lodcast")
+if [ -n "$baseline" ]; then
+  [ -x "$baseline" ] || die "$baseline: not an executable"
+  baseline=$(cd "$(dirname "$baseline")" && pwd)/$(basename "$baseline")
+fi
 command -v zstd >/dev/null || die "zstd not found (make deps installs it)"
 [ -x /usr/bin/time ] || die "/usr/bin/time not found (Debian package 'time')"
 [ -r "$bonsai" ] || die "$bonsai: missing"
@@ -42,6 +49,11 @@ cd "$tmp"
 lodcast_src=$lodcast
 cp "$lodcast_src" "$tmp/lodcast"
 lodcast=$tmp/lodcast
+baseline_src=$baseline
+if [ -n "$baseline" ]; then
+  cp "$baseline_src" "$tmp/baseline"
+  baseline=$tmp/baseline
+fi
 
 free_kib() { df -Pk "$tmp" | awk 'NR == 2 { print $4 }'; }
 
@@ -104,6 +116,10 @@ echo "lodcast prep benchmark ($version, $(date -u '+%Y-%m-%d %H:%M UTC'))"
 printf '  binary:  %s (built %s)\n' "$lodcast_src" "$(date -u -r "$lodcast_src" '+%Y-%m-%d %H:%M:%S UTC')"
 tree=$(git -C "$repo" describe --always --dirty 2>/dev/null || echo "not a git checkout")
 printf '  source:  %s\n' "$tree"
+if [ -n "$baseline" ]; then
+  printf '  baseline: %s (%s, built %s)\n' "$baseline_src" "$("$baseline" version)" \
+    "$(date -u -r "$baseline_src" '+%Y-%m-%d %H:%M:%S UTC')"
+fi
 printf '  machine: %s cores, %s\n' "$(nproc)" "${cpu:-unknown CPU}"
 printf '  zstd:    %s (reference: zstd -3 -T2 -q -c FILE > /dev/null)\n' "${zstd_version:-unknown}"
 printf '  rounds:  %s, alternating prep / zstd; small inputs repeated to >= %s MB per sample\n' \
@@ -118,7 +134,7 @@ summary=()
 bench_case() {
   local name=$1 input=$2
   local nrrd="$tmp/$name.nrrd" lcv="$tmp/x.lcv"
-  local i bytes mb reps prep_t="" zstd_t="" orig_t="" prep_rss=0 zstd_rss=0 orig_rss=0
+  local i bytes mb reps prep_t="" zstd_t="" orig_t="" base_t="" prep_rss=0 zstd_rss=0 orig_rss=0 base_rss=0
 
   echo
   hr
@@ -136,13 +152,22 @@ bench_case() {
     run_reps "$reps" "$tmp/prep" "$lodcast" prep "$nrrd" -o "$lcv" --quiet
     prep_t+=" $secs"
     if [ "$rss_kib" -gt "$prep_rss" ]; then prep_rss=$rss_kib; fi
+    if [ -n "$baseline" ]; then
+      run_reps "$reps" "$tmp/base" "$baseline" prep "$nrrd" -o "$tmp/base.lcv" --quiet
+      base_t+=" $secs"
+      if [ "$rss_kib" -gt "$base_rss" ]; then base_rss=$rss_kib; fi
+    fi
     run_reps "$reps" "$tmp/zstd" sh -c 'exec zstd -3 -T2 -q -f -c "$1" > /dev/null' sh "$nrrd"
     zstd_t+=" $secs"
     if [ "$rss_kib" -gt "$zstd_rss" ]; then zstd_rss=$rss_kib; fi
   done
-  local lcv_mb
+  local lcv_mb base_mb=""
   lcv_mb=$(awk -v b="$(stat -c %s "$lcv")" 'BEGIN { printf "%.1f", b / 1e6 }')
   rm -f "$lcv"
+  if [ -n "$baseline" ]; then
+    base_mb=$(awk -v b="$(stat -c %s "$tmp/base.lcv")" 'BEGIN { printf "%.1f", b / 1e6 }')
+    rm -f "$tmp/base.lcv"
+  fi
   # Prep from the original input (includes generating / gunzipping it).
   for ((i = 1; i <= rounds; i++)); do
     run_reps "$reps" "$tmp/orig" "$lodcast" prep "$input" -o "$lcv" --quiet
@@ -171,6 +196,16 @@ bench_case() {
     "$z_med" "$z_min" "$z_max" "$zs" "$(awk -v k="$zstd_rss" 'BEGIN { print k / 1024 }')"
   printf '  %-26s %9.3f %9.3f %9.3f %9s %6.1f MiB\n' "lodcast prep (original)" \
     "$o_med" "$o_min" "$o_max" "$os" "$(awk -v k="$orig_rss" 'BEGIN { print k / 1024 }')"
+  if [ -n "$baseline" ]; then
+    local b_med b_min b_max
+    read -r b_med b_min b_max <<<"$(stats "$base_t")"
+    printf '  %-26s %9.3f %9.3f %9.3f %9s %6.1f MiB\n' "baseline prep FILE.nrrd" "$b_med" "$b_min" "$b_max" \
+      "$(awk -v b="$bytes" -v t="$b_med" 'BEGIN { printf "%.1f", b / 1e6 / t }')" \
+      "$(awk -v k="$base_rss" 'BEGIN { print k / 1024 }')"
+    printf '  baseline: ratio baseline/zstd %sx, prep/baseline %sx, output %s MB (prep %s MB)\n' \
+      "$(awk -v p="$b_med" -v z="$z_med" 'BEGIN { printf "%.2f", p / z }')" \
+      "$(awk -v p="$p_med" -v b="$b_med" 'BEGIN { printf "%.2f", p / b }')" "$base_mb" "$lcv_mb"
+  fi
   printf '  ratio prep/zstd (median/median): %sx, target <= %sx: %s\n' "$ratio" "$target_ratio" "$verdict"
   printf '  (fastest/fastest, less sensitive to other load: %sx)\n' \
     "$(awk -v p="$p_min" -v z="$z_min" 'BEGIN { printf "%.2f", p / z }')"

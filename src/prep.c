@@ -582,6 +582,11 @@ static int process_slabs(Prep *p, lc_Pool *pool, lc_Err *err)
     if (rc == LC_OK && atomic_load(&p->compress_failed))
       rc = lc_fail(err, LC_E_NOMEM, "%s: zstd compression failed", in->name);
     if (rc == LC_OK) rc = write_slab_outputs(p, slab, err);
+    /* Only the last slab left: flush what is written while the workers
+       compress it (sync_file_range does not flush the disk's cache), so that
+       the final fsync waits for one slab instead of the whole file. */
+    if (rc == LC_OK && s + 2 == nslabs && fdatasync(p->out) != 0)
+      rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(errno));
     const uint32_t done = slab->z + B < nz ? slab->z + B : nz;
     lc_progress_update(&bar, (uint64_t)done * lc_source_slice_bytes(in), p->h.input_bytes);
   }
