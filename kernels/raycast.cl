@@ -237,14 +237,20 @@ static float4 shade(constant lc_FrameParams *fp, float4 c, float3 g, float3 pd, 
 }
 #endif
 
-/* Ray parameter where the ray po + t pd (voxel space) leaves the box [lo, hi]. */
-static float box_exit(float3 po, float3 pd, float3 lo, float3 hi)
+/* Ray parameters where the ray po + t pd (voxel space; inv_pd = 1 / pd) leaves
+   the box [lo, hi] through the face across each axis (infinite along an axis
+   the ray runs parallel to). */
+static float3 face_exits(float3 po, float3 pd, float3 inv_pd, float3 lo, float3 hi)
 {
   float3 face = select(lo, hi, isgreater(pd, (float3)(0.0f)));
-  float tx = pd.x != 0.0f ? (face.x - po.x) / pd.x : INFINITY;
-  float ty = pd.y != 0.0f ? (face.y - po.y) / pd.y : INFINITY;
-  float tz = pd.z != 0.0f ? (face.z - po.z) / pd.z : INFINITY;
-  return fmin(tx, fmin(ty, tz));
+  return select((face - po) * inv_pd, (float3)(INFINITY), isequal(pd, (float3)(0.0f)));
+}
+
+/* Where the ray leaves the box [lo, hi]. */
+static float box_exit(float3 po, float3 pd, float3 inv_pd, float3 lo, float3 hi)
+{
+  float3 t = face_exits(po, pd, inv_pd, lo, hi);
+  return fmin(t.x, fmin(t.y, t.z));
 }
 
 /* Entry and exit of the ray o + t d with the box [0, box]; 0 when it misses.
@@ -327,7 +333,7 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
    entering the box at t0 and leaving at t1: sample k lies at
    t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step. */
 typedef struct PixelRay {
-  float3 po, pd, p_first, p_step;
+  float3 po, pd, inv_pd, p_first, p_step;
   float t0, t1, phase;
 } PixelRay;
 
@@ -349,6 +355,7 @@ static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
   }
   r->po = po;
   r->pd = pd;
+  r->inv_pd = 1.0f / pd; /* infinite along an axis pd runs parallel to: face_exits tests pd itself */
   r->t0 = r->t1 = 0.0f;
   uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &r->t0, &r->t1);
   r->phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
@@ -357,16 +364,58 @@ static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
   return in_volume;
 }
 
+/* A ray's walk through a grid of boxes of edge w (a 3D DDA): the box it is in,
+   the ray parameter where it leaves that box across each axis (infinite
+   along an axis it runs parallel to), how much that grows per box, and the
+   way it goes along each axis. */
+typedef struct BoxWalk {
+  float3 next, delta;
+  int3 box, ahead;
+} BoxWalk;
+
+/* The walk from box `box` of the grid whose box 0 starts at origin. */
+static BoxWalk box_walk(const PixelRay *r, float3 origin, float w, int3 box)
+{
+  float3 lo = origin + convert_float3(box) * w;
+  BoxWalk d = {face_exits(r->po, r->pd, r->inv_pd, lo, lo + w), w * fabs(r->inv_pd), box,
+               select((int3)(-1), (int3)(1), isgreater(r->pd, (float3)(0.0f)))};
+  return d;
+}
+
+/* Moves the walk into the next box; returns where the ray left the one before. */
+static float box_walk_step(BoxWalk *d)
+{
+  float t;
+  if (d->next.x <= d->next.y && d->next.x <= d->next.z) {
+    t = d->next.x, d->next.x += d->delta.x, d->box.x += d->ahead.x;
+  } else if (d->next.y <= d->next.z) {
+    t = d->next.y, d->next.y += d->delta.y, d->box.y += d->ahead.y;
+  } else {
+    t = d->next.z, d->next.z += d->delta.z, d->box.z += d->ahead.z;
+  }
+  return t;
+}
+
+static uint block_index(constant lc_FrameParams *fp, int3 b)
+{
+  return (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
+}
+
+static int cell_skipped(ulong mask, int3 c)
+{
+  return (int)((mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
+}
+
 /* The ray's next run of samples from sample *k on, at most samples_left of
    them: the block that sample *k lies in (the cell, where some of the block's
    cells are skipped). skip[i] bit c: cell c of block i (lc_shared.h) is culled,
    or every value reconstruction there can mix is fully transparent under the
    TF, so its samples would add nothing: *k jumps to the first sample past it
-   (the same sample positions as without the jump); 0xff skips the whole block.
+   (the same sample positions as without the jump); all ones skips the whole block.
    Sets *v, *k_end (the run is k < *k_end, but at least one sample, so rounding
    at a face cannot stall the ray) and *k_block_exit (where the block ends, in
    samples); returns 0 when the ray leaves the box first. */
-static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const uchar *skip,
+static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const ulong *skip,
                     const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
 {
   const float B = (float)fp->block, step = fp->step_world;
@@ -376,18 +425,27 @@ static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *brick
     if (t >= r->t1) return 0;
     float3 p = r->p_first + (float)*k * r->p_step;
     int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
-    uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
+    uint index = block_index(fp, own);
     float3 lo = convert_float3(own) * B;
-    float block_end = fmin(box_exit(r->po, r->pd, lo, lo + B), r->t1), exit = block_end;
-    uint mask = skip[index];
-    if (mask) {
-      int3 cell = clamp(convert_int3(floor((p - lo) * (2.0f / B))), (int3)(0), (int3)(1));
-      float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
-      if (mask != 0xffu) exit = fmin(box_exit(r->po, r->pd, cell_lo, cell_lo + 0.5f * B), r->t1);
-      if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
-        *k = max(*k + 1, first_sample_past(exit, r->t0, step, r->phase));
-        continue;
-      }
+    float block_end = fmin(box_exit(r->po, r->pd, r->inv_pd, lo, lo + B), r->t1), exit = block_end;
+    ulong mask = skip[index];
+    int skipped = mask == ~0ul;
+    if (skipped) { /* on through the blocks skipped whole */
+      BoxWalk d = box_walk(r, (float3)(0.0f), B, own);
+      do exit = box_walk_step(&d);
+      while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
+    } else if (mask) { /* on through the cells skipped, or not, as p's is */
+      const float w = B * (1.0f / LC_CELL_AXIS);
+      int3 cell = clamp(convert_int3(floor((p - lo) * (1.0f / w))), (int3)(0), (int3)(LC_CELL_AXIS - 1));
+      skipped = cell_skipped(mask, cell);
+      BoxWalk d = box_walk(r, lo, w, cell);
+      do exit = box_walk_step(&d);
+      while (exit < r->t1 && all(d.box >= 0) && all(d.box < (int)LC_CELL_AXIS) && cell_skipped(mask, d.box) == skipped);
+    }
+    exit = fmin(exit, r->t1);
+    if (skipped) {
+      *k = max(*k + 1, first_sample_past(exit, r->t0, step, r->phase));
+      continue;
     }
     *v = block_view(fp, bricks[index], own, r->p_first, r->p_step);
     *k_end = min(first_sample_past(exit, r->t0, step, r->phase), *k + samples_left);
@@ -408,7 +466,7 @@ static uchar4 pixel_colour(constant lc_FrameParams *fp, float3 color, float alph
    row_samples[2 height + y] its rays that cross the box,
    row_samples[3 height + y] those stopped at fp->max_samples. */
 kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                    global const lc_BrickRef *bricks, global const uchar *skip,
+                    global const lc_BrickRef *bricks, global const ulong *skip,
                     global const float4 *tf, global uchar4 *image, global uint *row_samples)
 {
   uint x = get_global_id(0), y = get_global_id(1);
@@ -509,7 +567,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define as_intP LC_VEC(as_int, LC_PACKET)
 
 kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                           global const lc_BrickRef *bricks, global const uchar *skip,
+                           global const lc_BrickRef *bricks, global const ulong *skip,
                            global const float4 *tf, global uchar4 *image, global uint *row_samples)
 {
   const uint cols = LC_PACKET / LC_PACKET_ROWS;

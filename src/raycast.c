@@ -328,7 +328,7 @@ static uint32_t value_index(const lc_BrickHeader *h, uint32_t values, uint32_t v
    reaches and up to the last one a range to it reaches make each cell two
    lookups. Returns LC_E_NOMEM when the counts cannot be had. */
 static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const float *table, uint32_t size,
-                          int slack, uint8_t *skip, lc_Err *err)
+                          int slack, uint64_t *skip, lc_Err *err)
 {
   const uint32_t values = h->stored_max - h->stored_min + 1;
   uint32_t *visible = malloc(sizeof *visible * ((size_t)size + 1)); /* visible[e]: entries < e with alpha > 0 */
@@ -349,10 +349,10 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
   }
   const lc_CellRanges *reach = lc_resident_cell_reach(res);
   for (uint32_t i = 0; i < h->nblocks; i++) {
-    uint8_t mask = 0;
+    uint64_t mask = 0;
     for (uint32_t c = 0; c < LC_CELLS; c++)
-      mask |= (uint8_t)((upto[value_index(h, values, reach[i].hi[c])] <= below[value_index(h, values, reach[i].lo[c])])
-                        << c);
+      mask |= (uint64_t)(upto[value_index(h, values, reach[i].hi[c])] <= below[value_index(h, values, reach[i].lo[c])])
+              << c;
     skip[i] = mask;
   }
   free(visible);
@@ -397,7 +397,7 @@ static cl_int cast(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams
    image and the per-row counts (ROW_COUNTS * height) come back in out and
    row_counts. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, const float *tf_table,
-                      size_t tf_floats, const uint8_t *skip, uint32_t nblocks, int progress, lc_Image *out,
+                      size_t tf_floats, const uint64_t *skip, uint32_t nblocks, int progress, lc_Image *out,
                       uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
@@ -410,7 +410,7 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FramePar
   cl_mem image = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_WRITE_ONLY, (size_t)fp->width * fp->height * 4, NULL, &st) : NULL;
   cl_mem rows = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_WRITE | CL_MEM_COPY_HOST_PTR,
                                                  sizeof(uint32_t) * ROW_COUNTS * fp->height, row_samples, &st) : NULL;
-  cl_mem skip_buf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, nblocks,
+  cl_mem skip_buf = st == CL_SUCCESS ? clCreateBuffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, sizeof *skip * nblocks,
                                                  (void *)skip, &st) : NULL;
   all[0] = params, all[1] = tf, all[2] = image, all[3] = rows, all[4] = skip_buf;
   int rc = lc_cl_check(st, "frame buffers", err);
@@ -567,7 +567,8 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   const lc_RenderOptions *opt = &sized;
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
-  uint8_t *levels = NULL, *skip = NULL, *culled = NULL;
+  uint8_t *levels = NULL, *culled = NULL;
+  uint64_t *skip = NULL;
   uint32_t *row_samples = NULL;
   lc_Image *img = NULL;
   double t_start = lc_now(), t = t_start;
@@ -583,7 +584,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
 
   levels = malloc(h->nblocks);
   culled = malloc(h->nblocks);
-  skip = malloc(h->nblocks);
+  skip = malloc(sizeof *skip * h->nblocks);
   const int tables = opt->adaptive ? (int)h->levels : 1;
   row_samples = calloc(ROW_COUNTS * (size_t)opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
@@ -606,12 +607,12 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
                               (uint32_t)tables, preint_size, &st.tf_reused, err)) != LC_OK)
     goto done;
   const float *tf_table = r->baked.table;
-  if (r->no_shortcuts) memset(skip, 0, h->nblocks);
+  if (r->no_shortcuts) memset(skip, 0, sizeof *skip * h->nblocks);
   else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size,
                                 preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
                                 err)) != LC_OK)
     goto done;
-  for (uint32_t i = 0; i < h->nblocks; i++) skip[i] |= culled[i] ? 0xff : 0;
+  for (uint32_t i = 0; i < h->nblocks; i++) skip[i] |= culled[i] ? UINT64_MAX : 0;
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;

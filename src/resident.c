@@ -1,5 +1,6 @@
 #include "resident.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -19,6 +20,9 @@ _Static_assert(sizeof(lc_BrickRef) == 16, "lc_BrickRef layout: four u32 as the k
    brick is larger than the stage (B <= 64, 4-byte voxels: 1 MiB). */
 enum { STAGE_BYTES = 8 << 20 };
 
+/* The largest brick edge: lc_block_size_valid's largest block, at L0. */
+enum { MAX_BRICK = 64 };
+
 /* A block to move and how urgent it is. */
 typedef struct Pending {
   double priority;
@@ -34,6 +38,7 @@ struct lc_Resident {
   uint8_t *culled;              /* per block: 1 when it is not drawn (its brick is a stand-in) */
   lc_CellRanges *cells;         /* per block: its brick's value range per cell, apron included */
   lc_CellRanges *reach;         /* per block: per cell, the range that reconstruction there mixes */
+  struct RowRanges *rows;       /* brick_cell_ranges's scratch */
   uint8_t *dirty;               /* per block: table entry to rewrite (scratch) */
   uint8_t *placed;              /* per block: the level this update places (scratch) */
   uint32_t *changed;            /* blocks this update moves, highest priority first (scratch) */
@@ -67,6 +72,7 @@ static void clear(lc_Resident *res)
   free(res->culled);
   free(res->cells);
   free(res->reach);
+  free(res->rows);
   free(res->dirty);
   free(res->placed);
   free(res->changed);
@@ -92,30 +98,70 @@ cl_mem lc_resident_table(const lc_Resident *res) { return res->table_buf; }
 
 const lc_CellRanges *lc_resident_cell_reach(const lc_Resident *res) { return res->reach; }
 
-/* The stored values of each cell of an n^3 brick with a one-voxel apron
-   (clamped into the brick): all that NB sampling there reads (it mixes the
-   two voxels around a position clamped to [0.5, n - 0.5]). */
-static void brick_cell_ranges(const void *data, int n, lc_VoxelType stored, lc_CellRanges *out)
+/* The voxels along one axis of an n-voxel brick that NB sampling in slab c
+   (of LC_CELL_AXIS) reads: sample positions there, less half a voxel and
+   clamped into the brick, mix the voxels on either side, so one voxel of
+   apron each way. */
+static void slab_voxels(int n, uint32_t c, int *lo, int *hi)
 {
-  const int half = n / 2 > 0 ? n / 2 : 1;
-  for (uint32_t c = 0; c < LC_CELLS; c++) {
-    int lo[3], hi[3];
-    for (int a = 0; a < 3; a++) {
-      const int side = (int)(c >> a) & 1;
-      lo[a] = side * half - 1 < 0 ? 0 : side * half - 1;
-      hi[a] = (side + 1) * half > n - 1 ? n - 1 : (side + 1) * half;
+  const double first = (double)c * n / LC_CELL_AXIS - 0.5, last = (double)(c + 1) * n / LC_CELL_AXIS - 0.5;
+  *lo = (int)floor(first) < 0 ? 0 : (int)floor(first);
+  *hi = (int)ceil(last) > n - 1 ? n - 1 : (int)ceil(last);
+}
+
+static uint32_t voxel_at(const void *data, lc_VoxelType stored, size_t v)
+{
+  return stored == LC_U8 ? ((const uint8_t *)data)[v] : ((const uint16_t *)data)[v];
+}
+
+/* Scratch for brick_cell_ranges: per voxel row of a brick, the range over
+   each x slab. */
+typedef struct RowRanges {
+  uint16_t lo[MAX_BRICK * MAX_BRICK][LC_CELL_AXIS], hi[MAX_BRICK * MAX_BRICK][LC_CELL_AXIS];
+} RowRanges;
+
+/* The stored values of each cell of an n^3 brick, apron included: all that
+   NB sampling there reads. Separable: per voxel row the range over each x
+   slab, then over y slabs of those, then over z slabs. */
+static void brick_cell_ranges(const void *data, int n, lc_VoxelType stored, RowRanges *rows, lc_CellRanges *out)
+{
+  enum { C = LC_CELL_AXIS };
+  int lo[C], hi[C];
+  for (uint32_t c = 0; c < C; c++) slab_voxels(n, c, &lo[c], &hi[c]);
+  uint16_t (*row_lo)[C] = rows->lo, (*row_hi)[C] = rows->hi;
+  uint16_t plane_lo[MAX_BRICK][C][C], plane_hi[MAX_BRICK][C][C];
+  for (int r = 0; r < n * n; r++)
+    for (uint32_t cx = 0; cx < C; cx++) {
+      uint32_t vmin = UINT32_MAX, vmax = 0;
+      for (int x = lo[cx]; x <= hi[cx]; x++) {
+        const uint32_t v = voxel_at(data, stored, (size_t)r * (size_t)n + (size_t)x);
+        vmin = v < vmin ? v : vmin;
+        vmax = v > vmax ? v : vmax;
+      }
+      row_lo[r][cx] = (uint16_t)vmin;
+      row_hi[r][cx] = (uint16_t)vmax;
     }
-    uint32_t vmin = UINT32_MAX, vmax = 0;
-    for (int z = lo[2]; z <= hi[2]; z++)
-      for (int y = lo[1]; y <= hi[1]; y++)
-        for (int x = lo[0]; x <= hi[0]; x++) {
-          const size_t v = ((size_t)z * (size_t)n + (size_t)y) * (size_t)n + (size_t)x;
-          const uint32_t s = stored == LC_U8 ? ((const uint8_t *)data)[v] : ((const uint16_t *)data)[v];
-          vmin = s < vmin ? s : vmin;
-          vmax = s > vmax ? s : vmax;
+  for (int z = 0; z < n; z++)
+    for (uint32_t cy = 0; cy < C; cy++)
+      for (uint32_t cx = 0; cx < C; cx++) {
+        uint16_t vmin = UINT16_MAX, vmax = 0;
+        for (int y = lo[cy]; y <= hi[cy]; y++) {
+          const int r = z * n + y;
+          vmin = row_lo[r][cx] < vmin ? row_lo[r][cx] : vmin;
+          vmax = row_hi[r][cx] > vmax ? row_hi[r][cx] : vmax;
         }
-    out->lo[c] = (uint16_t)vmin;
-    out->hi[c] = (uint16_t)vmax;
+        plane_lo[z][cy][cx] = vmin;
+        plane_hi[z][cy][cx] = vmax;
+      }
+  for (uint32_t c = 0; c < LC_CELLS; c++) {
+    const uint32_t cx = c % C, cy = c / C % C, cz = c / (C * C);
+    uint16_t vmin = UINT16_MAX, vmax = 0;
+    for (int z = lo[cz]; z <= hi[cz]; z++) {
+      vmin = plane_lo[z][cy][cx] < vmin ? plane_lo[z][cy][cx] : vmin;
+      vmax = plane_hi[z][cy][cx] > vmax ? plane_hi[z][cy][cx] : vmax;
+    }
+    out->lo[c] = vmin;
+    out->hi[c] = vmax;
   }
 }
 
@@ -154,31 +200,45 @@ static void ii_margins(const int lv[3][3][3], int out[3])
 }
 
 /* Per cell of block i at (x, y, z), the value range of what a sample there can
-   mix: II weighs the 2x2x2 blocks around the block corner nearest to it,
-   which is the corner the cell lies in, and each of the seven others is
-   sampled clamped to its face, edge or corner there: the neighbour's cell
-   across from this one (apron included). Plain trilinear across faces reads
-   no further. Neighbours outside the volume are clamped to blocks already in
-   the set. */
-static void cell_reach(lc_Resident *res, const int g[3], int x, int y, int z, lc_CellRanges *out)
+   mix. NB reads its own brick; II also weighs the neighbours across a face,
+   edge or corner, but only within half a voxel of the block's own blend level
+   of that face (DESIGN: e_ij = 0 where rho <= -delta_i), and samples each
+   neighbour clamped to its face there: the neighbour's cell across from this
+   one (apron included). So a cell takes in, per axis, the neighbour on a side
+   it comes that close to (none for the inner cells of a fine block), and all
+   combinations of those. Plain trilinear across faces reads no further.
+   Neighbours outside the volume are clamped to blocks already in the set. */
+static void cell_reach(lc_Resident *res, const int g[3], int x, int y, int z, int blend, lc_CellRanges *out)
 {
+  enum { C = LC_CELL_AXIS };
   const int pos[3] = {x, y, z};
+  const double B = res->h.block, width = B / C, reach = 0.5 * (double)(1u << blend); /* L0 voxels */
   for (uint32_t c = 0; c < LC_CELLS; c++) {
-    uint32_t lo = UINT32_MAX, hi = 0;
-    for (uint32_t m = 0; m < 8; m++) { /* m's bit a: the neighbour across cell c's side along a */
-      int q[3], inside = 1;
-      uint32_t nc = 0;
-      for (int a = 0; a < 3; a++) {
-        const int side = (int)(c >> a) & 1, across = (int)(m >> a) & 1;
-        q[a] = pos[a] + (across ? 2 * side - 1 : 0);
-        inside &= q[a] >= 0 && q[a] < g[a];
-        nc |= (uint32_t)(across ? 1 - side : side) << a;
-      }
-      if (!inside) continue;
-      const lc_CellRanges *r = &res->cells[(uint32_t)q[0] + (uint32_t)g[0] * ((uint32_t)q[1] + (uint32_t)g[1] * (uint32_t)q[2])];
-      lo = r->lo[nc] < lo ? r->lo[nc] : lo;
-      hi = r->hi[nc] > hi ? r->hi[nc] : hi;
+    const int cell[3] = {(int)(c % C), (int)(c / C % C), (int)(c / (C * C))};
+    int sides[3][3], nsides[3]; /* per axis: 0 (this block), and -1 or +1 where a neighbour weighs in */
+    for (int a = 0; a < 3; a++) {
+      nsides[a] = 0;
+      sides[a][nsides[a]++] = 0;
+      if (cell[a] * width < reach) sides[a][nsides[a]++] = -1;
+      if ((cell[a] + 1) * width > B - reach) sides[a][nsides[a]++] = 1;
     }
+    uint32_t lo = UINT32_MAX, hi = 0;
+    for (int i = 0; i < nsides[0]; i++)
+      for (int j = 0; j < nsides[1]; j++)
+        for (int k = 0; k < nsides[2]; k++) {
+          const int d[3] = {sides[0][i], sides[1][j], sides[2][k]};
+          int q[3], nc[3], inside = 1;
+          for (int a = 0; a < 3; a++) {
+            q[a] = pos[a] + d[a];
+            inside &= q[a] >= 0 && q[a] < g[a];
+            nc[a] = d[a] < 0 ? C - 1 : d[a] > 0 ? 0 : cell[a];
+          }
+          if (!inside) continue;
+          const lc_CellRanges *r = &res->cells[(uint32_t)q[0] + (uint32_t)g[0] * ((uint32_t)q[1] + (uint32_t)g[1] * (uint32_t)q[2])];
+          const uint32_t n = (uint32_t)(nc[0] + C * (nc[1] + C * nc[2]));
+          lo = r->lo[n] < lo ? r->lo[n] : lo;
+          hi = r->hi[n] > hi ? r->hi[n] : hi;
+        }
     out->lo[c] = (uint16_t)lo;
     out->hi[c] = (uint16_t)hi;
   }
@@ -215,7 +275,7 @@ static void refresh_neighbourhood(lc_Resident *res, int x, int y, int z)
   res->refs[i].level = (lc_u32)res->levels[i] | (lc_u32)blend_level(res, i) << 8;
   res->refs[i].margin_levels = (lc_u32)margin[0] | (lc_u32)margin[1] << 8 | (lc_u32)margin[2] << 16;
   res->refs[i].uniform = coarsest == finest;
-  cell_reach(res, g, x, y, z, &res->reach[i]);
+  cell_reach(res, g, x, y, z, blend_level(res, i), &res->reach[i]);
 }
 
 /* Marks block i and its 26 neighbours for a table rewrite. */
@@ -250,6 +310,7 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   res->culled = calloc(h->nblocks, 1);
   res->cells = malloc(sizeof *res->cells * h->nblocks);
   res->reach = malloc(sizeof *res->reach * h->nblocks);
+  res->rows = malloc(sizeof *res->rows);
   res->dirty = calloc(h->nblocks, 1);
   res->placed = malloc(h->nblocks);
   res->changed = malloc(sizeof *res->changed * h->nblocks);
@@ -258,7 +319,7 @@ static int allocate_tables(lc_Resident *res, const lc_Brick *b, lc_Err *err)
   res->stage = malloc(STAGE_BYTES);
   res->probed = calloc(h->nblocks, sizeof *res->probed);
   res->moves = malloc(sizeof *res->moves * h->nblocks);
-  if (!res->levels || !res->refs || !res->culled || !res->cells || !res->reach || !res->dirty || !res->placed || !res->changed ||
+  if (!res->levels || !res->refs || !res->culled || !res->cells || !res->reach || !res->rows || !res->dirty || !res->placed || !res->changed ||
       !res->pending || !res->requests || !res->stage || !res->probed || !res->moves)
     return lc_fail(err, LC_E_NOMEM, "out of memory for the tables of %u blocks", h->nblocks);
   memset(res->levels, LC_LEVEL_CULLED, h->nblocks);
@@ -470,7 +531,7 @@ static int write_bricks(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, 
     else if (sg.run > 0 && sg.at + sg.run != to) rc = write_run(res, &sg, st, err);
     if (sg.run == 0) sg.at = to;
     memcpy(res->stage + sg.used + sg.run, data, n);
-    brick_cell_ranges(data, (int)(res->h.block >> key.level), res->h.stored_type, &res->cells[i]);
+    brick_cell_ranges(data, (int)(res->h.block >> key.level), res->h.stored_type, res->rows, &res->cells[i]);
     sg.run += n;
     lc_stream_release(stream, key);
     st->blocks_uploaded++;
