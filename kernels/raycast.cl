@@ -310,10 +310,11 @@ static float sample_value(global const LC_ATLAS_T *atlas, global const lc_BrickR
 }
 #endif
 
-/* The first k whose sample t0 + (k + phase) step is at or past t. */
-static uint first_sample_past(float t, float t0, float step, float phase)
+/* The first k whose sample t0 + (k + phase) step is at or past t (inv_step =
+   1 / step). */
+static uint first_sample_past(float t, float t0, float inv_step, float phase)
 {
-  return (uint)fmax(ceil((t - t0) / step - phase), 0.0f);
+  return (uint)fmax(ceil((t - t0) * inv_step - phase), 0.0f);
 }
 
 /* Adaptive sampling (thesis eq. 3.26-3.27): in a block of level l the next
@@ -401,6 +402,8 @@ static uint block_index(constant lc_FrameParams *fp, int3 b)
   return (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
 }
 
+static int cell_in_block(int3 c) { return all(c >= 0) && all(c < (int)LC_CELL_AXIS); }
+
 static int cell_skipped(ulong mask, int3 c)
 {
   return (int)((mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
@@ -418,7 +421,7 @@ static int cell_skipped(ulong mask, int3 c)
 static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const ulong *skip,
                     const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
 {
-  const float B = (float)fp->block, step = fp->step_world;
+  const float B = (float)fp->block, step = fp->step_world, inv_step = 1.0f / step;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   for (;;) {
     float t = r->t0 + ((float)*k + r->phase) * step;
@@ -440,16 +443,26 @@ static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *brick
       skipped = cell_skipped(mask, cell);
       BoxWalk d = box_walk(r, lo, w, cell);
       do exit = box_walk_step(&d);
-      while (exit < r->t1 && all(d.box >= 0) && all(d.box < (int)LC_CELL_AXIS) && cell_skipped(mask, d.box) == skipped);
+      while (exit < r->t1 && cell_in_block(d.box) && cell_skipped(mask, d.box) == skipped);
+      if (skipped && exit < r->t1 && cell_in_block(d.box)) {
+        /* The walk stopped at cells of this block that are not skipped: the
+           run is theirs when a sample lies in them. */
+        uint k_after = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
+        float end;
+        do end = box_walk_step(&d);
+        while (end < r->t1 && cell_in_block(d.box) && !cell_skipped(mask, d.box));
+        end = fmin(end, r->t1);
+        if (k_after < first_sample_past(end, r->t0, inv_step, r->phase)) *k = k_after, exit = end, skipped = 0;
+      }
     }
     exit = fmin(exit, r->t1);
     if (skipped) {
-      *k = max(*k + 1, first_sample_past(exit, r->t0, step, r->phase));
+      *k = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
       continue;
     }
     *v = block_view(fp, bricks[index], own, r->p_first, r->p_step);
-    *k_end = min(first_sample_past(exit, r->t0, step, r->phase), *k + samples_left);
-    *k_block_exit = (block_end - r->t0) / step - r->phase;
+    *k_end = min(first_sample_past(exit, r->t0, inv_step, r->phase), *k + samples_left);
+    *k_block_exit = (block_end - r->t0) * inv_step - r->phase;
     return 1;
   }
 }

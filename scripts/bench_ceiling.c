@@ -11,14 +11,14 @@
  * their bricks are), so each sample clamps into its own block as NB does in the
  * atlas; the TF is baked by lodcast's own code with lodcast's defaults (step
  * 0.5, the table size lc_render_tf_size gives, ERT 0.99). Empty space is skipped by cells as lodcast
- * does (half a block per axis, cell c = cx + 2 cy + 4 cz): each cell's value
+ * does (a quarter block per axis, cell c = cx + 4 cy + 16 cz): each cell's value
  * range over its block's L0 brick with a one-voxel apron clamped into the
  * brick (src/resident.c's brick_cell_ranges), widened by the cells across from
- * it of the 7 neighbours in its corner's direction (cell_reach), and the cell
+ * it of the neighbours at the faces it lies on (cell_reach), and the cell
  * skipped when no TF entry that range reaches, one entry of slack each side,
- * is visible (src/raycast.c's classify_cells); a block whose 8 cells all go is
- * skipped whole. The rays, the block and cell walk with its jumps to the first
- * sample past a skipped cell, the sample positions (sample k at p_first + k
+ * is visible (src/raycast.c's classify_cells); a block whose 64 cells all go is
+ * skipped whole. The rays, the walk through blocks and cells with its jumps to
+ * the first sample past skipped ones (next_run), the sample positions (sample k at p_first + k
  * p_step, in the brick's coordinates first + k step, clamped into [0, B - 1]),
  * the inner loop's bound k_end and the compositing are the kernel's, in float.
  * What differs is how the loop is compiled and run (PoCL's OpenCL against gcc
@@ -43,9 +43,9 @@
 #include "space.h"
 #include "tf.h"
 
-/* LC_CELLS (kernels/lc_shared.h): the cells a block is cut into for
-   empty-space skipping, half a block per axis. */
-enum { MAX_THREADS = 64, CELLS = 8 };
+/* LC_CELL_AXIS and LC_CELLS (kernels/lc_shared.h): the cells a block is cut
+   into for empty-space skipping, a quarter block per axis. */
+enum { MAX_THREADS = 64, AXIS = 4, CELLS = AXIS * AXIS * AXIS };
 
 typedef struct Vec3 {
   float x, y, z;
@@ -64,7 +64,7 @@ static float mixf(float a, float b, float t) { return a + (b - a) * t; }
 typedef struct Frame {
   const uint8_t *voxels;       /* grid * B per axis, x fastest */
   uint32_t row, slice;         /* strides of voxels */
-  const uint8_t *skip;         /* per row-major block: bit c set when cell c is skipped */
+  const uint64_t *skip;        /* per row-major block: bit c set when cell c is skipped */
   const float *tf;             /* tf_size RGBA entries */
   uint32_t tf_size;
   int grid[3], block;
@@ -113,23 +113,57 @@ static void tf_lookup(const Frame *fr, float v, float c[4])
   for (int k = 0; k < 4; k++) c[k] = mixf(a[k], a[k + 4], t);
 }
 
-static float axis_exit(float lo, float size, float po, float pd)
+/* face_exits(): where po + t pd (inv = 1 / pd) leaves the cube [lo, lo + size]
+   across each axis, infinite along an axis it runs parallel to. */
+static void face_exits(const float po[3], const float pd[3], const float inv[3], const float lo[3], float size,
+                       float out[3])
 {
-  return pd != 0.0f ? ((pd > 0.0f ? lo + size : lo) - po) / pd : INFINITY;
+  for (int a = 0; a < 3; a++) out[a] = pd[a] != 0.0f ? ((pd[a] > 0.0f ? lo[a] + size : lo[a]) - po[a]) * inv[a] : INFINITY;
 }
 
-/* box_exit(): where po + t pd leaves the cube [lo, lo + size]. */
-static float box_exit(Vec3 po, Vec3 pd, Vec3 lo, float size)
+/* BoxWalk, box_walk() and box_walk_step(): the 3D DDA through a grid of cubes
+   of edge w whose cube 0 starts at origin. */
+typedef struct Walk {
+  float next[3], delta[3];
+  int box[3], ahead[3];
+} Walk;
+
+static Walk walk_from(const float po[3], const float pd[3], const float inv[3], const float origin[3], float w,
+                      const int box[3])
 {
-  return fminf(fminf(axis_exit(lo.x, size, po.x, pd.x), axis_exit(lo.y, size, po.y, pd.y)),
-               axis_exit(lo.z, size, po.z, pd.z));
+  Walk d;
+  float lo[3];
+  for (int a = 0; a < 3; a++) {
+    lo[a] = origin[a] + (float)box[a] * w;
+    d.delta[a] = w * fabsf(inv[a]);
+    d.box[a] = box[a];
+    d.ahead[a] = pd[a] > 0.0f ? 1 : -1;
+  }
+  face_exits(po, pd, inv, lo, w, d.next);
+  return d;
 }
+
+static float walk_step(Walk *d)
+{
+  const int a = d->next[0] <= d->next[1] && d->next[0] <= d->next[2] ? 0 : d->next[1] <= d->next[2] ? 1 : 2;
+  const float t = d->next[a];
+  d->next[a] += d->delta[a];
+  d->box[a] += d->ahead[a];
+  return t;
+}
+
+static int inside(const int box[3], const int hi[3])
+{
+  return box[0] >= 0 && box[1] >= 0 && box[2] >= 0 && box[0] <= hi[0] && box[1] <= hi[1] && box[2] <= hi[2];
+}
+
+static int cell_skipped(uint64_t mask, const int c[3]) { return (int)((mask >> (c[0] + AXIS * (c[1] + AXIS * c[2]))) & 1u); }
 
 /* first_sample_past(): the first k whose sample t0 + (k + 1/2) step is at or
    past t. */
-static uint32_t first_sample_past(float t, float t0, float step)
+static uint32_t first_sample_past(float t, float t0, float inv_step)
 {
-  return (uint32_t)fmaxf(ceilf((t - t0) / step - 0.5f), 0.0f);
+  return (uint32_t)fmaxf(ceilf((t - t0) * inv_step - 0.5f), 0.0f);
 }
 
 /* Entry and exit of o + t d with the box [0, box]; 0 when it misses. */
@@ -152,9 +186,59 @@ static int ray_box(Vec3 o, Vec3 d, Vec3 box, float *t0, float *t1)
   return hi > lo;
 }
 
-/* One pixel: the block and cell walk of the kernel, with its jump past a
-   skipped cell (or block) to the first sample beyond it. Returns the samples
-   taken. */
+/* next_run(): from sample k on, the next run of samples in one block, past the
+   blocks and cells skipped (walked block by block and cell by cell); sets *k,
+   the run's block (bx) and *k_end; returns 0 when the ray leaves the box first. */
+static int next_run(const Frame *fr, const float po[3], const float pd[3], const float inv[3], const Vec3 p_first,
+                    const Vec3 p_step, float t0, float t1, uint32_t *k, int bx[3], uint32_t *k_end)
+{
+  const float B = (float)fr->block, step = fr->step, inv_step = 1.0f / step, w = B / AXIS, zero[3] = {0, 0, 0};
+  const int gmax[3] = {fr->grid[0] - 1, fr->grid[1] - 1, fr->grid[2] - 1}, cmax[3] = {AXIS - 1, AXIS - 1, AXIS - 1};
+  for (;;) {
+    if (t0 + ((float)*k + 0.5f) * step >= t1) return 0;
+    const Vec3 pv = add(p_first, scale(p_step, (float)*k));
+    const float p[3] = {pv.x, pv.y, pv.z};
+    float lo[3], exits[3];
+    for (int a = 0; a < 3; a++) {
+      bx[a] = clampi((int)floorf(p[a] * (1.0f / B)), 0, gmax[a]);
+      lo[a] = (float)bx[a] * B;
+    }
+    face_exits(po, pd, inv, lo, B, exits);
+    float exit = fminf(fminf(fminf(exits[0], exits[1]), exits[2]), t1);
+    const uint64_t mask = fr->skip[bx[0] + fr->grid[0] * (bx[1] + fr->grid[1] * bx[2])];
+    int skipped = mask == UINT64_MAX;
+    if (skipped) {
+      Walk d = walk_from(po, pd, inv, zero, B, bx);
+      do exit = walk_step(&d);
+      while (exit < t1 && inside(d.box, gmax) && fr->skip[d.box[0] + fr->grid[0] * (d.box[1] + fr->grid[1] * d.box[2])] == UINT64_MAX);
+    } else if (mask) {
+      int cell[3];
+      for (int a = 0; a < 3; a++) cell[a] = clampi((int)floorf((p[a] - lo[a]) * (1.0f / w)), 0, AXIS - 1);
+      skipped = cell_skipped(mask, cell);
+      Walk d = walk_from(po, pd, inv, lo, w, cell);
+      do exit = walk_step(&d);
+      while (exit < t1 && inside(d.box, cmax) && cell_skipped(mask, d.box) == skipped);
+      if (skipped && exit < t1 && inside(d.box, cmax)) {
+        const uint32_t after = first_sample_past(exit, t0, inv_step), k_after = after > *k + 1 ? after : *k + 1;
+        float end;
+        do end = walk_step(&d);
+        while (end < t1 && inside(d.box, cmax) && !cell_skipped(mask, d.box));
+        end = fminf(end, t1);
+        if (k_after < first_sample_past(end, t0, inv_step)) *k = k_after, exit = end, skipped = 0;
+      }
+    }
+    exit = fminf(exit, t1);
+    const uint32_t past = first_sample_past(exit, t0, inv_step);
+    if (!skipped) {
+      *k_end = past;
+      return 1;
+    }
+    *k = past > *k + 1 ? past : *k + 1;
+  }
+}
+
+/* One pixel: the block and cell walk of the kernel, its runs of samples and
+   their compositing. Returns the samples taken. */
 static uint32_t cast_ray(const Frame *fr, uint32_t x, uint32_t y)
 {
   float sx = 2.0f * ((float)x + 0.5f) / (float)fr->width - 1.0f;
@@ -167,42 +251,24 @@ static uint32_t cast_ray(const Frame *fr, uint32_t x, uint32_t y)
     d = add(add(fr->forward, scale(fr->right, sx * fr->tan_half_fov * fr->aspect)), scale(fr->up, sy * fr->tan_half_fov));
     d = scale(d, 1.0f / sqrtf(d.x * d.x + d.y * d.y + d.z * d.z));
   }
-  Vec3 po = mul(o, fr->inv_spacing), pd = mul(d, fr->inv_spacing);
-  const float B = (float)fr->block, step = fr->step;
+  const Vec3 pov = mul(o, fr->inv_spacing), pdv = mul(d, fr->inv_spacing);
+  const float po[3] = {pov.x, pov.y, pov.z}, pd[3] = {pdv.x, pdv.y, pdv.z};
+  const float inv[3] = {1.0f / pd[0], 1.0f / pd[1], 1.0f / pd[2]};
+  const float step = fr->step;
   float color[3] = {0, 0, 0}, alpha = 0.0f, t0, t1;
   uint32_t samples = 0;
   if (ray_box(o, d, fr->box, &t0, &t1)) {
     /* Sample k lies at t0 + (k + 1/2) step. */
-    const Vec3 p_first = add(po, scale(pd, t0 + 0.5f * step)), p_step = scale(pd, step);
-    uint32_t k = 0;
-    int opaque = 0;
-    while (!opaque) {
-      float t = t0 + ((float)k + 0.5f) * step;
-      if (t >= t1) break;
-      Vec3 p = add(p_first, scale(p_step, (float)k));
-      int bx = clampi((int)floorf(p.x * (1.0f / B)), 0, fr->grid[0] - 1);
-      int by = clampi((int)floorf(p.y * (1.0f / B)), 0, fr->grid[1] - 1);
-      int bz = clampi((int)floorf(p.z * (1.0f / B)), 0, fr->grid[2] - 1);
-      Vec3 origin = v3((float)bx * B, (float)by * B, (float)bz * B);
-      float exit = fminf(box_exit(po, pd, origin, B), t1);
-      uint32_t mask = fr->skip[bx + fr->grid[0] * (by + fr->grid[1] * bz)];
-      if (mask) {
-        int cx = clampi((int)floorf((p.x - origin.x) * (2.0f / B)), 0, 1);
-        int cy = clampi((int)floorf((p.y - origin.y) * (2.0f / B)), 0, 1);
-        int cz = clampi((int)floorf((p.z - origin.z) * (2.0f / B)), 0, 1);
-        Vec3 cell_lo = add(origin, scale(v3((float)cx, (float)cy, (float)cz), 0.5f * B));
-        if (mask != 0xffu) exit = fminf(box_exit(po, pd, cell_lo, 0.5f * B), t1);
-        if ((mask >> (cx + 2 * cy + 4 * cz)) & 1u) {
-          uint32_t jump = first_sample_past(exit, t0, step);
-          k = jump > k + 1 ? jump : k + 1;
-          continue;
-        }
-      }
+    const Vec3 p_first = add(pov, scale(pdv, t0 + 0.5f * step)), p_step = scale(pdv, step);
+    uint32_t k = 0, k_end;
+    int opaque = 0, b[3];
+    while (!opaque && next_run(fr, po, pd, inv, p_first, p_step, t0, t1, &k, b, &k_end)) {
       /* brick_ray() at L0 (inv_scale 1): sample k at first + k p_step in the
          block's brick coordinates. */
-      const Vec3 first = v3(p_first.x - origin.x - 0.5f, p_first.y - origin.y - 0.5f, p_first.z - origin.z - 0.5f);
-      uint32_t base = (uint32_t)fr->block * ((uint32_t)bx + fr->row * (uint32_t)by + fr->slice * (uint32_t)bz);
-      const uint32_t k_end = first_sample_past(exit, t0, step);
+      const float B = (float)fr->block;
+      const Vec3 first = v3(p_first.x - (float)b[0] * B - 0.5f, p_first.y - (float)b[1] * B - 0.5f,
+                            p_first.z - (float)b[2] * B - 0.5f);
+      uint32_t base = (uint32_t)fr->block * ((uint32_t)b[0] + fr->row * (uint32_t)b[1] + fr->slice * (uint32_t)b[2]);
       do { /* at least one sample, so rounding at a face cannot stall the ray */
         float c[4];
         tf_lookup(fr, block_fetch(fr, base, add(first, scale(p_step, (float)k))) * fr->value_scale + fr->value_bias, c);
@@ -291,15 +357,20 @@ static int load_voxels(const lc_Brick *b, uint8_t **out, lc_Err *err)
 
 /* Per block, its L0 brick's stored value range per cell with a one-voxel
    apron clamped into the brick (resident.c's brick_cell_ranges, on the flat
-   volume), then the range each cell can mix: its own and, for each of the 7
-   neighbours in the direction of the block corner it lies in (those inside
-   the volume), the neighbour's cell across from it (cell_reach). Fills
-   reach[CELLS * i + c] for row-major block i. */
+   volume), then the range each cell can mix (cell_reach at L0, where II
+   weighs a neighbour only within half a voxel of a face): its own and, per
+   axis where the cell lies at the block's face, the neighbour across it (and
+   across the edges and corners those make), the neighbour's cell across from
+   it. Fills reach[CELLS * i + c] for row-major block i. */
 static int cell_reach(const lc_BrickHeader *h, const uint8_t *voxels, uint8_t (*reach)[2], lc_Err *err)
 {
   const int g[3] = {(int)h->grid[0], (int)h->grid[1], (int)h->grid[2]}, n = (int)h->block;
-  const int half = n / 2 > 0 ? n / 2 : 1;
   const uint32_t row = h->grid[0] * h->block, slice = row * h->grid[1] * h->block;
+  int slab_lo[AXIS], slab_hi[AXIS]; /* resident.c's slab_voxels */
+  for (int c = 0; c < AXIS; c++) {
+    slab_lo[c] = clampi((int)floor((double)c * n / AXIS - 0.5), 0, n - 1);
+    slab_hi[c] = clampi((int)ceil((double)(c + 1) * n / AXIS - 0.5), 0, n - 1);
+  }
   uint8_t (*own)[2] = malloc(sizeof *own * CELLS * h->nblocks);
   if (!own) return lc_fail(err, LC_E_NOMEM, "out of memory");
   for (int z = 0, i = 0; z < g[2]; z++)
@@ -307,16 +378,11 @@ static int cell_reach(const lc_BrickHeader *h, const uint8_t *voxels, uint8_t (*
       for (int x = 0; x < g[0]; x++, i++) {
         const uint8_t *brick = voxels + (uint32_t)n * ((uint32_t)x + row * (uint32_t)y + slice * (uint32_t)z);
         for (int c = 0; c < CELLS; c++) {
-          int lo[3], hi[3];
-          for (int a = 0; a < 3; a++) {
-            const int side = (c >> a) & 1;
-            lo[a] = clampi(side * half - 1, 0, n - 1);
-            hi[a] = clampi((side + 1) * half, 0, n - 1);
-          }
+          const int cx = c % AXIS, cy = c / AXIS % AXIS, cz = c / (AXIS * AXIS);
           uint8_t vmin = UINT8_MAX, vmax = 0;
-          for (int vz = lo[2]; vz <= hi[2]; vz++)
-            for (int vy = lo[1]; vy <= hi[1]; vy++)
-              for (int vx = lo[0]; vx <= hi[0]; vx++) {
+          for (int vz = slab_lo[cz]; vz <= slab_hi[cz]; vz++)
+            for (int vy = slab_lo[cy]; vy <= slab_hi[cy]; vy++)
+              for (int vx = slab_lo[cx]; vx <= slab_hi[cx]; vx++) {
                 const uint8_t v = brick[(uint32_t)vx + row * (uint32_t)vy + slice * (uint32_t)vz];
                 vmin = v < vmin ? v : vmin;
                 vmax = v > vmax ? v : vmax;
@@ -330,17 +396,18 @@ static int cell_reach(const lc_BrickHeader *h, const uint8_t *voxels, uint8_t (*
       for (int x = 0; x < g[0]; x++, i++) {
         const int pos[3] = {x, y, z};
         for (int c = 0; c < CELLS; c++) {
+          const int cell[3] = {c % AXIS, c / AXIS % AXIS, c / (AXIS * AXIS)};
           uint8_t vmin = UINT8_MAX, vmax = 0;
-          for (int m = 0; m < 8; m++) { /* m's bit a: the neighbour across cell c's side along a */
-            int q[3], inside = 1, nc = 0;
+          for (int m = 0; m < 27; m++) { /* m: the offset (-1, 0, 1 per axis) of a block weighing in */
+            const int off[3] = {m % 3 - 1, m / 3 % 3 - 1, m / 9 - 1};
+            int q[3], nc[3], in = 1;
             for (int a = 0; a < 3; a++) {
-              const int side = (c >> a) & 1, across = (m >> a) & 1;
-              q[a] = pos[a] + (across ? 2 * side - 1 : 0);
-              inside &= q[a] >= 0 && q[a] < g[a];
-              nc |= (across ? 1 - side : side) << a;
+              q[a] = pos[a] + off[a];
+              in &= q[a] >= 0 && q[a] < g[a] && (off[a] == 0 || cell[a] == (off[a] < 0 ? 0 : AXIS - 1));
+              nc[a] = off[a] < 0 ? AXIS - 1 : off[a] > 0 ? 0 : cell[a];
             }
-            if (!inside) continue;
-            const uint8_t *r = own[CELLS * (q[0] + g[0] * (q[1] + g[1] * q[2])) + nc];
+            if (!in) continue;
+            const uint8_t *r = own[CELLS * (q[0] + g[0] * (q[1] + g[1] * q[2])) + nc[0] + AXIS * (nc[1] + AXIS * nc[2])];
             vmin = r[0] < vmin ? r[0] : vmin;
             vmax = r[1] > vmax ? r[1] : vmax;
           }
@@ -356,12 +423,12 @@ static int cell_reach(const lc_BrickHeader *h, const uint8_t *voxels, uint8_t (*
    the reach of cell c of block i covers (one entry of slack each side for the
    interpolation) has zero opacity. */
 static int mark_cells(const lc_BrickHeader *h, const uint8_t *voxels, const float *table, uint32_t size,
-                      uint8_t *skip, lc_Err *err)
+                      uint64_t *skip, lc_Err *err)
 {
   uint8_t (*reach)[2] = malloc(sizeof *reach * CELLS * h->nblocks);
   int rc = reach ? cell_reach(h, voxels, reach, err) : lc_fail(err, LC_E_NOMEM, "out of memory");
   for (uint32_t i = 0; i < h->nblocks && rc == LC_OK; i++) {
-    uint8_t mask = 0;
+    uint64_t mask = 0;
     for (uint32_t c = 0; c < CELLS; c++) {
       int first = (int)floor(lc_brick_normalise(h, reach[CELLS * i + c][0]) * (size - 1)) - 1;
       int last = (int)ceil(lc_brick_normalise(h, reach[CELLS * i + c][1]) * (size - 1)) + 1;
@@ -369,7 +436,7 @@ static int mark_cells(const lc_BrickHeader *h, const uint8_t *voxels, const floa
       last = last > (int)size - 1 ? (int)size - 1 : last;
       int clear = 1;
       for (int e = first; e <= last && clear; e++) clear = table[4 * e + 3] == 0.0f;
-      mask |= (uint8_t)(clear << c);
+      mask |= (uint64_t)clear << c;
     }
     skip[i] = mask;
   }
@@ -512,7 +579,8 @@ int main(int argc, char **argv)
   opt.sampling = LC_NB;
   Frame fr = {0};
   lc_CameraBasis cam;
-  uint8_t *voxels = NULL, *skip = NULL;
+  uint8_t *voxels = NULL;
+  uint64_t *skip = NULL;
   float *table = NULL;
   lc_Image *img = NULL;
   lc_Brick *b = NULL;
@@ -526,7 +594,7 @@ int main(int argc, char **argv)
   const lc_BrickHeader *h = lc_brick_header(b);
   opt.tf_size = lc_render_tf_size(&opt, h); /* the kernel's table for this volume */
   table = malloc(sizeof *table * 4 * opt.tf_size);
-  skip = malloc(h->nblocks);
+  skip = malloc(sizeof *skip * h->nblocks);
   if (!table || !skip) {
     rc = lc_fail(&err, LC_E_NOMEM, "out of memory");
     goto done;

@@ -542,16 +542,15 @@ static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_
   free(board4);
 }
 
-/* Empty-space skipping by cells: in a 32^3 volume of zeros with one 4^3 cube
-   of 200 in a corner, every block neighbours the cube's, so skipping whole
-   blocks would skip nothing; by cells (half a block per axis) only the cube's
-   cell is sampled. The image is the general path's, and it takes less than a
-   tenth of its samples. */
+/* Empty-space skipping by cells, in 32^3 volumes of zeros (blocks of 16) with
+   one small cube of 200: the image is the general path's, and it takes fewer
+   than 1/ratio of its samples. */
 static uint8_t corner_cube(int x, int y, int z) { return x < 4 && y < 4 && z < 4 ? 200 : 0; }
+static uint8_t inner_cube(int x, int y, int z) { return x >= 6 && x <= 9 && y >= 6 && y <= 9 && z >= 6 && z <= 9 ? 200 : 0; }
 
-static void test_cell_skipping(void)
+static void check_cell_skipping(const char *name, uint8_t (*value)(int, int, int), unsigned ratio)
 {
-  lc_Brick *b = prep_made("corner-cube", 32, "1 1 1", corner_cube);
+  lc_Brick *b = prep_made(name, 32, "1 1 1", value);
   if (!b) return;
   lc_TF tf;
   const double points[3][5] = {{0, 0, 0, 0, 0}, {0.3, 1, 0.5, 0.2, 0}, {1, 1, 0.9, 0.8, 0.6}};
@@ -565,23 +564,33 @@ static void test_cell_skipping(void)
     lc_RenderStats sf, sg;
     lc_DiffStats d;
     int rc = render_fast_and_general(b, &opt, &fast, &general, &sf, &sg, &d, &err);
-    CHECK(rc == LC_OK, "corner cube: %s", err.msg);
+    CHECK(rc == LC_OK, "%s: %s", name, err.msg);
+    const char *how = sampling == LC_II ? "II" : "NB";
     if (rc == LC_OK) {
-      printf("  corner cube, %s: %llu samples skipping cells, %llu without; max dE76 %.3f, mean %.3f\n",
-             sampling == LC_II ? "II" : "NB", (unsigned long long)sf.samples, (unsigned long long)sg.samples,
-             d.de76_max, d.de76_mean);
+      printf("  %s, %s: %llu samples skipping cells, %llu without; max dE76 %.3f, mean %.3f\n", name, how,
+             (unsigned long long)sf.samples, (unsigned long long)sg.samples, d.de76_max, d.de76_mean);
       int lit = 0;
       for (size_t px = 0; px < (size_t)opt.width * opt.height; px++) lit += fast->rgba[4 * px] > 20;
-      printf("  corner cube, %s: %d pixels show the cube\n", sampling == LC_II ? "II" : "NB", lit);
-      CHECK(lit >= 20 && d.de76_max <= 0.5, "corner cube: %d pixels lit; skipping moves a pixel by %.3f", lit,
-            d.de76_max);
-      CHECK(sf.samples > 0 && sf.samples * 10 < sg.samples, "corner cube: %llu samples of %llu", (unsigned long long)sf.samples,
-            (unsigned long long)sg.samples);
+      printf("  %s, %s: %d pixels show the cube\n", name, how, lit);
+      CHECK(lit >= 20 && d.de76_max <= 0.5, "%s: %d pixels lit; skipping moves a pixel by %.3f", name, lit, d.de76_max);
+      CHECK(sf.samples > 0 && sf.samples * ratio < sg.samples, "%s, %s: %llu samples of %llu", name, how,
+            (unsigned long long)sf.samples, (unsigned long long)sg.samples);
     }
     lc_image_free(fast);
     lc_image_free(general);
   }
   lc_brick_close(b);
+}
+
+/* In the corner cube's volume every block neighbours the cube's, so skipping
+   whole blocks would skip nothing. The inner cube (voxels 6-9) lies across the
+   middle of its block, where it reaches all 8 halves of the block but only 8
+   of its 64 quarter cells (lc_shared.h), the rest of the volume skipped:
+   about 1/64 of the samples, where halves would take 1/8. */
+static void test_cell_skipping(void)
+{
+  check_cell_skipping("corner cube", corner_cube, 10);
+  check_cell_skipping("inner cube", inner_cube, 20);
 }
 
 /* Adaptive sampling: at L0 it is fixed sampling bit for bit; at a uniform L1
