@@ -85,8 +85,10 @@ typedef struct lc_BrickRef {
    slabs along every axis, cell c = cx + 4 cy + 16 cz (cx = 0 for the lowest
    slab along x). Per block the kernel gets a 64-bit mask: bit c set when no
    sample in cell c can see anything (src/raycast.c); all ones skips the whole
-   block. Cells of a quarter block (4^3 voxels in blocks of 16) skip 1.5-2x
-   the samples that halves did on the bundled data. */
+   block. With cells of a quarter block (4^3 voxels in blocks of 16) the
+   frames of make bench-peers at L0 take 0.52x (CT chest) and 0.54x (bonsai)
+   the samples they took with halves. Pre-integrated frames use whole blocks
+   only (src/raycast.c). */
 #define LC_CELL_AXIS 4u
 #define LC_CELLS (LC_CELL_AXIS * LC_CELL_AXIS * LC_CELL_AXIS)
 

@@ -44,6 +44,12 @@ static BrickRay brick_ray(constant lc_FrameParams *fp, int3 b, uint level, float
   return r;
 }
 
+/* Block b's entry in the row-major block table. */
+static uint block_index(constant lc_FrameParams *fp, int3 b)
+{
+  return (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
+}
+
 /* NB sample of block b (grid coordinates, table entry ref) at the ray's sample k. */
 static float block_sample(global const LC_ATLAS_T *atlas, constant lc_FrameParams *fp, int3 b, lc_BrickRef ref,
                           float3 p_first, float3 p_step, float k)
@@ -295,18 +301,22 @@ static float4 tf_lookup_segment(global const float4 *tf, uint n, float front, fl
   return (float4)(c.w > 0.0f ? c.xyz / c.w : (float3)(0.0f), c.w);
 }
 
-/* The stored value of the ray's sample k, wherever it lies (the sample before
-   skipped space ends: the front of the next segment). */
-static float sample_value(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                          constant lc_FrameParams *fp, float3 p_first, float3 p_step, float k)
+/* The block the ray's sample k lies in, wherever that is. */
+static BlockView sample_view(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, float3 p_first,
+                             float3 p_step, float k)
 {
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   int3 own = clamp(convert_int3(floor((p_first + k * p_step) * (1.0f / (float)fp->block))), (int3)(0), gmax);
-  lc_BrickRef ref = bricks[(uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z)];
-  if (fp->sampling != LC_SAMPLING_II) return block_sample(atlas, fp, own, ref, p_first, p_step, k);
-  BlockView v = block_view(fp, ref, own, p_first, p_step);
+  return block_view(fp, bricks[block_index(fp, own)], own, p_first, p_step);
+}
+
+/* The stored value of the ray's sample k in its block v, as the march takes it. */
+static float sample_value(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                          constant lc_FrameParams *fp, const BlockView *v, float3 p_first, float3 p_step, float k)
+{
+  if (fp->sampling != LC_SAMPLING_II) return brick_fetch(atlas, v->offset, v->n, v->ray.first + k * v->ray.step);
   uint unused = 0;
-  return ii_sample(atlas, bricks, fp, &v, p_first, p_step, k, &unused);
+  return ii_sample(atlas, bricks, fp, v, p_first, p_step, k, &unused);
 }
 #endif
 
@@ -395,11 +405,6 @@ static float box_walk_step(BoxWalk *d)
     t = d->next.z, d->next.z += d->delta.z, d->box.z += d->ahead.z;
   }
   return t;
-}
-
-static uint block_index(constant lc_FrameParams *fp, int3 b)
-{
-  return (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
 }
 
 static int cell_in_block(int3 c) { return all(c >= 0) && all(c < (int)LC_CELL_AXIS); }
@@ -506,8 +511,27 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     while (!opaque && samples < fp->max_samples &&
            next_run(fp, bricks, skip, &ray, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
 #ifdef LC_PREINT
-      if (k != k_asked) { /* after skipped cells the segment starts at the last sample skipped */
-        front = sample_value(atlas, bricks, fp, ray.p_first, ray.p_step, (float)(k - 1)) * fp->value_scale +
+      if (k != k_asked) { /* samples k_asked .. k - 1 were skipped */
+        if (has_front) { /* the segment into them starts at a sample taken, so it counts */
+          BlockView w = sample_view(fp, bricks, ray.p_first, ray.p_step, (float)k_asked);
+          float into = sample_value(atlas, bricks, fp, &w, ray.p_first, ray.p_step, (float)k_asked) * fp->value_scale +
+                       fp->value_bias;
+          float4 c = tf_lookup_segment(tf + j_front * fp->tf_size * fp->tf_size, fp->tf_size, front, into);
+#ifdef LC_GRADIENTS
+          if (c.w > 0.0f) {
+            float3 g = gradient_at(atlas, bricks, fp, &w, ray.p_first + (float)k_asked * ray.p_step,
+                                   w.ray.first + (float)k_asked * w.ray.step);
+            c = shade(fp, c, g, ray.pd, fp->step_voxels * (float)(1u << j_front));
+          }
+#endif
+          samples++;
+          color += (1.0f - alpha) * c.w * c.xyz;
+          alpha += (1.0f - alpha) * c.w;
+          if ((opaque = alpha >= fp->ert)) break;
+        }
+        /* and the segment after them starts at the last */
+        BlockView w = sample_view(fp, bricks, ray.p_first, ray.p_step, (float)(k - 1));
+        front = sample_value(atlas, bricks, fp, &w, ray.p_first, ray.p_step, (float)(k - 1)) * fp->value_scale +
                 fp->value_bias;
         j_front = 0, has_front = 1;
       }

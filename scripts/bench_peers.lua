@@ -6,8 +6,9 @@
 --
 -- For each dataset, prepped into a temporary folder (block 16) and exported at L0 as
 -- NRRD for VTK: an orbit of FRAMES orthographic frames at SIZE x SIZE, step 0.5 voxel,
--- unshaded, rendered by VTK, by lodcast at L0 with nb and with ii sampling, and by
--- lodcast with ii under LOD budgets of 4:1 and 8:1. Each configuration runs as its own
+-- unshaded, rendered by VTK, by lodcast at L0 with nb and with ii sampling, by lodcast
+-- with ii under LOD budgets of 4:1 and 8:1, and at 8:1 with nb, and with nb and ii
+-- sampling adaptively (CONFIGS below). Each configuration runs as its own
 -- process, the configurations alternate, and each figure is the median over RUNS of the
 -- run's median ms per frame (after one warm-up frame; lodcast's is the frame's total,
 -- its LOD selection included, VTK's the wall time of Render()). Each configuration's
@@ -33,14 +34,22 @@ local DATASETS = {
             tf = {{0.00, 0, 0, 0, 0}, {0.12, 0.2, 0.5, 0.1, 0}, {0.25, 0.3, 0.7, 0.2, 0.1},
                   {0.45, 0.7, 0.5, 0.3, 0.5}, {1.00, 1, 1, 1, 0.9}}},
 }
--- The configurations, in the order they alternate: VTK, then lodcast's sampling and the
--- data reduction its LOD budget asks for; the issue's targets beside them.
+-- The configurations, in the order they alternate: VTK, then lodcast's sampling, the
+-- data reduction its LOD budget asks for and whether it samples adaptively (thesis eq.
+-- 3.26-3.27: 2^level steps in coarse blocks); the issue's targets beside them. `nb` names
+-- the configuration whose time ii is compared with (ii/nb).
 local CONFIGS = {
   {name = "vtk", label = "VTK fixed-point", target = ""},
   {name = "nb", label = "lodcast L0 nb", sampling = "nb", target = "<= 0.50x, dE <= 1"},
-  {name = "ii", label = "lodcast L0 ii", sampling = "ii", target = "<= 0.50x, dE <= 1; <= 1.3x nb"},
+  {name = "ii", label = "lodcast L0 ii", sampling = "ii", nb = "nb", target = "<= 0.50x, dE <= 1; <= 1.3x nb"},
   {name = "lod4", label = "lodcast LOD 4:1 ii", sampling = "ii", reduction = 4, target = ""},
-  {name = "lod8", label = "lodcast LOD 8:1 ii", sampling = "ii", reduction = 8, target = "<= 0.25x, dE <= 2.3"},
+  {name = "lod8nb", label = "lodcast LOD 8:1 nb", sampling = "nb", reduction = 8, target = "<= 0.25x, dE <= 2.3"},
+  {name = "lod8", label = "lodcast LOD 8:1 ii", sampling = "ii", reduction = 8, nb = "lod8nb",
+   target = "<= 0.25x, dE <= 2.3; <= 1.3x nb"},
+  {name = "lod8nba", label = "LOD 8:1 nb adaptive", sampling = "nb", reduction = 8, adaptive = true,
+   target = "<= 0.25x, dE <= 2.3"},
+  {name = "lod8a", label = "LOD 8:1 ii adaptive", sampling = "ii", reduction = 8, adaptive = true, nb = "lod8nba",
+   target = "<= 0.25x, dE <= 2.3; <= 1.3x nb"},
 }
 
 -- The orbit: around the box's centre, 20 degrees up, z up; the view height is a bit
@@ -64,7 +73,7 @@ local function run_child(c, file, tfpoints, png)
   local vol = assert(lodcast.open(file))
   local cams, tf = orbit(vol), lodcast.tf(tfpoints)
   local r = assert(lodcast.renderer{width = opt.size, height = opt.size})
-  local o = {tf = tf, step = opt.step, sampling = c.sampling}
+  local o = {tf = tf, step = opt.step, sampling = c.sampling, adaptive = c.adaptive}
   if c.reduction then
     -- hybrid at threshold 0: the budget alone sets the data reduction
     o.lod = {policy = "hybrid", threshold = 0, budget_mb = full_mb(vol, cams[1], tf) / c.reduction}
@@ -215,7 +224,7 @@ for name in tostring(opt.datasets):gmatch("[^,]+") do
     local de = lodcast.diff(img, ref).de76
     img:close()
     local ms = m(c.name, "median")
-    local extra = c.name == "ii" and string.format(" (ii/nb %.2f)", ms / m("nb", "median")) or ""
+    local extra = c.nb and string.format(" (ii/nb %.2f)", ms / m(c.nb, "median")) or ""
     print(string.format("%-20s %9.1f %6.2fx %8.2f:1 %8.2f %8.2f  %s%s", c.label, ms, ms / m("vtk", "median"),
       m(c.name, "reduction"), de.mean, de.p99, c.target, extra))
   end

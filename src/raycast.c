@@ -612,7 +612,12 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
                                 preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
                                 err)) != LC_OK)
     goto done;
-  for (uint32_t i = 0; i < h->nblocks; i++) skip[i] |= culled[i] ? UINT64_MAX : 0;
+  /* Pre-integrated frames skip whole blocks only: a segment mixes the values
+     between its two samples, and with cells of a quarter block that let
+     pixels of the thin-shell test move by up to 24 dE76 against skipping
+     nothing (whole blocks: none). */
+  for (uint32_t i = 0; i < h->nblocks; i++)
+    skip[i] = culled[i] || skip[i] == UINT64_MAX ? UINT64_MAX : preint_size ? 0 : skip[i];
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;

@@ -1,7 +1,7 @@
 /* What of a volume is on the device across frames: the packed brick atlas (its
    octree buddy allocator and the device buffer), the block -> (offset, level)
    table with each block's II neighbourhood edges, and the value ranges per cell
-   (half a block along each axis) that empty-space skipping reads, taken from
+   (a quarter block along each axis) that empty-space skipping reads, taken from
    the resident bricks as they are uploaded. When a new selection changes only
    some blocks' levels, only those bricks are freed, placed and written (from
    the block cache through a bounded stage, one clEnqueueWriteBuffer per run of
@@ -81,7 +81,8 @@ int lc_resident_update(lc_Resident *res, const lc_Brick *b, lc_Stream *stream, c
 cl_mem lc_resident_atlas(const lc_Resident *res);
 cl_mem lc_resident_table(const lc_Resident *res);
 
-/* Stored values per cell of a block (LC_CELLS, lc_shared.h). */
+/* Stored values per cell of a block (LC_CELLS, lc_shared.h): 256 bytes, held
+   twice per block (the brick's own cells and what reconstruction there mixes). */
 typedef struct lc_CellRanges {
   uint16_t lo[LC_CELLS], hi[LC_CELLS];
 } lc_CellRanges;

@@ -184,12 +184,29 @@ static int render_diff(lc_Brick *b, const lc_RenderOptions *kopt, lc_Reference *
   return rc;
 }
 
+/* opt rendered with the shortcuts and by the general path, and their difference. */
+static int shortcuts_diff(lc_Brick *b, const lc_RenderOptions *opt, lc_DiffStats *d)
+{
+  lc_Image *fast = NULL, *general = NULL;
+  lc_Err err = {0};
+  int rc = lc_render(renderer, b, opt, &fast, NULL, &err);
+  lc_renderer_set_shortcuts(renderer, 0);
+  if (rc == LC_OK) rc = lc_render(renderer, b, opt, &general, NULL, &err);
+  lc_renderer_set_shortcuts(renderer, 1);
+  if (rc == LC_OK) rc = lc_image_diff(fast, general, d, NULL, &err);
+  CHECK(rc == LC_OK, "shortcuts: %s", err.msg);
+  lc_image_free(fast);
+  lc_image_free(general);
+  return rc;
+}
+
 /* The case pre-integration is for: the ball's level set 128, a spike of
    opacity 1 two stored values wide, is a shell half a voxel thick. At steps
    2 and 4 plain sampling mostly steps over it (mean dE76 over 5 against a
    plain reference at step 0.05, fine enough to see it); pre-integrated, the
    kernel is within 1.5 of that reference and within 0.3 of its own (the
-   reference integrating each segment itself). */
+   reference integrating each segment itself), and its shortcuts move no
+   pixel by more than 0.5 against skipping nothing. */
 static void test_thin_shell(lc_Brick *b, lc_Reference *ref)
 {
   lc_TF shell;
@@ -230,6 +247,11 @@ static void test_thin_shell(lc_Brick *b, lc_Reference *ref)
             caught.de76_mean);
       CHECK(own.de76_mean < 0.3, "step %g: pre-integrated kernel vs reference mean dE76 %.3f", steps[s],
             own.de76_mean);
+    }
+    lc_DiffStats skipped;
+    if (rc == LC_OK && shortcuts_diff(b, &opt, &skipped) == LC_OK) {
+      printf("  thin shell, step %g: shortcuts vs general path max dE76 %.3f\n", steps[s], skipped.de76_max);
+      CHECK(skipped.de76_max <= 0.5, "step %g: the shortcuts move a pixel by %.3f dE76", steps[s], skipped.de76_max);
     }
     lc_image_free(plain);
     lc_image_free(pre);
@@ -317,22 +339,6 @@ static void test_chest(lc_Brick *b, const lc_TF *smooth)
   lc_image_free(plain);
   lc_image_free(pre);
   lc_reference_free(ref);
-}
-
-/* opt rendered with the shortcuts and by the general path, and their difference. */
-static int shortcuts_diff(lc_Brick *b, const lc_RenderOptions *opt, lc_DiffStats *d)
-{
-  lc_Image *fast = NULL, *general = NULL;
-  lc_Err err = {0};
-  int rc = lc_render(renderer, b, opt, &fast, NULL, &err);
-  lc_renderer_set_shortcuts(renderer, 0);
-  if (rc == LC_OK) rc = lc_render(renderer, b, opt, &general, NULL, &err);
-  lc_renderer_set_shortcuts(renderer, 1);
-  if (rc == LC_OK) rc = lc_image_diff(fast, general, d, NULL, &err);
-  CHECK(rc == LC_OK, "shortcuts: %s", err.msg);
-  lc_image_free(fast);
-  lc_image_free(general);
-  return rc;
 }
 
 /* Pre-integrated frames over a checkerboard of L0 and L2 blocks: skipped space
