@@ -306,7 +306,7 @@ static BlockView sample_view(constant lc_FrameParams *fp, global const lc_BrickR
                              float3 p_step, float k)
 {
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
-  int3 own = clamp(convert_int3(floor((p_first + k * p_step) * (1.0f / (float)fp->block))), (int3)(0), gmax);
+  int3 own = clamp(convert_int3((p_first + k * p_step) * (1.0f / (float)fp->block)), (int3)(0), gmax);
   return block_view(fp, bricks[block_index(fp, own)], own, p_first, p_step);
 }
 
@@ -324,7 +324,10 @@ static float sample_value(global const LC_ATLAS_T *atlas, global const lc_BrickR
    1 / step). */
 static uint first_sample_past(float t, float t0, float inv_step, float phase)
 {
-  return (uint)fmax(ceil((t - t0) * inv_step - phase), 0.0f);
+  float x = (t - t0) * inv_step - phase;
+  if (x <= 0.0f) return 0u;
+  uint n = (uint)x; /* ceil by truncation: PoCL's ceil and floor are calls, not an instruction */
+  return (float)n < x ? n + 1u : n;
 }
 
 /* Adaptive sampling (thesis eq. 3.26-3.27): in a block of level l the next
@@ -432,7 +435,8 @@ static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *brick
     float t = r->t0 + ((float)*k + r->phase) * step;
     if (t >= r->t1) return 0;
     float3 p = r->p_first + (float)*k * r->p_step;
-    int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
+    /* truncation is floor here: what lies below 0 clamps to 0 either way */
+    int3 own = clamp(convert_int3(p * (1.0f / B)), (int3)(0), gmax);
     uint index = block_index(fp, own);
     float3 lo = convert_float3(own) * B;
     float block_end = fmin(box_exit(r->po, r->pd, r->inv_pd, lo, lo + B), r->t1), exit = block_end;
@@ -444,7 +448,7 @@ static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *brick
       while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
     } else if (mask) { /* on through the cells skipped, or not, as p's is */
       const float w = B * (1.0f / LC_CELL_AXIS);
-      int3 cell = clamp(convert_int3(floor((p - lo) * (1.0f / w))), (int3)(0), (int3)(LC_CELL_AXIS - 1));
+      int3 cell = clamp(convert_int3((p - lo) * (1.0f / w)), (int3)(0), (int3)(LC_CELL_AXIS - 1));
       skipped = cell_skipped(mask, cell);
       BoxWalk d = box_walk(r, lo, w, cell);
       do exit = box_walk_step(&d);
