@@ -44,6 +44,12 @@ static BrickRay brick_ray(constant lc_FrameParams *fp, int3 b, uint level, float
   return r;
 }
 
+/* Block b's entry in the row-major block table. */
+static uint block_index(constant lc_FrameParams *fp, int3 b)
+{
+  return (uint)b.x + fp->grid[0] * ((uint)b.y + fp->grid[1] * (uint)b.z);
+}
+
 /* NB sample of block b (grid coordinates, table entry ref) at the ray's sample k. */
 static float block_sample(global const LC_ATLAS_T *atlas, constant lc_FrameParams *fp, int3 b, lc_BrickRef ref,
                           float3 p_first, float3 p_step, float k)
@@ -237,14 +243,20 @@ static float4 shade(constant lc_FrameParams *fp, float4 c, float3 g, float3 pd, 
 }
 #endif
 
-/* Ray parameter where the ray po + t pd (voxel space) leaves the box [lo, hi]. */
-static float box_exit(float3 po, float3 pd, float3 lo, float3 hi)
+/* Ray parameters where the ray po + t pd (voxel space; inv_pd = 1 / pd) leaves
+   the box [lo, hi] through the face across each axis (infinite along an axis
+   the ray runs parallel to). */
+static float3 face_exits(float3 po, float3 pd, float3 inv_pd, float3 lo, float3 hi)
 {
   float3 face = select(lo, hi, isgreater(pd, (float3)(0.0f)));
-  float tx = pd.x != 0.0f ? (face.x - po.x) / pd.x : INFINITY;
-  float ty = pd.y != 0.0f ? (face.y - po.y) / pd.y : INFINITY;
-  float tz = pd.z != 0.0f ? (face.z - po.z) / pd.z : INFINITY;
-  return fmin(tx, fmin(ty, tz));
+  return select((face - po) * inv_pd, (float3)(INFINITY), isequal(pd, (float3)(0.0f)));
+}
+
+/* Where the ray leaves the box [lo, hi]. */
+static float box_exit(float3 po, float3 pd, float3 inv_pd, float3 lo, float3 hi)
+{
+  float3 t = face_exits(po, pd, inv_pd, lo, hi);
+  return fmin(t.x, fmin(t.y, t.z));
 }
 
 /* Entry and exit of the ray o + t d with the box [0, box]; 0 when it misses.
@@ -289,25 +301,33 @@ static float4 tf_lookup_segment(global const float4 *tf, uint n, float front, fl
   return (float4)(c.w > 0.0f ? c.xyz / c.w : (float3)(0.0f), c.w);
 }
 
-/* The stored value of the ray's sample k, wherever it lies (the sample before
-   skipped space ends: the front of the next segment). */
-static float sample_value(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
-                          constant lc_FrameParams *fp, float3 p_first, float3 p_step, float k)
+/* The block the ray's sample k lies in, wherever that is. */
+static BlockView sample_view(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, float3 p_first,
+                             float3 p_step, float k)
 {
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
-  int3 own = clamp(convert_int3(floor((p_first + k * p_step) * (1.0f / (float)fp->block))), (int3)(0), gmax);
-  lc_BrickRef ref = bricks[(uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z)];
-  if (fp->sampling != LC_SAMPLING_II) return block_sample(atlas, fp, own, ref, p_first, p_step, k);
-  BlockView v = block_view(fp, ref, own, p_first, p_step);
+  int3 own = clamp(convert_int3((p_first + k * p_step) * (1.0f / (float)fp->block)), (int3)(0), gmax);
+  return block_view(fp, bricks[block_index(fp, own)], own, p_first, p_step);
+}
+
+/* The stored value of the ray's sample k in its block v, as the march takes it. */
+static float sample_value(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                          constant lc_FrameParams *fp, const BlockView *v, float3 p_first, float3 p_step, float k)
+{
+  if (fp->sampling != LC_SAMPLING_II) return brick_fetch(atlas, v->offset, v->n, v->ray.first + k * v->ray.step);
   uint unused = 0;
-  return ii_sample(atlas, bricks, fp, &v, p_first, p_step, k, &unused);
+  return ii_sample(atlas, bricks, fp, v, p_first, p_step, k, &unused);
 }
 #endif
 
-/* The first k whose sample t0 + (k + phase) step is at or past t. */
-static uint first_sample_past(float t, float t0, float step, float phase)
+/* The first k whose sample t0 + (k + phase) step is at or past t (inv_step =
+   1 / step). */
+static uint first_sample_past(float t, float t0, float inv_step, float phase)
 {
-  return (uint)fmax(ceil((t - t0) / step - phase), 0.0f);
+  float x = (t - t0) * inv_step - phase;
+  if (x <= 0.0f) return 0u;
+  uint n = (uint)x; /* ceil by truncation: PoCL's ceil and floor are calls, not an instruction */
+  return (float)n < x ? n + 1u : n;
 }
 
 /* Adaptive sampling (thesis eq. 3.26-3.27): in a block of level l the next
@@ -327,7 +347,7 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
    entering the box at t0 and leaving at t1: sample k lies at
    t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step. */
 typedef struct PixelRay {
-  float3 po, pd, p_first, p_step;
+  float3 po, pd, inv_pd, p_first, p_step;
   float t0, t1, phase;
 } PixelRay;
 
@@ -349,6 +369,7 @@ static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
   }
   r->po = po;
   r->pd = pd;
+  r->inv_pd = 1.0f / pd; /* infinite along an axis pd runs parallel to: face_exits tests pd itself */
   r->t0 = r->t1 = 0.0f;
   uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &r->t0, &r->t1);
   r->phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
@@ -357,41 +378,100 @@ static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
   return in_volume;
 }
 
+/* A ray's walk through a grid of boxes of edge w (a 3D DDA): the box it is in,
+   the ray parameter where it leaves that box across each axis (infinite
+   along an axis it runs parallel to), how much that grows per box, and the
+   way it goes along each axis. */
+typedef struct BoxWalk {
+  float3 next, delta;
+  int3 box, ahead;
+} BoxWalk;
+
+/* The walk from box `box` of the grid whose box 0 starts at origin. */
+static BoxWalk box_walk(const PixelRay *r, float3 origin, float w, int3 box)
+{
+  float3 lo = origin + convert_float3(box) * w;
+  BoxWalk d = {face_exits(r->po, r->pd, r->inv_pd, lo, lo + w), w * fabs(r->inv_pd), box,
+               select((int3)(-1), (int3)(1), isgreater(r->pd, (float3)(0.0f)))};
+  return d;
+}
+
+/* Moves the walk into the next box; returns where the ray left the one before. */
+static float box_walk_step(BoxWalk *d)
+{
+  float t;
+  if (d->next.x <= d->next.y && d->next.x <= d->next.z) {
+    t = d->next.x, d->next.x += d->delta.x, d->box.x += d->ahead.x;
+  } else if (d->next.y <= d->next.z) {
+    t = d->next.y, d->next.y += d->delta.y, d->box.y += d->ahead.y;
+  } else {
+    t = d->next.z, d->next.z += d->delta.z, d->box.z += d->ahead.z;
+  }
+  return t;
+}
+
+static int cell_in_block(int3 c) { return all(c >= 0) && all(c < (int)LC_CELL_AXIS); }
+
+static int cell_skipped(ulong mask, int3 c)
+{
+  return (int)((mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
+}
+
 /* The ray's next run of samples from sample *k on, at most samples_left of
    them: the block that sample *k lies in (the cell, where some of the block's
    cells are skipped). skip[i] bit c: cell c of block i (lc_shared.h) is culled,
    or every value reconstruction there can mix is fully transparent under the
    TF, so its samples would add nothing: *k jumps to the first sample past it
-   (the same sample positions as without the jump); 0xff skips the whole block.
+   (the same sample positions as without the jump); all ones skips the whole block.
    Sets *v, *k_end (the run is k < *k_end, but at least one sample, so rounding
    at a face cannot stall the ray) and *k_block_exit (where the block ends, in
    samples); returns 0 when the ray leaves the box first. */
-static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const uchar *skip,
+static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const ulong *skip,
                     const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
 {
-  const float B = (float)fp->block, step = fp->step_world;
+  const float B = (float)fp->block, step = fp->step_world, inv_step = 1.0f / step;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   for (;;) {
     float t = r->t0 + ((float)*k + r->phase) * step;
     if (t >= r->t1) return 0;
     float3 p = r->p_first + (float)*k * r->p_step;
-    int3 own = clamp(convert_int3(floor(p * (1.0f / B))), (int3)(0), gmax);
-    uint index = (uint)own.x + fp->grid[0] * ((uint)own.y + fp->grid[1] * (uint)own.z);
+    /* truncation is floor here: what lies below 0 clamps to 0 either way */
+    int3 own = clamp(convert_int3(p * (1.0f / B)), (int3)(0), gmax);
+    uint index = block_index(fp, own);
     float3 lo = convert_float3(own) * B;
-    float block_end = fmin(box_exit(r->po, r->pd, lo, lo + B), r->t1), exit = block_end;
-    uint mask = skip[index];
-    if (mask) {
-      int3 cell = clamp(convert_int3(floor((p - lo) * (2.0f / B))), (int3)(0), (int3)(1));
-      float3 cell_lo = lo + convert_float3(cell) * (0.5f * B);
-      if (mask != 0xffu) exit = fmin(box_exit(r->po, r->pd, cell_lo, cell_lo + 0.5f * B), r->t1);
-      if ((mask >> (uint)(cell.x + 2 * cell.y + 4 * cell.z)) & 1u) {
-        *k = max(*k + 1, first_sample_past(exit, r->t0, step, r->phase));
-        continue;
+    float block_end = fmin(box_exit(r->po, r->pd, r->inv_pd, lo, lo + B), r->t1), exit = block_end;
+    ulong mask = skip[index];
+    int skipped = mask == ~0ul;
+    if (skipped) { /* on through the blocks skipped whole */
+      BoxWalk d = box_walk(r, (float3)(0.0f), B, own);
+      do exit = box_walk_step(&d);
+      while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
+    } else if (mask) { /* on through the cells skipped, or not, as p's is */
+      const float w = B * (1.0f / LC_CELL_AXIS);
+      int3 cell = clamp(convert_int3((p - lo) * (1.0f / w)), (int3)(0), (int3)(LC_CELL_AXIS - 1));
+      skipped = cell_skipped(mask, cell);
+      BoxWalk d = box_walk(r, lo, w, cell);
+      do exit = box_walk_step(&d);
+      while (exit < r->t1 && cell_in_block(d.box) && cell_skipped(mask, d.box) == skipped);
+      if (skipped && exit < r->t1 && cell_in_block(d.box)) {
+        /* The walk stopped at cells of this block that are not skipped: the
+           run is theirs when a sample lies in them. */
+        uint k_after = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
+        float end;
+        do end = box_walk_step(&d);
+        while (end < r->t1 && cell_in_block(d.box) && !cell_skipped(mask, d.box));
+        end = fmin(end, r->t1);
+        if (k_after < first_sample_past(end, r->t0, inv_step, r->phase)) *k = k_after, exit = end, skipped = 0;
       }
     }
+    exit = fmin(exit, r->t1);
+    if (skipped) {
+      *k = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
+      continue;
+    }
     *v = block_view(fp, bricks[index], own, r->p_first, r->p_step);
-    *k_end = min(first_sample_past(exit, r->t0, step, r->phase), *k + samples_left);
-    *k_block_exit = (block_end - r->t0) / step - r->phase;
+    *k_end = min(first_sample_past(exit, r->t0, inv_step, r->phase), *k + samples_left);
+    *k_block_exit = (block_end - r->t0) * inv_step - r->phase;
     return 1;
   }
 }
@@ -408,7 +488,7 @@ static uchar4 pixel_colour(constant lc_FrameParams *fp, float3 color, float alph
    row_samples[2 height + y] its rays that cross the box,
    row_samples[3 height + y] those stopped at fp->max_samples. */
 kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                    global const lc_BrickRef *bricks, global const uchar *skip,
+                    global const lc_BrickRef *bricks, global const ulong *skip,
                     global const float4 *tf, global uchar4 *image, global uint *row_samples)
 {
   uint x = get_global_id(0), y = get_global_id(1);
@@ -435,8 +515,27 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     while (!opaque && samples < fp->max_samples &&
            next_run(fp, bricks, skip, &ray, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
 #ifdef LC_PREINT
-      if (k != k_asked) { /* after skipped cells the segment starts at the last sample skipped */
-        front = sample_value(atlas, bricks, fp, ray.p_first, ray.p_step, (float)(k - 1)) * fp->value_scale +
+      if (k != k_asked) { /* samples k_asked .. k - 1 were skipped */
+        if (has_front) { /* the segment into them starts at a sample taken, so it counts */
+          BlockView w = sample_view(fp, bricks, ray.p_first, ray.p_step, (float)k_asked);
+          float into = sample_value(atlas, bricks, fp, &w, ray.p_first, ray.p_step, (float)k_asked) * fp->value_scale +
+                       fp->value_bias;
+          float4 c = tf_lookup_segment(tf + j_front * fp->tf_size * fp->tf_size, fp->tf_size, front, into);
+#ifdef LC_GRADIENTS
+          if (c.w > 0.0f) {
+            float3 g = gradient_at(atlas, bricks, fp, &w, ray.p_first + (float)k_asked * ray.p_step,
+                                   w.ray.first + (float)k_asked * w.ray.step);
+            c = shade(fp, c, g, ray.pd, fp->step_voxels * (float)(1u << j_front));
+          }
+#endif
+          samples++;
+          color += (1.0f - alpha) * c.w * c.xyz;
+          alpha += (1.0f - alpha) * c.w;
+          if ((opaque = alpha >= fp->ert)) break;
+        }
+        /* and the segment after them starts at the last */
+        BlockView w = sample_view(fp, bricks, ray.p_first, ray.p_step, (float)(k - 1));
+        front = sample_value(atlas, bricks, fp, &w, ray.p_first, ray.p_step, (float)(k - 1)) * fp->value_scale +
                 fp->value_bias;
         j_front = 0, has_front = 1;
       }
@@ -509,7 +608,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define as_intP LC_VEC(as_int, LC_PACKET)
 
 kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
-                           global const lc_BrickRef *bricks, global const uchar *skip,
+                           global const lc_BrickRef *bricks, global const ulong *skip,
                            global const float4 *tf, global uchar4 *image, global uint *row_samples)
 {
   const uint cols = LC_PACKET / LC_PACKET_ROWS;
