@@ -13,9 +13,11 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
 #include <sys/uio.h>
 #include <unistd.h>
 #include <zlib.h>
+#define ZSTD_STATIC_LINKING_ONLY /* ZSTD_c_literalCompressionMode (zstd >= 1.5.1) */
 #include <zstd.h>
 
 #include "atomic_file.h"
@@ -30,10 +32,34 @@
 #include "zorder.h"
 
 enum {
+  /* Frames of at most this many bytes (levels 1.. of 16^3 blocks) keep their
+     literals raw: on frames this small zstd's Huffman tables take half the
+     frame's time (1 KiB frames of 512^3 u16: 5.0 -> 2.3 us each) and save
+     little (those frames 20 % larger, the file 2.6 %). */
+  RAW_LITERALS_BYTES = 2048,
   TABLE_RUN = 2048, /* table entries read back at once for its CRC */
   ENTRY_RUN = 64,   /* at most this many entries of a slab written at once */
-  IOV_BATCH = 256   /* blocks' frames gathered into one write */
+  IOV_BATCH = 256,  /* blocks' frames gathered into one write */
+  RUN_BLOCKS = 8,   /* a worker claims room for this many blocks' frames at a time */
+  HUGE_PAGE = 2 << 20
 };
+
+/* A buffer of the slabs (MiBs, touched once by the workers): in huge pages
+   where the system grants them, since each first touch of a page costs a
+   fault (some 10 us on virtual machines), and 2 MiB pages take 512 times
+   fewer. NULL when out of memory; free() frees it. */
+static void *slab_alloc(size_t bytes)
+{
+#ifdef MADV_HUGEPAGE
+  if (bytes >= HUGE_PAGE) {
+    void *p = NULL;
+    if (posix_memalign(&p, HUGE_PAGE, bytes) != 0) return NULL;
+    madvise(p, bytes, MADV_HUGEPAGE); /* only advice: without it, small pages */
+    return p;
+  }
+#endif
+  return malloc(bytes);
+}
 
 /* What one block of a slab contributes: metadata, and where its frames are. */
 typedef struct BlockOutput {
@@ -43,15 +69,21 @@ typedef struct BlockOutput {
   lc_BlockStats stats;
 } BlockOutput;
 
-/* The compressed pyramids of one slab. Frames are packed in the order blocks
-   finish (each block's levels together), so only the memory they fill is
-   touched; they are gathered into Z-order as they are written. */
-typedef struct SlabOutput {
-  uint8_t *frames;               /* capacity: blocks * frames_capacity */
-  atomic_size_t used;
+typedef struct Prep Prep;
+
+/* One slab in flight: its voxels as read and its blocks' compressed pyramids.
+   Each worker compresses straight into its run of the slab's frames, block
+   after block (each block's levels together), so only the memory they fill
+   is touched; they are gathered into Z-order as they are written. */
+typedef struct Slab {
+  Prep *prep;
+  void *voxels;                  /* B slices (fewer for the last slab) as read */
+  uint32_t z;                    /* its first slice */
+  uint8_t *frames;               /* capacity: frames_room(blocks, nworkers) runs */
+  atomic_size_t used;            /* runs claimed so far, in bytes */
   BlockOutput *blocks;           /* grid[0] * grid[1], row-major */
   uint32_t *hists;               /* the blocks' histograms, bins each */
-} SlabOutput;
+} Slab;
 
 typedef struct WorkerScratch {
   lc_PyramidScratch *pyramid;
@@ -59,7 +91,11 @@ typedef struct WorkerScratch {
      parameters and tables from block to block instead of rebuilding them. */
   ZSTD_CCtx *cctx[LC_MAX_LEVELS];
   void *levels[LC_MAX_LEVELS];
-  uint8_t *frames;               /* the block being compressed: frames_capacity */
+  /* The worker's run of a slab's frames: its next block's go at run_at. */
+  const Slab *run_slab;
+  uint32_t run_z;                /* the slab's first slice, since slabs[] hold every other slab */
+  uint8_t *run_at, *run_end;
+  void *converted;               /* unless identity: the block in the stored type, B^3 */
   /* The frames of the last block of one value (such as the air around a
      scan): blocks of the same value have the same frames, so they skip zstd. */
   int has_constant;
@@ -68,7 +104,7 @@ typedef struct WorkerScratch {
   uint32_t constant_csize[LC_MAX_LEVELS];
 } WorkerScratch;
 
-typedef struct Prep {
+struct Prep {
   const lc_PrepOptions *opt;
   lc_Source *src;
   const lc_Quant *q;
@@ -76,13 +112,11 @@ typedef struct Prep {
   int bytes;                     /* stored voxel width */
   int identity;                  /* stored voxels are the input's own: no conversion pass */
   size_t frames_capacity;        /* per block: sum of compressBound over levels */
-  void *native[2];               /* slab s as read goes to native[s % 2] */
-  size_t slab_bytes;             /* of each */
-  void *converted;               /* unless identity: the slab in the stored type, each block by its worker */
-  const void *slab;              /* the slab being compressed, as read */
-  uint32_t slab_z;               /* its first slice */
-  SlabOutput outputs[2];         /* slab s fills outputs[s % 2] while slab s - 1's are written */
-  SlabOutput *filling;
+  size_t run_bytes;              /* RUN_BLOCKS * frames_capacity */
+  /* Slab s is slabs[s % 2]: the workers go on from slab s to slab s + 1
+     while this thread writes slab s and reads slab s + 2. */
+  Slab slabs[2];
+  size_t slab_bytes;             /* of each slab's voxels */
   WorkerScratch *scratch;
   int nworkers;
   atomic_int compress_failed;
@@ -94,7 +128,7 @@ typedef struct Prep {
   const char *tmp_path;          /* OUT.tmp.XXXXXX, for messages */
   int out;                       /* file's descriptor: table and frames go by pwrite at their offsets */
   uint64_t data_bytes;           /* frames written so far */
-} Prep;
+};
 
 lc_PrepOptions lc_prep_defaults(void)
 {
@@ -128,16 +162,16 @@ static size_t frames_bytes(const lc_BrickHeader *h, const uint32_t csize[])
   return total;
 }
 
-/* Compresses every level of the block the worker just built into its frames,
-   their sizes into out->csize; -1 when zstd fails. */
-static int compress_levels(Prep *p, WorkerScratch *w, BlockOutput *out)
+/* Compresses every level of the block the worker just built into dst
+   (frames_capacity), their sizes into out->csize; -1 when zstd fails. */
+static int compress_levels(Prep *p, WorkerScratch *w, uint8_t *dst, BlockOutput *out)
 {
   const lc_BrickHeader *h = &p->h;
   size_t at = 0;
   for (uint32_t k = 0; k < h->levels; k++) {
     size_t n = (size_t)lc_brick_level_bytes(h, (int)k);
     if (p->bytes == 2 && lc_host_big_endian()) lc_swap_bytes(w->levels[k], 2, n / 2);
-    size_t c = ZSTD_compress2(w->cctx[k], w->frames + at, p->frames_capacity - at, w->levels[k], n);
+    size_t c = ZSTD_compress2(w->cctx[k], dst + at, p->frames_capacity - at, w->levels[k], n);
     if (ZSTD_isError(c)) return -1;
     out->csize[k] = (uint32_t)c;
     at += c;
@@ -145,75 +179,104 @@ static int compress_levels(Prep *p, WorkerScratch *w, BlockOutput *out)
   return 0;
 }
 
-/* Compresses the block just built into the worker's frames, or for a block of
-   one value seen last time takes the cached frames; returns the frames, NULL
-   when zstd fails. */
-static const uint8_t *block_frames(Prep *p, WorkerScratch *w, BlockOutput *out)
+/* Compresses the block just built into dst (frames_capacity), or for a block
+   of one value seen last time copies the cached frames; -1 when zstd fails. */
+static int block_frames(Prep *p, WorkerScratch *w, uint8_t *dst, BlockOutput *out)
 {
   const int constant = out->stats.min == out->stats.max;
   if (constant && w->has_constant && w->constant_value == out->stats.min) {
     memcpy(out->csize, w->constant_csize, sizeof out->csize);
-    return w->constant_frames;
+    memcpy(dst, w->constant_frames, frames_bytes(&p->h, out->csize));
+    return 0;
   }
-  if (compress_levels(p, w, out) != 0) return NULL;
+  if (compress_levels(p, w, dst, out) != 0) return -1;
   if (constant) {
-    memcpy(w->constant_frames, w->frames, frames_bytes(&p->h, out->csize));
+    memcpy(w->constant_frames, dst, frames_bytes(&p->h, out->csize));
     memcpy(w->constant_csize, out->csize, sizeof out->csize);
     w->has_constant = 1;
     w->constant_value = out->stats.min;
   }
-  return w->frames;
+  return 0;
+}
+
+/* Runs a slab's frames may need: a worker claims a new run when the rest of
+   its run could not hold a block's frames, so every run it leaves behind
+   holds more than (RUN_BLOCKS - 1) * frames_capacity bytes of the slab's at
+   most blocks * frames_capacity; add one run open per worker, and no slab
+   needs more runs than it has blocks. */
+static size_t frames_room(size_t blocks, int nworkers)
+{
+  const size_t runs = blocks / (RUN_BLOCKS - 1) + (size_t)nworkers;
+  return runs < blocks ? runs : blocks;
+}
+
+/* Where the worker's next block of slab goes: on in its run, or at the start
+   of a new run of the slab's frames. */
+static uint8_t *frames_at(const Prep *p, Slab *slab, WorkerScratch *w)
+{
+  if (w->run_slab != slab || w->run_z != slab->z || (size_t)(w->run_end - w->run_at) < p->frames_capacity) {
+    w->run_slab = slab;
+    w->run_z = slab->z;
+    w->run_at = slab->frames + atomic_fetch_add(&slab->used, p->run_bytes);
+    w->run_end = w->run_at + p->run_bytes;
+  }
+  return w->run_at;
 }
 
 /* The real voxels of the block whose first voxel is `first` in the slab, in
-   the stored type: the slab itself, or the block converted into the
-   converted slab (by its worker, so conversion runs in parallel too). */
-static const uint8_t *stored_block(Prep *p, size_t first, const uint32_t ext[3])
+   the stored type, with their row and slice pitches: in the slab itself, or
+   converted into the worker's block (so conversion runs in parallel too). */
+static const uint8_t *stored_block(const Prep *p, const Slab *slab, WorkerScratch *w, size_t first,
+                                   const uint32_t ext[3], size_t *pitch, size_t *slice_pitch)
 {
   const lc_SourceInfo *in = &p->src->info;
-  if (p->identity) return (const uint8_t *)p->slab + first * (size_t)p->bytes;
-  const size_t pitch = in->dims[0], slice_pitch = (size_t)in->dims[0] * in->dims[1];
-  const size_t in_bytes = lc_voxel_size(in->type);
+  *pitch = in->dims[0];
+  *slice_pitch = (size_t)in->dims[0] * in->dims[1];
+  if (p->identity) return (const uint8_t *)slab->voxels + first * (size_t)p->bytes;
+  const size_t B = p->h.block, in_bytes = lc_voxel_size(in->type);
   for (uint32_t z = 0; z < ext[2]; z++)
     for (uint32_t y = 0; y < ext[1]; y++) {
-      size_t at = first + z * slice_pitch + y * pitch;
-      lc_quant_apply(p->q, in, (const uint8_t *)p->slab + at * in_bytes, ext[0],
-                     (uint8_t *)p->converted + at * (size_t)p->bytes);
+      size_t at = first + z * *slice_pitch + y * *pitch;
+      lc_quant_apply(p->q, in, (const uint8_t *)slab->voxels + at * in_bytes, ext[0],
+                     (uint8_t *)w->converted + (z * B + y) * B * (size_t)p->bytes);
     }
-  return (const uint8_t *)p->converted + first * (size_t)p->bytes;
+  *pitch = B;
+  *slice_pitch = B * B;
+  return w->converted;
 }
 
-/* Job: builds and compresses block `index` of the slab and packs its frames
-   into the slab's. */
+/* Job: builds and compresses block `index` of slab `ctx` into the worker's
+   run of the slab's frames. */
 static void compress_block(void *ctx, int worker, size_t index)
 {
-  Prep *p = ctx;
+  Slab *slab = ctx;
+  Prep *p = slab->prep;
   const lc_BrickHeader *h = &p->h;
   WorkerScratch *w = &p->scratch[worker];
-  BlockOutput *out = &p->filling->blocks[index];
+  BlockOutput *out = &slab->blocks[index];
   uint32_t bx = (uint32_t)(index % h->grid[0]), by = (uint32_t)(index / h->grid[0]);
-  uint32_t pos[3] = {bx, by, p->slab_z / h->block}, ext[3];
+  uint32_t pos[3] = {bx, by, slab->z / h->block}, ext[3];
   lc_brick_block_extent(h, pos, ext);
-  const size_t pitch = h->dims[0], slice_pitch = (size_t)h->dims[0] * h->dims[1];
-  const uint8_t *l0 = stored_block(p, (size_t)by * h->block * pitch + (size_t)bx * h->block, ext);
+  size_t pitch, slice_pitch;
+  const size_t first = (size_t)by * h->block * h->dims[0] + (size_t)bx * h->block;
+  const uint8_t *l0 = stored_block(p, slab, w, first, ext, &pitch, &slice_pitch);
   lc_pyramid_build(w->pyramid, l0, pitch, slice_pitch, ext, p->bytes, h->stored_min, h->stored_max,
-                   h->bins, w->levels, &out->stats, p->filling->hists + index * h->bins);
-  const uint8_t *frames = block_frames(p, w, out);
-  if (!frames) {
+                   h->bins, w->levels, &out->stats, slab->hists + index * h->bins);
+  uint8_t *frames = frames_at(p, slab, w);
+  if (block_frames(p, w, frames, out) != 0) {
     atomic_store(&p->compress_failed, 1);
     return;
   }
-  const size_t total = frames_bytes(h, out->csize);
-  out->at = atomic_fetch_add(&p->filling->used, total);
-  memcpy(p->filling->frames + out->at, frames, total);
+  out->at = (size_t)(frames - slab->frames);
+  w->run_at = frames + frames_bytes(h, out->csize);
 }
 
 /* Encodes the table entry of block i of a slab, pointing at its placed frames. */
-static void encode_slab_entry(const Prep *p, const SlabOutput *slab, size_t i, uint32_t slab_z, uint8_t *buf)
+static void encode_slab_entry(const Prep *p, const Slab *slab, size_t i, uint8_t *buf)
 {
   const lc_BrickHeader *h = &p->h;
   const BlockOutput *out = &slab->blocks[i];
-  lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), slab_z / h->block},
+  lc_BlockMeta m = {.pos = {(uint32_t)(i % h->grid[0]), (uint32_t)(i / h->grid[0]), slab->z / h->block},
                     .min = out->stats.min, .max = out->stats.max, .mean = (float)out->stats.mean};
   uint64_t at = out->offset;
   for (uint32_t k = 0; k < h->levels; k++) {
@@ -251,7 +314,7 @@ static int write_pieces(const Prep *p, int n, size_t bytes, uint64_t at)
 /* Writes a slab's frames after those of the slabs before it, its blocks in
    Z-order whichever worker finished first (so the file does not depend on the
    thread count), and records where each block's frames went. */
-static int place_slab_frames(Prep *p, SlabOutput *slab, lc_Err *err)
+static int place_slab_frames(Prep *p, Slab *slab, lc_Err *err)
 {
   const lc_BrickHeader *h = &p->h;
   const size_t row = (size_t)h->grid[0] * h->grid[1];
@@ -292,11 +355,11 @@ static int place_slab_frames(Prep *p, SlabOutput *slab, lc_Err *err)
 
 /* Writes a slab's frames, then each block's table entry at its Z-order place,
    entries that are neighbours there in one piece. */
-static int write_slab_outputs(Prep *p, SlabOutput *slab, uint32_t slab_z, lc_Err *err)
+static int write_slab_outputs(Prep *p, Slab *slab, lc_Err *err)
 {
   const lc_BrickHeader *h = &p->h;
   const size_t entry_bytes = (size_t)lc_brick_entry_bytes(h->levels, h->bins);
-  const size_t row = (size_t)h->grid[0] * h->grid[1], first = (size_t)(slab_z / h->block) * row;
+  const size_t row = (size_t)h->grid[0] * h->grid[1], first = (size_t)(slab->z / h->block) * row;
   if (place_slab_frames(p, slab, err) != LC_OK) return LC_E_IO;
   uint32_t place = 0;
   size_t pending = 0; /* entries encoded for places place.. */
@@ -309,7 +372,7 @@ static int write_slab_outputs(Prep *p, SlabOutput *slab, uint32_t slab_z, lc_Err
       pending = 0;
     }
     if (pending == 0) place = at;
-    encode_slab_entry(p, slab, i, slab_z, p->entries + pending++ * entry_bytes);
+    encode_slab_entry(p, slab, i, p->entries + pending++ * entry_bytes);
   }
   if (rc == LC_OK) rc = write_entries(p, place, pending, err);
   atomic_store(&slab->used, 0);
@@ -385,9 +448,9 @@ static int setup_workers(Prep *p, lc_Err *err)
   for (int w = 0; w < p->nworkers; w++) {
     WorkerScratch *s = &p->scratch[w];
     s->pyramid = lc_pyramid_scratch_new(h->block);
-    s->frames = malloc(p->frames_capacity);
     s->constant_frames = malloc(p->frames_capacity);
-    if (!s->pyramid || !s->frames || !s->constant_frames)
+    s->converted = p->identity ? NULL : malloc(lc_level_cells(h->block, 0) * (size_t)p->bytes);
+    if (!s->pyramid || !s->constant_frames || (!p->identity && !s->converted))
       return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
     for (uint32_t k = 0; k < h->levels; k++) {
       s->cctx[k] = ZSTD_createCCtx();
@@ -395,6 +458,8 @@ static int setup_workers(Prep *p, lc_Err *err)
       if (!s->cctx[k] || !s->levels[k]) return lc_fail(err, LC_E_NOMEM, "out of memory for worker scratch");
       ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_compressionLevel, p->opt->zstd_level);
       ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_checksumFlag, 1);
+      if (lc_brick_level_bytes(h, (int)k) <= RAW_LITERALS_BYTES)
+        ZSTD_CCtx_setParameter(s->cctx[k], ZSTD_c_literalCompressionMode, ZSTD_ps_disable);
     }
   }
   return LC_OK;
@@ -406,9 +471,11 @@ static int setup_slab_buffers(Prep *p, lc_Err *err)
 {
   const lc_SourceInfo *in = &p->src->info;
   p->slab_bytes = (size_t)in->dims[0] * in->dims[1] * p->opt->block * lc_voxel_size(in->type);
-  p->native[0] = malloc(p->slab_bytes);
-  p->native[1] = malloc(p->slab_bytes);
-  if (!p->native[0] || !p->native[1])
+  for (int b = 0; b < 2; b++) {
+    p->slabs[b].prep = p;
+    p->slabs[b].voxels = slab_alloc(p->slab_bytes);
+  }
+  if (!p->slabs[0].voxels || !p->slabs[1].voxels)
     return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
   p->nworkers = p->opt->threads > 0 ? p->opt->threads : lc_cpu_count();
   return LC_OK;
@@ -420,7 +487,7 @@ static void touch_slab_buffer(void *ctx, int worker, size_t index)
 {
   Prep *p = ctx;
   (void)worker;
-  memset(p->native[index], 0, p->slab_bytes);
+  memset(p->slabs[index].voxels, 0, p->slab_bytes);
 }
 
 static int setup(Prep *p, lc_Err *err)
@@ -440,22 +507,22 @@ static int setup(Prep *p, lc_Err *err)
   p->identity = lc_quant_is_identity(p->q, in);
   for (uint32_t k = 0; k < h->levels; k++)
     p->frames_capacity += ZSTD_compressBound((size_t)lc_brick_level_bytes(h, (int)k));
+  p->run_bytes = RUN_BLOCKS * p->frames_capacity;
 
   size_t row = (size_t)h->grid[0] * h->grid[1];
-  size_t slab_voxels = (size_t)in->dims[0] * in->dims[1] * h->block;
-  p->converted = p->identity ? NULL : malloc(slab_voxels * (size_t)p->bytes);
   int have_outputs = 1;
   for (int b = 0; b < 2; b++) {
-    p->outputs[b].blocks = calloc(row, sizeof *p->outputs[b].blocks);
-    p->outputs[b].frames = malloc(row * p->frames_capacity);
-    p->outputs[b].hists = malloc(row * h->bins * sizeof *p->outputs[b].hists);
-    have_outputs &= p->outputs[b].blocks && p->outputs[b].frames && p->outputs[b].hists;
+    Slab *slab = &p->slabs[b];
+    slab->blocks = calloc(row, sizeof *slab->blocks);
+    slab->frames = slab_alloc(frames_room(row, p->nworkers) * p->run_bytes);
+    slab->hists = malloc(row * h->bins * sizeof *slab->hists);
+    have_outputs &= slab->blocks && slab->frames && slab->hists;
   }
   p->zindex = malloc(sizeof *p->zindex * h->nblocks);
   p->slab_order = malloc(sizeof *p->slab_order * row);
   p->entries = malloc((size_t)lc_brick_entry_bytes(h->levels, h->bins) * ENTRY_RUN);
   p->iov = malloc(sizeof *p->iov * IOV_BATCH);
-  if ((!p->identity && !p->converted) || !have_outputs || !p->zindex || !p->slab_order || !p->entries ||
+  if (!have_outputs || !p->zindex || !p->slab_order || !p->entries ||
       !p->iov || zorder_index(h, p->zindex, p->slab_order) != 0)
     return lc_fail(err, LC_E_NOMEM, "%s: out of memory for a %ux%u slab", in->name, in->dims[0], in->dims[1]);
   return setup_workers(p, err);
@@ -464,24 +531,22 @@ static int setup(Prep *p, lc_Err *err)
 static void teardown(Prep *p)
 {
   for (int b = 0; b < 2; b++) {
-    free(p->outputs[b].blocks);
-    free(p->outputs[b].frames);
-    free(p->outputs[b].hists);
+    free(p->slabs[b].voxels);
+    free(p->slabs[b].blocks);
+    free(p->slabs[b].frames);
+    free(p->slabs[b].hists);
   }
   if (p->scratch)
     for (int w = 0; w < p->nworkers; w++) {
       lc_pyramid_scratch_free(p->scratch[w].pyramid);
-      free(p->scratch[w].frames);
       free(p->scratch[w].constant_frames);
+      free(p->scratch[w].converted);
       for (int k = 0; k < LC_MAX_LEVELS; k++) {
         ZSTD_freeCCtx(p->scratch[w].cctx[k]);
         free(p->scratch[w].levels[k]);
       }
     }
   free(p->scratch);
-  free(p->native[0]);
-  free(p->native[1]);
-  free(p->converted);
   free(p->zindex);
   free(p->slab_order);
   free(p->entries);
@@ -489,32 +554,42 @@ static void teardown(Prep *p)
   lc_atomic_abort(p->file);
 }
 
-/* The slab pass: while the workers compress slab s, this thread writes out
-   slab s - 1 and reads slab s + 1. */
+/* Reads the slab of first slice z into slab. */
+static int read_slab(Prep *p, Slab *slab, uint32_t z, lc_Err *err)
+{
+  const uint32_t nz = p->src->info.dims[2], B = p->h.block;
+  slab->z = z;
+  return lc_source_read(p->src, slab->voxels, nz - z < B ? nz - z : B, err);
+}
+
+/* The slab pass: this thread reads slab s + 1 and queues its blocks behind
+   slab s's, so the workers go from one to the other without waiting; then it
+   waits for slab s and writes it while they compress slab s + 1. */
 static int process_slabs(Prep *p, lc_Pool *pool, lc_Err *err)
 {
   const lc_SourceInfo *in = &p->src->info;
-  const uint32_t B = p->h.block, nz = in->dims[2];
+  const uint32_t B = p->h.block, nz = in->dims[2], nslabs = (nz + B - 1) / B;
   const size_t row = (size_t)p->h.grid[0] * p->h.grid[1];
   lc_Progress bar;
   lc_progress_begin(&bar, "prep", p->opt->progress);
-  int rc = lc_source_read(p->src, p->native[0], nz < B ? nz : B, err);
-  uint32_t s = 0;
-  for (; rc == LC_OK && s * B < nz; s++) {
-    const uint32_t z = s * B, slab_nz = nz - z < B ? nz - z : B, next = z + B;
-    p->slab_z = z;
-    p->slab = p->native[s % 2];
-    p->filling = &p->outputs[s % 2];
-    lc_pool_start(pool, compress_block, p, row);
-    if (s > 0) rc = write_slab_outputs(p, &p->outputs[(s - 1) % 2], z - B, err);
-    if (rc == LC_OK && next < nz)
-      rc = lc_source_read(p->src, p->native[(s + 1) % 2], nz - next < B ? nz - next : B, err);
+  int rc = read_slab(p, &p->slabs[0], 0, err);
+  if (rc == LC_OK) lc_pool_start(pool, compress_block, &p->slabs[0], row);
+  for (uint32_t s = 0; rc == LC_OK && s < nslabs; s++) {
+    Slab *slab = &p->slabs[s % 2], *next = &p->slabs[(s + 1) % 2];
+    if (s + 1 < nslabs && (rc = read_slab(p, next, (s + 1) * B, err)) == LC_OK)
+      lc_pool_start(pool, compress_block, next, row);
     lc_pool_wait(pool);
     if (rc == LC_OK && atomic_load(&p->compress_failed))
       rc = lc_fail(err, LC_E_NOMEM, "%s: zstd compression failed", in->name);
-    lc_progress_update(&bar, (uint64_t)(z + slab_nz) * lc_source_slice_bytes(in), p->h.input_bytes);
+    if (rc == LC_OK) rc = write_slab_outputs(p, slab, err);
+    /* Only the last slab left: flush what is written while the workers
+       compress it (sync_file_range does not flush the disk's cache), so that
+       the final fsync waits for one slab instead of the whole file. */
+    if (rc == LC_OK && s + 2 == nslabs && fdatasync(p->out) != 0)
+      rc = lc_fail(err, LC_E_IO, "%s: write failed: %s", p->tmp_path, strerror(errno));
+    const uint32_t done = slab->z + B < nz ? slab->z + B : nz;
+    lc_progress_update(&bar, (uint64_t)done * lc_source_slice_bytes(in), p->h.input_bytes);
   }
-  if (rc == LC_OK) rc = write_slab_outputs(p, &p->outputs[(s - 1) % 2], (s - 1) * B, err);
   lc_progress_end(&bar, p->h.input_bytes);
   return rc;
 }
