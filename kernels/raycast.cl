@@ -491,7 +491,8 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
    lane. II: a lane whose sample lies in its block's fast box (ii_sample's own
    test) keeps the vector trilinear value, which is what ii_sample returns
    there; near a face of a uniform block, cross_block_trilinear's arithmetic on
-   vectors; any other lane takes ii_sample, scalar. The same samples, the same
+   vectors; any other lane blends blocks as ii_sample does, on vectors too
+   (ii_blend_lanes). The same samples, the same
    sums as raycast (but for how the compiler fuses multiplies and adds). Lane
    state lives in arrays of LC_PACKET, read as vectors by vloadP and per lane by index; the loops over
    lanes in the sample are unrolled, so that its arrays become vectors built
@@ -507,6 +508,191 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define convert_intP LC_VEC(convert_int, LC_PACKET)
 #define as_uintP LC_VEC(as_uint, LC_PACKET)
 #define as_intP LC_VEC(as_int, LC_PACKET)
+
+/* For the helpers of the per-sample path: called out of line, their vector
+   arguments and result would go through memory. */
+#define LC_INLINE inline __attribute__((always_inline))
+
+/* any() on a lane mask (lanes -1 or 0) by or-ing its halves together: PoCL's
+   any() tests the lanes one by one, with a branch each. */
+static LC_INLINE int any_lane(intP mask)
+{
+#if LC_PACKET == 16
+  int8 m8 = mask.lo | mask.hi;
+  int4 m4 = m8.lo | m8.hi;
+#elif LC_PACKET == 8
+  int4 m4 = mask.lo | mask.hi;
+#elif LC_PACKET == 4
+  int4 m4 = mask;
+#endif
+#if LC_PACKET == 2
+  int2 m2 = mask;
+#else
+  int2 m2 = m4.lo | m4.hi;
+#endif
+  return (m2.x | m2.y) < 0;
+}
+
+/* A point per lane. */
+typedef struct LanePoint {
+  floatP x, y, z;
+} LanePoint;
+
+/* brick_fetch on the lanes in `lanes` (the others return 0): lane l's brick
+   at base[l] has edge n[l], q as brick_fetch's; an edge-1 brick reads its one
+   voxel 8 times. */
+static LC_INLINE floatP brick_fetch_lanes(global const LC_ATLAS_T *atlas, intP lanes, uintP base, intP n, LanePoint q)
+{
+  intP wide = n > 1;
+  floatP top = convert_floatP(n - 1);
+  floatP qx = clamp(q.x, (floatP)(0.0f), top), qy = clamp(q.y, (floatP)(0.0f), top);
+  floatP qz = clamp(q.z, (floatP)(0.0f), top);
+  intP ix = max(min(convert_intP(qx), n - 2), 0), iy = max(min(convert_intP(qy), n - 2), 0);
+  intP iz = max(min(convert_intP(qz), n - 2), 0);
+  floatP tx = qx - convert_floatP(ix), ty = qy - convert_floatP(iy), tz = qz - convert_floatP(iz);
+  intP dx = wide & 1, row = wide & n, slice = row * n;
+  uint p[LC_PACKET], px[LC_PACKET], py[LC_PACKET], pz[LC_PACKET];
+  vstoreP(base + as_uintP(ix + row * iy + slice * iz), 0, p);
+  vstoreP(as_uintP(dx), 0, px);
+  vstoreP(as_uintP(row), 0, py);
+  vstoreP(as_uintP(slice), 0, pz);
+  float c000[LC_PACKET], c100[LC_PACKET], c010[LC_PACKET], c110[LC_PACKET];
+  float c001[LC_PACKET], c101[LC_PACKET], c011[LC_PACKET], c111[LC_PACKET];
+  if (!any_lane(~lanes)) {
+#pragma unroll
+    for (int l = 0; l < LC_PACKET; l++) { /* unrolled, so that the arrays are vectors built lane by lane */
+      uint o = p[l], r = py[l], s = pz[l];
+      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
+      o += s;
+      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
+    }
+  } else {
+    /* A few lanes (II's blended samples that need this block): only theirs are read. */
+    int in[LC_PACKET], list[LC_PACKET], count = 0;
+    vstoreP(lanes, 0, in);
+    for (int l = 0; l < LC_PACKET; l++) {
+      list[count] = l;
+      count -= in[l];
+    }
+    floatP zero = 0.0f;
+    vstoreP(zero, 0, c000), vstoreP(zero, 0, c100), vstoreP(zero, 0, c010), vstoreP(zero, 0, c110);
+    vstoreP(zero, 0, c001), vstoreP(zero, 0, c101), vstoreP(zero, 0, c011), vstoreP(zero, 0, c111);
+    for (int j = 0; j < count; j++) {
+      int l = list[j];
+      uint o = p[l], r = py[l], s = pz[l];
+      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
+      o += s;
+      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
+    }
+  }
+  floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
+  floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
+  return mix(mix(c00, c10, ty), mix(c01, c11, ty), tz);
+}
+
+/* edge_weight per lane. */
+static floatP edge_weight_lanes(floatP rho, floatP delta_i, floatP delta_j)
+{
+  return clamp((rho + delta_i) / (delta_i + delta_j), 0.0f, 1.0f);
+}
+
+/* block_sample on the lanes in `lanes` (the others return 0): lane l's block
+   has grid coordinates (bx, by, bz)[l] and table entry fields offset[l] and
+   level[l]; its ray's sample k[l] lies at first + k step (L0 voxels). */
+static LC_INLINE floatP block_sample_lanes(global const LC_ATLAS_T *atlas, constant lc_FrameParams *fp, intP lanes,
+                                           uintP offset, uintP level, intP bx, intP by, intP bz, LanePoint first,
+                                           LanePoint step, floatP k)
+{
+  uintP lv = LC_REF_LEVEL(level);
+  floatP inv_scale = 1.0f / convert_floatP((uintP)(1u) << lv);
+  const int B = (int)fp->block;
+  /* brick_ray's first + k step, in the same order */
+  LanePoint q = {(first.x - convert_floatP(bx * B)) * inv_scale - 0.5f + k * (step.x * inv_scale),
+                 (first.y - convert_floatP(by * B)) * inv_scale - 0.5f + k * (step.y * inv_scale),
+                 (first.z - convert_floatP(bz * B)) * inv_scale - 0.5f + k * (step.z * inv_scale)};
+  return brick_fetch_lanes(atlas, lanes, offset, as_intP((uintP)fp->block >> lv), q);
+}
+
+/* The offset (want_level 0) or level field of table entry index[l] for each
+   lane l in `lanes` (the others read entry 0, which is there). */
+static LC_INLINE uintP ref_field_lanes(global const lc_BrickRef *bricks, intP index, intP lanes, int want_level)
+{
+  int at[LC_PACKET];
+  vstoreP(index & lanes, 0, at);
+  uint field[LC_PACKET];
+#pragma unroll
+  for (int l = 0; l < LC_PACKET; l++) field[l] = want_level ? bricks[at[l]].level : bricks[at[l]].offset;
+  return vloadP(0, field);
+}
+
+/* ii_sample's blended case on vectors, for the lanes in `lanes` (the others
+   return 0): lane l's sample k[l] lies at p[l] = first + k step and its own
+   block (table index own[l]) gives own_value[l] there. The same weights, sums
+   and fallback as ii_sample, but a block of weight 0 on every lane is not
+   sampled, a lane of weight 0 adds nothing, and with the shortcuts on, the own
+   block's sample is own_value (the same fetch). */
+static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
+                             constant lc_FrameParams *fp, intP lanes, LanePoint p, LanePoint first, LanePoint step,
+                             floatP k, intP own, floatP own_value)
+{
+  const float B = (float)fp->block;
+  const int gx = (int)fp->grid[0], gy = (int)fp->grid[1], gz = (int)fp->grid[2];
+  intP cx = convert_intP(floor(p.x / B + 0.5f)), cy = convert_intP(floor(p.y / B + 0.5f));
+  intP cz = convert_intP(floor(p.z / B + 0.5f));
+  floatP rx = (p.x - convert_floatP(cx) * B) / B, ry = (p.y - convert_floatP(cy) * B) / B;
+  floatP rz = (p.z - convert_floatP(cz) * B) / B;
+  intP bx[8], by[8], bz[8], index[8];
+  uintP level[8];
+  floatP delta[8];
+#pragma unroll
+  for (int m = 0; m < 8; m++) {
+    bx[m] = clamp(cx - 1 + (m & 1), 0, gx - 1);
+    by[m] = clamp(cy - 1 + ((m >> 1) & 1), 0, gy - 1);
+    bz[m] = clamp(cz - 1 + (m >> 2), 0, gz - 1);
+    index[m] = bx[m] + gx * (by[m] + gy * bz[m]);
+    level[m] = ref_field_lanes(bricks, index[m], lanes, 1);
+    /* ii_sample's 0.5 / (B >> l): a power of two, so a product gives it exactly */
+    delta[m] = convert_floatP((uintP)(1u) << LC_REF_BLEND_LEVEL(level[m])) * (0.5f / B);
+  }
+  floatP e12 = edge_weight_lanes(rx, delta[0], delta[1]), e34 = edge_weight_lanes(rx, delta[2], delta[3]);
+  floatP e56 = edge_weight_lanes(rx, delta[4], delta[5]), e78 = edge_weight_lanes(rx, delta[6], delta[7]);
+  floatP e13 = edge_weight_lanes(ry, delta[0], delta[2]), e24 = edge_weight_lanes(ry, delta[1], delta[3]);
+  floatP e57 = edge_weight_lanes(ry, delta[4], delta[6]), e68 = edge_weight_lanes(ry, delta[5], delta[7]);
+  floatP e15 = edge_weight_lanes(rz, delta[0], delta[4]), e26 = edge_weight_lanes(rz, delta[1], delta[5]);
+  floatP e37 = edge_weight_lanes(rz, delta[2], delta[6]), e48 = edge_weight_lanes(rz, delta[3], delta[7]);
+  floatP w[8];
+  w[0] = (1 - e12) * (1 - e13) * (1 - e15);
+  w[1] = e12 * (1 - e24) * (1 - e26);
+  w[2] = (1 - e34) * e13 * (1 - e37);
+  w[3] = e34 * e24 * (1 - e48);
+  w[4] = (1 - e56) * (1 - e57) * e15;
+  w[5] = e56 * (1 - e68) * e26;
+  w[6] = (1 - e78) * e57 * e37;
+  w[7] = e78 * e68 * e48;
+  floatP sum = 0.0f, wsum = 0.0f;
+#pragma unroll 1 /* one copy of the block fetch, not eight */
+  for (int m = 0; m < 8; m++) {
+    intP use = fp->shortcuts ? lanes & (w[m] > 0.0f) : lanes;
+    if (!any_lane(use)) continue;
+    intP fetch = fp->shortcuts ? use & (index[m] != own) : use;
+    floatP value = own_value;
+    if (any_lane(fetch))
+      value = select(value,
+                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0),
+                                        level[m], bx[m], by[m], bz[m], first, step, k),
+                     fetch);
+    sum += select((floatP)(0.0f), w[m] * value, use);
+    wsum += select((floatP)(0.0f), w[m], use);
+  }
+  intP fallback = lanes & ~(wsum > 0.0f);
+  floatP blend = sum / wsum;
+  if (any_lane(fallback))
+    blend = select(blend,
+                   block_sample_lanes(atlas, fp, fallback, ref_field_lanes(bricks, index[0], fallback, 0),
+                                      level[0], bx[0], by[0], bz[0], first, step, k),
+                   fallback);
+  return select((floatP)(0.0f), blend, lanes);
+}
 
 kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
                            global const lc_BrickRef *bricks, global const uchar *skip,
@@ -525,9 +711,9 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   float k_exit[LC_PACKET];
   uint offset[LC_PACKET], level[LC_PACKET], k[LC_PACKET], k_end[LC_PACKET], samples[LC_PACKET];
   int n[LC_PACKET], live[LC_PACKET], need[LC_PACKET], in_volume[LC_PACKET];
-  /* II: each lane's block (for ii_sample) and its fast box, read as vectors. */
+  /* II: each lane's block (its table index, own) and its fast box, read as vectors. */
   const int ii = fp->sampling == LC_SAMPLING_II, fast = ii && fp->shortcuts;
-  BlockView view[LC_PACKET];
+  int own[LC_PACKET];
   float lox[LC_PACKET], loy[LC_PACKET], loz[LC_PACKET], hix[LC_PACKET], hiy[LC_PACKET], hiz[LC_PACKET];
   float pfx[LC_PACKET], pfy[LC_PACKET], pfz[LC_PACKET], psx[LC_PACKET], psy[LC_PACKET], psz[LC_PACKET];
   uint blended[LC_PACKET];
@@ -539,7 +725,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     fx[l] = fy[l] = fz[l] = sx[l] = sy[l] = sz[l] = k_exit[l] = 0.0f;
     offset[l] = level[l] = k[l] = k_end[l] = samples[l] = blended[l] = 0;
     n[l] = 1;
-    uni[l] = 0;
+    uni[l] = own[l] = 0;
     lox[l] = loy[l] = loz[l] = 1.0f, hix[l] = hiy[l] = hiz[l] = 0.0f; /* empty until a run sets them */
     pfx[l] = ray[l].p_first.x, pfy[l] = ray[l].p_first.y, pfz[l] = ray[l].p_first.z;
     psx[l] = ray[l].p_step.x, psy[l] = ray[l].p_step.y, psz[l] = ray[l].p_step.z;
@@ -561,7 +747,8 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
           sx[l] = v.ray.step.x, sy[l] = v.ray.step.y, sz[l] = v.ray.step.z;
           offset[l] = v.offset, n[l] = v.n, level[l] = v.level;
           if (ii) {
-            view[l] = v;
+            int3 b = convert_int3(v.lo / (float)fp->block);
+            own[l] = b.x + (int)fp->grid[0] * (b.y + (int)fp->grid[1] * b.z);
             uni[l] = v.uniform ? -1 : 0;
             lox[l] = v.fast_lo.x, loy[l] = v.fast_lo.y, loz[l] = v.fast_lo.z;
             hix[l] = v.fast_hi.x, hiy[l] = v.fast_hi.y, hiz[l] = v.fast_hi.z;
@@ -569,48 +756,26 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
         }
     intP on = vloadP(0, live);
     if (!any(on)) break;
-    /* brick_fetch on every lane; an edge-1 brick reads its one voxel 8 times. */
     uintP kv = vloadP(0, k);
     floatP kf = convert_floatP(kv);
-    intP nv = vloadP(0, n), wide = nv > 1;
-    floatP top = convert_floatP(nv - 1);
-    floatP qx = clamp(vloadP(0, fx) + kf * vloadP(0, sx), (floatP)(0.0f), top);
-    floatP qy = clamp(vloadP(0, fy) + kf * vloadP(0, sy), (floatP)(0.0f), top);
-    floatP qz = clamp(vloadP(0, fz) + kf * vloadP(0, sz), (floatP)(0.0f), top);
-    intP ix = max(min(convert_intP(qx), nv - 2), 0), iy = max(min(convert_intP(qy), nv - 2), 0);
-    intP iz = max(min(convert_intP(qz), nv - 2), 0);
-    floatP tx = qx - convert_floatP(ix), ty = qy - convert_floatP(iy), tz = qz - convert_floatP(iz);
-    intP dx = wide & 1, row = wide & nv, slice = row * nv;
-    uint p[LC_PACKET], px[LC_PACKET], py[LC_PACKET], pz[LC_PACKET];
-    vstoreP(vloadP(0, offset) + as_uintP(ix + row * iy + slice * iz), 0, p);
-    vstoreP(as_uintP(dx), 0, px);
-    vstoreP(as_uintP(row), 0, py);
-    vstoreP(as_uintP(slice), 0, pz);
-    float c000[LC_PACKET], c100[LC_PACKET], c010[LC_PACKET], c110[LC_PACKET];
-    float c001[LC_PACKET], c101[LC_PACKET], c011[LC_PACKET], c111[LC_PACKET];
-#pragma unroll
-    for (int l = 0; l < LC_PACKET; l++) { /* unrolled, so that the arrays are vectors built lane by lane */
-      uint o = p[l], r = py[l], s = pz[l];
-      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
-      o += s;
-      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
-    }
-    floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
-    floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
-    floatP raw = mix(mix(c00, c10, ty), mix(c01, c11, ty), tz);
+    intP nv = vloadP(0, n);
+    LanePoint q = {vloadP(0, fx) + kf * vloadP(0, sx), vloadP(0, fy) + kf * vloadP(0, sy),
+                   vloadP(0, fz) + kf * vloadP(0, sz)};
+    floatP raw = brick_fetch_lanes(atlas, (intP)(-1), vloadP(0, offset), nv, q);
     if (ii) {
       /* ii_sample's fast-box test on vectors (pf + k ps is its p); the other
-         live lanes, near a face (or all, shortcuts off), take ii_sample. */
+         live lanes, near a face (or all, shortcuts off), blend blocks. */
       intP slow = on;
+      LanePoint first = {vloadP(0, pfx), vloadP(0, pfy), vloadP(0, pfz)};
+      LanePoint step = {vloadP(0, psx), vloadP(0, psy), vloadP(0, psz)};
+      floatP px_ = first.x + kf * step.x, py_ = first.y + kf * step.y, pz_ = first.z + kf * step.z;
       if (fast) {
-        floatP px_ = vloadP(0, pfx) + kf * vloadP(0, psx), py_ = vloadP(0, pfy) + kf * vloadP(0, psy);
-        floatP pz_ = vloadP(0, pfz) + kf * vloadP(0, psz);
         slow &= ~((px_ >= vloadP(0, lox)) & (py_ >= vloadP(0, loy)) & (pz_ >= vloadP(0, loz)) &
                   (px_ <= vloadP(0, hix)) & (py_ <= vloadP(0, hiy)) & (pz_ <= vloadP(0, hiz)));
         /* Uniform blocks (all of L0) near a face: cross_block_trilinear on
            vectors, since at L0 most passes have such a lane. */
         intP cross = slow & vloadP(0, uni);
-        if (any(cross)) {
+        if (any_lane(cross)) {
           uintP lv = vloadP(0, level);
           floatP inv = 1.0f / convert_floatP((uintP)(1u) << lv);
           intP cx = (int)fp->grid[0] * nv, cy = (int)fp->grid[1] * nv, cz = (int)fp->grid[2] * nv;
@@ -639,15 +804,10 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
           slow &= ~cross;
         }
       }
-      if (any(slow)) {
-        int sl[LC_PACKET];
-        float rw[LC_PACKET];
-        vstoreP(slow, 0, sl);
-        vstoreP(raw, 0, rw);
-        for (int l = 0; l < LC_PACKET; l++)
-          if (sl[l])
-            rw[l] = ii_sample(atlas, bricks, fp, &view[l], ray[l].p_first, ray[l].p_step, (float)k[l], &blended[l]);
-        raw = vloadP(0, rw);
+      if (any_lane(slow)) {
+        LanePoint p = {px_, py_, pz_};
+        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, vloadP(0, own), raw), slow);
+        vstoreP(vloadP(0, blended) + (as_uintP(slow) & 1u), 0, blended);
       }
     }
     floatP value = raw * fp->value_scale + fp->value_bias;

@@ -8,7 +8,7 @@
    step 0.5, and the median of B/A per frame.
 
      make build/bench/bench_kernel_ab
-     build/bench/bench_kernel_ab [-j] [-s] [-n] [-1] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
+     build/bench/bench_kernel_ab [-j] [-s] [-n] [-N] [-1] [-b RATIO] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
 
    e.g. A = kernels/ of a checkout of main, B = kernels/ of this one.
 
@@ -16,7 +16,11 @@
    With -j, B's frames are jittered, with -s lit (VTK's lighting): with A = B,
    what each costs. With -1, A casts one ray per work item where B casts the
    device's packets (lc_renderer_set_packet; unlit nb and ii frames): with A = B, what
-   packets gain. Frame 1 (kernel build, atlas upload) is left out. */
+   packets gain. With -N, A samples nb and B ii: with A = B, what ii costs over
+   nb (the issue's ratio). With -b R, each frame's levels are a hybrid selection (threshold
+   0) under a budget of 1/R of L0's bytes, as bench_peers.lua's R:1 frames
+   (mixed levels, where II blends blocks), in place of L0. Frame 1 (kernel
+   build, atlas upload) is left out. */
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -62,17 +66,38 @@ static lc_Camera orbit(const lc_BrickHeader *h, int i, int n)
   return c;
 }
 
+/* The hybrid policy's levels (threshold 0) for opt's frame under a budget of
+   1/ratio of L0's bytes as the selection counts them (bench_peers.lua's
+   budgets); lc_selection_free frees *sel. */
+static int select_budgeted(const lc_Brick *b, const lc_TF *tf, const lc_RenderOptions *opt, double ratio,
+                           lc_Selection *sel, lc_Err *err)
+{
+  lc_LodOptions lo = {.policy = LC_LOD_FIXED, .level = 0, .tf = tf, .camera = opt->camera, .width = opt->width,
+                      .height = opt->height};
+  lc_Selection full;
+  int rc = lc_lod_select(b, &lo, &full, err);
+  if (rc != LC_OK) return rc;
+  lo = (lc_LodOptions){.policy = LC_LOD_HYBRID, .budget_mb = (double)full.bytes / 1048576.0 / ratio, .tf = tf,
+                       .camera = opt->camera, .width = opt->width, .height = opt->height};
+  lc_selection_free(&full);
+  return lc_lod_select(b, &lo, sel, err);
+}
+
 int main(int argc, char **argv)
 {
-  int jitter_b = 0, lit_b = 0, nb = 0, one_ray_a = 0;
+  int jitter_b = 0, lit_b = 0, nb = 0, one_ray_a = 0, nb_a = 0;
+  double budget_ratio = 0;
   for (; argc > 1 && argv[1][0] == '-'; argc--, argv++) {
     jitter_b |= strcmp(argv[1], "-j") == 0;
     lit_b |= strcmp(argv[1], "-s") == 0;
     nb |= strcmp(argv[1], "-n") == 0;
     one_ray_a |= strcmp(argv[1], "-1") == 0;
+    nb_a |= strcmp(argv[1], "-N") == 0;
+    if (strcmp(argv[1], "-b") == 0 && argc > 2) budget_ratio = atof(argv[2]), argc--, argv++;
   }
   if (argc < 7 || (argc - 5) % 2) {
-    fprintf(stderr, "usage: bench_kernel_ab [-j] [-s] [-n] [-1] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]\n");
+    fprintf(stderr, "usage: bench_kernel_ab [-j] [-s] [-n] [-N] [-1] [-b RATIO] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF "
+                    "[FILE.lcv TF ...]\n");
     return 2;
   }
   const int frames = atoi(argv[3]), size = atoi(argv[4]);
@@ -87,9 +112,11 @@ int main(int argc, char **argv)
   }
   if (one_ray_a) lc_renderer_set_packet(r[0], 1);
   double *ms = malloc(sizeof *ms * 3 * (size_t)frames);
-  printf("kernel A %s%s, B %s%s%s: %dx%d, orbit of %d frames, L0, %s, step 0.5; kernel ms, frames 2..%d\n", argv[1],
+  char levels[64] = "L0";
+  if (budget_ratio > 0) snprintf(levels, sizeof levels, "hybrid under %g:1", budget_ratio);
+  printf("kernel A %s%s, B %s%s%s: %dx%d, orbit of %d frames, %s, %s, step 0.5; kernel ms, frames 2..%d\n", argv[1],
          one_ray_a ? " (one ray per work item)" : "", argv[2], jitter_b ? " jittered" : "", lit_b ? " lit" : "", size,
-         size, frames, nb ? "nb" : "ii", frames);
+         size, frames, levels, nb_a ? "A nb, B ii" : nb ? "nb" : "ii", frames);
   for (int f = 5; f + 1 < argc; f += 2) {
     lc_Brick *b = lc_brick_open(argv[f], &err);
     lc_TF tf;
@@ -104,9 +131,16 @@ int main(int argc, char **argv)
       opt.tf = &tf;
       opt.camera = orbit(lc_brick_header(b), i, frames);
       opt.sampling = nb ? LC_NB : LC_II;
+      lc_Selection sel = {0};
+      if (budget_ratio > 0 && select_budgeted(b, &tf, &opt, budget_ratio, &sel, &err) != LC_OK) {
+        fprintf(stderr, "%s, frame %d: %s\n", argv[f], i + 1, err.msg);
+        return 1;
+      }
+      opt.levels = sel.levels;
       double t[2];
       for (int k = 0; k < 2; k++) {
         opt.jitter = k == 1 && jitter_b;
+        if (nb_a) opt.sampling = k == 0 ? LC_NB : LC_II;
         opt.shading = lc_shading_defaults();
         opt.shading.on = k == 1 && lit_b;
         lc_Image *img = NULL;
@@ -118,6 +152,7 @@ int main(int argc, char **argv)
         t[k] = st.ms_render;
         lc_image_free(img);
       }
+      lc_selection_free(&sel);
       if (i == 0) continue;
       ms[n] = t[0], ms[frames + n] = t[1], ms[2 * frames + n] = t[1] / t[0];
       n++;

@@ -430,6 +430,23 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
   free(board);
 }
 
+/* The hybrid policy's levels (threshold 0) for opt's frame under a budget of
+   1/ratio of L0's bytes, as bench_peers.lua's R:1 frames (lc_selection_free
+   frees *sel). */
+static int select_budgeted(const lc_Brick *b, const lc_TF *tf, const lc_RenderOptions *opt, double ratio,
+                           lc_Selection *sel, lc_Err *err)
+{
+  lc_LodOptions lo = {.policy = LC_LOD_FIXED, .level = 0, .tf = tf, .camera = opt->camera, .width = opt->width,
+                      .height = opt->height};
+  lc_Selection full;
+  int rc = lc_lod_select(b, &lo, &full, err);
+  if (rc != LC_OK) return rc;
+  lo = (lc_LodOptions){.policy = LC_LOD_HYBRID, .budget_mb = (double)full.bytes / 1048576.0 / ratio, .tf = tf,
+                       .camera = opt->camera, .width = opt->width, .height = opt->height};
+  lc_selection_free(&full);
+  return lc_lod_select(b, &lo, sel, err);
+}
+
 /* opt rendered by packets of `width` rays per work item (1: one ray per item). */
 static int render_packet(lc_Brick *b, const lc_RenderOptions *opt, int width, lc_Image **img, lc_RenderStats *st,
                          lc_Err *err)
@@ -443,8 +460,12 @@ static int render_packet(lc_Brick *b, const lc_RenderOptions *opt, int width, lc
 /* The packet kernel (NB and II frames on CPUs) against the one-ray kernel, per
    packet width: at L0, on a checkerboard of L0 and L2 and one of L0 and L4
    (bricks of one voxel), adaptive on the first checkerboard, jittered at L0,
-   II at L0 and on both checkerboards, each with the shortcuts (empty-space
-   skipping) on and off, at a size that leaves partial tiles. The same rays in
+   II at L0, on both checkerboards and on a hybrid selection under an 8:1
+   budget (several levels side by side, and culled blocks, whose stand-ins
+   blend as L0: what II's vector blend must weigh as ii_sample does; a blend
+   that took a stand-in's own level for its half voxel passes the
+   checkerboards but moves this case's pixels by 28 dE76), each with
+   the shortcuts (empty-space skipping) on and off, at a size that leaves partial tiles. The same rays in
    the box, the samples and the blended II samples within 1e-5 of each other and
    no pixel more than 1 dE76 apart: under -cl-fast-relaxed-math the compiler
    fuses multiplies and adds differently in vector code, so a sum may differ in
@@ -462,15 +483,24 @@ static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_
   lc_RenderOptions base = options_for(b, tf, dir, dist, 128);
   base.width = 125, base.height = 97;
   uint8_t *board2 = checkerboard(h, 2), *board4 = checkerboard(h, 4);
+  lc_Err err = {0};
+  lc_Selection mixed = {0};
+  CHECK(select_budgeted(b, tf, &base, 8, &mixed, &err) == LC_OK, "%s: hybrid selection under 8:1: %s", name, err.msg);
+  if (mixed.levels) {
+    int levels = 0;
+    for (int l = 0; l < LC_MAX_LEVELS; l++) levels += mixed.blocks_per_level[l] > 0;
+    CHECK(levels >= 3 && mixed.culled > 0, "%s: the 8:1 selection has %d levels and %u culled blocks: too plain a case",
+          name, levels, mixed.culled);
+  }
   struct { const char *what; const uint8_t *levels; int adaptive, jitter; lc_Sampling sampling; } cases[] = {
       {"nb L0", NULL, 0, 0, LC_NB},           {"nb L0 jittered", NULL, 0, 1, LC_NB},
       {"nb L0/L2", board2, 0, 0, LC_NB},      {"nb L0/L2 adaptive", board2, 1, 0, LC_NB},
       {"nb L0/L4", board4, 0, 0, LC_NB},      {"ii L0", NULL, 0, 0, LC_II},
       {"ii L0/L2", board2, 0, 0, LC_II},      {"ii L0/L4", board4, 0, 0, LC_II},
+      {"ii hybrid 8:1", mixed.levels, 0, 0, LC_II},
   };
   const size_t nb_l0l2 = 2, ii_l0l2 = 6; /* the cases compared across */
   const int widths[] = {4, 8, 16};
-  lc_Err err = {0};
   lc_Image *l0 = NULL, *nb_board2 = NULL;
   for (size_t c = 0; c < sizeof cases / sizeof cases[0]; c++)
     for (int shortcuts = 1; shortcuts >= 0; shortcuts--) {
@@ -540,6 +570,7 @@ static void test_packet_matches_one_ray(lc_Brick *b, const char *name, const lc_
   lc_image_free(nb_board2);
   free(board2);
   free(board4);
+  lc_selection_free(&mixed);
 }
 
 /* Empty-space skipping by cells: in a 32^3 volume of zeros with one 4^3 cube
