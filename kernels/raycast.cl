@@ -669,17 +669,22 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
   w[5] = e56 * (1 - e68) * e26;
   w[6] = (1 - e78) * e57 * e37;
   w[7] = e78 * e68 * e48;
+  /* The blocks that some lane weighs, as bits, visited in order (ii_sample's
+     sum): the loop branches once per block used, not on each of the 8, and
+     holds one copy of the block fetch. */
+  uint used = 0;
+#pragma unroll
+  for (int m = 0; m < 8; m++) used |= (uint)any_lane(fp->shortcuts ? lanes & (w[m] > 0.0f) : lanes) << m;
   floatP sum = 0.0f, wsum = 0.0f;
-#pragma unroll 1 /* one copy of the block fetch, not eight */
-  for (int m = 0; m < 8; m++) {
+  for (uint bits = used; bits; bits &= bits - 1) {
+    int m = 31 - clz(bits & (~bits + 1u)); /* the lowest bit */
     intP use = fp->shortcuts ? lanes & (w[m] > 0.0f) : lanes;
-    if (!any_lane(use)) continue;
     intP fetch = fp->shortcuts ? use & (index[m] != own) : use;
     floatP value = own_value;
     if (any_lane(fetch))
       value = select(value,
-                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0),
-                                        level[m], bx[m], by[m], bz[m], first, step, k),
+                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0), level[m], bx[m],
+                                        by[m], bz[m], first, step, k),
                      fetch);
     sum += select((floatP)(0.0f), w[m] * value, use);
     wsum += select((floatP)(0.0f), w[m], use);
