@@ -851,8 +851,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
           sx[l] = v.ray.step.x, sy[l] = v.ray.step.y, sz[l] = v.ray.step.z;
           offset[l] = v.offset, n[l] = v.n, level[l] = v.level;
           if (ii) {
-            int3 b = convert_int3(v.lo / (float)fp->block);
-            own[l] = b.x + (int)fp->grid[0] * (b.y + (int)fp->grid[1] * b.z);
+            own[l] = (int)block_index(fp, convert_int3(v.lo / (float)fp->block));
             uni[l] = v.uniform ? -1 : 0;
             lox[l] = v.fast_lo.x, loy[l] = v.fast_lo.y, loz[l] = v.fast_lo.z;
             hix[l] = v.fast_hi.x, hiy[l] = v.fast_hi.y, hiz[l] = v.fast_hi.z;
