@@ -418,14 +418,16 @@ static int cell_skipped(ulong mask, int3 c)
 }
 
 /* The ray's next run of samples from sample *k on, at most samples_left of
-   them: the block that sample *k lies in (the cell, where some of the block's
-   cells are skipped). skip[i] bit c: cell c of block i (lc_shared.h) is culled,
-   or every value reconstruction there can mix is fully transparent under the
-   TF, so its samples would add nothing: *k jumps to the first sample past it
-   (the same sample positions as without the jump); all ones skips the whole block.
-   Sets *v, *k_end (the run is k < *k_end, but at least one sample, so rounding
-   at a face cannot stall the ray) and *k_block_exit (where the block ends, in
-   samples); returns 0 when the ray leaves the box first. */
+   them, in the block that sample *k lies in. skip[i] bit c: cell c of block i
+   (lc_shared.h) is culled, or every value reconstruction there can mix is
+   fully transparent under the TF, so its samples would add nothing; all ones
+   skips the whole block. Skipped space is walked as a DDA, on through blocks
+   skipped whole and through a block's cells skipped, and *k jumps to the first
+   sample past it (the same sample positions as without the jump); a run goes
+   on through the block's cells that are not skipped. Sets *v, *k_end (the run
+   is k < *k_end, but at least one sample, so rounding at a face cannot stall
+   the ray) and *k_block_exit (where the block ends, in samples); returns 0
+   when the ray leaves the box first. */
 static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const ulong *skip,
                     const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
 {
