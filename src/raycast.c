@@ -51,6 +51,9 @@ struct lc_Renderer {
   lc_TfBake baked;
   double *priority, priority_eye[3];
   uint64_t priority_brick;      /* 0: none */
+  uint64_t *skip;               /* the last frame's skip masks (per row-major block), which hold
+                                   while its TF tables and resident blocks do */
+  uint32_t skip_blocks;         /* their count; 0: none to reuse */
   int no_caching;               /* lc_renderer_set_caching(r, 0): nothing reused (tests, benchmarks) */
 };
 
@@ -165,6 +168,7 @@ void lc_renderer_free(lc_Renderer *r)
   lc_resident_free(r->resident);
   lc_tf_bake_free(&r->baked);
   free(r->priority);
+  free(r->skip);
   lc_stream_free(r->stream);
   lc_brick_close(r->streamed);
   release_plain_kernels(r);
@@ -568,7 +572,6 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   lc_RenderStats st = {0};
   lc_CameraBasis cam;
   uint8_t *levels = NULL, *culled = NULL;
-  uint64_t *skip = NULL;
   uint32_t *row_samples = NULL;
   lc_Image *img = NULL;
   double t_start = lc_now(), t = t_start;
@@ -584,7 +587,12 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
 
   levels = malloc(h->nblocks);
   culled = malloc(h->nblocks);
-  skip = malloc(sizeof *skip * h->nblocks);
+  if (r->skip_blocks != h->nblocks) {
+    free(r->skip);
+    r->skip = malloc(sizeof *r->skip * h->nblocks);
+    r->skip_blocks = 0;
+  }
+  uint64_t *skip = r->skip;
   const int tables = opt->adaptive ? (int)h->levels : 1;
   row_samples = calloc(ROW_COUNTS * (size_t)opt->height, sizeof *row_samples);
   img = lc_image_new(opt->width, opt->height, err);
@@ -607,17 +615,23 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
                               (uint32_t)tables, preint_size, &st.tf_reused, err)) != LC_OK)
     goto done;
   const float *tf_table = r->baked.table;
+  /* The masks depend on the TF tables and on the resident blocks alone. */
+  const int reuse = r->skip_blocks == h->nblocks && st.tf_reused && st.atlas_reused && !r->no_caching;
+  r->skip_blocks = 0;
   if (r->no_shortcuts) memset(skip, 0, sizeof *skip * h->nblocks);
-  else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size,
-                                preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
-                                err)) != LC_OK)
-    goto done;
-  /* Pre-integrated frames skip whole blocks only: a segment mixes the values
-     between its two samples, and with cells of a quarter block that let
-     pixels of the thin-shell test move by up to 24 dE76 against skipping
-     nothing (whole blocks: none). */
-  for (uint32_t i = 0; i < h->nblocks; i++)
-    skip[i] = culled[i] || skip[i] == UINT64_MAX ? UINT64_MAX : preint_size ? 0 : skip[i];
+  else if (!reuse) {
+    if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size,
+                             preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
+                             err)) != LC_OK)
+      goto done;
+    /* Pre-integrated frames skip whole blocks only: a segment mixes the values
+       between its two samples, and with cells of a quarter block that let
+       pixels of the thin-shell test move by up to 24 dE76 against skipping
+       nothing (whole blocks: none). */
+    for (uint32_t i = 0; i < h->nblocks; i++)
+      skip[i] = culled[i] || skip[i] == UINT64_MAX ? UINT64_MAX : preint_size ? 0 : skip[i];
+  }
+  r->skip_blocks = r->no_shortcuts ? 0 : h->nblocks;
   st.ms_upload = ms_since(t);
 
   lc_FrameParams fp;
@@ -637,7 +651,6 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
 done:
   free(levels);
   free(culled);
-  free(skip);
   free(row_samples);
   if (rc != LC_OK) {
     lc_image_free(img);
