@@ -616,13 +616,14 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
     goto done;
   const float *tf_table = r->baked.table;
   /* The masks depend on the TF tables and on the resident blocks alone. */
-  const int reuse = r->skip_blocks == h->nblocks && st.tf_reused && st.atlas_reused && !r->no_caching;
+  const int reuse = r->skip_blocks == h->nblocks && st.tf_reused && st.atlas_reused && !r->no_caching &&
+                    !r->no_shortcuts;
   r->skip_blocks = 0;
-  if (r->no_shortcuts) memset(skip, 0, sizeof *skip * h->nblocks);
-  else if (!reuse) {
-    if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size,
-                             preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
-                             err)) != LC_OK)
+  if (!reuse) {
+    if (r->no_shortcuts) memset(skip, 0, sizeof *skip * h->nblocks);
+    else if ((rc = classify_cells(h, r->resident, tf_table, opt->tf_size,
+                                  preint_size ? (int)ceil((opt->tf_size - 1.0) / (preint_size - 1.0)) + 1 : 1, skip,
+                                  err)) != LC_OK)
       goto done;
     /* Pre-integrated frames skip whole blocks only: a segment mixes the values
        between its two samples, and with cells of a quarter block that let

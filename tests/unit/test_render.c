@@ -624,6 +624,50 @@ static void test_cell_skipping(void)
   check_cell_skipping("inner cube", inner_cube, 20);
 }
 
+/* The skip masks a frame reuses from the one before (same TF tables, same
+   resident blocks) must not outlive either: the corner cube under a TF that
+   hides everything, then under one that shows it, then at L1, each the image
+   of a renderer that reuses nothing. */
+static void test_skip_reuse(void)
+{
+  lc_Brick *b = prep_made("corner cube", 32, "1 1 1", corner_cube);
+  if (!b) return;
+  lc_TF hidden, shown;
+  const double none[2][5] = {{0, 1, 1, 1, 0}, {1, 1, 1, 1, 0}};
+  const double cube[3][5] = {{0, 0, 0, 0, 0}, {0.3, 1, 0.5, 0.2, 0}, {1, 1, 0.9, 0.8, 0.6}};
+  lc_Err err = {0};
+  lc_tf_init(&hidden, none, 2, 0, &err);
+  lc_tf_init(&shown, cube, 3, 0, &err);
+  const double dir3[3] = {0.6, -0.64, 0.48};
+  const lc_TF *tfs[3] = {&hidden, &shown, &shown};
+  const int level[3] = {0, 0, 1};
+  lc_Image *reused[3] = {NULL, NULL, NULL};
+  int rc = LC_OK;
+  for (int f = 0; f < 3 && rc == LC_OK; f++) { /* one after the other, each reusing what it can */
+    lc_RenderOptions opt = options_for(b, tfs[f], dir3, 4.0, 96);
+    opt.level = level[f];
+    rc = lc_render(renderer, b, &opt, &reused[f], NULL, &err);
+  }
+  lc_renderer_set_caching(renderer, 0);
+  for (int f = 0; f < 3 && rc == LC_OK; f++) {
+    lc_RenderOptions opt = options_for(b, tfs[f], dir3, 4.0, 96);
+    opt.level = level[f];
+    lc_Image *fresh = NULL;
+    lc_DiffStats d;
+    rc = lc_render(renderer, b, &opt, &fresh, NULL, &err);
+    if (rc == LC_OK) rc = lc_image_diff(reused[f], fresh, &d, NULL, &err);
+    if (rc == LC_OK) {
+      printf("  skip masks reused, frame %d: max dE76 %.3f against nothing reused\n", f, d.de76_max);
+      CHECK(d.de76_max <= 0.5, "skip reuse, frame %d: a pixel moves by %.3f", f, d.de76_max);
+    }
+    lc_image_free(fresh);
+  }
+  lc_renderer_set_caching(renderer, 1);
+  CHECK(rc == LC_OK, "skip reuse: %s", err.msg);
+  for (int f = 0; f < 3; f++) lc_image_free(reused[f]);
+  lc_brick_close(b);
+}
+
 /* Adaptive sampling: at L0 it is fixed sampling bit for bit; at a uniform L1
    it takes about half the samples and stays within a stated Delta E of fixed
    sampling at L1 (make figure-sampling compares mixed levels with the
@@ -1242,6 +1286,7 @@ int main(void)
   if (chest) test_packet_matches_one_ray(chest, "chest (u8)", &skin_bone, oblique, 2.0);
   if (head) test_packet_matches_one_ray(head, "CT head (u16)", &bone, oblique, 1.5);
   test_cell_skipping();
+  test_skip_reuse();
   test_constant_volume();
   test_sample_cap();
   test_anisotropic_spacing(&vessels);
