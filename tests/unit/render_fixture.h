@@ -1,6 +1,7 @@
 /* What the renderer suites (test_render, test_shading, test_preint) share:
    their scratch folder and renderer, renderers on the test's device, brick
-   files made by prep, and cameras set in a volume's own frame. Included once per suite, after check.h. */
+   files made by prep, cameras set in a volume's own frame, checkerboards of
+   levels, and frames with and without the shortcuts. Included once per suite, after check.h. */
 #ifndef LC_RENDER_FIXTURE_H
 #define LC_RENDER_FIXTURE_H
 
@@ -8,6 +9,7 @@
 #include <stdlib.h>
 
 #include "lodcast.h"
+#include "render.h"
 #include "space.h"
 
 static char tmpdir[1024];
@@ -64,6 +66,29 @@ static inline lc_Renderer *new_renderer(double cache_mb, lc_Err *err)
   snprintf(kernels, sizeof kernels, "%s/kernels", data && *data ? data : ".");
   const lc_RendererConfig cfg = {.device = getenv("LODCAST_DEVICE"), .kernel_dir = kernels, .cache_mb = cache_mb};
   return lc_renderer_new(&cfg, err);
+}
+
+/* Levels per row-major block: 0 and `coarse` in a 3D checkerboard. */
+static inline uint8_t *checkerboard(const lc_BrickHeader *h, int coarse)
+{
+  uint8_t *levels = malloc(h->nblocks);
+  for (uint32_t z = 0, i = 0; z < h->grid[2]; z++)
+    for (uint32_t y = 0; y < h->grid[1]; y++)
+      for (uint32_t x = 0; x < h->grid[0]; x++, i++) levels[i] = (uint8_t)(((x + y + z) & 1) ? coarse : 0);
+  return levels;
+}
+
+/* opt rendered with the shortcuts (fast) and by the general path, which
+   takes none, and their difference; sf and sg may be NULL. */
+static inline int render_fast_and_general(lc_Brick *b, const lc_RenderOptions *opt, lc_Image **fast,
+                                          lc_Image **general, lc_RenderStats *sf, lc_RenderStats *sg, lc_DiffStats *d,
+                                          lc_Err *err)
+{
+  int rc = lc_render(renderer, b, opt, fast, sf, err);
+  lc_renderer_set_shortcuts(renderer, 0);
+  if (rc == LC_OK) rc = lc_render(renderer, b, opt, general, sg, err);
+  lc_renderer_set_shortcuts(renderer, 1);
+  return rc == LC_OK ? lc_image_diff(*fast, *general, d, NULL, err) : rc;
 }
 
 #endif

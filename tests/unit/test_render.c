@@ -337,15 +337,6 @@ static void test_sample_cap(void)
   lc_brick_close(b);
 }
 
-/* Levels alternating 0 and `coarse` like a 3D checkerboard. */
-static uint8_t *checkerboard(const lc_BrickHeader *h, int coarse)
-{
-  uint8_t *levels = malloc(h->nblocks);
-  for (uint32_t z = 0, i = 0; z < h->grid[2]; z++)
-    for (uint32_t y = 0; y < h->grid[1]; y++)
-      for (uint32_t x = 0; x < h->grid[0]; x++, i++) levels[i] = (uint8_t)(((x + y + z) & 1) ? coarse : 0);
-  return levels;
-}
 
 static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, const double dir[3], double dist)
 {
@@ -370,17 +361,6 @@ static void test_ii_beats_nb(lc_Brick *b, const char *name, const lc_TF *tf, con
   }
   free(levels);
   lc_reference_free(ref);
-}
-
-/* The image with the shortcuts and on the general path, and how far apart they are. */
-static int render_fast_and_general(lc_Brick *b, const lc_RenderOptions *opt, lc_Image **fast, lc_Image **general,
-                                   lc_RenderStats *sf, lc_RenderStats *sg, lc_DiffStats *d, lc_Err *err)
-{
-  int rc = lc_render(renderer, b, opt, fast, sf, err);
-  lc_renderer_set_shortcuts(renderer, 0);
-  if (rc == LC_OK) rc = lc_render(renderer, b, opt, general, sg, err);
-  lc_renderer_set_shortcuts(renderer, 1);
-  return rc == LC_OK ? lc_image_diff(*fast, *general, d, NULL, err) : rc;
 }
 
 /* The shortcuts (II's margins and uniform neighbourhoods, empty-space

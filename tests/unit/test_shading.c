@@ -462,10 +462,7 @@ static void test_gradient_opacity(void)
 static void test_shortcuts(lc_Brick *b, const lc_TF *tf)
 {
   const lc_BrickHeader *h = lc_brick_header(b);
-  uint8_t *board = malloc(h->nblocks);
-  for (uint32_t z = 0, i = 0; z < h->grid[2]; z++)
-    for (uint32_t y = 0; y < h->grid[1]; y++)
-      for (uint32_t x = 0; x < h->grid[0]; x++, i++) board[i] = (uint8_t)(((x + y + z) & 1) ? 2 : 0);
+  uint8_t *board = checkerboard(h, 2);
   const double dir[3] = {-0.6, 0.64, -0.48};
   for (int s = 0; s < 2; s++) {
     lc_RenderOptions opt = shaded_options(b, tf, dir, 0, 96);
@@ -474,12 +471,8 @@ static void test_shortcuts(lc_Brick *b, const lc_TF *tf)
     opt.gradient_opacity = (lc_GradientOpacity){.on = 1, .lo = 2, .hi = 30};
     lc_Image *fast = NULL, *general = NULL;
     lc_Err err = {0};
-    int rc = lc_render(renderer, b, &opt, &fast, NULL, &err);
-    lc_renderer_set_shortcuts(renderer, 0);
-    if (rc == LC_OK) rc = lc_render(renderer, b, &opt, &general, NULL, &err);
-    lc_renderer_set_shortcuts(renderer, 1);
     lc_DiffStats d;
-    if (rc == LC_OK) rc = lc_image_diff(fast, general, &d, NULL, &err);
+    int rc = render_fast_and_general(b, &opt, &fast, &general, NULL, NULL, &d, &err);
     CHECK(rc == LC_OK, "shortcuts: %s", err.msg);
     if (rc == LC_OK) {
       printf("  lit checkerboard L0/L2, %s: shortcuts vs general path max dE76 %.3f\n", s ? "II" : "NB", d.de76_max);
