@@ -76,6 +76,12 @@ typedef struct lc_BrickRef {
                              level l (2^l / 2B of the block) inside it (src/resident.c) */
   lc_u32 uniform;         /* 1 when this block and its 26 neighbours share one level, where II
                              is plain trilinear on that level */
+  lc_u32 group_blend[8];  /* per octant o of the block (o = ox + 2 oy + 4 oz, 1 for the upper half
+                             along an axis): the blend levels (bits 8-15 of level) of the 2x2x2
+                             blocks II weighs there, around the block corner nearest the sample,
+                             block m (numbered as in ii_sample) in bits 4m..4m+3; a neighbour
+                             outside the volume is the block II clamps it to. One read in place
+                             of eight for II's weights. */
 } lc_BrickRef;
 
 #define LC_REF_LEVEL(level) ((level) & 0xffu)

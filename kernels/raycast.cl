@@ -140,15 +140,18 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   (*blended)++;
 
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
-  int3 corner = convert_int3(floor(p / B + 0.5f));
+  int3 corner = convert_int3(floor(p / B + 0.5f)), own = convert_int3(v->lo / B);
   float3 rho = (p - convert_float3(corner) * B) / B;
+  /* the corner is own's or the next one along each axis: which, is the octant */
+  uint octant = (uint)(corner.x > own.x) | (uint)(corner.y > own.y) << 1 | (uint)(corner.z > own.z) << 2;
+  uint group = bricks[block_index(fp, own)].group_blend[octant];
   int3 b[8];
   lc_BrickRef ref[8];
   float delta[8];
   for (int m = 0; m < 8; m++) {
     b[m] = clamp(corner - 1 + (int3)(m & 1, (m >> 1) & 1, m >> 2), (int3)(0), gmax);
     ref[m] = bricks[(uint)b[m].x + fp->grid[0] * ((uint)b[m].y + fp->grid[1] * (uint)b[m].z)];
-    delta[m] = 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(ref[m].level));
+    delta[m] = 0.5f / (float)(fp->block >> (group >> (4 * m) & 15u));
   }
   /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
   float e12 = edge_weight(rho.x, delta[0], delta[1]), e34 = edge_weight(rho.x, delta[2], delta[3]);
@@ -734,7 +737,7 @@ static LC_INLINE uintP ref_field_lanes(global const lc_BrickRef *bricks, intP in
    block's sample is own_value (the same fetch). */
 static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
                              constant lc_FrameParams *fp, intP lanes, LanePoint p, LanePoint first, LanePoint step,
-                             floatP k, intP own, floatP own_value)
+                             floatP k, intP own, intP ox, intP oy, intP oz, floatP own_value)
 {
   const float B = (float)fp->block;
   const int gx = (int)fp->grid[0], gy = (int)fp->grid[1], gz = (int)fp->grid[2];
@@ -742,8 +745,15 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
   intP cz = convert_intP(floor(p.z / B + 0.5f));
   floatP rx = (p.x - convert_floatP(cx) * B) / B, ry = (p.y - convert_floatP(cy) * B) / B;
   floatP rz = (p.z - convert_floatP(cz) * B) / B;
+  /* ii_sample's octant, and the blend levels of the 8 blocks in one read per lane */
+  intP octant = -((cx > ox) + 2 * (cy > oy) + 4 * (cz > oz));
+  int at[LC_PACKET];
+  uint groups[LC_PACKET];
+  vstoreP(((own * 8 + octant) & lanes), 0, at);
+#pragma unroll
+  for (int l = 0; l < LC_PACKET; l++) groups[l] = bricks[at[l] >> 3].group_blend[at[l] & 7];
+  uintP group = vloadP(0, groups);
   intP bx[8], by[8], bz[8], index[8];
-  uintP level[8];
   floatP delta[8];
 #pragma unroll
   for (int m = 0; m < 8; m++) {
@@ -751,9 +761,8 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
     by[m] = clamp(cy - 1 + ((m >> 1) & 1), 0, gy - 1);
     bz[m] = clamp(cz - 1 + (m >> 2), 0, gz - 1);
     index[m] = bx[m] + gx * (by[m] + gy * bz[m]);
-    level[m] = ref_field_lanes(bricks, index[m], lanes, 1);
     /* ii_sample's 0.5 / (B >> l): a power of two, so a product gives it exactly */
-    delta[m] = convert_floatP((uintP)(1u) << LC_REF_BLEND_LEVEL(level[m])) * (0.5f / B);
+    delta[m] = convert_floatP((uintP)(1u) << (group >> (4 * m) & 15u)) * (0.5f / B);
   }
   floatP e12 = edge_weight_lanes(rx, delta[0], delta[1]), e34 = edge_weight_lanes(rx, delta[2], delta[3]);
   floatP e56 = edge_weight_lanes(rx, delta[4], delta[5]), e78 = edge_weight_lanes(rx, delta[6], delta[7]);
@@ -784,8 +793,9 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
     floatP value = own_value;
     if (any_lane(fetch))
       value = select(value,
-                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0), level[m], bx[m],
-                                        by[m], bz[m], first, step, k),
+                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0),
+                                        ref_field_lanes(bricks, index[m], fetch, 1), bx[m], by[m], bz[m], first,
+                                        step, k),
                      fetch);
     sum += select((floatP)(0.0f), w[m] * value, use);
     wsum += select((floatP)(0.0f), w[m], use);
@@ -795,7 +805,8 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
   if (any_lane(fallback))
     blend = select(blend,
                    block_sample_lanes(atlas, fp, fallback, ref_field_lanes(bricks, index[0], fallback, 0),
-                                      level[0], bx[0], by[0], bz[0], first, step, k),
+                                      ref_field_lanes(bricks, index[0], fallback, 1), bx[0], by[0], bz[0], first,
+                                      step, k),
                    fallback);
   return select((floatP)(0.0f), blend, lanes);
 }
@@ -808,65 +819,77 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   uint x0 = get_global_id(0) * cols, y0 = get_global_id(1) * LC_PACKET_ROWS;
   if (x0 >= fp->width || y0 >= fp->height) return;
   PixelRay ray[LC_PACKET];
-  /* Per lane: the run's brick ray (first, step), brick (offset, edge n, level),
-     where the block ends (k_exit) and the run (k < k_end); live: -1 while the
-     ray marches, need: -1 when it needs its next run. A lane that is not live
-     keeps a valid brick (at first voxel 0 of edge 1), so its reads stay in the
-     atlas, and adds nothing. */
-  float fx[LC_PACKET], fy[LC_PACKET], fz[LC_PACKET], sx[LC_PACKET], sy[LC_PACKET], sz[LC_PACKET];
+  /* Per lane, as vectors: the run's brick ray (first, step), brick (offset,
+     edge n, level) and the run (k < k_end); live: -1 while the ray marches.
+     A lane that is not live keeps a valid brick (at first voxel 0 of edge 1),
+     so its reads stay in the atlas, and adds nothing. A new run goes into its
+     lane by a select, not a store into an array read back as a vector: a
+     vector load over a narrower store that has not yet reached the cache
+     waits for it, and most passes start a run. What scalar code reads per
+     lane is in arrays too: k, where the block ends (k_exit), level, samples
+     and need (-1 when the lane needs its next run). */
+  floatP fx = 0.0f, fy = 0.0f, fz = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f;
+  uintP offset = 0, level = 0, kv = 0, k_end = 0;
+  intP n = 1, on = 0;
   float k_exit[LC_PACKET];
-  uint offset[LC_PACKET], level[LC_PACKET], k[LC_PACKET], k_end[LC_PACKET], samples[LC_PACKET];
-  int n[LC_PACKET], live[LC_PACKET], need[LC_PACKET], in_volume[LC_PACKET];
-  /* II: each lane's block (its table index, own) and its fast box, read as vectors. */
+  uint k[LC_PACKET], level_of[LC_PACKET], samples[LC_PACKET];
+  int need[LC_PACKET], in_volume[LC_PACKET], lane_id[LC_PACKET];
+  /* II: each lane's block (its table index, own) and its fast box (empty
+     until a run sets it). */
   const int ii = fp->sampling == LC_SAMPLING_II, fast = ii && fp->shortcuts;
-  int own[LC_PACKET];
-  float lox[LC_PACKET], loy[LC_PACKET], loz[LC_PACKET], hix[LC_PACKET], hiy[LC_PACKET], hiz[LC_PACKET];
+  intP own = 0, uni = 0, own_x = 0, own_y = 0, own_z = 0;
+  floatP lox = 1.0f, loy = 1.0f, loz = 1.0f, hix = 0.0f, hiy = 0.0f, hiz = 0.0f;
   float pfx[LC_PACKET], pfy[LC_PACKET], pfz[LC_PACKET], psx[LC_PACKET], psy[LC_PACKET], psz[LC_PACKET];
   uint blended[LC_PACKET];
-  int uni[LC_PACKET];
   for (int l = 0; l < LC_PACKET; l++) {
     uint x = x0 + l % cols, y = y0 + l / cols;
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
-    live[l] = need[l] = in_volume[l] ? -1 : 0;
-    fx[l] = fy[l] = fz[l] = sx[l] = sy[l] = sz[l] = k_exit[l] = 0.0f;
-    offset[l] = level[l] = k[l] = k_end[l] = samples[l] = blended[l] = 0;
-    n[l] = 1;
-    uni[l] = own[l] = 0;
-    lox[l] = loy[l] = loz[l] = 1.0f, hix[l] = hiy[l] = hiz[l] = 0.0f; /* empty until a run sets them */
+    need[l] = in_volume[l] ? -1 : 0;
+    k_exit[l] = 0.0f;
+    k[l] = level_of[l] = samples[l] = blended[l] = 0;
+    lane_id[l] = l;
     pfx[l] = ray[l].p_first.x, pfy[l] = ray[l].p_first.y, pfz[l] = ray[l].p_first.z;
     psx[l] = ray[l].p_step.x, psy[l] = ray[l].p_step.y, psz[l] = ray[l].p_step.z;
   }
+  const intP lanes = vloadP(0, lane_id);
   floatP red = 0.0f, green = 0.0f, blue = 0.0f, alpha = 0.0f;
+  intP needs = vloadP(0, need);
   for (;;) {
-    if (any(vloadP(0, need)))
+    if (any(needs))
       for (int l = 0; l < LC_PACKET; l++)
         if (need[l]) {
           BlockView v;
-          live[l] = samples[l] < fp->max_samples &&
-                            next_run(fp, bricks, skip, &ray[l], &k[l], fp->max_samples - samples[l], &v, &k_end[l],
-                                     &k_exit[l])
-                        ? -1
-                        : 0;
-          need[l] = 0;
-          if (!live[l]) continue;
-          fx[l] = v.ray.first.x, fy[l] = v.ray.first.y, fz[l] = v.ray.first.z;
-          sx[l] = v.ray.step.x, sy[l] = v.ray.step.y, sz[l] = v.ray.step.z;
-          offset[l] = v.offset, n[l] = v.n, level[l] = v.level;
+          uint kl = k[l], kl_end = 0;
+          int ok = samples[l] < fp->max_samples &&
+                   next_run(fp, bricks, skip, &ray[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &k_exit[l]);
+          intP lane = lanes == l;
+          on = select(on, (intP)(ok ? -1 : 0), lane);
+          if (!ok) continue;
+          k[l] = kl, level_of[l] = v.level;
+          kv = select(kv, (uintP)(kl), lane), k_end = select(k_end, (uintP)(kl_end), lane);
+          fx = select(fx, (floatP)(v.ray.first.x), lane), fy = select(fy, (floatP)(v.ray.first.y), lane);
+          fz = select(fz, (floatP)(v.ray.first.z), lane);
+          sx = select(sx, (floatP)(v.ray.step.x), lane), sy = select(sy, (floatP)(v.ray.step.y), lane);
+          sz = select(sz, (floatP)(v.ray.step.z), lane);
+          offset = select(offset, (uintP)(v.offset), lane), level = select(level, (uintP)(v.level), lane);
+          n = select(n, (intP)(v.n), lane);
           if (ii) {
-            own[l] = (int)block_index(fp, convert_int3(v.lo / (float)fp->block));
-            uni[l] = v.uniform ? -1 : 0;
-            lox[l] = v.fast_lo.x, loy[l] = v.fast_lo.y, loz[l] = v.fast_lo.z;
-            hix[l] = v.fast_hi.x, hiy[l] = v.fast_hi.y, hiz[l] = v.fast_hi.z;
+            int3 ob = convert_int3(v.lo / (float)fp->block);
+            own = select(own, (intP)((int)block_index(fp, ob)), lane);
+            own_x = select(own_x, (intP)(ob.x), lane), own_y = select(own_y, (intP)(ob.y), lane);
+            own_z = select(own_z, (intP)(ob.z), lane);
+            uni = select(uni, (intP)(v.uniform ? -1 : 0), lane);
+            lox = select(lox, (floatP)(v.fast_lo.x), lane), loy = select(loy, (floatP)(v.fast_lo.y), lane);
+            loz = select(loz, (floatP)(v.fast_lo.z), lane);
+            hix = select(hix, (floatP)(v.fast_hi.x), lane), hiy = select(hiy, (floatP)(v.fast_hi.y), lane);
+            hiz = select(hiz, (floatP)(v.fast_hi.z), lane);
           }
         }
-    intP on = vloadP(0, live);
     if (!any(on)) break;
-    uintP kv = vloadP(0, k);
     floatP kf = convert_floatP(kv);
-    intP nv = vloadP(0, n);
-    LanePoint q = {vloadP(0, fx) + kf * vloadP(0, sx), vloadP(0, fy) + kf * vloadP(0, sy),
-                   vloadP(0, fz) + kf * vloadP(0, sz)};
-    floatP raw = brick_fetch_lanes(atlas, (intP)(-1), vloadP(0, offset), nv, q);
+    intP nv = n;
+    LanePoint q = {fx + kf * sx, fy + kf * sy, fz + kf * sz};
+    floatP raw = brick_fetch_lanes(atlas, (intP)(-1), offset, nv, q);
     if (ii) {
       /* ii_sample's fast-box test on vectors (pf + k ps is its p); the other
          live lanes, near a face (or all, shortcuts off), blend blocks. */
@@ -875,13 +898,12 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       LanePoint step = {vloadP(0, psx), vloadP(0, psy), vloadP(0, psz)};
       floatP px_ = first.x + kf * step.x, py_ = first.y + kf * step.y, pz_ = first.z + kf * step.z;
       if (fast) {
-        slow &= ~((px_ >= vloadP(0, lox)) & (py_ >= vloadP(0, loy)) & (pz_ >= vloadP(0, loz)) &
-                  (px_ <= vloadP(0, hix)) & (py_ <= vloadP(0, hiy)) & (pz_ <= vloadP(0, hiz)));
+        slow &= ~((px_ >= lox) & (py_ >= loy) & (pz_ >= loz) & (px_ <= hix) & (py_ <= hiy) & (pz_ <= hiz));
         /* Uniform blocks (all of L0) near a face: cross_block_trilinear on
            vectors, since at L0 most passes have such a lane. */
-        intP cross = slow & vloadP(0, uni);
+        intP cross = slow & uni;
         if (any_lane(cross)) {
-          uintP lv = vloadP(0, level);
+          uintP lv = level;
           floatP inv = 1.0f / convert_floatP((uintP)(1u) << lv);
           intP cx = (int)fp->grid[0] * nv, cy = (int)fp->grid[1] * nv, cz = (int)fp->grid[2] * nv;
           floatP gx = clamp(px_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cx - 1));
@@ -911,7 +933,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       }
       if (any_lane(slow)) {
         LanePoint p = {px_, py_, pz_};
-        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, vloadP(0, own), raw), slow);
+        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, own, own_x, own_y, own_z, raw), slow);
         vstoreP(vloadP(0, blended) + (as_uintP(slow) & 1u), 0, blended);
       }
     }
@@ -921,7 +943,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     vstoreP(value, 0, vl);
 #pragma unroll
     for (int l = 0; l < LC_PACKET; l++) {
-      uint j = fp->adaptive ? adaptive_shift(level[l], k_exit[l], k[l]) : 0u;
+      uint j = fp->adaptive ? adaptive_shift(level_of[l], k_exit[l], k[l]) : 0u;
       float4 s = tf_lookup(tf + j * fp->tf_size, fp->tf_size, vl[l]);
       cr[l] = s.x, cg[l] = s.y, cb[l] = s.z, ca[l] = s.w;
       stride[l] = 1u << j;
@@ -936,8 +958,8 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     vstoreP(kv, 0, k);
     vstoreP(vloadP(0, samples) + (as_uintP(on) & 1u), 0, samples);
     on &= alpha < fp->ert;
-    vstoreP(on, 0, live);
-    vstoreP(on & (kv >= vloadP(0, k_end)), 0, need);
+    needs = on & (kv >= k_end);
+    vstoreP(needs, 0, need);
   }
   float r[LC_PACKET], g[LC_PACKET], b[LC_PACKET], a[LC_PACKET];
   vstoreP(red, 0, r);

@@ -9,7 +9,7 @@
 #include "cache.h"
 #include "stream.h"
 
-_Static_assert(sizeof(lc_BrickRef) == 16, "lc_BrickRef layout: four u32 as the kernel reads them");
+_Static_assert(sizeof(lc_BrickRef) == 48, "lc_BrickRef layout: twelve u32 as the kernel reads them");
 
 /* Uploads go through a staging buffer of STAGE_BYTES: bricks that lie one
    after the other in the atlas are copied in a row and written with one
@@ -199,6 +199,25 @@ static void ii_margins(const int lv[3][3][3], int out[3])
     }
 }
 
+/* lc_BrickRef.group_blend of the block at pos from its neighbourhood's blend
+   levels lv[dz][dy][dx] (as ii_margins's): around the corner of octant o,
+   block m lies at offset (m >> a & 1) - 1 + (o >> a & 1) along axis a, where
+   the kernel clamps it into the grid (an offset out of it becomes 0). */
+static void ii_groups(const int lv[3][3][3], const int g[3], const int pos[3], lc_u32 out[8])
+{
+  for (int o = 0; o < 8; o++) {
+    out[o] = 0;
+    for (int m = 0; m < 8; m++) {
+      int d[3];
+      for (int a = 0; a < 3; a++) {
+        d[a] = (m >> a & 1) - 1 + (o >> a & 1);
+        if (pos[a] + d[a] < 0 || pos[a] + d[a] >= g[a]) d[a] = 0;
+      }
+      out[o] |= (lc_u32)lv[d[2] + 1][d[1] + 1][d[0] + 1] << (4 * m);
+    }
+  }
+}
+
 /* Per cell of block i at (x, y, z), the value range of what a sample there can
    mix. NB reads its own brick; II also weighs the neighbours across a face,
    edge or corner, but only within half a voxel of the block's own blend level
@@ -275,6 +294,7 @@ static void refresh_neighbourhood(lc_Resident *res, int x, int y, int z)
   res->refs[i].level = (lc_u32)res->levels[i] | (lc_u32)blend_level(res, i) << 8;
   res->refs[i].margin_levels = (lc_u32)margin[0] | (lc_u32)margin[1] << 8 | (lc_u32)margin[2] << 16;
   res->refs[i].uniform = coarsest == finest;
+  ii_groups(lv, g, (const int[3]){x, y, z}, res->refs[i].group_blend);
   cell_reach(res, g, x, y, z, blend_level(res, i), &res->reach[i]);
 }
 
