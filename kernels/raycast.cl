@@ -413,70 +413,142 @@ static float box_walk_step(BoxWalk *d)
   return t;
 }
 
-static int cell_in_block(int3 c) { return all(c >= 0) && all(c < (int)LC_CELL_AXIS); }
+/* A ray's walk through the grid of cells (LC_CELL_AXIS per block edge, a
+   power of two) as a 3D DDA, kept from one run to the next so that a run
+   starts where the last one ended: the cell it is in (grid cell coordinates),
+   where it entered it (t_in), where it leaves it across each axis (next, and
+   how much that grows per cell, delta), the way it goes along each axis, and
+   the cell's block (table index, skip mask). inside: 0 once it has left the
+   grid. */
+typedef struct CellWalk {
+  float3 next, delta;
+  int3 cell, ahead;
+  float t_in;
+  uint block, inside;
+  ulong mask;
+} CellWalk;
 
-static int cell_skipped(ulong mask, int3 c)
+/* Puts the walk into the cell of block b that the ray is in at t (clamped into
+   the block: t lies on its face when the ray comes in from outside it). */
+static void walk_enter(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w,
+                       int3 b, float t)
 {
-  return (int)((mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
+  const float B = (float)fp->block, width = B * (1.0f / LC_CELL_AXIS);
+  float3 lo = convert_float3(b) * B;
+  /* truncation is floor here: what lies below 0 clamps to 0 either way */
+  int3 c = clamp(convert_int3((r->po + t * r->pd - lo) * (1.0f / width)), (int3)(0), (int3)(LC_CELL_AXIS - 1));
+  float3 cell_lo = lo + convert_float3(c) * width;
+  w->next = face_exits(r->po, r->pd, r->inv_pd, cell_lo, cell_lo + width);
+  w->delta = width * fabs(r->inv_pd);
+  w->ahead = select((int3)(-1), (int3)(1), isgreater(r->pd, (float3)(0.0f)));
+  w->cell = b * (int)LC_CELL_AXIS + c;
+  w->t_in = t;
+  w->block = block_index(fp, b);
+  w->inside = 1;
+  w->mask = skip[w->block];
+}
+
+/* The walk of ray r from where it enters the volume's box. */
+static void walk_start(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w)
+{
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  int3 b = clamp(convert_int3((r->po + r->t0 * r->pd) * (1.0f / (float)fp->block)), (int3)(0), gmax);
+  walk_enter(fp, skip, r, w, b, r->t0);
+}
+
+static float walk_exit(const CellWalk *w) { return fmin(w->next.x, fmin(w->next.y, w->next.z)); }
+
+static int walk_skipped(const CellWalk *w)
+{
+  int3 c = w->cell & (int)(LC_CELL_AXIS - 1);
+  return (int)((w->mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
+}
+
+/* Moves the walk into the next cell along one axis (the one whose face comes
+   first; x, then y, then z on a tie), reading the skip mask when that is a new
+   block; returns 0 when it leaves the grid. */
+static int walk_step(constant lc_FrameParams *fp, global const ulong *skip, CellWalk *w)
+{
+  const int C = (int)LC_CELL_AXIS;
+  int c, ahead, cells;
+  if (w->next.x <= w->next.y && w->next.x <= w->next.z) {
+    w->t_in = w->next.x, w->next.x += w->delta.x, c = w->cell.x += w->ahead.x;
+    ahead = w->ahead.x, cells = C * (int)fp->grid[0];
+  } else if (w->next.y <= w->next.z) {
+    w->t_in = w->next.y, w->next.y += w->delta.y, c = w->cell.y += w->ahead.y;
+    ahead = w->ahead.y, cells = C * (int)fp->grid[1];
+  } else {
+    w->t_in = w->next.z, w->next.z += w->delta.z, c = w->cell.z += w->ahead.z;
+    ahead = w->ahead.z, cells = C * (int)fp->grid[2];
+  }
+  if ((c & (C - 1)) != (ahead > 0 ? 0 : C - 1)) return 1; /* the same block */
+  if (c < 0 || c >= cells) return w->inside = 0;
+  w->block = block_index(fp, w->cell / C);
+  w->mask = skip[w->block];
+  return 1;
+}
+
+/* Moves the walk on to the first cell from where it is that is not skipped;
+   through blocks skipped whole, block by block. Returns 0 when the ray leaves
+   the volume first. */
+static int walk_past_skipped(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w)
+{
+  const float B = (float)fp->block;
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  while (walk_skipped(w)) {
+    if (w->mask == ~0ul) {
+      BoxWalk d = box_walk(r, (float3)(0.0f), B, w->cell / (int)LC_CELL_AXIS);
+      float exit;
+      do exit = box_walk_step(&d);
+      while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
+      if (exit >= r->t1 || any(d.box < 0) || any(d.box > gmax)) return w->inside = 0;
+      walk_enter(fp, skip, r, w, d.box, exit);
+    } else if (!walk_step(fp, skip, w) || w->t_in >= r->t1) {
+      return w->inside = 0;
+    }
+  }
+  return 1;
 }
 
 /* The ray's next run of samples from sample *k on, at most samples_left of
-   them, in the block that sample *k lies in. skip[i] bit c: cell c of block i
-   (lc_shared.h) is culled, or every value reconstruction there can mix is
-   fully transparent under the TF, so its samples would add nothing; all ones
-   skips the whole block. Skipped space is walked as a DDA, on through blocks
-   skipped whole and through a block's cells skipped, and *k jumps to the first
-   sample past it (the same sample positions as without the jump); a run goes
-   on through the block's cells that are not skipped. Sets *v, *k_end (the run
-   is k < *k_end, but at least one sample, so rounding at a face cannot stall
-   the ray) and *k_block_exit (where the block ends, in samples); returns 0
-   when the ray leaves the box first. */
+   them, in one block. skip[i] bit c: cell c of block i (lc_shared.h) is
+   culled, or every value reconstruction there can mix is fully transparent
+   under the TF, so its samples would add nothing; all ones skips the whole
+   block. The ray's walk w goes on to the cell sample *k lies in; past
+   the cells skipped from there, and *k jumps to the first sample past them
+   (the same sample positions as without the jump); the run is that cell's and
+   those after it in its block that are not skipped, and the walk stops in
+   the first cell after them. Sets *v, *k_end (the run is k < *k_end, at least
+   one sample) and, with adaptive sampling, *k_block_exit (where the block
+   ends, in samples); returns 0 when the ray leaves the box first. */
 static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const ulong *skip,
-                    const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
+                    const PixelRay *r, CellWalk *w, uint *k, uint samples_left, BlockView *v, uint *k_end,
+                    float *k_block_exit)
 {
   const float B = (float)fp->block, step = fp->step_world, inv_step = 1.0f / step;
-  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
   for (;;) {
     float t = r->t0 + ((float)*k + r->phase) * step;
-    if (t >= r->t1) return 0;
-    float3 p = r->p_first + (float)*k * r->p_step;
-    /* truncation is floor here: what lies below 0 clamps to 0 either way */
-    int3 own = clamp(convert_int3(p * (1.0f / B)), (int3)(0), gmax);
-    uint index = block_index(fp, own);
-    float3 lo = convert_float3(own) * B;
-    float block_end = fmin(box_exit(r->po, r->pd, r->inv_pd, lo, lo + B), r->t1), exit = block_end;
-    ulong mask = skip[index];
-    int skipped = mask == ~0ul;
-    if (skipped) { /* on through the blocks skipped whole */
-      BoxWalk d = box_walk(r, (float3)(0.0f), B, own);
-      do exit = box_walk_step(&d);
-      while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
-    } else if (mask) { /* on through the cells skipped, or not, as p's is */
-      const float w = B * (1.0f / LC_CELL_AXIS);
-      int3 cell = clamp(convert_int3((p - lo) * (1.0f / w)), (int3)(0), (int3)(LC_CELL_AXIS - 1));
-      skipped = cell_skipped(mask, cell);
-      BoxWalk d = box_walk(r, lo, w, cell);
-      do exit = box_walk_step(&d);
-      while (exit < r->t1 && cell_in_block(d.box) && cell_skipped(mask, d.box) == skipped);
-      if (skipped && exit < r->t1 && cell_in_block(d.box)) {
-        /* The walk stopped at cells of this block that are not skipped: the
-           run is theirs when a sample lies in them. */
-        uint k_after = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
-        float end;
-        do end = box_walk_step(&d);
-        while (end < r->t1 && cell_in_block(d.box) && !cell_skipped(mask, d.box));
-        end = fmin(end, r->t1);
-        if (k_after < first_sample_past(end, r->t0, inv_step, r->phase)) *k = k_after, exit = end, skipped = 0;
-      }
-    }
-    exit = fmin(exit, r->t1);
-    if (skipped) {
-      *k = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
+    if (!w->inside || t >= r->t1) return 0;
+    if (walk_exit(w) <= t) { /* sample k lies further on */
+      walk_step(fp, skip, w);
       continue;
     }
-    *v = block_view(fp, bricks[index], own, r->p_first, r->p_step);
-    *k_end = min(first_sample_past(exit, r->t0, inv_step, r->phase), *k + samples_left);
-    *k_block_exit = (block_end - r->t0) * inv_step - r->phase;
+    if (walk_skipped(w)) {
+      if (!walk_past_skipped(fp, skip, r, w)) return 0;
+      *k = max(*k, first_sample_past(w->t_in, r->t0, inv_step, r->phase));
+      continue; /* the cell may end before that sample */
+    }
+    uint block = w->block;
+    int3 own = w->cell / (int)LC_CELL_AXIS;
+    float end;
+    do end = walk_exit(w);
+    while (end < r->t1 && walk_step(fp, skip, w) && w->block == block && !walk_skipped(w));
+    *v = block_view(fp, bricks[block], own, r->p_first, r->p_step);
+    *k_end = min(first_sample_past(fmin(end, r->t1), r->t0, inv_step, r->phase), *k + samples_left);
+    if (fp->adaptive) {
+      float3 lo = convert_float3(own) * B;
+      *k_block_exit = (fmin(box_exit(r->po, r->pd, r->inv_pd, lo, lo + B), r->t1) - r->t0) * inv_step - r->phase;
+    }
     return 1;
   }
 }
@@ -502,10 +574,12 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   float alpha = 0.0f;
   uint samples = 0, blended = 0;
   PixelRay ray;
+  CellWalk walk;
   uint in_volume = pixel_ray(fp, x, y, &ray);
   if (in_volume) {
+    walk_start(fp, skip, &ray, &walk);
     uint k = 0, k_end;
-    float k_block_exit;
+    float k_block_exit = 0.0f;
     BlockView v;
     int opaque = 0;
 #ifdef LC_PREINT
@@ -518,7 +592,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     /* One run per block the ray crosses (per cell where some of the block's
        cells are skipped); each sample moves k on by at least 1. */
     while (!opaque && samples < fp->max_samples &&
-           next_run(fp, bricks, skip, &ray, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
+           next_run(fp, bricks, skip, &ray, &walk, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
 #ifdef LC_PREINT
       if (k != k_asked) { /* samples k_asked .. k - 1 were skipped */
         if (has_front) { /* the segment into them starts at a sample taken, so it counts */
@@ -819,6 +893,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   uint x0 = get_global_id(0) * cols, y0 = get_global_id(1) * LC_PACKET_ROWS;
   if (x0 >= fp->width || y0 >= fp->height) return;
   PixelRay ray[LC_PACKET];
+  CellWalk walk[LC_PACKET];
   /* Per lane, as vectors: the run's brick ray (first, step), brick (offset,
      edge n, level) and the run (k < k_end); live: -1 while the ray marches.
      A lane that is not live keeps a valid brick (at first voxel 0 of edge 1),
@@ -844,6 +919,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   for (int l = 0; l < LC_PACKET; l++) {
     uint x = x0 + l % cols, y = y0 + l / cols;
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
+    if (in_volume[l]) walk_start(fp, skip, &ray[l], &walk[l]);
     need[l] = in_volume[l] ? -1 : 0;
     k_exit[l] = 0.0f;
     k[l] = level_of[l] = samples[l] = blended[l] = 0;
@@ -861,7 +937,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
           BlockView v;
           uint kl = k[l], kl_end = 0;
           int ok = samples[l] < fp->max_samples &&
-                   next_run(fp, bricks, skip, &ray[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &k_exit[l]);
+                   next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &k_exit[l]);
           intP lane = lanes == l;
           on = select(on, (intP)(ok ? -1 : 0), lane);
           if (!ok) continue;
