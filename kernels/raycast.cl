@@ -10,6 +10,10 @@
    vectors of P lanes. Both share the ray set-up, the runs between skipped
    cells, the TF lookup and the pixel colour. */
 
+/* For helpers whose arguments would go through memory if called out of line:
+   the packet kernel's per-sample vectors, a ray's walk. */
+#define LC_INLINE inline __attribute__((always_inline))
+
 /* Trilinear fetch inside one brick of n^3 voxels at `base`; q is the position in
    the brick's own voxel units less half a voxel (voxel i's centre at q = i),
    clamped into [0, n - 1] per axis: NB sampling (thesis eq. 3.9-3.10). */
@@ -430,7 +434,7 @@ typedef struct CellWalk {
 
 /* Puts the walk into the cell of block b that the ray is in at t (clamped into
    the block: t lies on its face when the ray comes in from outside it). */
-static void walk_enter(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w,
+static LC_INLINE void walk_enter(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w,
                        int3 b, float t)
 {
   const float B = (float)fp->block, width = B * (1.0f / LC_CELL_AXIS);
@@ -456,9 +460,9 @@ static void walk_start(constant lc_FrameParams *fp, global const ulong *skip, co
   walk_enter(fp, skip, r, w, b, r->t0);
 }
 
-static float walk_exit(const CellWalk *w) { return fmin(w->next.x, fmin(w->next.y, w->next.z)); }
+static LC_INLINE float walk_exit(const CellWalk *w) { return fmin(w->next.x, fmin(w->next.y, w->next.z)); }
 
-static int walk_skipped(const CellWalk *w)
+static LC_INLINE int walk_skipped(const CellWalk *w)
 {
   int3 c = w->cell & (int)(LC_CELL_AXIS - 1);
   return (int)((w->mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
@@ -467,7 +471,7 @@ static int walk_skipped(const CellWalk *w)
 /* Moves the walk into the next cell along one axis (the one whose face comes
    first; x, then y, then z on a tie), reading the skip mask when that is a new
    block; returns 0 when it leaves the grid. */
-static int walk_step(constant lc_FrameParams *fp, global const ulong *skip, CellWalk *w)
+static LC_INLINE int walk_step(constant lc_FrameParams *fp, global const ulong *skip, CellWalk *w)
 {
   const int C = (int)LC_CELL_AXIS;
   int c, ahead, cells;
@@ -491,7 +495,7 @@ static int walk_step(constant lc_FrameParams *fp, global const ulong *skip, Cell
 /* Moves the walk on to the first cell from where it is that is not skipped;
    through blocks skipped whole, block by block. Returns 0 when the ray leaves
    the volume first. */
-static int walk_past_skipped(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w)
+static LC_INLINE int walk_past_skipped(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w)
 {
   const float B = (float)fp->block;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
@@ -522,27 +526,37 @@ static int walk_past_skipped(constant lc_FrameParams *fp, global const ulong *sk
    one sample) and, with adaptive sampling, *k_block_exit (where the block
    ends, in samples); returns 0 when the ray leaves the box first. */
 static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const ulong *skip,
-                    const PixelRay *r, CellWalk *w, uint *k, uint samples_left, BlockView *v, uint *k_end,
+                    const PixelRay *r, CellWalk *walk, uint *k, uint samples_left, BlockView *v, uint *k_end,
                     float *k_block_exit)
 {
   const float B = (float)fp->block, step = fp->step_world, inv_step = 1.0f / step;
+  /* walked in a copy, which can live in registers (the caller's is an array
+     element in memory), and written back */
+  CellWalk w = *walk;
   for (;;) {
     float t = r->t0 + ((float)*k + r->phase) * step;
-    if (!w->inside || t >= r->t1) return 0;
-    if (walk_exit(w) <= t) { /* sample k lies further on */
-      walk_step(fp, skip, w);
+    if (!w.inside || t >= r->t1) {
+      *walk = w;
+      return 0;
+    }
+    if (walk_exit(&w) <= t) { /* sample k lies further on */
+      walk_step(fp, skip, &w);
       continue;
     }
-    if (walk_skipped(w)) {
-      if (!walk_past_skipped(fp, skip, r, w)) return 0;
-      *k = max(*k, first_sample_past(w->t_in, r->t0, inv_step, r->phase));
+    if (walk_skipped(&w)) {
+      if (!walk_past_skipped(fp, skip, r, &w)) {
+        *walk = w;
+        return 0;
+      }
+      *k = max(*k, first_sample_past(w.t_in, r->t0, inv_step, r->phase));
       continue; /* the cell may end before that sample */
     }
-    uint block = w->block;
-    int3 own = w->cell / (int)LC_CELL_AXIS;
+    uint block = w.block;
+    int3 own = w.cell / (int)LC_CELL_AXIS;
     float end;
-    do end = walk_exit(w);
-    while (end < r->t1 && walk_step(fp, skip, w) && w->block == block && !walk_skipped(w));
+    do end = walk_exit(&w);
+    while (end < r->t1 && walk_step(fp, skip, &w) && w.block == block && !walk_skipped(&w));
+    *walk = w;
     *v = block_view(fp, bricks[block], own, r->p_first, r->p_step);
     *k_end = min(first_sample_past(fmin(end, r->t1), r->t0, inv_step, r->phase), *k + samples_left);
     if (fp->adaptive) {
@@ -684,12 +698,9 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define vstoreP LC_VEC(vstore, LC_PACKET)
 #define convert_floatP LC_VEC(convert_float, LC_PACKET)
 #define convert_intP LC_VEC(convert_int, LC_PACKET)
+#define convert_uintP LC_VEC(convert_uint, LC_PACKET)
 #define as_uintP LC_VEC(as_uint, LC_PACKET)
 #define as_intP LC_VEC(as_int, LC_PACKET)
-
-/* For the helpers of the per-sample path: called out of line, their vector
-   arguments and result would go through memory. */
-#define LC_INLINE inline __attribute__((always_inline))
 
 /* any() on a lane mask (lanes -1 or 0) by or-ing its halves together: PoCL's
    any() tests the lanes one by one, with a branch each. */
@@ -766,6 +777,39 @@ static LC_INLINE floatP brick_fetch_lanes(global const LC_ATLAS_T *atlas, intP l
   floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
   floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
   return mix(mix(c00, c10, ty), mix(c01, c11, ty), tz);
+}
+
+/* Lanes in groups of four, for tf_lookup_lanes. */
+#define LC_LANE_GROUPS ((LC_PACKET + 3) / 4)
+
+/* tf_lookup on every lane, each lane's table at tf + base (a multiple of
+   size), into the channels' vectors: the index and fraction on vectors, then
+   per four lanes their four entries transposed by shuffles, which costs less
+   than inserting each channel of each lane (bench_kernel_ab, nb at L0: 0.915
+   of the time lane by lane). Lanes past LC_PACKET in the last group read
+   lane 0's entry. */
+static LC_INLINE void tf_lookup_lanes(global const float4 *tf, uint size, floatP value, uintP base, floatP *r,
+                                      floatP *g, floatP *b, floatP *a)
+{
+  floatP x = clamp(value, 0.0f, 1.0f) * (float)(size - 1);
+  uintP i = min(convert_uintP(x), (uintP)(size - 2));
+  uint at[4 * LC_LANE_GROUPS];
+  float frac[4 * LC_LANE_GROUPS], cr[4 * LC_LANE_GROUPS], cg[4 * LC_LANE_GROUPS], cb[4 * LC_LANE_GROUPS],
+      ca[4 * LC_LANE_GROUPS];
+  vstoreP(i + base, 0, at);
+  vstoreP(x - convert_floatP(i), 0, frac);
+  for (int l = LC_PACKET; l < 4 * LC_LANE_GROUPS; l++) at[l] = at[0], frac[l] = 0.0f;
+#pragma unroll
+  for (int q = 0; q < LC_LANE_GROUPS; q++) {
+    float4 c[4];
+#pragma unroll
+    for (int m = 0; m < 4; m++) c[m] = mix(tf[at[4 * q + m]], tf[at[4 * q + m] + 1], frac[4 * q + m]);
+    float4 xy01 = (float4)(c[0].x, c[1].x, c[0].y, c[1].y), zw01 = (float4)(c[0].z, c[1].z, c[0].w, c[1].w);
+    float4 xy23 = (float4)(c[2].x, c[3].x, c[2].y, c[3].y), zw23 = (float4)(c[2].z, c[3].z, c[2].w, c[3].w);
+    vstore4((float4)(xy01.xy, xy23.xy), q, cr), vstore4((float4)(xy01.zw, xy23.zw), q, cg);
+    vstore4((float4)(zw01.xy, zw23.xy), q, cb), vstore4((float4)(zw01.zw, zw23.zw), q, ca);
+  }
+  *r = vloadP(0, cr), *g = vloadP(0, cg), *b = vloadP(0, cb), *a = vloadP(0, ca);
 }
 
 /* edge_weight per lane. */
@@ -1014,22 +1058,22 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       }
     }
     floatP value = raw * fp->value_scale + fp->value_bias;
-    float vl[LC_PACKET], cr[LC_PACKET], cg[LC_PACKET], cb[LC_PACKET], ca[LC_PACKET];
-    uint stride[LC_PACKET];
-    vstoreP(value, 0, vl);
+    /* the table of each lane's step (adaptive: 2^j base steps) */
+    uintP shift = 0;
+    if (fp->adaptive) {
+      uint j[LC_PACKET];
 #pragma unroll
-    for (int l = 0; l < LC_PACKET; l++) {
-      uint j = fp->adaptive ? adaptive_shift(level_of[l], k_exit[l], k[l]) : 0u;
-      float4 s = tf_lookup(tf + j * fp->tf_size, fp->tf_size, vl[l]);
-      cr[l] = s.x, cg[l] = s.y, cb[l] = s.z, ca[l] = s.w;
-      stride[l] = 1u << j;
+      for (int l = 0; l < LC_PACKET; l++) j[l] = adaptive_shift(level_of[l], k_exit[l], k[l]);
+      shift = vloadP(0, j);
     }
-    floatP w = (1.0f - alpha) * select((floatP)(0.0f), vloadP(0, ca), on);
-    red += w * vloadP(0, cr);
-    green += w * vloadP(0, cg);
-    blue += w * vloadP(0, cb);
+    floatP cr, cg, cb, ca;
+    tf_lookup_lanes(tf, fp->tf_size, value, shift * fp->tf_size, &cr, &cg, &cb, &ca);
+    floatP w = (1.0f - alpha) * select((floatP)(0.0f), ca, on);
+    red += w * cr;
+    green += w * cg;
+    blue += w * cb;
     alpha += w;
-    uintP step = as_uintP(on) & vloadP(0, stride);
+    uintP step = as_uintP(on) & ((uintP)(1u) << shift);
     kv += step;
     vstoreP(kv, 0, k);
     vstoreP(vloadP(0, samples) + (as_uintP(on) & 1u), 0, samples);
