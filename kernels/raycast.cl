@@ -702,25 +702,31 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define as_uintP LC_VEC(as_uint, LC_PACKET)
 #define as_intP LC_VEC(as_int, LC_PACKET)
 
-/* any() on a lane mask (lanes -1 or 0) by or-ing its halves together: PoCL's
-   any() tests the lanes one by one, with a branch each. */
-static LC_INLINE int any_lane(intP mask)
+/* The lanes of v or-ed together, by halves. */
+static LC_INLINE int or_lanes(intP v)
 {
 #if LC_PACKET == 16
-  int8 m8 = mask.lo | mask.hi;
+  int8 m8 = v.lo | v.hi;
   int4 m4 = m8.lo | m8.hi;
 #elif LC_PACKET == 8
-  int4 m4 = mask.lo | mask.hi;
+  int4 m4 = v.lo | v.hi;
 #elif LC_PACKET == 4
-  int4 m4 = mask;
+  int4 m4 = v;
 #endif
 #if LC_PACKET == 2
-  int2 m2 = mask;
+  int2 m2 = v;
 #else
   int2 m2 = m4.lo | m4.hi;
 #endif
-  return (m2.x | m2.y) < 0;
+  return m2.x | m2.y;
 }
+
+/* any() on a lane mask (lanes -1 or 0): PoCL's any() tests the lanes one by
+   one, with a branch each. */
+static LC_INLINE int any_lane(intP mask) { return or_lanes(mask) < 0; }
+
+/* A lane mask as bits (lane l: bit l); lane_ids holds l in lane l. */
+static LC_INLINE uint lane_bits(intP mask, intP lane_ids) { return (uint)or_lanes(mask & ((intP)(1) << lane_ids)); }
 
 /* A point per lane. */
 typedef struct LanePoint {
@@ -952,7 +958,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   intP n = 1, on = 0;
   float k_exit[LC_PACKET];
   uint k[LC_PACKET], level_of[LC_PACKET], samples[LC_PACKET];
-  int need[LC_PACKET], in_volume[LC_PACKET], lane_id[LC_PACKET];
+  int in_volume[LC_PACKET], lane_id[LC_PACKET];
   /* II: each lane's block (its table index, own) and its fast box (empty
      until a run sets it). */
   const int ii = fp->sampling == LC_SAMPLING_II, fast = ii && fp->shortcuts;
@@ -964,7 +970,6 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     uint x = x0 + l % cols, y = y0 + l / cols;
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
     if (in_volume[l]) walk_start(fp, skip, &ray[l], &walk[l]);
-    need[l] = in_volume[l] ? -1 : 0;
     k_exit[l] = 0.0f;
     k[l] = level_of[l] = samples[l] = blended[l] = 0;
     lane_id[l] = l;
@@ -973,38 +978,37 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   }
   const intP lanes = vloadP(0, lane_id);
   floatP red = 0.0f, green = 0.0f, blue = 0.0f, alpha = 0.0f;
-  intP needs = vloadP(0, need);
+  intP needs = -vloadP(0, in_volume);
   for (;;) {
-    if (any(needs))
-      for (int l = 0; l < LC_PACKET; l++)
-        if (need[l]) {
-          BlockView v;
-          uint kl = k[l], kl_end = 0;
-          int ok = samples[l] < fp->max_samples &&
-                   next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &k_exit[l]);
-          intP lane = lanes == l;
-          on = select(on, (intP)(ok ? -1 : 0), lane);
-          if (!ok) continue;
-          k[l] = kl, level_of[l] = v.level;
-          kv = select(kv, (uintP)(kl), lane), k_end = select(k_end, (uintP)(kl_end), lane);
-          fx = select(fx, (floatP)(v.ray.first.x), lane), fy = select(fy, (floatP)(v.ray.first.y), lane);
-          fz = select(fz, (floatP)(v.ray.first.z), lane);
-          sx = select(sx, (floatP)(v.ray.step.x), lane), sy = select(sy, (floatP)(v.ray.step.y), lane);
-          sz = select(sz, (floatP)(v.ray.step.z), lane);
-          offset = select(offset, (uintP)(v.offset), lane), level = select(level, (uintP)(v.level), lane);
-          n = select(n, (intP)(v.n), lane);
-          if (ii) {
-            int3 ob = convert_int3(v.lo / (float)fp->block);
-            own = select(own, (intP)((int)block_index(fp, ob)), lane);
-            own_x = select(own_x, (intP)(ob.x), lane), own_y = select(own_y, (intP)(ob.y), lane);
-            own_z = select(own_z, (intP)(ob.z), lane);
-            uni = select(uni, (intP)(v.uniform ? -1 : 0), lane);
-            lox = select(lox, (floatP)(v.fast_lo.x), lane), loy = select(loy, (floatP)(v.fast_lo.y), lane);
-            loz = select(loz, (floatP)(v.fast_lo.z), lane);
-            hix = select(hix, (floatP)(v.fast_hi.x), lane), hiy = select(hiy, (floatP)(v.fast_hi.y), lane);
-            hiz = select(hiz, (floatP)(v.fast_hi.z), lane);
-          }
-        }
+    for (uint bits = lane_bits(needs, lanes); bits; bits &= bits - 1) {
+      int l = 31 - clz(bits & (~bits + 1u)); /* the lowest bit */
+      BlockView v;
+      uint kl = k[l], kl_end = 0;
+      int ok = samples[l] < fp->max_samples &&
+               next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &k_exit[l]);
+      intP lane = lanes == l;
+      on = select(on, (intP)(ok ? -1 : 0), lane);
+      if (!ok) continue;
+      k[l] = kl, level_of[l] = v.level;
+      kv = select(kv, (uintP)(kl), lane), k_end = select(k_end, (uintP)(kl_end), lane);
+      fx = select(fx, (floatP)(v.ray.first.x), lane), fy = select(fy, (floatP)(v.ray.first.y), lane);
+      fz = select(fz, (floatP)(v.ray.first.z), lane);
+      sx = select(sx, (floatP)(v.ray.step.x), lane), sy = select(sy, (floatP)(v.ray.step.y), lane);
+      sz = select(sz, (floatP)(v.ray.step.z), lane);
+      offset = select(offset, (uintP)(v.offset), lane), level = select(level, (uintP)(v.level), lane);
+      n = select(n, (intP)(v.n), lane);
+      if (ii) {
+        int3 ob = convert_int3(v.lo / (float)fp->block);
+        own = select(own, (intP)((int)block_index(fp, ob)), lane);
+        own_x = select(own_x, (intP)(ob.x), lane), own_y = select(own_y, (intP)(ob.y), lane);
+        own_z = select(own_z, (intP)(ob.z), lane);
+        uni = select(uni, (intP)(v.uniform ? -1 : 0), lane);
+        lox = select(lox, (floatP)(v.fast_lo.x), lane), loy = select(loy, (floatP)(v.fast_lo.y), lane);
+        loz = select(loz, (floatP)(v.fast_lo.z), lane);
+        hix = select(hix, (floatP)(v.fast_hi.x), lane), hiy = select(hiy, (floatP)(v.fast_hi.y), lane);
+        hiz = select(hiz, (floatP)(v.fast_hi.z), lane);
+      }
+    }
     if (!any(on)) break;
     floatP kf = convert_floatP(kv);
     intP nv = n;
@@ -1079,7 +1083,6 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     vstoreP(vloadP(0, samples) + (as_uintP(on) & 1u), 0, samples);
     on &= alpha < fp->ert;
     needs = on & (kv >= k_end);
-    vstoreP(needs, 0, need);
   }
   float r[LC_PACKET], g[LC_PACKET], b[LC_PACKET], a[LC_PACKET];
   vstoreP(red, 0, r);
