@@ -345,9 +345,8 @@ static uint first_sample_past(float t, float t0, float inv_step, float phase)
 static uint adaptive_shift(uint level, float k_exit, uint k)
 {
   float room = k_exit - (float)k + 1.0f; /* base steps to the block's exit, and one */
-  uint j = level;
-  while (j > 0 && (float)(1u << j) > room) j--;
-  return j;
+  /* the largest j <= level with 2^j <= room: room's binary exponent, where room >= 1 */
+  return room >= 1.0f ? min(level, (uint)((as_int(room) >> 23) - 127)) : 0u;
 }
 
 /* A pixel's ray po + t pd in voxel units, t in world units (lc_shared.h),
@@ -818,6 +817,13 @@ static LC_INLINE void tf_lookup_lanes(global const float4 *tf, uint size, floatP
   *r = vloadP(0, cr), *g = vloadP(0, cg), *b = vloadP(0, cb), *a = vloadP(0, ca);
 }
 
+/* adaptive_shift per lane. */
+static LC_INLINE uintP adaptive_shift_lanes(uintP level, floatP k_exit, uintP k)
+{
+  floatP room = k_exit - convert_floatP(k) + 1.0f;
+  return select((uintP)(0u), min(level, as_uintP((as_intP(room) >> 23) - 127)), room >= 1.0f);
+}
+
 /* edge_weight per lane. */
 static floatP edge_weight_lanes(floatP rho, floatP delta_i, floatP delta_j)
 {
@@ -951,13 +957,12 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
      lane by a select, not a store into an array read back as a vector: a
      vector load over a narrower store that has not yet reached the cache
      waits for it, and most passes start a run. What scalar code reads per
-     lane is in arrays too: k, where the block ends (k_exit), level, samples
-     and need (-1 when the lane needs its next run). */
-  floatP fx = 0.0f, fy = 0.0f, fz = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f;
+     lane is in arrays too: k and samples. k_exit: where the block ends, for
+     adaptive sampling. */
+  floatP fx = 0.0f, fy = 0.0f, fz = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, k_exit = 0.0f;
   uintP offset = 0, level = 0, kv = 0, k_end = 0;
   intP n = 1, on = 0;
-  float k_exit[LC_PACKET];
-  uint k[LC_PACKET], level_of[LC_PACKET], samples[LC_PACKET];
+  uint k[LC_PACKET], samples[LC_PACKET];
   int in_volume[LC_PACKET], lane_id[LC_PACKET];
   /* II: each lane's block (its table index, own) and its fast box (empty
      until a run sets it). */
@@ -970,8 +975,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     uint x = x0 + l % cols, y = y0 + l / cols;
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
     if (in_volume[l]) walk_start(fp, skip, &ray[l], &walk[l]);
-    k_exit[l] = 0.0f;
-    k[l] = level_of[l] = samples[l] = blended[l] = 0;
+    k[l] = samples[l] = blended[l] = 0;
     lane_id[l] = l;
     pfx[l] = ray[l].p_first.x, pfy[l] = ray[l].p_first.y, pfz[l] = ray[l].p_first.z;
     psx[l] = ray[l].p_step.x, psy[l] = ray[l].p_step.y, psz[l] = ray[l].p_step.z;
@@ -984,13 +988,14 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       int l = 31 - clz(bits & (~bits + 1u)); /* the lowest bit */
       BlockView v;
       uint kl = k[l], kl_end = 0;
+      float kl_exit = 0.0f;
       int ok = samples[l] < fp->max_samples &&
-               next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &k_exit[l]);
+               next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &kl_exit);
       intP lane = lanes == l;
       on = select(on, (intP)(ok ? -1 : 0), lane);
       if (!ok) continue;
-      k[l] = kl, level_of[l] = v.level;
       kv = select(kv, (uintP)(kl), lane), k_end = select(k_end, (uintP)(kl_end), lane);
+      k_exit = select(k_exit, (floatP)(kl_exit), lane);
       fx = select(fx, (floatP)(v.ray.first.x), lane), fy = select(fy, (floatP)(v.ray.first.y), lane);
       fz = select(fz, (floatP)(v.ray.first.z), lane);
       sx = select(sx, (floatP)(v.ray.step.x), lane), sy = select(sy, (floatP)(v.ray.step.y), lane);
@@ -1063,13 +1068,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     }
     floatP value = raw * fp->value_scale + fp->value_bias;
     /* the table of each lane's step (adaptive: 2^j base steps) */
-    uintP shift = 0;
-    if (fp->adaptive) {
-      uint j[LC_PACKET];
-#pragma unroll
-      for (int l = 0; l < LC_PACKET; l++) j[l] = adaptive_shift(level_of[l], k_exit[l], k[l]);
-      shift = vloadP(0, j);
-    }
+    uintP shift = fp->adaptive ? adaptive_shift_lanes(level, k_exit, kv) : (uintP)(0u);
     floatP cr, cg, cb, ca;
     tf_lookup_lanes(tf, fp->tf_size, value, shift * fp->tf_size, &cr, &cg, &cb, &ca);
     floatP w = (1.0f - alpha) * select((floatP)(0.0f), ca, on);

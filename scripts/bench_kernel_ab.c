@@ -8,7 +8,7 @@
    step 0.5, and the median of B/A per frame.
 
      make build/bench/bench_kernel_ab
-     build/bench/bench_kernel_ab [-j] [-s] [-n] [-N] [-1] [-b RATIO] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
+     build/bench/bench_kernel_ab [-j] [-s] [-n] [-N] [-1] [-a] [-b RATIO] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF [FILE.lcv TF ...]
 
    e.g. A = kernels/ of a checkout of main, B = kernels/ of this one.
 
@@ -17,7 +17,7 @@
    what each costs. With -1, A casts one ray per work item where B casts the
    device's packets (lc_renderer_set_packet; unlit nb and ii frames): with A = B, what
    packets gain. With -N, A samples nb and B ii: with A = B, what ii costs over
-   nb (the issue's ratio). With -b R, each frame's levels are a hybrid selection (threshold
+   nb (the issue's ratio). With -a, both sample adaptively. With -b R, each frame's levels are a hybrid selection (threshold
    0) under a budget of 1/R of L0's bytes, as bench_peers.lua's R:1 frames
    (mixed levels, where II blends blocks), in place of L0. Frame 1 (kernel
    build, atlas upload) is left out. */
@@ -85,7 +85,7 @@ static int select_budgeted(const lc_Brick *b, const lc_TF *tf, const lc_RenderOp
 
 int main(int argc, char **argv)
 {
-  int jitter_b = 0, lit_b = 0, nb = 0, one_ray_a = 0, nb_a = 0;
+  int jitter_b = 0, lit_b = 0, nb = 0, one_ray_a = 0, nb_a = 0, adaptive = 0;
   double budget_ratio = 0;
   for (; argc > 1 && argv[1][0] == '-'; argc--, argv++) {
     jitter_b |= strcmp(argv[1], "-j") == 0;
@@ -93,10 +93,11 @@ int main(int argc, char **argv)
     nb |= strcmp(argv[1], "-n") == 0;
     one_ray_a |= strcmp(argv[1], "-1") == 0;
     nb_a |= strcmp(argv[1], "-N") == 0;
+    adaptive |= strcmp(argv[1], "-a") == 0;
     if (strcmp(argv[1], "-b") == 0 && argc > 2) budget_ratio = atof(argv[2]), argc--, argv++;
   }
   if (argc < 7 || (argc - 5) % 2) {
-    fprintf(stderr, "usage: bench_kernel_ab [-j] [-s] [-n] [-N] [-1] [-b RATIO] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF "
+    fprintf(stderr, "usage: bench_kernel_ab [-j] [-s] [-n] [-N] [-1] [-a] [-b RATIO] KERNELS_A KERNELS_B FRAMES SIZE FILE.lcv TF "
                     "[FILE.lcv TF ...]\n");
     return 2;
   }
@@ -114,9 +115,9 @@ int main(int argc, char **argv)
   double *ms = malloc(sizeof *ms * 3 * (size_t)frames);
   char levels[64] = "L0";
   if (budget_ratio > 0) snprintf(levels, sizeof levels, "hybrid under %g:1", budget_ratio);
-  printf("kernel A %s%s, B %s%s%s: %dx%d, orbit of %d frames, %s, %s, step 0.5; kernel ms, frames 2..%d\n", argv[1],
+  printf("kernel A %s%s, B %s%s%s: %dx%d, orbit of %d frames, %s, %s, step 0.5%s; kernel ms, frames 2..%d\n", argv[1],
          one_ray_a ? " (one ray per work item)" : "", argv[2], jitter_b ? " jittered" : "", lit_b ? " lit" : "", size,
-         size, frames, levels, nb_a ? "A nb, B ii" : nb ? "nb" : "ii", frames);
+         size, frames, levels, nb_a ? "A nb, B ii" : nb ? "nb" : "ii", adaptive ? ", adaptive" : "", frames);
   for (int f = 5; f + 1 < argc; f += 2) {
     lc_Brick *b = lc_brick_open(argv[f], &err);
     lc_TF tf;
@@ -131,6 +132,7 @@ int main(int argc, char **argv)
       opt.tf = &tf;
       opt.camera = orbit(lc_brick_header(b), i, frames);
       opt.sampling = nb ? LC_NB : LC_II;
+      opt.adaptive = adaptive;
       lc_Selection sel = {0};
       if (budget_ratio > 0 && select_budgeted(b, &tf, &opt, budget_ratio, &sel, &err) != LC_OK) {
         fprintf(stderr, "%s, frame %d: %s\n", argv[f], i + 1, err.msg);
