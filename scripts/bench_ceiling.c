@@ -122,7 +122,7 @@ static void face_exits(const float po[3], const float pd[3], const float inv[3],
 }
 
 /* BoxWalk, box_walk() and box_walk_step(): the 3D DDA through a grid of cubes
-   of edge w whose cube 0 starts at origin. */
+   of edge w whose cube 0 starts at origin (for the blocks skipped whole). */
 typedef struct Walk {
   float next[3], delta[3];
   int box[3], ahead[3];
@@ -143,7 +143,7 @@ static Walk walk_from(const float po[3], const float pd[3], const float inv[3], 
   return d;
 }
 
-static float walk_step(Walk *d)
+static float walk_step_box(Walk *d)
 {
   const int a = d->next[0] <= d->next[1] && d->next[0] <= d->next[2] ? 0 : d->next[1] <= d->next[2] ? 1 : 2;
   const float t = d->next[a];
@@ -157,7 +157,82 @@ static int inside(const int box[3], const int hi[3])
   return box[0] >= 0 && box[1] >= 0 && box[2] >= 0 && box[0] <= hi[0] && box[1] <= hi[1] && box[2] <= hi[2];
 }
 
-static int cell_skipped(uint64_t mask, const int c[3]) { return (int)((mask >> (c[0] + AXIS * (c[1] + AXIS * c[2]))) & 1u); }
+static uint32_t block_at(const Frame *fr, const int b[3])
+{
+  return (uint32_t)b[0] + (uint32_t)fr->grid[0] * ((uint32_t)b[1] + (uint32_t)fr->grid[1] * (uint32_t)b[2]);
+}
+
+/* CellWalk, walk_enter(), walk_step() and walk_past_skipped(): the ray's walk
+   through the grid of cells, kept from one run to the next. */
+typedef struct CellWalk {
+  float next[3], delta[3], t_in;
+  int cell[3], ahead[3], inside;
+  uint32_t block;
+  uint64_t mask;
+} CellWalk;
+
+static void walk_enter(const Frame *fr, const float po[3], const float pd[3], const float inv[3], CellWalk *w,
+                       const int b[3], float t)
+{
+  const float B = (float)fr->block, width = B / AXIS;
+  float lo[3];
+  for (int a = 0; a < 3; a++) {
+    const float base = (float)b[a] * B;
+    const int c = clampi((int)((po[a] + t * pd[a] - base) * (1.0f / width)), 0, AXIS - 1);
+    lo[a] = base + (float)c * width;
+    w->cell[a] = b[a] * AXIS + c;
+    w->delta[a] = width * fabsf(inv[a]);
+    w->ahead[a] = pd[a] > 0.0f ? 1 : -1;
+  }
+  face_exits(po, pd, inv, lo, width, w->next);
+  w->t_in = t;
+  w->block = block_at(fr, b);
+  w->inside = 1;
+  w->mask = fr->skip[w->block];
+}
+
+static float walk_exit(const CellWalk *w) { return fminf(fminf(w->next[0], w->next[1]), w->next[2]); }
+
+static int walk_skipped(const CellWalk *w)
+{
+  const int c = (w->cell[0] & (AXIS - 1)) + AXIS * ((w->cell[1] & (AXIS - 1)) + AXIS * (w->cell[2] & (AXIS - 1)));
+  return (int)((w->mask >> c) & 1u);
+}
+
+static int walk_step(const Frame *fr, CellWalk *w)
+{
+  const int a = w->next[0] <= w->next[1] && w->next[0] <= w->next[2] ? 0 : w->next[1] <= w->next[2] ? 1 : 2;
+  w->t_in = w->next[a];
+  w->next[a] += w->delta[a];
+  const int c = w->cell[a] += w->ahead[a];
+  if ((c & (AXIS - 1)) != (w->ahead[a] > 0 ? 0 : AXIS - 1)) return 1;
+  if (c < 0 || c >= AXIS * fr->grid[a]) return w->inside = 0;
+  const int b[3] = {w->cell[0] / AXIS, w->cell[1] / AXIS, w->cell[2] / AXIS};
+  w->block = block_at(fr, b);
+  w->mask = fr->skip[w->block];
+  return 1;
+}
+
+static int walk_past_skipped(const Frame *fr, const float po[3], const float pd[3], const float inv[3], float t1,
+                             CellWalk *w)
+{
+  const int gmax[3] = {fr->grid[0] - 1, fr->grid[1] - 1, fr->grid[2] - 1};
+  const float zero[3] = {0, 0, 0};
+  while (walk_skipped(w)) {
+    if (w->mask == UINT64_MAX) {
+      const int b[3] = {w->cell[0] / AXIS, w->cell[1] / AXIS, w->cell[2] / AXIS};
+      Walk d = walk_from(po, pd, inv, zero, (float)fr->block, b);
+      float exit;
+      do exit = walk_step_box(&d);
+      while (exit < t1 && inside(d.box, gmax) && fr->skip[block_at(fr, d.box)] == UINT64_MAX);
+      if (exit >= t1 || !inside(d.box, gmax)) return w->inside = 0;
+      walk_enter(fr, po, pd, inv, w, d.box, exit);
+    } else if (!walk_step(fr, w) || w->t_in >= t1) {
+      return w->inside = 0;
+    }
+  }
+  return 1;
+}
 
 /* first_sample_past(): the first k whose sample t0 + (k + 1/2) step is at or
    past t. */
@@ -186,54 +261,35 @@ static int ray_box(Vec3 o, Vec3 d, Vec3 box, float *t0, float *t1)
   return hi > lo;
 }
 
-/* next_run(): from sample k on, the next run of samples in one block, past the
-   blocks and cells skipped (walked block by block and cell by cell); sets *k,
-   the run's block (bx) and *k_end; returns 0 when the ray leaves the box first. */
-static int next_run(const Frame *fr, const float po[3], const float pd[3], const float inv[3], const Vec3 p_first,
-                    const Vec3 p_step, float t0, float t1, uint32_t *k, int bx[3], uint32_t *k_end)
+/* next_run(): from sample k on, the next run of samples in one block: the
+   walk goes on to the cell sample k lies in, past the cells skipped from there
+   (k jumping to the first sample past them), and through the block's cells
+   after it that are not skipped; sets *k, the run's block (bx) and *k_end;
+   returns 0 when the ray leaves the box first. */
+static int next_run(const Frame *fr, const float po[3], const float pd[3], const float inv[3], float t0, float t1,
+                    CellWalk *w, uint32_t *k, int bx[3], uint32_t *k_end)
 {
-  const float B = (float)fr->block, step = fr->step, inv_step = 1.0f / step, w = B / AXIS, zero[3] = {0, 0, 0};
-  const int gmax[3] = {fr->grid[0] - 1, fr->grid[1] - 1, fr->grid[2] - 1}, cmax[3] = {AXIS - 1, AXIS - 1, AXIS - 1};
+  const float step = fr->step, inv_step = 1.0f / step;
   for (;;) {
-    if (t0 + ((float)*k + 0.5f) * step >= t1) return 0;
-    const Vec3 pv = add(p_first, scale(p_step, (float)*k));
-    const float p[3] = {pv.x, pv.y, pv.z};
-    float lo[3], exits[3];
-    for (int a = 0; a < 3; a++) {
-      bx[a] = clampi((int)floorf(p[a] * (1.0f / B)), 0, gmax[a]);
-      lo[a] = (float)bx[a] * B;
+    const float t = t0 + ((float)*k + 0.5f) * step;
+    if (!w->inside || t >= t1) return 0;
+    if (walk_exit(w) <= t) { /* sample k lies further on */
+      walk_step(fr, w);
+      continue;
     }
-    face_exits(po, pd, inv, lo, B, exits);
-    float exit = fminf(fminf(fminf(exits[0], exits[1]), exits[2]), t1);
-    const uint64_t mask = fr->skip[bx[0] + fr->grid[0] * (bx[1] + fr->grid[1] * bx[2])];
-    int skipped = mask == UINT64_MAX;
-    if (skipped) {
-      Walk d = walk_from(po, pd, inv, zero, B, bx);
-      do exit = walk_step(&d);
-      while (exit < t1 && inside(d.box, gmax) && fr->skip[d.box[0] + fr->grid[0] * (d.box[1] + fr->grid[1] * d.box[2])] == UINT64_MAX);
-    } else if (mask) {
-      int cell[3];
-      for (int a = 0; a < 3; a++) cell[a] = clampi((int)floorf((p[a] - lo[a]) * (1.0f / w)), 0, AXIS - 1);
-      skipped = cell_skipped(mask, cell);
-      Walk d = walk_from(po, pd, inv, lo, w, cell);
-      do exit = walk_step(&d);
-      while (exit < t1 && inside(d.box, cmax) && cell_skipped(mask, d.box) == skipped);
-      if (skipped && exit < t1 && inside(d.box, cmax)) {
-        const uint32_t after = first_sample_past(exit, t0, inv_step), k_after = after > *k + 1 ? after : *k + 1;
-        float end;
-        do end = walk_step(&d);
-        while (end < t1 && inside(d.box, cmax) && !cell_skipped(mask, d.box));
-        end = fminf(end, t1);
-        if (k_after < first_sample_past(end, t0, inv_step)) *k = k_after, exit = end, skipped = 0;
-      }
+    if (walk_skipped(w)) {
+      if (!walk_past_skipped(fr, po, pd, inv, t1, w)) return 0;
+      const uint32_t past = first_sample_past(w->t_in, t0, inv_step);
+      *k = past > *k ? past : *k;
+      continue;
     }
-    exit = fminf(exit, t1);
-    const uint32_t past = first_sample_past(exit, t0, inv_step);
-    if (!skipped) {
-      *k_end = past;
-      return 1;
-    }
-    *k = past > *k + 1 ? past : *k + 1;
+    const uint32_t block = w->block;
+    for (int a = 0; a < 3; a++) bx[a] = w->cell[a] / AXIS;
+    float end;
+    do end = walk_exit(w);
+    while (end < t1 && walk_step(fr, w) && w->block == block && !walk_skipped(w));
+    *k_end = first_sample_past(fminf(end, t1), t0, inv_step);
+    return 1;
   }
 }
 
@@ -262,7 +318,11 @@ static uint32_t cast_ray(const Frame *fr, uint32_t x, uint32_t y)
     const Vec3 p_first = add(pov, scale(pdv, t0 + 0.5f * step)), p_step = scale(pdv, step);
     uint32_t k = 0, k_end;
     int opaque = 0, b[3];
-    while (!opaque && next_run(fr, po, pd, inv, p_first, p_step, t0, t1, &k, b, &k_end)) {
+    const int gmax[3] = {fr->grid[0] - 1, fr->grid[1] - 1, fr->grid[2] - 1};
+    CellWalk walk; /* walk_start() */
+    for (int a = 0; a < 3; a++) b[a] = clampi((int)((po[a] + t0 * pd[a]) * (1.0f / (float)fr->block)), 0, gmax[a]);
+    walk_enter(fr, po, pd, inv, &walk, b, t0);
+    while (!opaque && next_run(fr, po, pd, inv, t0, t1, &walk, &k, b, &k_end)) {
       /* brick_ray() at L0 (inv_scale 1): sample k at first + k p_step in the
          block's brick coordinates. */
       const float B = (float)fr->block;
