@@ -727,6 +727,9 @@ static LC_INLINE int any_lane(intP mask) { return or_lanes(mask) < 0; }
 /* A lane mask as bits (lane l: bit l); lane_ids holds l in lane l. */
 static LC_INLINE uint lane_bits(intP mask, intP lane_ids) { return (uint)or_lanes(mask & ((intP)(1) << lane_ids)); }
 
+/* Lane l's number in lane l (the first LC_PACKET), for masks of one lane. */
+constant int lc_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
+
 /* A point per lane. */
 typedef struct LanePoint {
   floatP x, y, z;
@@ -761,23 +764,28 @@ static LC_INLINE floatP brick_fetch_lanes(global const LC_ATLAS_T *atlas, intP l
       c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
     }
   } else {
-    /* A few lanes (II's blended samples that need this block): only theirs are read. */
+    /* A few lanes (near a face, the neighbours they need): only theirs are
+       read, and mixed one by one, each into its lane by a select (stores
+       into the arrays read back as vectors would wait for the cache). */
     int in[LC_PACKET], list[LC_PACKET], count = 0;
     vstoreP(lanes, 0, in);
     for (int l = 0; l < LC_PACKET; l++) {
       list[count] = l;
       count -= in[l];
     }
-    floatP zero = 0.0f;
-    vstoreP(zero, 0, c000), vstoreP(zero, 0, c100), vstoreP(zero, 0, c010), vstoreP(zero, 0, c110);
-    vstoreP(zero, 0, c001), vstoreP(zero, 0, c101), vstoreP(zero, 0, c011), vstoreP(zero, 0, c111);
+    float wx[LC_PACKET], wy[LC_PACKET], wz[LC_PACKET];
+    vstoreP(tx, 0, wx), vstoreP(ty, 0, wy), vstoreP(tz, 0, wz);
+    const intP lane_ids = vloadP(0, lc_lane_ids);
+    floatP out = 0.0f;
     for (int j = 0; j < count; j++) {
       int l = list[j];
-      uint o = p[l], r = py[l], s = pz[l];
-      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
+      uint o = p[l], r = py[l], s = pz[l], d = px[l];
+      float a00 = mix((float)atlas[o], (float)atlas[o + d], wx[l]), a10 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
       o += s;
-      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
+      float a01 = mix((float)atlas[o], (float)atlas[o + d], wx[l]), a11 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
+      out = select(out, (floatP)(mix(mix(a00, a10, wy[l]), mix(a01, a11, wy[l]), wz[l])), lane_ids == l);
     }
+    return out;
   }
   floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
   floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
@@ -1028,35 +1036,40 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       floatP px_ = first.x + kf * step.x, py_ = first.y + kf * step.y, pz_ = first.z + kf * step.z;
       if (fast) {
         slow &= ~((px_ >= lox) & (py_ >= loy) & (pz_ >= loz) & (px_ <= hix) & (py_ <= hiy) & (pz_ <= hiz));
-        /* Uniform blocks (all of L0) near a face: cross_block_trilinear on
-           vectors, since at L0 most passes have such a lane. */
+        /* Uniform blocks (all of L0) near a face: cross_block_trilinear,
+           since at L0 most passes have such a lane. With one level all
+           around it is the own brick's NB sample and those of the neighbours
+           across the faces the sample is within half a voxel of (their
+           samples clamp to the face), weighed linearly along each such axis:
+           II's weights with equal deltas. So a neighbour's brick is read only
+           for the lanes by it, not the table and a voxel per corner for all
+           lanes. Along an axis whose neighbour is outside the volume the own
+           brick's clamped sample stands, as the grid's cells clamp there. */
         intP cross = slow & uni;
         if (any_lane(cross)) {
-          uintP lv = level;
-          floatP inv = 1.0f / convert_floatP((uintP)(1u) << lv);
-          intP cx = (int)fp->grid[0] * nv, cy = (int)fp->grid[1] * nv, cz = (int)fp->grid[2] * nv;
-          floatP gx = clamp(px_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cx - 1));
-          floatP gy = clamp(py_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cy - 1));
-          floatP gz = clamp(pz_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cz - 1));
-          intP jx = min(convert_intP(gx), max(cx - 2, 0)), jy = min(convert_intP(gy), max(cy - 2, 0));
-          intP jz = min(convert_intP(gz), max(cz - 2, 0));
-          floatP ux = gx - convert_floatP(jx), uy = gy - convert_floatP(jy), uz = gz - convert_floatP(jz);
-          intP shift = 31 - as_intP(clz(as_uintP(nv))), low = nv - 1;
-          float cc[8][LC_PACKET];
+          const int gx = (int)fp->grid[0], gy = (int)fp->grid[1], gz = (int)fp->grid[2];
+          floatP top = convert_floatP(nv - 1);
+          intP ax = (q.x > top) - (q.x < 0.0f), ay = (q.y > top) - (q.y < 0.0f), az = (q.z > top) - (q.z < 0.0f);
+          ax = -ax, ay = -ay, az = -az; /* +1 across the upper face, -1 the lower */
+          intP on_x = cross & (ax != 0) & (own_x + ax >= 0) & (own_x + ax < gx);
+          intP on_y = cross & (ay != 0) & (own_y + ay >= 0) & (own_y + ay < gy);
+          intP on_z = cross & (az != 0) & (own_z + az >= 0) & (own_z + az < gz);
+          floatP ux = select((floatP)(0.0f), select(-q.x, q.x - top, ax > 0), on_x);
+          floatP uy = select((floatP)(0.0f), select(-q.y, q.y - top, ay > 0), on_y);
+          floatP uz = select((floatP)(0.0f), select(-q.z, q.z - top, az > 0), on_z);
+          floatP sum = (1.0f - ux) * (1.0f - uy) * (1.0f - uz) * raw;
 #pragma unroll
-          for (int m = 0; m < 8; m++) {
-            intP vx = min(jx + (m & 1), cx - 1), vy = min(jy + ((m >> 1) & 1), cy - 1), vz = min(jz + (m >> 2), cz - 1);
-            intP bi = (vx >> shift) + (int)fp->grid[0] * ((vy >> shift) + (int)fp->grid[1] * (vz >> shift));
-            intP li = (vx & low) + nv * ((vy & low) + nv * (vz & low));
-            int bx[LC_PACKET], lx[LC_PACKET];
-            vstoreP(bi & cross, 0, bx); /* other lanes read block 0's first voxel */
-            vstoreP(li & cross, 0, lx);
-#pragma unroll
-            for (int l = 0; l < LC_PACKET; l++) cc[m][l] = atlas[bricks[bx[l]].offset + (uint)lx[l]];
+          for (int c = 1; c < 8; c++) { /* the neighbour across x (bit 0), y, z and their edges and corner */
+            intP by_c = cross & ((c & 1) ? on_x : (intP)(-1)) & ((c & 2) ? on_y : (intP)(-1)) &
+                        ((c & 4) ? on_z : (intP)(-1));
+            if (!any_lane(by_c)) continue;
+            intP bx = own_x + ((c & 1) ? ax : 0), by = own_y + ((c & 2) ? ay : 0), bz = own_z + ((c & 4) ? az : 0);
+            floatP w = ((c & 1) ? ux : 1.0f - ux) * ((c & 2) ? uy : 1.0f - uy) * ((c & 4) ? uz : 1.0f - uz);
+            floatP nbr = block_sample_lanes(atlas, fp, by_c, ref_field_lanes(bricks, bx + gx * (by + gy * bz), by_c, 0),
+                                            level, bx, by, bz, first, step, kf);
+            sum += select((floatP)(0.0f), w * nbr, by_c);
           }
-          floatP e00 = mix(vloadP(0, cc[0]), vloadP(0, cc[1]), ux), e10 = mix(vloadP(0, cc[2]), vloadP(0, cc[3]), ux);
-          floatP e01 = mix(vloadP(0, cc[4]), vloadP(0, cc[5]), ux), e11 = mix(vloadP(0, cc[6]), vloadP(0, cc[7]), ux);
-          raw = select(raw, mix(mix(e00, e10, uy), mix(e01, e11, uy), uz), cross);
+          raw = select(raw, sum, cross);
           slow &= ~cross;
         }
       }
