@@ -7,8 +7,8 @@
    n x n segment tables, n = fp->tf_size). raycast casts one ray per work item; with -DLC_PACKET=P (P = 2, 4, 8
    or 16, and -DLC_PACKET_ROWS) the build also holds raycast_packet, NB or II
    without gradients for CPUs: one work item per tile of P rays, marched on
-   vectors of P lanes. Both share the ray set-up, the runs between skipped
-   cells, the TF lookup and the pixel colour. */
+   vectors of P lanes. Both share the ray set-up, the walk through the cells
+   between runs of samples and the pixel colour. */
 
 /* For helpers whose arguments would go through memory if called out of line:
    the packet kernel's per-sample vectors, a ray's walk. */
@@ -433,8 +433,8 @@ typedef struct CellWalk {
 
 /* Puts the walk into the cell of block b that the ray is in at t (clamped into
    the block: t lies on its face when the ray comes in from outside it). */
-static LC_INLINE void walk_enter(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w,
-                       int3 b, float t)
+static LC_INLINE void walk_enter(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r,
+                                 CellWalk *w, int3 b, float t)
 {
   const float B = (float)fp->block, width = B * (1.0f / LC_CELL_AXIS);
   float3 lo = convert_float3(b) * B;
@@ -494,7 +494,8 @@ static LC_INLINE int walk_step(constant lc_FrameParams *fp, global const ulong *
 /* Moves the walk on to the first cell from where it is that is not skipped;
    through blocks skipped whole, block by block. Returns 0 when the ray leaves
    the volume first. */
-static LC_INLINE int walk_past_skipped(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w)
+static LC_INLINE int walk_past_skipped(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r,
+                                       CellWalk *w)
 {
   const float B = (float)fp->block;
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
@@ -674,19 +675,20 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 
 #if LC_PACKET > 1
 /* NB for CPUs: one work item marches the rays of a tile of LC_PACKET pixels,
-   LC_PACKET_ROWS rows high, in lockstep, one sample per live ray per pass, so that the sample's
-   arithmetic (position, trilinear weights and mix, compositing) is on vectors
-   of LC_PACKET lanes, which a CPU compiler keeps in SIMD registers (PoCL does
-   not vectorise raycast's divergent loop across work items). Finding a ray's
-   next run (next_run: blocks, skipped cells) and the voxel and TF reads are per
-   lane. II: a lane whose sample lies in its block's fast box (ii_sample's own
-   test) keeps the vector trilinear value, which is what ii_sample returns
-   there; near a face of a uniform block, cross_block_trilinear's arithmetic on
-   vectors; any other lane blends blocks as ii_sample does, on vectors too
-   (ii_blend_lanes). The same samples, the same
-   sums as raycast (but for how the compiler fuses multiplies and adds). Lane
-   state lives in arrays of LC_PACKET, read as vectors by vloadP and per lane by index; the loops over
-   lanes in the sample are unrolled, so that its arrays become vectors built
+   LC_PACKET_ROWS rows high, in lockstep, one sample per live ray per pass, so
+   that the sample's arithmetic (position, trilinear weights and mix, TF,
+   compositing) is on vectors of LC_PACKET lanes, which a CPU compiler keeps in
+   SIMD registers (PoCL does not vectorise raycast's divergent loop across work
+   items). Finding a ray's next run (next_run: its walk through the cells) and
+   the voxel and TF reads are per lane. II: a lane whose sample lies in its
+   block's fast box (ii_sample's own test) keeps the vector trilinear value,
+   which is what ii_sample returns there; near a face of a uniform block,
+   cross_block_trilinear's value, as the own brick's sample and the
+   neighbours' across that face weighed per axis; any other lane blends blocks
+   as ii_sample does, on vectors too (ii_blend_lanes). The same samples, the
+   same sums as raycast (but for how the compiler fuses multiplies and adds).
+   Lane state lives in vectors, set lane by lane by selects; the loops over
+   lanes in the sample are unrolled, so that their arrays become vectors built
    lane by lane rather than stack stores read back as vectors (1.5x faster). */
 #define LC_CAT(a, b) a##b
 #define LC_VEC(t, n) LC_CAT(t, n)
@@ -780,9 +782,11 @@ static LC_INLINE floatP brick_fetch_lanes(global const LC_ATLAS_T *atlas, intP l
     for (int j = 0; j < count; j++) {
       int l = list[j];
       uint o = p[l], r = py[l], s = pz[l], d = px[l];
-      float a00 = mix((float)atlas[o], (float)atlas[o + d], wx[l]), a10 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
+      float a00 = mix((float)atlas[o], (float)atlas[o + d], wx[l]);
+      float a10 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
       o += s;
-      float a01 = mix((float)atlas[o], (float)atlas[o + d], wx[l]), a11 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
+      float a01 = mix((float)atlas[o], (float)atlas[o + d], wx[l]);
+      float a11 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
       out = select(out, (floatP)(mix(mix(a00, a10, wy[l]), mix(a01, a11, wy[l]), wz[l])), lane_ids == l);
     }
     return out;
@@ -959,7 +963,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   PixelRay ray[LC_PACKET];
   CellWalk walk[LC_PACKET];
   /* Per lane, as vectors: the run's brick ray (first, step), brick (offset,
-     edge n, level) and the run (k < k_end); live: -1 while the ray marches.
+     edge n, level) and the run (k < k_end); on: -1 while the ray marches.
      A lane that is not live keeps a valid brick (at first voxel 0 of edge 1),
      so its reads stay in the atlas, and adds nothing. A new run goes into its
      lane by a select, not a store into an array read back as a vector: a
@@ -971,7 +975,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   uintP offset = 0, level = 0, kv = 0, k_end = 0;
   intP n = 1, on = 0;
   uint k[LC_PACKET], samples[LC_PACKET];
-  int in_volume[LC_PACKET], lane_id[LC_PACKET];
+  int in_volume[LC_PACKET];
   /* II: each lane's block (its table index, own) and its fast box (empty
      until a run sets it). */
   const int ii = fp->sampling == LC_SAMPLING_II, fast = ii && fp->shortcuts;
@@ -984,11 +988,10 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
     if (in_volume[l]) walk_start(fp, skip, &ray[l], &walk[l]);
     k[l] = samples[l] = blended[l] = 0;
-    lane_id[l] = l;
     pfx[l] = ray[l].p_first.x, pfy[l] = ray[l].p_first.y, pfz[l] = ray[l].p_first.z;
     psx[l] = ray[l].p_step.x, psy[l] = ray[l].p_step.y, psz[l] = ray[l].p_step.z;
   }
-  const intP lanes = vloadP(0, lane_id);
+  const intP lanes = vloadP(0, lc_lane_ids);
   floatP red = 0.0f, green = 0.0f, blue = 0.0f, alpha = 0.0f;
   intP needs = -vloadP(0, in_volume);
   for (;;) {
@@ -998,7 +1001,8 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       uint kl = k[l], kl_end = 0;
       float kl_exit = 0.0f;
       int ok = samples[l] < fp->max_samples &&
-               next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end, &kl_exit);
+               next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end,
+                        &kl_exit);
       intP lane = lanes == l;
       on = select(on, (intP)(ok ? -1 : 0), lane);
       if (!ok) continue;
@@ -1075,7 +1079,8 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       }
       if (any_lane(slow)) {
         LanePoint p = {px_, py_, pz_};
-        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, own, own_x, own_y, own_z, raw), slow);
+        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, own, own_x, own_y, own_z, raw),
+                     slow);
         vstoreP(vloadP(0, blended) + (as_uintP(slow) & 1u), 0, blended);
       }
     }
