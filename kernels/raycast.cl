@@ -43,7 +43,7 @@ typedef struct BrickRay {
 
 static BrickRay brick_ray(constant lc_FrameParams *fp, int3 b, uint level, float3 p_first, float3 p_step)
 {
-  float inv_scale = 1.0f / (float)(1u << level);
+  float inv_scale = as_float((127u - level) << 23); /* 2^-level, exactly, with no division */
   BrickRay r = {(p_first - convert_float3(b * (int)fp->block)) * inv_scale - 0.5f, p_step * inv_scale};
   return r;
 }
@@ -354,7 +354,7 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
    t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step. */
 typedef struct PixelRay {
   float3 po, pd, inv_pd, p_first, p_step;
-  float t0, t1, phase;
+  float t0, t1, phase, inv_step; /* inv_step: 1 / step, which next_run would divide for at every run */
 } PixelRay;
 
 /* Sets up pixel (x, y)'s ray; returns whether it crosses the volume's box. */
@@ -381,6 +381,7 @@ static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
   r->phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
   r->p_first = po + (r->t0 + r->phase * fp->step_world) * pd;
   r->p_step = fp->step_world * pd;
+  r->inv_step = 1.0f / fp->step_world;
   return in_volume;
 }
 
@@ -529,7 +530,7 @@ static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *brick
                     const PixelRay *r, CellWalk *walk, uint *k, uint samples_left, BlockView *v, uint *k_end,
                     float *k_block_exit)
 {
-  const float B = (float)fp->block, step = fp->step_world, inv_step = 1.0f / step;
+  const float B = (float)fp->block, step = fp->step_world, inv_step = r->inv_step;
   /* walked in a copy, which can live in registers (the caller's is an array
      element in memory), and written back */
   CellWalk w = *walk;
@@ -702,6 +703,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define convert_uintP LC_VEC(convert_uint, LC_PACKET)
 #define as_uintP LC_VEC(as_uint, LC_PACKET)
 #define as_intP LC_VEC(as_int, LC_PACKET)
+#define as_floatP LC_VEC(as_float, LC_PACKET)
 
 /* The lanes of v or-ed together, by halves. */
 static LC_INLINE int or_lanes(intP v)
@@ -850,7 +852,7 @@ static LC_INLINE floatP block_sample_lanes(global const LC_ATLAS_T *atlas, const
                                            LanePoint step, floatP k)
 {
   uintP lv = LC_REF_LEVEL(level);
-  floatP inv_scale = 1.0f / convert_floatP((uintP)(1u) << lv);
+  floatP inv_scale = as_floatP((127u - lv) << 23); /* brick_ray's 2^-level */
   const int B = (int)fp->block;
   /* brick_ray's first + k step, in the same order */
   LanePoint q = {(first.x - convert_floatP(bx * B)) * inv_scale - 0.5f + k * (step.x * inv_scale),
@@ -883,10 +885,13 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
 {
   const float B = (float)fp->block;
   const int gx = (int)fp->grid[0], gy = (int)fp->grid[1], gz = (int)fp->grid[2];
-  intP cx = convert_intP(floor(p.x / B + 0.5f)), cy = convert_intP(floor(p.y / B + 0.5f));
-  intP cz = convert_intP(floor(p.z / B + 0.5f));
-  floatP rx = (p.x - convert_floatP(cx) * B) / B, ry = (p.y - convert_floatP(cy) * B) / B;
-  floatP rz = (p.z - convert_floatP(cz) * B) / B;
+  /* ii_sample's corner and rho: B is a power of two, so its reciprocal is
+     exact, and p / B + 1/2 > 0, where truncation is floor */
+  const float inv_B = 1.0f / B;
+  intP cx = convert_intP(p.x * inv_B + 0.5f), cy = convert_intP(p.y * inv_B + 0.5f);
+  intP cz = convert_intP(p.z * inv_B + 0.5f);
+  floatP rx = (p.x - convert_floatP(cx) * B) * inv_B, ry = (p.y - convert_floatP(cy) * B) * inv_B;
+  floatP rz = (p.z - convert_floatP(cz) * B) * inv_B;
   /* ii_sample's octant, and the blend levels of the 8 blocks in one read per lane */
   intP octant = -((cx > ox) + 2 * (cy > oy) + 4 * (cz > oz));
   int at[LC_PACKET];
