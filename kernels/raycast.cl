@@ -7,8 +7,12 @@
    n x n segment tables, n = fp->tf_size). raycast casts one ray per work item; with -DLC_PACKET=P (P = 2, 4, 8
    or 16, and -DLC_PACKET_ROWS) the build also holds raycast_packet, NB or II
    without gradients for CPUs: one work item per tile of P rays, marched on
-   vectors of P lanes. Both share the ray set-up, the runs between skipped
-   cells, the TF lookup and the pixel colour. */
+   vectors of P lanes. Both share the ray set-up, the walk through the cells
+   between runs of samples and the pixel colour. */
+
+/* For helpers whose arguments would go through memory if called out of line:
+   the packet kernel's per-sample vectors, a ray's walk. */
+#define LC_INLINE inline __attribute__((always_inline))
 
 /* Trilinear fetch inside one brick of n^3 voxels at `base`; q is the position in
    the brick's own voxel units less half a voxel (voxel i's centre at q = i),
@@ -39,7 +43,7 @@ typedef struct BrickRay {
 
 static BrickRay brick_ray(constant lc_FrameParams *fp, int3 b, uint level, float3 p_first, float3 p_step)
 {
-  float inv_scale = 1.0f / (float)(1u << level);
+  float inv_scale = as_float((127u - level) << 23); /* 2^-level, exactly, with no division */
   BrickRay r = {(p_first - convert_float3(b * (int)fp->block)) * inv_scale - 0.5f, p_step * inv_scale};
   return r;
 }
@@ -140,15 +144,18 @@ static float ii_sample(global const LC_ATLAS_T *atlas, global const lc_BrickRef 
   (*blended)++;
 
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
-  int3 corner = convert_int3(floor(p / B + 0.5f));
+  int3 corner = convert_int3(floor(p / B + 0.5f)), own = convert_int3(v->lo / B);
   float3 rho = (p - convert_float3(corner) * B) / B;
+  /* the corner is own's or the next one along each axis: which, is the octant */
+  uint octant = (uint)(corner.x > own.x) | (uint)(corner.y > own.y) << 1 | (uint)(corner.z > own.z) << 2;
+  uint group = bricks[block_index(fp, own)].group_blend[octant];
   int3 b[8];
   lc_BrickRef ref[8];
   float delta[8];
   for (int m = 0; m < 8; m++) {
     b[m] = clamp(corner - 1 + (int3)(m & 1, (m >> 1) & 1, m >> 2), (int3)(0), gmax);
     ref[m] = bricks[(uint)b[m].x + fp->grid[0] * ((uint)b[m].y + fp->grid[1] * (uint)b[m].z)];
-    delta[m] = 0.5f / (float)(fp->block >> LC_REF_BLEND_LEVEL(ref[m].level));
+    delta[m] = 0.5f / (float)(fp->block >> (group >> (4 * m) & 15u));
   }
   /* Blocks numbered by bits (x, y, z): thesis block m is index m - 1 here. */
   float e12 = edge_weight(rho.x, delta[0], delta[1]), e34 = edge_weight(rho.x, delta[2], delta[3]);
@@ -338,9 +345,8 @@ static uint first_sample_past(float t, float t0, float inv_step, float phase)
 static uint adaptive_shift(uint level, float k_exit, uint k)
 {
   float room = k_exit - (float)k + 1.0f; /* base steps to the block's exit, and one */
-  uint j = level;
-  while (j > 0 && (float)(1u << j) > room) j--;
-  return j;
+  /* the largest j <= level with 2^j <= room: room's binary exponent, where room >= 1 */
+  return room >= 1.0f ? min(level, (uint)((as_int(room) >> 23) - 127)) : 0u;
 }
 
 /* A pixel's ray po + t pd in voxel units, t in world units (lc_shared.h),
@@ -348,7 +354,7 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
    t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step. */
 typedef struct PixelRay {
   float3 po, pd, inv_pd, p_first, p_step;
-  float t0, t1, phase;
+  float t0, t1, phase, inv_step; /* inv_step: 1 / step, which next_run would divide for at every run */
 } PixelRay;
 
 /* Sets up pixel (x, y)'s ray; returns whether it crosses the volume's box. */
@@ -375,6 +381,7 @@ static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
   r->phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
   r->p_first = po + (r->t0 + r->phase * fp->step_world) * pd;
   r->p_step = fp->step_world * pd;
+  r->inv_step = 1.0f / fp->step_world;
   return in_volume;
 }
 
@@ -410,70 +417,153 @@ static float box_walk_step(BoxWalk *d)
   return t;
 }
 
-static int cell_in_block(int3 c) { return all(c >= 0) && all(c < (int)LC_CELL_AXIS); }
+/* A ray's walk through the grid of cells (LC_CELL_AXIS per block edge, a
+   power of two) as a 3D DDA, kept from one run to the next so that a run
+   starts where the last one ended: the cell it is in (grid cell coordinates),
+   where it entered it (t_in), where it leaves it across each axis (next, and
+   how much that grows per cell, delta), the way it goes along each axis, and
+   the cell's block (table index, skip mask). inside: 0 once it has left the
+   grid. */
+typedef struct CellWalk {
+  float3 next, delta;
+  int3 cell, ahead;
+  float t_in;
+  uint block, inside;
+  ulong mask;
+} CellWalk;
 
-static int cell_skipped(ulong mask, int3 c)
+/* Puts the walk into the cell of block b that the ray is in at t (clamped into
+   the block: t lies on its face when the ray comes in from outside it). */
+static LC_INLINE void walk_enter(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r,
+                                 CellWalk *w, int3 b, float t)
 {
-  return (int)((mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
+  const float B = (float)fp->block, width = B * (1.0f / LC_CELL_AXIS);
+  float3 lo = convert_float3(b) * B;
+  /* truncation is floor here: what lies below 0 clamps to 0 either way */
+  int3 c = clamp(convert_int3((r->po + t * r->pd - lo) * (1.0f / width)), (int3)(0), (int3)(LC_CELL_AXIS - 1));
+  float3 cell_lo = lo + convert_float3(c) * width;
+  w->next = face_exits(r->po, r->pd, r->inv_pd, cell_lo, cell_lo + width);
+  w->delta = width * fabs(r->inv_pd);
+  w->ahead = select((int3)(-1), (int3)(1), isgreater(r->pd, (float3)(0.0f)));
+  w->cell = b * (int)LC_CELL_AXIS + c;
+  w->t_in = t;
+  w->block = block_index(fp, b);
+  w->inside = 1;
+  w->mask = skip[w->block];
+}
+
+/* The walk of ray r from where it enters the volume's box. */
+static void walk_start(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w)
+{
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  int3 b = clamp(convert_int3((r->po + r->t0 * r->pd) * (1.0f / (float)fp->block)), (int3)(0), gmax);
+  walk_enter(fp, skip, r, w, b, r->t0);
+}
+
+static LC_INLINE float walk_exit(const CellWalk *w) { return fmin(w->next.x, fmin(w->next.y, w->next.z)); }
+
+static LC_INLINE int walk_skipped(const CellWalk *w)
+{
+  int3 c = w->cell & (int)(LC_CELL_AXIS - 1);
+  return (int)((w->mask >> (uint)(c.x + (int)LC_CELL_AXIS * (c.y + (int)LC_CELL_AXIS * c.z))) & 1ul);
+}
+
+/* Moves the walk into the next cell along one axis (the one whose face comes
+   first; x, then y, then z on a tie), reading the skip mask when that is a new
+   block; returns 0 when it leaves the grid. */
+static LC_INLINE int walk_step(constant lc_FrameParams *fp, global const ulong *skip, CellWalk *w)
+{
+  const int C = (int)LC_CELL_AXIS;
+  int c, ahead, cells;
+  if (w->next.x <= w->next.y && w->next.x <= w->next.z) {
+    w->t_in = w->next.x, w->next.x += w->delta.x, c = w->cell.x += w->ahead.x;
+    ahead = w->ahead.x, cells = C * (int)fp->grid[0];
+  } else if (w->next.y <= w->next.z) {
+    w->t_in = w->next.y, w->next.y += w->delta.y, c = w->cell.y += w->ahead.y;
+    ahead = w->ahead.y, cells = C * (int)fp->grid[1];
+  } else {
+    w->t_in = w->next.z, w->next.z += w->delta.z, c = w->cell.z += w->ahead.z;
+    ahead = w->ahead.z, cells = C * (int)fp->grid[2];
+  }
+  if ((c & (C - 1)) != (ahead > 0 ? 0 : C - 1)) return 1; /* the same block */
+  if (c < 0 || c >= cells) return w->inside = 0;
+  w->block = block_index(fp, w->cell / C);
+  w->mask = skip[w->block];
+  return 1;
+}
+
+/* Moves the walk on to the first cell from where it is that is not skipped;
+   through blocks skipped whole, block by block. Returns 0 when the ray leaves
+   the volume first. */
+static LC_INLINE int walk_past_skipped(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r,
+                                       CellWalk *w)
+{
+  const float B = (float)fp->block;
+  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  while (walk_skipped(w)) {
+    if (w->mask == ~0ul) {
+      BoxWalk d = box_walk(r, (float3)(0.0f), B, w->cell / (int)LC_CELL_AXIS);
+      float exit;
+      do exit = box_walk_step(&d);
+      while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
+      if (exit >= r->t1 || any(d.box < 0) || any(d.box > gmax)) return w->inside = 0;
+      walk_enter(fp, skip, r, w, d.box, exit);
+    } else if (!walk_step(fp, skip, w) || w->t_in >= r->t1) {
+      return w->inside = 0;
+    }
+  }
+  return 1;
 }
 
 /* The ray's next run of samples from sample *k on, at most samples_left of
-   them, in the block that sample *k lies in. skip[i] bit c: cell c of block i
-   (lc_shared.h) is culled, or every value reconstruction there can mix is
-   fully transparent under the TF, so its samples would add nothing; all ones
-   skips the whole block. Skipped space is walked as a DDA, on through blocks
-   skipped whole and through a block's cells skipped, and *k jumps to the first
-   sample past it (the same sample positions as without the jump); a run goes
-   on through the block's cells that are not skipped. Sets *v, *k_end (the run
-   is k < *k_end, but at least one sample, so rounding at a face cannot stall
-   the ray) and *k_block_exit (where the block ends, in samples); returns 0
-   when the ray leaves the box first. */
+   them, in one block. skip[i] bit c: cell c of block i (lc_shared.h) is
+   culled, or every value reconstruction there can mix is fully transparent
+   under the TF, so its samples would add nothing; all ones skips the whole
+   block. The ray's walk w goes on to the cell sample *k lies in; past
+   the cells skipped from there, and *k jumps to the first sample past them
+   (the same sample positions as without the jump); the run is that cell's and
+   those after it in its block that are not skipped, and the walk stops in
+   the first cell after them. Sets *v, *k_end (the run is k < *k_end, at least
+   one sample) and, with adaptive sampling, *k_block_exit (where the block
+   ends, in samples); returns 0 when the ray leaves the box first. */
 static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *bricks, global const ulong *skip,
-                    const PixelRay *r, uint *k, uint samples_left, BlockView *v, uint *k_end, float *k_block_exit)
+                    const PixelRay *r, CellWalk *walk, uint *k, uint samples_left, BlockView *v, uint *k_end,
+                    float *k_block_exit)
 {
-  const float B = (float)fp->block, step = fp->step_world, inv_step = 1.0f / step;
-  int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
+  const float B = (float)fp->block, step = fp->step_world, inv_step = r->inv_step;
+  /* walked in a copy, which can live in registers (the caller's is an array
+     element in memory), and written back */
+  CellWalk w = *walk;
   for (;;) {
     float t = r->t0 + ((float)*k + r->phase) * step;
-    if (t >= r->t1) return 0;
-    float3 p = r->p_first + (float)*k * r->p_step;
-    /* truncation is floor here: what lies below 0 clamps to 0 either way */
-    int3 own = clamp(convert_int3(p * (1.0f / B)), (int3)(0), gmax);
-    uint index = block_index(fp, own);
-    float3 lo = convert_float3(own) * B;
-    float block_end = fmin(box_exit(r->po, r->pd, r->inv_pd, lo, lo + B), r->t1), exit = block_end;
-    ulong mask = skip[index];
-    int skipped = mask == ~0ul;
-    if (skipped) { /* on through the blocks skipped whole */
-      BoxWalk d = box_walk(r, (float3)(0.0f), B, own);
-      do exit = box_walk_step(&d);
-      while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
-    } else if (mask) { /* on through the cells skipped, or not, as p's is */
-      const float w = B * (1.0f / LC_CELL_AXIS);
-      int3 cell = clamp(convert_int3((p - lo) * (1.0f / w)), (int3)(0), (int3)(LC_CELL_AXIS - 1));
-      skipped = cell_skipped(mask, cell);
-      BoxWalk d = box_walk(r, lo, w, cell);
-      do exit = box_walk_step(&d);
-      while (exit < r->t1 && cell_in_block(d.box) && cell_skipped(mask, d.box) == skipped);
-      if (skipped && exit < r->t1 && cell_in_block(d.box)) {
-        /* The walk stopped at cells of this block that are not skipped: the
-           run is theirs when a sample lies in them. */
-        uint k_after = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
-        float end;
-        do end = box_walk_step(&d);
-        while (end < r->t1 && cell_in_block(d.box) && !cell_skipped(mask, d.box));
-        end = fmin(end, r->t1);
-        if (k_after < first_sample_past(end, r->t0, inv_step, r->phase)) *k = k_after, exit = end, skipped = 0;
-      }
+    if (!w.inside || t >= r->t1) {
+      *walk = w;
+      return 0;
     }
-    exit = fmin(exit, r->t1);
-    if (skipped) {
-      *k = max(*k + 1, first_sample_past(exit, r->t0, inv_step, r->phase));
+    if (walk_exit(&w) <= t) { /* sample k lies further on */
+      walk_step(fp, skip, &w);
       continue;
     }
-    *v = block_view(fp, bricks[index], own, r->p_first, r->p_step);
-    *k_end = min(first_sample_past(exit, r->t0, inv_step, r->phase), *k + samples_left);
-    *k_block_exit = (block_end - r->t0) * inv_step - r->phase;
+    if (walk_skipped(&w)) {
+      if (!walk_past_skipped(fp, skip, r, &w)) {
+        *walk = w;
+        return 0;
+      }
+      *k = max(*k, first_sample_past(w.t_in, r->t0, inv_step, r->phase));
+      continue; /* the cell may end before that sample */
+    }
+    uint block = w.block;
+    int3 own = w.cell / (int)LC_CELL_AXIS;
+    float end;
+    do end = walk_exit(&w);
+    while (end < r->t1 && walk_step(fp, skip, &w) && w.block == block && !walk_skipped(&w));
+    *walk = w;
+    *v = block_view(fp, bricks[block], own, r->p_first, r->p_step);
+    *k_end = min(first_sample_past(fmin(end, r->t1), r->t0, inv_step, r->phase), *k + samples_left);
+    if (fp->adaptive) {
+      float3 lo = convert_float3(own) * B;
+      *k_block_exit = (fmin(box_exit(r->po, r->pd, r->inv_pd, lo, lo + B), r->t1) - r->t0) * inv_step - r->phase;
+    }
     return 1;
   }
 }
@@ -499,10 +589,12 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   float alpha = 0.0f;
   uint samples = 0, blended = 0;
   PixelRay ray;
+  CellWalk walk;
   uint in_volume = pixel_ray(fp, x, y, &ray);
   if (in_volume) {
+    walk_start(fp, skip, &ray, &walk);
     uint k = 0, k_end;
-    float k_block_exit;
+    float k_block_exit = 0.0f;
     BlockView v;
     int opaque = 0;
 #ifdef LC_PREINT
@@ -515,7 +607,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
     /* One run per block the ray crosses (per cell where some of the block's
        cells are skipped); each sample moves k on by at least 1. */
     while (!opaque && samples < fp->max_samples &&
-           next_run(fp, bricks, skip, &ray, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
+           next_run(fp, bricks, skip, &ray, &walk, &k, fp->max_samples - samples, &v, &k_end, &k_block_exit)) {
 #ifdef LC_PREINT
       if (k != k_asked) { /* samples k_asked .. k - 1 were skipped */
         if (has_front) { /* the segment into them starts at a sample taken, so it counts */
@@ -584,19 +676,20 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 
 #if LC_PACKET > 1
 /* NB for CPUs: one work item marches the rays of a tile of LC_PACKET pixels,
-   LC_PACKET_ROWS rows high, in lockstep, one sample per live ray per pass, so that the sample's
-   arithmetic (position, trilinear weights and mix, compositing) is on vectors
-   of LC_PACKET lanes, which a CPU compiler keeps in SIMD registers (PoCL does
-   not vectorise raycast's divergent loop across work items). Finding a ray's
-   next run (next_run: blocks, skipped cells) and the voxel and TF reads are per
-   lane. II: a lane whose sample lies in its block's fast box (ii_sample's own
-   test) keeps the vector trilinear value, which is what ii_sample returns
-   there; near a face of a uniform block, cross_block_trilinear's arithmetic on
-   vectors; any other lane blends blocks as ii_sample does, on vectors too
-   (ii_blend_lanes). The same samples, the same
-   sums as raycast (but for how the compiler fuses multiplies and adds). Lane
-   state lives in arrays of LC_PACKET, read as vectors by vloadP and per lane by index; the loops over
-   lanes in the sample are unrolled, so that its arrays become vectors built
+   LC_PACKET_ROWS rows high, in lockstep, one sample per live ray per pass, so
+   that the sample's arithmetic (position, trilinear weights and mix, TF,
+   compositing) is on vectors of LC_PACKET lanes, which a CPU compiler keeps in
+   SIMD registers (PoCL does not vectorise raycast's divergent loop across work
+   items). Finding a ray's next run (next_run: its walk through the cells) and
+   the voxel and TF reads are per lane. II: a lane whose sample lies in its
+   block's fast box (ii_sample's own test) keeps the vector trilinear value,
+   which is what ii_sample returns there; near a face of a uniform block,
+   cross_block_trilinear's value, as the own brick's sample and the
+   neighbours' across that face weighed per axis; any other lane blends blocks
+   as ii_sample does, on vectors too (ii_blend_lanes). The same samples, the
+   same sums as raycast (but for how the compiler fuses multiplies and adds).
+   Lane state lives in vectors, set lane by lane by selects; the loops over
+   lanes in the sample are unrolled, so that their arrays become vectors built
    lane by lane rather than stack stores read back as vectors (1.5x faster). */
 #define LC_CAT(a, b) a##b
 #define LC_VEC(t, n) LC_CAT(t, n)
@@ -607,32 +700,39 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
 #define vstoreP LC_VEC(vstore, LC_PACKET)
 #define convert_floatP LC_VEC(convert_float, LC_PACKET)
 #define convert_intP LC_VEC(convert_int, LC_PACKET)
+#define convert_uintP LC_VEC(convert_uint, LC_PACKET)
 #define as_uintP LC_VEC(as_uint, LC_PACKET)
 #define as_intP LC_VEC(as_int, LC_PACKET)
+#define as_floatP LC_VEC(as_float, LC_PACKET)
 
-/* For the helpers of the per-sample path: called out of line, their vector
-   arguments and result would go through memory. */
-#define LC_INLINE inline __attribute__((always_inline))
-
-/* any() on a lane mask (lanes -1 or 0) by or-ing its halves together: PoCL's
-   any() tests the lanes one by one, with a branch each. */
-static LC_INLINE int any_lane(intP mask)
+/* The lanes of v or-ed together, by halves. */
+static LC_INLINE int or_lanes(intP v)
 {
 #if LC_PACKET == 16
-  int8 m8 = mask.lo | mask.hi;
+  int8 m8 = v.lo | v.hi;
   int4 m4 = m8.lo | m8.hi;
 #elif LC_PACKET == 8
-  int4 m4 = mask.lo | mask.hi;
+  int4 m4 = v.lo | v.hi;
 #elif LC_PACKET == 4
-  int4 m4 = mask;
+  int4 m4 = v;
 #endif
 #if LC_PACKET == 2
-  int2 m2 = mask;
+  int2 m2 = v;
 #else
   int2 m2 = m4.lo | m4.hi;
 #endif
-  return (m2.x | m2.y) < 0;
+  return m2.x | m2.y;
 }
+
+/* any() on a lane mask (lanes -1 or 0): PoCL's any() tests the lanes one by
+   one, with a branch each. */
+static LC_INLINE int any_lane(intP mask) { return or_lanes(mask) < 0; }
+
+/* A lane mask as bits (lane l: bit l); lane_ids holds l in lane l. */
+static LC_INLINE uint lane_bits(intP mask, intP lane_ids) { return (uint)or_lanes(mask & ((intP)(1) << lane_ids)); }
+
+/* Lane l's number in lane l (the first LC_PACKET), for masks of one lane. */
+constant int lc_lane_ids[16] = {0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15};
 
 /* A point per lane. */
 typedef struct LanePoint {
@@ -668,27 +768,74 @@ static LC_INLINE floatP brick_fetch_lanes(global const LC_ATLAS_T *atlas, intP l
       c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
     }
   } else {
-    /* A few lanes (II's blended samples that need this block): only theirs are read. */
+    /* A few lanes (near a face, the neighbours they need): only theirs are
+       read, and mixed one by one, each into its lane by a select (stores
+       into the arrays read back as vectors would wait for the cache). */
     int in[LC_PACKET], list[LC_PACKET], count = 0;
     vstoreP(lanes, 0, in);
     for (int l = 0; l < LC_PACKET; l++) {
       list[count] = l;
       count -= in[l];
     }
-    floatP zero = 0.0f;
-    vstoreP(zero, 0, c000), vstoreP(zero, 0, c100), vstoreP(zero, 0, c010), vstoreP(zero, 0, c110);
-    vstoreP(zero, 0, c001), vstoreP(zero, 0, c101), vstoreP(zero, 0, c011), vstoreP(zero, 0, c111);
+    float wx[LC_PACKET], wy[LC_PACKET], wz[LC_PACKET];
+    vstoreP(tx, 0, wx), vstoreP(ty, 0, wy), vstoreP(tz, 0, wz);
+    const intP lane_ids = vloadP(0, lc_lane_ids);
+    floatP out = 0.0f;
     for (int j = 0; j < count; j++) {
       int l = list[j];
-      uint o = p[l], r = py[l], s = pz[l];
-      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
+      uint o = p[l], r = py[l], s = pz[l], d = px[l];
+      float a00 = mix((float)atlas[o], (float)atlas[o + d], wx[l]);
+      float a10 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
       o += s;
-      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
+      float a01 = mix((float)atlas[o], (float)atlas[o + d], wx[l]);
+      float a11 = mix((float)atlas[o + r], (float)atlas[o + r + d], wx[l]);
+      out = select(out, (floatP)(mix(mix(a00, a10, wy[l]), mix(a01, a11, wy[l]), wz[l])), lane_ids == l);
     }
+    return out;
   }
   floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
   floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
   return mix(mix(c00, c10, ty), mix(c01, c11, ty), tz);
+}
+
+/* Lanes in groups of four, for tf_lookup_lanes. */
+#define LC_LANE_GROUPS ((LC_PACKET + 3) / 4)
+
+/* tf_lookup on every lane, each lane's table at tf + base (a multiple of
+   size), into the channels' vectors: the index and fraction on vectors, then
+   per four lanes their four entries transposed by shuffles, which costs less
+   than inserting each channel of each lane (bench_kernel_ab, nb at L0: 0.915
+   of the time lane by lane). Lanes past LC_PACKET in the last group read
+   lane 0's entry. */
+static LC_INLINE void tf_lookup_lanes(global const float4 *tf, uint size, floatP value, uintP base, floatP *r,
+                                      floatP *g, floatP *b, floatP *a)
+{
+  floatP x = clamp(value, 0.0f, 1.0f) * (float)(size - 1);
+  uintP i = min(convert_uintP(x), (uintP)(size - 2));
+  uint at[4 * LC_LANE_GROUPS];
+  float frac[4 * LC_LANE_GROUPS], cr[4 * LC_LANE_GROUPS], cg[4 * LC_LANE_GROUPS], cb[4 * LC_LANE_GROUPS],
+      ca[4 * LC_LANE_GROUPS];
+  vstoreP(i + base, 0, at);
+  vstoreP(x - convert_floatP(i), 0, frac);
+  for (int l = LC_PACKET; l < 4 * LC_LANE_GROUPS; l++) at[l] = at[0], frac[l] = 0.0f;
+#pragma unroll
+  for (int q = 0; q < LC_LANE_GROUPS; q++) {
+    float4 c[4];
+#pragma unroll
+    for (int m = 0; m < 4; m++) c[m] = mix(tf[at[4 * q + m]], tf[at[4 * q + m] + 1], frac[4 * q + m]);
+    float4 xy01 = (float4)(c[0].x, c[1].x, c[0].y, c[1].y), zw01 = (float4)(c[0].z, c[1].z, c[0].w, c[1].w);
+    float4 xy23 = (float4)(c[2].x, c[3].x, c[2].y, c[3].y), zw23 = (float4)(c[2].z, c[3].z, c[2].w, c[3].w);
+    vstore4((float4)(xy01.xy, xy23.xy), q, cr), vstore4((float4)(xy01.zw, xy23.zw), q, cg);
+    vstore4((float4)(zw01.xy, zw23.xy), q, cb), vstore4((float4)(zw01.zw, zw23.zw), q, ca);
+  }
+  *r = vloadP(0, cr), *g = vloadP(0, cg), *b = vloadP(0, cb), *a = vloadP(0, ca);
+}
+
+/* adaptive_shift per lane. */
+static LC_INLINE uintP adaptive_shift_lanes(uintP level, floatP k_exit, uintP k)
+{
+  floatP room = k_exit - convert_floatP(k) + 1.0f;
+  return select((uintP)(0u), min(level, as_uintP((as_intP(room) >> 23) - 127)), room >= 1.0f);
 }
 
 /* edge_weight per lane. */
@@ -705,7 +852,7 @@ static LC_INLINE floatP block_sample_lanes(global const LC_ATLAS_T *atlas, const
                                            LanePoint step, floatP k)
 {
   uintP lv = LC_REF_LEVEL(level);
-  floatP inv_scale = 1.0f / convert_floatP((uintP)(1u) << lv);
+  floatP inv_scale = as_floatP((127u - lv) << 23); /* brick_ray's 2^-level */
   const int B = (int)fp->block;
   /* brick_ray's first + k step, in the same order */
   LanePoint q = {(first.x - convert_floatP(bx * B)) * inv_scale - 0.5f + k * (step.x * inv_scale),
@@ -734,16 +881,26 @@ static LC_INLINE uintP ref_field_lanes(global const lc_BrickRef *bricks, intP in
    block's sample is own_value (the same fetch). */
 static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
                              constant lc_FrameParams *fp, intP lanes, LanePoint p, LanePoint first, LanePoint step,
-                             floatP k, intP own, floatP own_value)
+                             floatP k, intP own, intP ox, intP oy, intP oz, floatP own_value)
 {
   const float B = (float)fp->block;
   const int gx = (int)fp->grid[0], gy = (int)fp->grid[1], gz = (int)fp->grid[2];
-  intP cx = convert_intP(floor(p.x / B + 0.5f)), cy = convert_intP(floor(p.y / B + 0.5f));
-  intP cz = convert_intP(floor(p.z / B + 0.5f));
-  floatP rx = (p.x - convert_floatP(cx) * B) / B, ry = (p.y - convert_floatP(cy) * B) / B;
-  floatP rz = (p.z - convert_floatP(cz) * B) / B;
+  /* ii_sample's corner and rho: B is a power of two, so its reciprocal is
+     exact, and p / B + 1/2 > 0, where truncation is floor */
+  const float inv_B = 1.0f / B;
+  intP cx = convert_intP(p.x * inv_B + 0.5f), cy = convert_intP(p.y * inv_B + 0.5f);
+  intP cz = convert_intP(p.z * inv_B + 0.5f);
+  floatP rx = (p.x - convert_floatP(cx) * B) * inv_B, ry = (p.y - convert_floatP(cy) * B) * inv_B;
+  floatP rz = (p.z - convert_floatP(cz) * B) * inv_B;
+  /* ii_sample's octant, and the blend levels of the 8 blocks in one read per lane */
+  intP octant = -((cx > ox) + 2 * (cy > oy) + 4 * (cz > oz));
+  int at[LC_PACKET];
+  uint groups[LC_PACKET];
+  vstoreP(((own * 8 + octant) & lanes), 0, at);
+#pragma unroll
+  for (int l = 0; l < LC_PACKET; l++) groups[l] = bricks[at[l] >> 3].group_blend[at[l] & 7];
+  uintP group = vloadP(0, groups);
   intP bx[8], by[8], bz[8], index[8];
-  uintP level[8];
   floatP delta[8];
 #pragma unroll
   for (int m = 0; m < 8; m++) {
@@ -751,9 +908,8 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
     by[m] = clamp(cy - 1 + ((m >> 1) & 1), 0, gy - 1);
     bz[m] = clamp(cz - 1 + (m >> 2), 0, gz - 1);
     index[m] = bx[m] + gx * (by[m] + gy * bz[m]);
-    level[m] = ref_field_lanes(bricks, index[m], lanes, 1);
     /* ii_sample's 0.5 / (B >> l): a power of two, so a product gives it exactly */
-    delta[m] = convert_floatP((uintP)(1u) << LC_REF_BLEND_LEVEL(level[m])) * (0.5f / B);
+    delta[m] = convert_floatP((uintP)(1u) << (group >> (4 * m) & 15u)) * (0.5f / B);
   }
   floatP e12 = edge_weight_lanes(rx, delta[0], delta[1]), e34 = edge_weight_lanes(rx, delta[2], delta[3]);
   floatP e56 = edge_weight_lanes(rx, delta[4], delta[5]), e78 = edge_weight_lanes(rx, delta[6], delta[7]);
@@ -784,8 +940,9 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
     floatP value = own_value;
     if (any_lane(fetch))
       value = select(value,
-                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0), level[m], bx[m],
-                                        by[m], bz[m], first, step, k),
+                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0),
+                                        ref_field_lanes(bricks, index[m], fetch, 1), bx[m], by[m], bz[m], first,
+                                        step, k),
                      fetch);
     sum += select((floatP)(0.0f), w[m] * value, use);
     wsum += select((floatP)(0.0f), w[m], use);
@@ -795,7 +952,8 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
   if (any_lane(fallback))
     blend = select(blend,
                    block_sample_lanes(atlas, fp, fallback, ref_field_lanes(bricks, index[0], fallback, 0),
-                                      level[0], bx[0], by[0], bz[0], first, step, k),
+                                      ref_field_lanes(bricks, index[0], fallback, 1), bx[0], by[0], bz[0], first,
+                                      step, k),
                    fallback);
   return select((floatP)(0.0f), blend, lanes);
 }
@@ -808,65 +966,76 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   uint x0 = get_global_id(0) * cols, y0 = get_global_id(1) * LC_PACKET_ROWS;
   if (x0 >= fp->width || y0 >= fp->height) return;
   PixelRay ray[LC_PACKET];
-  /* Per lane: the run's brick ray (first, step), brick (offset, edge n, level),
-     where the block ends (k_exit) and the run (k < k_end); live: -1 while the
-     ray marches, need: -1 when it needs its next run. A lane that is not live
-     keeps a valid brick (at first voxel 0 of edge 1), so its reads stay in the
-     atlas, and adds nothing. */
-  float fx[LC_PACKET], fy[LC_PACKET], fz[LC_PACKET], sx[LC_PACKET], sy[LC_PACKET], sz[LC_PACKET];
-  float k_exit[LC_PACKET];
-  uint offset[LC_PACKET], level[LC_PACKET], k[LC_PACKET], k_end[LC_PACKET], samples[LC_PACKET];
-  int n[LC_PACKET], live[LC_PACKET], need[LC_PACKET], in_volume[LC_PACKET];
-  /* II: each lane's block (its table index, own) and its fast box, read as vectors. */
+  CellWalk walk[LC_PACKET];
+  /* Per lane, as vectors: the run's brick ray (first, step), brick (offset,
+     edge n, level) and the run (k < k_end); on: -1 while the ray marches.
+     A lane that is not live keeps a valid brick (at first voxel 0 of edge 1),
+     so its reads stay in the atlas, and adds nothing. A new run goes into its
+     lane by a select, not a store into an array read back as a vector: a
+     vector load over a narrower store that has not yet reached the cache
+     waits for it, and most passes start a run. What scalar code reads per
+     lane is in arrays too: k and samples. k_exit: where the block ends, for
+     adaptive sampling. */
+  floatP fx = 0.0f, fy = 0.0f, fz = 0.0f, sx = 0.0f, sy = 0.0f, sz = 0.0f, k_exit = 0.0f;
+  uintP offset = 0, level = 0, kv = 0, k_end = 0;
+  intP n = 1, on = 0;
+  uint k[LC_PACKET], samples[LC_PACKET];
+  int in_volume[LC_PACKET];
+  /* II: each lane's block (its table index, own) and its fast box (empty
+     until a run sets it). */
   const int ii = fp->sampling == LC_SAMPLING_II, fast = ii && fp->shortcuts;
-  int own[LC_PACKET];
-  float lox[LC_PACKET], loy[LC_PACKET], loz[LC_PACKET], hix[LC_PACKET], hiy[LC_PACKET], hiz[LC_PACKET];
+  intP own = 0, uni = 0, own_x = 0, own_y = 0, own_z = 0;
+  floatP lox = 1.0f, loy = 1.0f, loz = 1.0f, hix = 0.0f, hiy = 0.0f, hiz = 0.0f;
   float pfx[LC_PACKET], pfy[LC_PACKET], pfz[LC_PACKET], psx[LC_PACKET], psy[LC_PACKET], psz[LC_PACKET];
   uint blended[LC_PACKET];
-  int uni[LC_PACKET];
   for (int l = 0; l < LC_PACKET; l++) {
     uint x = x0 + l % cols, y = y0 + l / cols;
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
-    live[l] = need[l] = in_volume[l] ? -1 : 0;
-    fx[l] = fy[l] = fz[l] = sx[l] = sy[l] = sz[l] = k_exit[l] = 0.0f;
-    offset[l] = level[l] = k[l] = k_end[l] = samples[l] = blended[l] = 0;
-    n[l] = 1;
-    uni[l] = own[l] = 0;
-    lox[l] = loy[l] = loz[l] = 1.0f, hix[l] = hiy[l] = hiz[l] = 0.0f; /* empty until a run sets them */
+    if (in_volume[l]) walk_start(fp, skip, &ray[l], &walk[l]);
+    k[l] = samples[l] = blended[l] = 0;
     pfx[l] = ray[l].p_first.x, pfy[l] = ray[l].p_first.y, pfz[l] = ray[l].p_first.z;
     psx[l] = ray[l].p_step.x, psy[l] = ray[l].p_step.y, psz[l] = ray[l].p_step.z;
   }
+  const intP lanes = vloadP(0, lc_lane_ids);
   floatP red = 0.0f, green = 0.0f, blue = 0.0f, alpha = 0.0f;
+  intP needs = -vloadP(0, in_volume);
   for (;;) {
-    if (any(vloadP(0, need)))
-      for (int l = 0; l < LC_PACKET; l++)
-        if (need[l]) {
-          BlockView v;
-          live[l] = samples[l] < fp->max_samples &&
-                            next_run(fp, bricks, skip, &ray[l], &k[l], fp->max_samples - samples[l], &v, &k_end[l],
-                                     &k_exit[l])
-                        ? -1
-                        : 0;
-          need[l] = 0;
-          if (!live[l]) continue;
-          fx[l] = v.ray.first.x, fy[l] = v.ray.first.y, fz[l] = v.ray.first.z;
-          sx[l] = v.ray.step.x, sy[l] = v.ray.step.y, sz[l] = v.ray.step.z;
-          offset[l] = v.offset, n[l] = v.n, level[l] = v.level;
-          if (ii) {
-            own[l] = (int)block_index(fp, convert_int3(v.lo / (float)fp->block));
-            uni[l] = v.uniform ? -1 : 0;
-            lox[l] = v.fast_lo.x, loy[l] = v.fast_lo.y, loz[l] = v.fast_lo.z;
-            hix[l] = v.fast_hi.x, hiy[l] = v.fast_hi.y, hiz[l] = v.fast_hi.z;
-          }
-        }
-    intP on = vloadP(0, live);
+    for (uint bits = lane_bits(needs, lanes); bits; bits &= bits - 1) {
+      int l = 31 - clz(bits & (~bits + 1u)); /* the lowest bit */
+      BlockView v;
+      uint kl = k[l], kl_end = 0;
+      float kl_exit = 0.0f;
+      int ok = samples[l] < fp->max_samples &&
+               next_run(fp, bricks, skip, &ray[l], &walk[l], &kl, fp->max_samples - samples[l], &v, &kl_end,
+                        &kl_exit);
+      intP lane = lanes == l;
+      on = select(on, (intP)(ok ? -1 : 0), lane);
+      if (!ok) continue;
+      kv = select(kv, (uintP)(kl), lane), k_end = select(k_end, (uintP)(kl_end), lane);
+      k_exit = select(k_exit, (floatP)(kl_exit), lane);
+      fx = select(fx, (floatP)(v.ray.first.x), lane), fy = select(fy, (floatP)(v.ray.first.y), lane);
+      fz = select(fz, (floatP)(v.ray.first.z), lane);
+      sx = select(sx, (floatP)(v.ray.step.x), lane), sy = select(sy, (floatP)(v.ray.step.y), lane);
+      sz = select(sz, (floatP)(v.ray.step.z), lane);
+      offset = select(offset, (uintP)(v.offset), lane), level = select(level, (uintP)(v.level), lane);
+      n = select(n, (intP)(v.n), lane);
+      if (ii) {
+        int3 ob = convert_int3(v.lo / (float)fp->block);
+        own = select(own, (intP)((int)block_index(fp, ob)), lane);
+        own_x = select(own_x, (intP)(ob.x), lane), own_y = select(own_y, (intP)(ob.y), lane);
+        own_z = select(own_z, (intP)(ob.z), lane);
+        uni = select(uni, (intP)(v.uniform ? -1 : 0), lane);
+        lox = select(lox, (floatP)(v.fast_lo.x), lane), loy = select(loy, (floatP)(v.fast_lo.y), lane);
+        loz = select(loz, (floatP)(v.fast_lo.z), lane);
+        hix = select(hix, (floatP)(v.fast_hi.x), lane), hiy = select(hiy, (floatP)(v.fast_hi.y), lane);
+        hiz = select(hiz, (floatP)(v.fast_hi.z), lane);
+      }
+    }
     if (!any(on)) break;
-    uintP kv = vloadP(0, k);
     floatP kf = convert_floatP(kv);
-    intP nv = vloadP(0, n);
-    LanePoint q = {vloadP(0, fx) + kf * vloadP(0, sx), vloadP(0, fy) + kf * vloadP(0, sy),
-                   vloadP(0, fz) + kf * vloadP(0, sz)};
-    floatP raw = brick_fetch_lanes(atlas, (intP)(-1), vloadP(0, offset), nv, q);
+    intP nv = n;
+    LanePoint q = {fx + kf * sx, fy + kf * sy, fz + kf * sz};
+    floatP raw = brick_fetch_lanes(atlas, (intP)(-1), offset, nv, q);
     if (ii) {
       /* ii_sample's fast-box test on vectors (pf + k ps is its p); the other
          live lanes, near a face (or all, shortcuts off), blend blocks. */
@@ -875,69 +1044,67 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       LanePoint step = {vloadP(0, psx), vloadP(0, psy), vloadP(0, psz)};
       floatP px_ = first.x + kf * step.x, py_ = first.y + kf * step.y, pz_ = first.z + kf * step.z;
       if (fast) {
-        slow &= ~((px_ >= vloadP(0, lox)) & (py_ >= vloadP(0, loy)) & (pz_ >= vloadP(0, loz)) &
-                  (px_ <= vloadP(0, hix)) & (py_ <= vloadP(0, hiy)) & (pz_ <= vloadP(0, hiz)));
-        /* Uniform blocks (all of L0) near a face: cross_block_trilinear on
-           vectors, since at L0 most passes have such a lane. */
-        intP cross = slow & vloadP(0, uni);
+        slow &= ~((px_ >= lox) & (py_ >= loy) & (pz_ >= loz) & (px_ <= hix) & (py_ <= hiy) & (pz_ <= hiz));
+        /* Uniform blocks (all of L0) near a face: cross_block_trilinear,
+           since at L0 most passes have such a lane. With one level all
+           around it is the own brick's NB sample and those of the neighbours
+           across the faces the sample is within half a voxel of (their
+           samples clamp to the face), weighed linearly along each such axis:
+           II's weights with equal deltas. So a neighbour's brick is read only
+           for the lanes by it, not the table and a voxel per corner for all
+           lanes. Along an axis whose neighbour is outside the volume the own
+           brick's clamped sample stands, as the grid's cells clamp there. */
+        intP cross = slow & uni;
         if (any_lane(cross)) {
-          uintP lv = vloadP(0, level);
-          floatP inv = 1.0f / convert_floatP((uintP)(1u) << lv);
-          intP cx = (int)fp->grid[0] * nv, cy = (int)fp->grid[1] * nv, cz = (int)fp->grid[2] * nv;
-          floatP gx = clamp(px_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cx - 1));
-          floatP gy = clamp(py_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cy - 1));
-          floatP gz = clamp(pz_ * inv - 0.5f, (floatP)(0.0f), convert_floatP(cz - 1));
-          intP jx = min(convert_intP(gx), max(cx - 2, 0)), jy = min(convert_intP(gy), max(cy - 2, 0));
-          intP jz = min(convert_intP(gz), max(cz - 2, 0));
-          floatP ux = gx - convert_floatP(jx), uy = gy - convert_floatP(jy), uz = gz - convert_floatP(jz);
-          intP shift = 31 - as_intP(clz(as_uintP(nv))), low = nv - 1;
-          float cc[8][LC_PACKET];
+          const int gx = (int)fp->grid[0], gy = (int)fp->grid[1], gz = (int)fp->grid[2];
+          floatP top = convert_floatP(nv - 1);
+          intP ax = (q.x > top) - (q.x < 0.0f), ay = (q.y > top) - (q.y < 0.0f), az = (q.z > top) - (q.z < 0.0f);
+          ax = -ax, ay = -ay, az = -az; /* +1 across the upper face, -1 the lower */
+          intP on_x = cross & (ax != 0) & (own_x + ax >= 0) & (own_x + ax < gx);
+          intP on_y = cross & (ay != 0) & (own_y + ay >= 0) & (own_y + ay < gy);
+          intP on_z = cross & (az != 0) & (own_z + az >= 0) & (own_z + az < gz);
+          floatP ux = select((floatP)(0.0f), select(-q.x, q.x - top, ax > 0), on_x);
+          floatP uy = select((floatP)(0.0f), select(-q.y, q.y - top, ay > 0), on_y);
+          floatP uz = select((floatP)(0.0f), select(-q.z, q.z - top, az > 0), on_z);
+          floatP sum = (1.0f - ux) * (1.0f - uy) * (1.0f - uz) * raw;
 #pragma unroll
-          for (int m = 0; m < 8; m++) {
-            intP vx = min(jx + (m & 1), cx - 1), vy = min(jy + ((m >> 1) & 1), cy - 1), vz = min(jz + (m >> 2), cz - 1);
-            intP bi = (vx >> shift) + (int)fp->grid[0] * ((vy >> shift) + (int)fp->grid[1] * (vz >> shift));
-            intP li = (vx & low) + nv * ((vy & low) + nv * (vz & low));
-            int bx[LC_PACKET], lx[LC_PACKET];
-            vstoreP(bi & cross, 0, bx); /* other lanes read block 0's first voxel */
-            vstoreP(li & cross, 0, lx);
-#pragma unroll
-            for (int l = 0; l < LC_PACKET; l++) cc[m][l] = atlas[bricks[bx[l]].offset + (uint)lx[l]];
+          for (int c = 1; c < 8; c++) { /* the neighbour across x (bit 0), y, z and their edges and corner */
+            intP by_c = cross & ((c & 1) ? on_x : (intP)(-1)) & ((c & 2) ? on_y : (intP)(-1)) &
+                        ((c & 4) ? on_z : (intP)(-1));
+            if (!any_lane(by_c)) continue;
+            intP bx = own_x + ((c & 1) ? ax : 0), by = own_y + ((c & 2) ? ay : 0), bz = own_z + ((c & 4) ? az : 0);
+            floatP w = ((c & 1) ? ux : 1.0f - ux) * ((c & 2) ? uy : 1.0f - uy) * ((c & 4) ? uz : 1.0f - uz);
+            floatP nbr = block_sample_lanes(atlas, fp, by_c, ref_field_lanes(bricks, bx + gx * (by + gy * bz), by_c, 0),
+                                            level, bx, by, bz, first, step, kf);
+            sum += select((floatP)(0.0f), w * nbr, by_c);
           }
-          floatP e00 = mix(vloadP(0, cc[0]), vloadP(0, cc[1]), ux), e10 = mix(vloadP(0, cc[2]), vloadP(0, cc[3]), ux);
-          floatP e01 = mix(vloadP(0, cc[4]), vloadP(0, cc[5]), ux), e11 = mix(vloadP(0, cc[6]), vloadP(0, cc[7]), ux);
-          raw = select(raw, mix(mix(e00, e10, uy), mix(e01, e11, uy), uz), cross);
+          raw = select(raw, sum, cross);
           slow &= ~cross;
         }
       }
       if (any_lane(slow)) {
         LanePoint p = {px_, py_, pz_};
-        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, vloadP(0, own), raw), slow);
+        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, own, own_x, own_y, own_z, raw),
+                     slow);
         vstoreP(vloadP(0, blended) + (as_uintP(slow) & 1u), 0, blended);
       }
     }
     floatP value = raw * fp->value_scale + fp->value_bias;
-    float vl[LC_PACKET], cr[LC_PACKET], cg[LC_PACKET], cb[LC_PACKET], ca[LC_PACKET];
-    uint stride[LC_PACKET];
-    vstoreP(value, 0, vl);
-#pragma unroll
-    for (int l = 0; l < LC_PACKET; l++) {
-      uint j = fp->adaptive ? adaptive_shift(level[l], k_exit[l], k[l]) : 0u;
-      float4 s = tf_lookup(tf + j * fp->tf_size, fp->tf_size, vl[l]);
-      cr[l] = s.x, cg[l] = s.y, cb[l] = s.z, ca[l] = s.w;
-      stride[l] = 1u << j;
-    }
-    floatP w = (1.0f - alpha) * select((floatP)(0.0f), vloadP(0, ca), on);
-    red += w * vloadP(0, cr);
-    green += w * vloadP(0, cg);
-    blue += w * vloadP(0, cb);
+    /* the table of each lane's step (adaptive: 2^j base steps) */
+    uintP shift = fp->adaptive ? adaptive_shift_lanes(level, k_exit, kv) : (uintP)(0u);
+    floatP cr, cg, cb, ca;
+    tf_lookup_lanes(tf, fp->tf_size, value, shift * fp->tf_size, &cr, &cg, &cb, &ca);
+    floatP w = (1.0f - alpha) * select((floatP)(0.0f), ca, on);
+    red += w * cr;
+    green += w * cg;
+    blue += w * cb;
     alpha += w;
-    uintP step = as_uintP(on) & vloadP(0, stride);
+    uintP step = as_uintP(on) & ((uintP)(1u) << shift);
     kv += step;
     vstoreP(kv, 0, k);
     vstoreP(vloadP(0, samples) + (as_uintP(on) & 1u), 0, samples);
     on &= alpha < fp->ert;
-    vstoreP(on, 0, live);
-    vstoreP(on & (kv >= vloadP(0, k_end)), 0, need);
+    needs = on & (kv >= k_end);
   }
   float r[LC_PACKET], g[LC_PACKET], b[LC_PACKET], a[LC_PACKET];
   vstoreP(red, 0, r);
