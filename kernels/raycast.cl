@@ -875,16 +875,17 @@ static LC_INLINE uintP ref_field_lanes(global const lc_BrickRef *bricks, intP in
 
 /* ii_sample's blended case on vectors, for the lanes in `lanes` (the others
    return 0): lane l's sample k[l] lies at p[l] = first + k step and its own
-   block (table index own[l]) gives own_value[l] there. The same weights, sums
+   block (grid coordinates ox[l], oy[l], oz[l]) gives own_value[l] there. The same weights, sums
    and fallback as ii_sample, but a block of weight 0 on every lane is not
    sampled, a lane of weight 0 adds nothing, and with the shortcuts on, the own
    block's sample is own_value (the same fetch). */
 static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
                              constant lc_FrameParams *fp, intP lanes, LanePoint p, LanePoint first, LanePoint step,
-                             floatP k, intP own, intP ox, intP oy, intP oz, floatP own_value)
+                             floatP k, intP ox, intP oy, intP oz, floatP own_value)
 {
   const float B = (float)fp->block;
   const int gx = (int)fp->grid[0], gy = (int)fp->grid[1], gz = (int)fp->grid[2];
+  const intP own = ox + gx * (oy + gy * oz); /* its table index */
   /* ii_sample's corner and rho: B is a power of two, so its reciprocal is
      exact, and p / B + 1/2 > 0, where truncation is floor */
   const float inv_B = 1.0f / B;
@@ -981,10 +982,10 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
   intP n = 1, on = 0;
   uint k[LC_PACKET], samples[LC_PACKET];
   int in_volume[LC_PACKET];
-  /* II: each lane's block (its table index, own) and its fast box (empty
+  /* II: each lane's block (its grid coordinates) and its fast box (empty
      until a run sets it). */
   const int ii = fp->sampling == LC_SAMPLING_II, fast = ii && fp->shortcuts;
-  intP own = 0, uni = 0, own_x = 0, own_y = 0, own_z = 0;
+  intP uni = 0, own_x = 0, own_y = 0, own_z = 0;
   floatP lox = 1.0f, loy = 1.0f, loz = 1.0f, hix = 0.0f, hiy = 0.0f, hiz = 0.0f;
   float pfx[LC_PACKET], pfy[LC_PACKET], pfz[LC_PACKET], psx[LC_PACKET], psy[LC_PACKET], psz[LC_PACKET];
   uint blended[LC_PACKET];
@@ -1021,7 +1022,6 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       n = select(n, (intP)(v.n), lane);
       if (ii) {
         int3 ob = convert_int3(v.lo / (float)fp->block);
-        own = select(own, (intP)((int)block_index(fp, ob)), lane);
         own_x = select(own_x, (intP)(ob.x), lane), own_y = select(own_y, (intP)(ob.y), lane);
         own_z = select(own_z, (intP)(ob.z), lane);
         uni = select(uni, (intP)(v.uniform ? -1 : 0), lane);
@@ -1084,8 +1084,7 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
       }
       if (any_lane(slow)) {
         LanePoint p = {px_, py_, pz_};
-        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, own, own_x, own_y, own_z, raw),
-                     slow);
+        raw = select(raw, ii_blend_lanes(atlas, bricks, fp, slow, p, first, step, kf, own_x, own_y, own_z, raw), slow);
         vstoreP(vloadP(0, blended) + (as_uintP(slow) & 1u), 0, blended);
       }
     }
