@@ -17,8 +17,9 @@
    what each costs. With -1, A casts one ray per work item where B casts the
    device's packets (lc_renderer_set_packet; unlit nb and ii frames): with A = B, what
    packets gain. With -N, A samples nb and B ii: with A = B, what ii costs over
-   nb (the issue's ratio). With -a, both sample adaptively. With -b R, each frame's levels are a hybrid selection (threshold
-   0) under a budget of 1/R of L0's bytes, as bench_peers.lua's R:1 frames
+   nb (the issue's ratio). With -a, both sample adaptively. With -b R, each
+   frame's levels are a hybrid selection (threshold 0) under a budget of 1/R of
+   L0's bytes, as bench_peers.lua's R:1 frames
    (mixed levels, where II blends blocks), in place of L0. Frame 1 (kernel
    build, atlas upload) is left out. */
 #include <math.h>
