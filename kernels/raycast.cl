@@ -757,17 +757,7 @@ static LC_INLINE floatP brick_fetch_lanes(global const LC_ATLAS_T *atlas, intP l
   vstoreP(as_uintP(dx), 0, px);
   vstoreP(as_uintP(row), 0, py);
   vstoreP(as_uintP(slice), 0, pz);
-  float c000[LC_PACKET], c100[LC_PACKET], c010[LC_PACKET], c110[LC_PACKET];
-  float c001[LC_PACKET], c101[LC_PACKET], c011[LC_PACKET], c111[LC_PACKET];
-  if (!any_lane(~lanes)) {
-#pragma unroll
-    for (int l = 0; l < LC_PACKET; l++) { /* unrolled, so that the arrays are vectors built lane by lane */
-      uint o = p[l], r = py[l], s = pz[l];
-      c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
-      o += s;
-      c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
-    }
-  } else {
+  if (any_lane(~lanes)) {
     /* A few lanes (near a face, the neighbours they need): only theirs are
        read, and mixed one by one, each into its lane by a select (stores
        into the arrays read back as vectors would wait for the cache). */
@@ -792,6 +782,15 @@ static LC_INLINE floatP brick_fetch_lanes(global const LC_ATLAS_T *atlas, intP l
       out = select(out, (floatP)(mix(mix(a00, a10, wy[l]), mix(a01, a11, wy[l]), wz[l])), lane_ids == l);
     }
     return out;
+  }
+  float c000[LC_PACKET], c100[LC_PACKET], c010[LC_PACKET], c110[LC_PACKET];
+  float c001[LC_PACKET], c101[LC_PACKET], c011[LC_PACKET], c111[LC_PACKET];
+#pragma unroll
+  for (int l = 0; l < LC_PACKET; l++) { /* unrolled, so that the arrays are vectors built lane by lane */
+    uint o = p[l], r = py[l], s = pz[l];
+    c000[l] = atlas[o], c100[l] = atlas[o + px[l]], c010[l] = atlas[o + r], c110[l] = atlas[o + r + px[l]];
+    o += s;
+    c001[l] = atlas[o], c101[l] = atlas[o + px[l]], c011[l] = atlas[o + r], c111[l] = atlas[o + r + px[l]];
   }
   floatP c00 = mix(vloadP(0, c000), vloadP(0, c100), tx), c10 = mix(vloadP(0, c010), vloadP(0, c110), tx);
   floatP c01 = mix(vloadP(0, c001), vloadP(0, c101), tx), c11 = mix(vloadP(0, c011), vloadP(0, c111), tx);
