@@ -73,11 +73,34 @@ static void store(void *p, int bytes, size_t i, uint32_t v)
 
 static uint32_t min_u32(uint32_t a, uint32_t b) { return a < b ? a : b; }
 
+/* The rows of a block whose rows are all real, row_bytes each: memcpy of a
+   size the compiler knows is a few vector moves, where a call per row of 16
+   or 32 bytes took 5.7 % of prep's time on 512^3 u16 (perf). */
+static int copy_whole_rows(const uint8_t *src, size_t pitch_bytes, size_t slice_bytes, uint32_t B, size_t row_bytes,
+                           uint8_t *dst)
+{
+#define LC_COPY_ROWS(n)                                                                                               \
+  for (uint32_t z = 0; z < B; z++)                                                                                    \
+    for (uint32_t y = 0; y < B; y++) memcpy(dst + ((size_t)z * B + y) * (n), src + z * slice_bytes + y * pitch_bytes, n)
+  switch (row_bytes) {
+  case 8: LC_COPY_ROWS(8); return 1;
+  case 16: LC_COPY_ROWS(16); return 1;
+  case 32: LC_COPY_ROWS(32); return 1;
+  case 64: LC_COPY_ROWS(64); return 1;
+  case 128: LC_COPY_ROWS(128); return 1;
+  default: return 0;
+  }
+#undef LC_COPY_ROWS
+}
+
 /* Level 0: the real voxels, rows and slices past the edge repeating the last real one. */
 static void copy_level0(const void *l0, size_t pitch, size_t slice_pitch, const uint32_t ext[3],
                         uint32_t B, int bytes, uint8_t *dst)
 {
   const size_t row_bytes = (size_t)B * bytes, real_bytes = (size_t)ext[0] * bytes;
+  if (ext[0] == B && ext[1] == B && ext[2] == B &&
+      copy_whole_rows(l0, pitch * bytes, slice_pitch * bytes, B, row_bytes, dst))
+    return;
   for (uint32_t z = 0; z < B; z++)
     for (uint32_t y = 0; y < B; y++) {
       uint8_t *row = dst + ((size_t)z * B + y) * row_bytes;
