@@ -75,7 +75,7 @@ static uint32_t min_u32(uint32_t a, uint32_t b) { return a < b ? a : b; }
 
 /* The rows of a block whose rows are all real, row_bytes each: memcpy of a
    size the compiler knows is a few vector moves, where a call per row of 16
-   or 32 bytes took 5.7 % of prep's time on 512^3 u16 (perf). */
+   or 32 bytes took 5.7 % of the perf samples of a 512^3 u16 prep. */
 static int copy_whole_rows(const uint8_t *src, size_t pitch_bytes, size_t slice_bytes, uint32_t B, size_t row_bytes,
                            uint8_t *dst)
 {
