@@ -62,6 +62,10 @@ typedef struct lc_FrameParams {
   lc_f32 gradient_range[2]; /* data units per world unit */
   lc_f32 data_scale;      /* data (input) units per stored unit */
   lc_f32 step_voxels;     /* the base step in voxels of the smallest spacing (opacity's exponent) */
+  lc_f32 visible_lo[4];   /* the box (L0 voxels; w unused) around every block not skipped whole (all
+                             ones in the skip masks): outside it a ray has nothing to sample, so its
+                             walk starts and ends there. lo = hi: every block is skipped */
+  lc_f32 visible_hi[4];
 } lc_FrameParams;
 
 /* Where one block's selected level lives in the atlas. */

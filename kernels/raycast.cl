@@ -266,19 +266,20 @@ static float box_exit(float3 po, float3 pd, float3 inv_pd, float3 lo, float3 hi)
   return fmin(t.x, fmin(t.y, t.z));
 }
 
-/* Entry and exit of the ray o + t d with the box [0, box]; 0 when it misses.
-   Axis-parallel components are handled without dividing by zero. */
-static int ray_box(float3 o, float3 d, float3 box, float *t0, float *t1)
+/* Entry and exit of the ray o + t d with the box [box_lo, box_hi], t >= 0; 0
+   when it misses. Axis-parallel components are handled without dividing by zero. */
+static int ray_box(float3 o, float3 d, float3 box_lo, float3 box_hi, float *t0, float *t1)
 {
   float lo = 0.0f, hi = INFINITY;
-  float oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z}, ba[3] = {box.x, box.y, box.z};
+  float oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z};
+  float la[3] = {box_lo.x, box_lo.y, box_lo.z}, ha[3] = {box_hi.x, box_hi.y, box_hi.z};
   for (int a = 0; a < 3; a++) {
     if (fabs(da[a]) < 1e-12f) {
-      if (oa[a] < 0.0f || oa[a] > ba[a]) return 0;
+      if (oa[a] < la[a] || oa[a] > ha[a]) return 0;
       continue;
     }
     float inv = 1.0f / da[a];
-    float ta = (0.0f - oa[a]) * inv, tb = (ba[a] - oa[a]) * inv;
+    float ta = (la[a] - oa[a]) * inv, tb = (ha[a] - oa[a]) * inv;
     lo = fmax(lo, fmin(ta, tb));
     hi = fmin(hi, fmax(ta, tb));
   }
@@ -351,10 +352,17 @@ static uint adaptive_shift(uint level, float k_exit, uint k)
 
 /* A pixel's ray po + t pd in voxel units, t in world units (lc_shared.h),
    entering the box at t0 and leaving at t1: sample k lies at
-   t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step. */
+   t0 + (k + phase) step, phase 1/2 or the pixel's jitter, at p_first + k p_step.
+   Its walk runs from t_start (where sample k_start is the first past) to t_end:
+   the part of [t0, t1] in fp's visible box, a step wider each way (so that
+   rounding never cuts a block off; past it every block is skipped), and empty
+   when the ray misses that box. The runs' ends and adaptive steps still take
+   t1, so the samples are those of the whole box. */
 typedef struct PixelRay {
   float3 po, pd, inv_pd, p_first, p_step;
   float t0, t1, phase, inv_step; /* inv_step: 1 / step, which next_run would divide for at every run */
+  float t_start, t_end;
+  uint k_start;
 } PixelRay;
 
 /* Sets up pixel (x, y)'s ray; returns whether it crosses the volume's box. */
@@ -377,11 +385,19 @@ static uint pixel_ray(constant lc_FrameParams *fp, uint x, uint y, PixelRay *r)
   r->pd = pd;
   r->inv_pd = 1.0f / pd; /* infinite along an axis pd runs parallel to: face_exits tests pd itself */
   r->t0 = r->t1 = 0.0f;
-  uint in_volume = ray_box(po, pd, convert_float3(vload3(0, fp->dims)), &r->t0, &r->t1);
+  uint in_volume = ray_box(po, pd, (float3)(0.0f), convert_float3(vload3(0, fp->dims)), &r->t0, &r->t1);
   r->phase = fp->jitter ? lc_jitter_phase(x, y) : 0.5f;
   r->p_first = po + (r->t0 + r->phase * fp->step_world) * pd;
   r->p_step = fp->step_world * pd;
   r->inv_step = 1.0f / fp->step_world;
+  float v0 = 0.0f, v1 = 0.0f;
+  if (in_volume && ray_box(po, pd, vload3(0, fp->visible_lo), vload3(0, fp->visible_hi), &v0, &v1)) {
+    r->t_start = fmax(r->t0, v0 - fp->step_world);
+    r->t_end = fmin(r->t1, v1 + fp->step_world);
+  } else {
+    r->t_start = r->t_end = r->t0;
+  }
+  r->k_start = first_sample_past(r->t_start, r->t0, r->inv_step, r->phase);
   return in_volume;
 }
 
@@ -456,8 +472,8 @@ static LC_INLINE void walk_enter(constant lc_FrameParams *fp, global const ulong
 static void walk_start(constant lc_FrameParams *fp, global const ulong *skip, const PixelRay *r, CellWalk *w)
 {
   int3 gmax = (int3)((int)fp->grid[0] - 1, (int)fp->grid[1] - 1, (int)fp->grid[2] - 1);
-  int3 b = clamp(convert_int3((r->po + r->t0 * r->pd) * (1.0f / (float)fp->block)), (int3)(0), gmax);
-  walk_enter(fp, skip, r, w, b, r->t0);
+  int3 b = clamp(convert_int3((r->po + r->t_start * r->pd) * (1.0f / (float)fp->block)), (int3)(0), gmax);
+  walk_enter(fp, skip, r, w, b, r->t_start);
 }
 
 static LC_INLINE float walk_exit(const CellWalk *w) { return fmin(w->next.x, fmin(w->next.y, w->next.z)); }
@@ -505,10 +521,10 @@ static LC_INLINE int walk_past_skipped(constant lc_FrameParams *fp, global const
       BoxWalk d = box_walk(r, (float3)(0.0f), B, w->cell / (int)LC_CELL_AXIS);
       float exit;
       do exit = box_walk_step(&d);
-      while (exit < r->t1 && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
-      if (exit >= r->t1 || any(d.box < 0) || any(d.box > gmax)) return w->inside = 0;
+      while (exit < r->t_end && all(d.box >= 0) && all(d.box <= gmax) && skip[block_index(fp, d.box)] == ~0ul);
+      if (exit >= r->t_end || any(d.box < 0) || any(d.box > gmax)) return w->inside = 0;
       walk_enter(fp, skip, r, w, d.box, exit);
-    } else if (!walk_step(fp, skip, w) || w->t_in >= r->t1) {
+    } else if (!walk_step(fp, skip, w) || w->t_in >= r->t_end) {
       return w->inside = 0;
     }
   }
@@ -536,7 +552,7 @@ static int next_run(constant lc_FrameParams *fp, global const lc_BrickRef *brick
   CellWalk w = *walk;
   for (;;) {
     float t = r->t0 + ((float)*k + r->phase) * step;
-    if (!w.inside || t >= r->t1) {
+    if (!w.inside || t >= r->t_end) {
       *walk = w;
       return 0;
     }
@@ -593,7 +609,7 @@ kernel void raycast(constant lc_FrameParams *fp, global const LC_ATLAS_T *atlas,
   uint in_volume = pixel_ray(fp, x, y, &ray);
   if (in_volume) {
     walk_start(fp, skip, &ray, &walk);
-    uint k = 0, k_end;
+    uint k = ray.k_start, k_end;
     float k_block_exit = 0.0f;
     BlockView v;
     int opaque = 0;
@@ -992,7 +1008,8 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
     uint x = x0 + l % cols, y = y0 + l / cols;
     in_volume[l] = x < fp->width && y < fp->height && pixel_ray(fp, x, y, &ray[l]);
     if (in_volume[l]) walk_start(fp, skip, &ray[l], &walk[l]);
-    k[l] = samples[l] = blended[l] = 0;
+    k[l] = in_volume[l] ? ray[l].k_start : 0u;
+    samples[l] = blended[l] = 0;
     pfx[l] = ray[l].p_first.x, pfy[l] = ray[l].p_first.y, pfz[l] = ray[l].p_first.z;
     psx[l] = ray[l].p_step.x, psy[l] = ray[l].p_step.y, psz[l] = ray[l].p_step.z;
   }

@@ -17,7 +17,8 @@
  * it of the neighbours at the faces it lies on (cell_reach), and the cell
  * skipped when no TF entry that range reaches, one entry of slack each side,
  * is visible (src/raycast.c's classify_cells); a block whose 64 cells all go is
- * skipped whole. The rays, the walk through blocks and cells with its jumps to
+ * skipped whole, and a ray's walk kept to the box around the blocks not skipped
+ * whole (raycast.c's visible_box). The rays, the walk through blocks and cells with its jumps to
  * the first sample past skipped ones (next_run), the sample positions (sample k at p_first + k
  * p_step, in the brick's coordinates first + k step, clamped into [0, B - 1]),
  * the inner loop's bound k_end and the compositing are the kernel's, in float.
@@ -69,6 +70,7 @@ typedef struct Frame {
   uint32_t tf_size;
   int grid[3], block;
   Vec3 eye, forward, right, up, inv_spacing, box;
+  Vec3 visible_lo, visible_hi; /* raycast.c's visible_box, world units */
   float tan_half_fov, half_height, aspect, step, ert, value_scale, value_bias;
   int ortho;
   uint32_t width, height;
@@ -213,7 +215,7 @@ static int walk_step(const Frame *fr, CellWalk *w)
   return 1;
 }
 
-static int walk_past_skipped(const Frame *fr, const float po[3], const float pd[3], const float inv[3], float t1,
+static int walk_past_skipped(const Frame *fr, const float po[3], const float pd[3], const float inv[3], float t_end,
                              CellWalk *w)
 {
   const int gmax[3] = {fr->grid[0] - 1, fr->grid[1] - 1, fr->grid[2] - 1};
@@ -224,10 +226,10 @@ static int walk_past_skipped(const Frame *fr, const float po[3], const float pd[
       Walk d = walk_from(po, pd, inv, zero, (float)fr->block, b);
       float exit;
       do exit = walk_step_box(&d);
-      while (exit < t1 && inside(d.box, gmax) && fr->skip[block_at(fr, d.box)] == UINT64_MAX);
-      if (exit >= t1 || !inside(d.box, gmax)) return w->inside = 0;
+      while (exit < t_end && inside(d.box, gmax) && fr->skip[block_at(fr, d.box)] == UINT64_MAX);
+      if (exit >= t_end || !inside(d.box, gmax)) return w->inside = 0;
       walk_enter(fr, po, pd, inv, w, d.box, exit);
-    } else if (!walk_step(fr, w) || w->t_in >= t1) {
+    } else if (!walk_step(fr, w) || w->t_in >= t_end) {
       return w->inside = 0;
     }
   }
@@ -241,18 +243,19 @@ static uint32_t first_sample_past(float t, float t0, float inv_step)
   return (uint32_t)fmaxf(ceilf((t - t0) * inv_step - 0.5f), 0.0f);
 }
 
-/* Entry and exit of o + t d with the box [0, box]; 0 when it misses. */
-static int ray_box(Vec3 o, Vec3 d, Vec3 box, float *t0, float *t1)
+/* Entry and exit of o + t d (t >= 0) with the box [box_lo, box_hi]; 0 when it misses. */
+static int ray_box(Vec3 o, Vec3 d, Vec3 box_lo, Vec3 box_hi, float *t0, float *t1)
 {
   float lo = 0.0f, hi = INFINITY;
-  const float oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z}, ba[3] = {box.x, box.y, box.z};
+  const float oa[3] = {o.x, o.y, o.z}, da[3] = {d.x, d.y, d.z};
+  const float la[3] = {box_lo.x, box_lo.y, box_lo.z}, ha[3] = {box_hi.x, box_hi.y, box_hi.z};
   for (int a = 0; a < 3; a++) {
     if (fabsf(da[a]) < 1e-12f) {
-      if (oa[a] < 0.0f || oa[a] > ba[a]) return 0;
+      if (oa[a] < la[a] || oa[a] > ha[a]) return 0;
       continue;
     }
     float inv = 1.0f / da[a];
-    float ta = (0.0f - oa[a]) * inv, tb = (ba[a] - oa[a]) * inv;
+    float ta = (la[a] - oa[a]) * inv, tb = (ha[a] - oa[a]) * inv;
     lo = fmaxf(lo, fminf(ta, tb));
     hi = fminf(hi, fmaxf(ta, tb));
   }
@@ -265,20 +268,21 @@ static int ray_box(Vec3 o, Vec3 d, Vec3 box, float *t0, float *t1)
    walk goes on to the cell sample k lies in, past the cells skipped from there
    (k jumping to the first sample past them), and through the block's cells
    after it that are not skipped; sets *k, the run's block (bx) and *k_end;
-   returns 0 when the ray leaves the box first. */
+   returns 0 when the ray leaves the box first (t1), or its walk the visible
+   box (t_end, PixelRay's). */
 static int next_run(const Frame *fr, const float po[3], const float pd[3], const float inv[3], float t0, float t1,
-                    CellWalk *w, uint32_t *k, int bx[3], uint32_t *k_end)
+                    float t_end, CellWalk *w, uint32_t *k, int bx[3], uint32_t *k_end)
 {
   const float step = fr->step, inv_step = 1.0f / step;
   for (;;) {
     const float t = t0 + ((float)*k + 0.5f) * step;
-    if (!w->inside || t >= t1) return 0;
+    if (!w->inside || t >= t_end) return 0;
     if (walk_exit(w) <= t) { /* sample k lies further on */
       walk_step(fr, w);
       continue;
     }
     if (walk_skipped(w)) {
-      if (!walk_past_skipped(fr, po, pd, inv, t1, w)) return 0;
+      if (!walk_past_skipped(fr, po, pd, inv, t_end, w)) return 0;
       const uint32_t past = first_sample_past(w->t_in, t0, inv_step);
       *k = past > *k ? past : *k;
       continue;
@@ -313,16 +317,18 @@ static uint32_t cast_ray(const Frame *fr, uint32_t x, uint32_t y)
   const float step = fr->step;
   float color[3] = {0, 0, 0}, alpha = 0.0f, t0, t1;
   uint32_t samples = 0;
-  if (ray_box(o, d, fr->box, &t0, &t1)) {
-    /* Sample k lies at t0 + (k + 1/2) step. */
+  float v0, v1;
+  if (ray_box(o, d, v3(0, 0, 0), fr->box, &t0, &t1) && ray_box(o, d, fr->visible_lo, fr->visible_hi, &v0, &v1)) {
+    /* Sample k lies at t0 + (k + 1/2) step; the walk runs over the visible box, a step wider. */
     const Vec3 p_first = add(pov, scale(pdv, t0 + 0.5f * step)), p_step = scale(pdv, step);
-    uint32_t k = 0, k_end;
+    const float t_start = fmaxf(t0, v0 - step), t_end = fminf(t1, v1 + step);
+    uint32_t k = first_sample_past(t_start, t0, 1.0f / step), k_end;
     int opaque = 0, b[3];
     const int gmax[3] = {fr->grid[0] - 1, fr->grid[1] - 1, fr->grid[2] - 1};
     CellWalk walk; /* walk_start() */
-    for (int a = 0; a < 3; a++) b[a] = clampi((int)((po[a] + t0 * pd[a]) * (1.0f / (float)fr->block)), 0, gmax[a]);
-    walk_enter(fr, po, pd, inv, &walk, b, t0);
-    while (!opaque && next_run(fr, po, pd, inv, t0, t1, &walk, &k, b, &k_end)) {
+    for (int a = 0; a < 3; a++) b[a] = clampi((int)((po[a] + t_start * pd[a]) * (1.0f / (float)fr->block)), 0, gmax[a]);
+    walk_enter(fr, po, pd, inv, &walk, b, t_start);
+    while (!opaque && next_run(fr, po, pd, inv, t0, t1, t_end, &walk, &k, b, &k_end)) {
       /* brick_ray() at L0 (inv_scale 1): sample k at first + k p_step in the
          block's brick coordinates. */
       const float B = (float)fr->block;
@@ -543,6 +549,29 @@ static void frame_setup(Frame *fr, const lc_BrickHeader *h, const lc_RenderOptio
   fr->height = opt->height;
 }
 
+/* raycast.c's visible_box, in world units: the box of the blocks not skipped
+   whole (empty when there are none). */
+static void visible_box(const lc_BrickHeader *h, const uint64_t *skip, Frame *fr)
+{
+  uint32_t lo[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX}, hi[3] = {0, 0, 0};
+  for (uint32_t i = 0; i < h->nblocks; i++) {
+    if (skip[i] == UINT64_MAX) continue;
+    const uint32_t b[3] = {i % h->grid[0], i / h->grid[0] % h->grid[1], i / h->grid[0] / h->grid[1]};
+    for (int a = 0; a < 3; a++) {
+      lo[a] = b[a] < lo[a] ? b[a] : lo[a];
+      hi[a] = b[a] + 1 > hi[a] ? b[a] + 1 : hi[a];
+    }
+  }
+  float l[3] = {0, 0, 0}, u[3] = {0, 0, 0};
+  for (int a = 0; a < 3 && lo[0] != UINT32_MAX; a++) {
+    const uint32_t end = hi[a] * h->block < h->dims[a] ? hi[a] * h->block : h->dims[a];
+    l[a] = (float)(lo[a] * h->block * h->spacing[a]);
+    u[a] = (float)(end * h->spacing[a]);
+  }
+  fr->visible_lo = v3(l[0], l[1], l[2]);
+  fr->visible_hi = v3(u[0], u[1], u[2]);
+}
+
 /* ---- command line ---- */
 
 static int parse_numbers(const char *text, double *out, int max)
@@ -666,6 +695,7 @@ int main(int argc, char **argv)
   lc_tf_bake(opt.tf, h->value_min, h->value_max, opt.step, opt.tf_size, table);
   if ((rc = mark_cells(h, voxels, table, opt.tf_size, skip, &err)) != LC_OK) goto done;
   frame_setup(&fr, h, &opt, &cam);
+  visible_box(h, skip, &fr);
   fr.voxels = voxels;
   fr.skip = skip;
   fr.tf = table;

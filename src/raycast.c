@@ -23,7 +23,7 @@
 #include "stream.h"
 #include "tf.h"
 
-_Static_assert(sizeof(lc_FrameParams) == 6 * 16 + 8 * 4 + 2 * 16 + 12 * 4 + 20 * 4, "lc_FrameParams layout");
+_Static_assert(sizeof(lc_FrameParams) == 6 * 16 + 8 * 4 + 2 * 16 + 12 * 4 + 20 * 4 + 2 * 16, "lc_FrameParams layout");
 _Static_assert(offsetof(lc_FrameParams, dims) == 128, "lc_FrameParams.dims offset");
 _Static_assert(offsetof(lc_FrameParams, width) == 160, "lc_FrameParams.width offset");
 _Static_assert(offsetof(lc_FrameParams, grad_to_world) == 208, "lc_FrameParams.grad_to_world offset");
@@ -365,6 +365,29 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
   return LC_OK;
 }
 
+/* fp's visible box: the L0 voxels of the blocks not skipped whole (their
+   bounding box of blocks, clipped to the volume); empty when there are none. */
+static void visible_box(const lc_BrickHeader *h, const uint64_t *skip, lc_FrameParams *fp)
+{
+  uint32_t lo[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX}, hi[3] = {0, 0, 0};
+  for (uint32_t i = 0, z = 0; z < h->grid[2]; z++)
+    for (uint32_t y = 0; y < h->grid[1]; y++)
+      for (uint32_t x = 0; x < h->grid[0]; x++, i++) {
+        if (skip[i] == UINT64_MAX) continue;
+        const uint32_t b[3] = {x, y, z};
+        for (int a = 0; a < 3; a++) {
+          lo[a] = b[a] < lo[a] ? b[a] : lo[a];
+          hi[a] = b[a] + 1 > hi[a] ? b[a] + 1 : hi[a];
+        }
+      }
+  for (int a = 0; a < 3; a++) {
+    const uint32_t end = hi[a] * h->block < h->dims[a] ? hi[a] * h->block : h->dims[a];
+    fp->visible_lo[a] = lo[a] == UINT32_MAX ? 0.0f : (float)(lo[a] * h->block);
+    fp->visible_hi[a] = lo[a] == UINT32_MAX ? 0.0f : (float)end;
+  }
+  fp->visible_lo[3] = fp->visible_hi[3] = 0.0f;
+}
+
 /* Per-row counts the kernel adds up, ROW_COUNTS rows of height each: all
    samples, the II samples that weighed 8 blocks, the rays that crossed the
    box, those stopped at the sample cap. A row's samples stay below 2^32:
@@ -638,6 +661,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
+  visible_box(h, skip, &fp);
   const float *kernel_tf = preint_size ? r->baked.preint : tf_table;
   const size_t kernel_tf_floats = 4 * (size_t)tables * (preint_size ? preint_size * preint_size : opt->tf_size);
   rc = run_kernel(r, k, packet, &fp, kernel_tf, kernel_tf_floats, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
