@@ -876,16 +876,20 @@ static LC_INLINE floatP block_sample_lanes(global const LC_ATLAS_T *atlas, const
   return brick_fetch_lanes(atlas, lanes, offset, as_intP((uintP)fp->block >> lv), q);
 }
 
-/* The offset (want_level 0) or level field of table entry index[l] for each
-   lane l in `lanes` (the others read entry 0, which is there). */
-static LC_INLINE uintP ref_field_lanes(global const lc_BrickRef *bricks, intP index, intP lanes, int want_level)
+/* The offset and level fields of table entry index[l] for each lane l in
+   `lanes` (the others read entry 0, which is there), one 8-byte read per lane. */
+static LC_INLINE void ref_fields_lanes(global const lc_BrickRef *bricks, intP index, intP lanes, uintP *offset,
+                                       uintP *level)
 {
   int at[LC_PACKET];
   vstoreP(index & lanes, 0, at);
-  uint field[LC_PACKET];
+  uint off[LC_PACKET], lev[LC_PACKET];
 #pragma unroll
-  for (int l = 0; l < LC_PACKET; l++) field[l] = want_level ? bricks[at[l]].level : bricks[at[l]].offset;
-  return vloadP(0, field);
+  for (int l = 0; l < LC_PACKET; l++) {
+    uint2 f = vload2(0, (global const uint *)&bricks[at[l]]);
+    off[l] = f.x, lev[l] = f.y;
+  }
+  *offset = vloadP(0, off), *level = vloadP(0, lev);
 }
 
 /* ii_sample's blended case on vectors, for the lanes in `lanes` (the others
@@ -954,23 +958,23 @@ static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_Bri
     intP use = fp->shortcuts ? lanes & (w[m] > 0.0f) : lanes;
     intP fetch = fp->shortcuts ? use & (index[m] != own) : use;
     floatP value = own_value;
-    if (any_lane(fetch))
-      value = select(value,
-                     block_sample_lanes(atlas, fp, fetch, ref_field_lanes(bricks, index[m], fetch, 0),
-                                        ref_field_lanes(bricks, index[m], fetch, 1), bx[m], by[m], bz[m], first,
-                                        step, k),
+    if (any_lane(fetch)) {
+      uintP offset, level;
+      ref_fields_lanes(bricks, index[m], fetch, &offset, &level);
+      value = select(value, block_sample_lanes(atlas, fp, fetch, offset, level, bx[m], by[m], bz[m], first, step, k),
                      fetch);
+    }
     sum += select((floatP)(0.0f), w[m] * value, use);
     wsum += select((floatP)(0.0f), w[m], use);
   }
   intP fallback = lanes & ~(wsum > 0.0f);
   floatP blend = sum / wsum;
-  if (any_lane(fallback))
-    blend = select(blend,
-                   block_sample_lanes(atlas, fp, fallback, ref_field_lanes(bricks, index[0], fallback, 0),
-                                      ref_field_lanes(bricks, index[0], fallback, 1), bx[0], by[0], bz[0], first,
-                                      step, k),
+  if (any_lane(fallback)) {
+    uintP offset, level;
+    ref_fields_lanes(bricks, index[0], fallback, &offset, &level);
+    blend = select(blend, block_sample_lanes(atlas, fp, fallback, offset, level, bx[0], by[0], bz[0], first, step, k),
                    fallback);
+  }
   return select((floatP)(0.0f), blend, lanes);
 }
 
@@ -1090,8 +1094,9 @@ kernel void raycast_packet(constant lc_FrameParams *fp, global const LC_ATLAS_T 
             if (!any_lane(by_c)) continue;
             intP bx = own_x + ((c & 1) ? ax : 0), by = own_y + ((c & 2) ? ay : 0), bz = own_z + ((c & 4) ? az : 0);
             floatP w = ((c & 1) ? ux : 1.0f - ux) * ((c & 2) ? uy : 1.0f - uy) * ((c & 4) ? uz : 1.0f - uz);
-            floatP nbr = block_sample_lanes(atlas, fp, by_c, ref_field_lanes(bricks, bx + gx * (by + gy * bz), by_c, 0),
-                                            level, bx, by, bz, first, step, kf);
+            uintP offset_c, level_c; /* level_c is the lane's own level: the block is uniform */
+            ref_fields_lanes(bricks, bx + gx * (by + gy * bz), by_c, &offset_c, &level_c);
+            floatP nbr = block_sample_lanes(atlas, fp, by_c, offset_c, level_c, bx, by, bz, first, step, kf);
             sum += select((floatP)(0.0f), w * nbr, by_c);
           }
           raw = select(raw, sum, cross);
