@@ -877,7 +877,8 @@ static LC_INLINE floatP block_sample_lanes(global const LC_ATLAS_T *atlas, const
 }
 
 /* The offset and level fields of table entry index[l] for each lane l in
-   `lanes` (the others read entry 0, which is there), one 8-byte read per lane. */
+   `lanes` (the others read entry 0, which is there): the entry's first two
+   words, one 8-byte read per lane. */
 static LC_INLINE void ref_fields_lanes(global const lc_BrickRef *bricks, intP index, intP lanes, uintP *offset,
                                        uintP *level)
 {

@@ -18,7 +18,7 @@
  * skipped when no TF entry that range reaches, one entry of slack each side,
  * is visible (src/raycast.c's classify_cells); a block whose 64 cells all go is
  * skipped whole, and a ray's walk kept to the box around the blocks not skipped
- * whole (raycast.c's visible_box). The rays, the walk through blocks and cells with its jumps to
+ * whole (lc_render_visible_box). The rays, the walk through blocks and cells with its jumps to
  * the first sample past skipped ones (next_run), the sample positions (sample k at p_first + k
  * p_step, in the brick's coordinates first + k step, clamped into [0, B - 1]),
  * the inner loop's bound k_end and the compositing are the kernel's, in float.
@@ -70,7 +70,7 @@ typedef struct Frame {
   uint32_t tf_size;
   int grid[3], block;
   Vec3 eye, forward, right, up, inv_spacing, box;
-  Vec3 visible_lo, visible_hi; /* raycast.c's visible_box, world units */
+  Vec3 visible_lo, visible_hi; /* lc_render_visible_box, world units */
   float tan_half_fov, half_height, aspect, step, ert, value_scale, value_bias;
   int ortho;
   uint32_t width, height;
@@ -549,27 +549,13 @@ static void frame_setup(Frame *fr, const lc_BrickHeader *h, const lc_RenderOptio
   fr->height = opt->height;
 }
 
-/* raycast.c's visible_box, in world units: the box of the blocks not skipped
-   whole (empty when there are none). */
+/* lc_render_visible_box, in world units. */
 static void visible_box(const lc_BrickHeader *h, const uint64_t *skip, Frame *fr)
 {
-  uint32_t lo[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX}, hi[3] = {0, 0, 0};
-  for (uint32_t i = 0; i < h->nblocks; i++) {
-    if (skip[i] == UINT64_MAX) continue;
-    const uint32_t b[3] = {i % h->grid[0], i / h->grid[0] % h->grid[1], i / h->grid[0] / h->grid[1]};
-    for (int a = 0; a < 3; a++) {
-      lo[a] = b[a] < lo[a] ? b[a] : lo[a];
-      hi[a] = b[a] + 1 > hi[a] ? b[a] + 1 : hi[a];
-    }
-  }
-  float l[3] = {0, 0, 0}, u[3] = {0, 0, 0};
-  for (int a = 0; a < 3 && lo[0] != UINT32_MAX; a++) {
-    const uint32_t end = hi[a] * h->block < h->dims[a] ? hi[a] * h->block : h->dims[a];
-    l[a] = (float)(lo[a] * h->block * h->spacing[a]);
-    u[a] = (float)(end * h->spacing[a]);
-  }
-  fr->visible_lo = v3(l[0], l[1], l[2]);
-  fr->visible_hi = v3(u[0], u[1], u[2]);
+  float lo[3], hi[3];
+  lc_render_visible_box(h, skip, lo, hi);
+  fr->visible_lo = v3(lo[0] * (float)h->spacing[0], lo[1] * (float)h->spacing[1], lo[2] * (float)h->spacing[2]);
+  fr->visible_hi = v3(hi[0] * (float)h->spacing[0], hi[1] * (float)h->spacing[1], hi[2] * (float)h->spacing[2]);
 }
 
 /* ---- command line ---- */

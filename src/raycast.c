@@ -54,6 +54,7 @@ struct lc_Renderer {
   uint64_t *skip;               /* the last frame's skip masks (per row-major block), which hold
                                    while its TF tables and resident blocks do */
   uint32_t skip_blocks;         /* their count; 0: none to reuse */
+  float visible_lo[3], visible_hi[3]; /* and the box around the blocks they do not skip whole */
   int no_caching;               /* lc_renderer_set_caching(r, 0): nothing reused (tests, benchmarks) */
 };
 
@@ -365,27 +366,24 @@ static int classify_cells(const lc_BrickHeader *h, const lc_Resident *res, const
   return LC_OK;
 }
 
-/* fp's visible box: the L0 voxels of the blocks not skipped whole (their
-   bounding box of blocks, clipped to the volume); empty when there are none. */
-static void visible_box(const lc_BrickHeader *h, const uint64_t *skip, lc_FrameParams *fp)
+void lc_render_visible_box(const lc_BrickHeader *h, const uint64_t *skip, float lo[3], float hi[3])
 {
-  uint32_t lo[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX}, hi[3] = {0, 0, 0};
+  uint32_t first[3] = {UINT32_MAX, UINT32_MAX, UINT32_MAX}, past[3] = {0, 0, 0};
   for (uint32_t i = 0, z = 0; z < h->grid[2]; z++)
     for (uint32_t y = 0; y < h->grid[1]; y++)
       for (uint32_t x = 0; x < h->grid[0]; x++, i++) {
         if (skip[i] == UINT64_MAX) continue;
         const uint32_t b[3] = {x, y, z};
         for (int a = 0; a < 3; a++) {
-          lo[a] = b[a] < lo[a] ? b[a] : lo[a];
-          hi[a] = b[a] + 1 > hi[a] ? b[a] + 1 : hi[a];
+          first[a] = b[a] < first[a] ? b[a] : first[a];
+          past[a] = b[a] + 1 > past[a] ? b[a] + 1 : past[a];
         }
       }
   for (int a = 0; a < 3; a++) {
-    const uint32_t end = hi[a] * h->block < h->dims[a] ? hi[a] * h->block : h->dims[a];
-    fp->visible_lo[a] = lo[a] == UINT32_MAX ? 0.0f : (float)(lo[a] * h->block);
-    fp->visible_hi[a] = lo[a] == UINT32_MAX ? 0.0f : (float)end;
+    const uint32_t end = past[a] * h->block < h->dims[a] ? past[a] * h->block : h->dims[a];
+    lo[a] = first[a] == UINT32_MAX ? 0.0f : (float)(first[a] * h->block);
+    hi[a] = first[a] == UINT32_MAX ? 0.0f : (float)end;
   }
-  fp->visible_lo[3] = fp->visible_hi[3] = 0.0f;
 }
 
 /* Per-row counts the kernel adds up, ROW_COUNTS rows of height each: all
@@ -654,6 +652,7 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
        nothing (whole blocks: none). */
     for (uint32_t i = 0; i < h->nblocks; i++)
       skip[i] = culled[i] || skip[i] == UINT64_MAX ? UINT64_MAX : preint_size ? 0 : skip[i];
+    lc_render_visible_box(h, skip, r->visible_lo, r->visible_hi);
   }
   r->skip_blocks = r->no_shortcuts ? 0 : h->nblocks;
   st.ms_upload = ms_since(t);
@@ -661,7 +660,8 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   lc_FrameParams fp;
   fill_params(&fp, h, opt, &cam);
   fp.shortcuts = !r->no_shortcuts;
-  visible_box(h, skip, &fp);
+  memcpy(fp.visible_lo, r->visible_lo, sizeof r->visible_lo);
+  memcpy(fp.visible_hi, r->visible_hi, sizeof r->visible_hi);
   const float *kernel_tf = preint_size ? r->baked.preint : tf_table;
   const size_t kernel_tf_floats = 4 * (size_t)tables * (preint_size ? preint_size * preint_size : opt->tf_size);
   rc = run_kernel(r, k, packet, &fp, kernel_tf, kernel_tf_floats, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,

@@ -33,6 +33,13 @@ void lc_renderer_set_caching(lc_Renderer *r, int on);
    plain kernels are rebuilt on the next frame. */
 void lc_renderer_set_packet(lc_Renderer *r, int width);
 
+/* The box (L0 voxels) around the blocks that skip (one mask per row-major
+   block, kernels/lc_shared.h) does not skip whole: from the lowest corner of
+   the first to the far corner of the last along each axis, clipped to the
+   volume; lo = hi = 0 when it skips every block. Outside it a ray has nothing
+   to sample (lc_FrameParams.visible_lo/hi). */
+void lc_render_visible_box(const lc_BrickHeader *h, const uint64_t *skip, float lo[3], float hi[3]);
+
 /* 1 when opt lights samples or weighs opacity by the gradient: the frame
    needs gradients (the OpenCL renderer's gradient kernel). */
 int lc_render_needs_gradients(const lc_RenderOptions *opt);

@@ -1,6 +1,7 @@
 #include "resident.h"
 
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -10,6 +11,8 @@
 #include "stream.h"
 
 _Static_assert(sizeof(lc_BrickRef) == 48, "lc_BrickRef layout: twelve u32 as the kernel reads them");
+_Static_assert(offsetof(lc_BrickRef, offset) == 0 && offsetof(lc_BrickRef, level) == 4,
+               "lc_BrickRef: the packet kernel reads offset and level as one 8-byte word");
 
 /* Uploads go through a staging buffer of STAGE_BYTES: bricks that lie one
    after the other in the atlas are copied in a row and written with one
