@@ -64,6 +64,37 @@ void lc_camera_ray(const lc_CameraBasis *b, uint32_t w, uint32_t h, uint32_t x, 
   normalize3(dir);
 }
 
+/* Pixel index i whose centre (i + 1/2) is nearest s in [-1, 1] screen units
+   across n pixels, moved by `by` pixels and clamped into [0, n]. */
+static uint32_t pixel_at(double s, uint32_t n, double by)
+{
+  double p = floor((s + 1.0) * 0.5 * n - 0.5 + by);
+  return p < 0 ? 0 : p > n ? n : (uint32_t)p;
+}
+
+lc_PixelRect lc_camera_pixel_rect(const lc_CameraBasis *b, uint32_t w, uint32_t h, const double (*points)[3], int n)
+{
+  const lc_PixelRect whole = {0, 0, w, h};
+  const double aspect = (double)w / h, scale = b->ortho ? b->half_height : b->tan_half_fov;
+  double lo[2] = {INFINITY, INFINITY}, hi[2] = {-INFINITY, -INFINITY};
+  for (int i = 0; i < n; i++) {
+    double d[3] = {points[i][0] - b->eye[0], points[i][1] - b->eye[1], points[i][2] - b->eye[2]};
+    double depth = b->ortho ? 1.0 : dot3(d, b->f);
+    if (!(depth > 1e-9 * sqrt(dot3(d, d)))) return whole; /* at or behind a perspective eye */
+    double s[2] = {dot3(d, b->r) / (depth * scale * aspect), dot3(d, b->u) / (depth * scale)};
+    for (int a = 0; a < 2; a++) {
+      if (!isfinite(s[a])) return whole;
+      lo[a] = s[a] < lo[a] ? s[a] : lo[a];
+      hi[a] = s[a] > hi[a] ? s[a] : hi[a];
+    }
+  }
+  /* image rows go down as screen y goes up */
+  lc_PixelRect r = {pixel_at(lo[0], w, -2.0), pixel_at(-hi[1], h, -2.0), pixel_at(hi[0], w, 3.0),
+                    pixel_at(-lo[1], h, 3.0)};
+  if (r.x0 >= r.x1 || r.y0 >= r.y1) r.x0 = r.x1 = r.y0 = r.y1 = 0;
+  return r;
+}
+
 int lc_camera_check(const lc_Camera *cam, lc_Err *err)
 {
   lc_CameraBasis unused;

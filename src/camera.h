@@ -23,4 +23,14 @@ int lc_camera_basis(const lc_Camera *cam, lc_CameraBasis *b, lc_Err *err);
 void lc_camera_ray(const lc_CameraBasis *b, uint32_t w, uint32_t h, uint32_t x, uint32_t y,
                    double origin[3], double dir[3]);
 
+/* The pixels of a w x h image whose rays can meet the convex hull of the n
+   points: x0 <= x < x1, y0 <= y < y1 (empty when x0 == x1 or y0 == y1), the
+   bounding rectangle of the points' projections widened by two pixels for
+   the rounding of float rays; the whole image when a point is not in front
+   of a perspective eye. */
+typedef struct lc_PixelRect {
+  uint32_t x0, y0, x1, y1;
+} lc_PixelRect;
+lc_PixelRect lc_camera_pixel_rect(const lc_CameraBasis *b, uint32_t w, uint32_t h, const double (*points)[3], int n);
+
 #endif

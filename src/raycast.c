@@ -392,37 +392,73 @@ void lc_render_visible_box(const lc_BrickHeader *h, const uint64_t *skip, float 
    8192 rays of at most 2^18. */
 enum { ROW_COUNTS = 4 };
 
-/* Casts the frame with k, one work item per tile of packet pixels
-   (packet_rows(packet) rows high), in bands of rows when a progress bar is to
-   be shown (a launch has no progress of its own), else in one launch. Packets
-   go in work groups of one: PoCL gives every work item of a larger group its
-   own copy of the lane arrays on the thread's stack (15 MB for its default
-   32x128 group, which overflows it). */
-static cl_int cast(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, int progress)
+/* The pixels whose rays can cross the volume's box (all of them with the
+   shortcuts off): the others show the background, and no ray is cast for
+   them. The box is the volume's, not the visible one, so that the count of
+   rays that cross it stays whole. */
+static lc_PixelRect volume_pixels(const lc_Renderer *r, const lc_BrickHeader *h, const lc_CameraBasis *cam,
+                                  uint32_t width, uint32_t height)
+{
+  if (r->no_shortcuts) return (lc_PixelRect){0, 0, width, height};
+  lc_Space space;
+  lc_space_from_header(h, &space);
+  double corners[8][3];
+  for (int c = 0; c < 8; c++) {
+    const double cell[3] = {c & 1 ? h->dims[0] : 0.0, c & 2 ? h->dims[1] : 0.0, c & 4 ? h->dims[2] : 0.0};
+    lc_space_to_world(&space, cell, corners[c]);
+  }
+  return lc_camera_pixel_rect(cam, width, height, (const double(*)[3])corners, 8);
+}
+
+/* Casts the pixels of rect with k, one work item per tile of packet pixels
+   (packet_rows(packet) rows high, tiles aligned to the image's corner), in
+   bands of rows when a progress bar is to be shown (a launch has no progress
+   of its own), else in one launch. Packets go in work groups of one: PoCL
+   gives every work item of a larger group its own copy of the lane arrays on
+   the thread's stack (15 MB for its default 32x128 group, which overflows it). */
+static cl_int cast(lc_Renderer *r, cl_kernel k, int packet, lc_PixelRect rect, int progress)
 {
   lc_Progress bar;
   lc_progress_begin_count(&bar, "render", "rows", 1.0, progress);
   const uint32_t tile_rows = (uint32_t)packet_rows(packet), tile_cols = (uint32_t)packet / tile_rows;
   const uint32_t bands = bar.enabled ? 16 : 1;
-  const uint32_t rows = ((fp->height + bands - 1) / bands + tile_rows - 1) / tile_rows * tile_rows;
+  const uint32_t y_first = rect.y0 / tile_rows * tile_rows, x_first = rect.x0 / tile_cols;
+  const uint32_t height = rect.y1 - y_first;
+  const uint32_t rows = ((height + bands - 1) / bands + tile_rows - 1) / tile_rows * tile_rows;
   cl_int st = CL_SUCCESS;
-  for (uint32_t y = 0; y < fp->height && st == CL_SUCCESS; y += rows) {
-    const uint32_t band = y + rows < fp->height ? rows : fp->height - y;
-    size_t offset[2] = {0, y / tile_rows};
-    size_t global[2] = {(fp->width + tile_cols - 1) / tile_cols, (band + tile_rows - 1) / tile_rows}, one[2] = {1, 1};
+  for (uint32_t y = y_first; y < rect.y1 && st == CL_SUCCESS; y += rows) {
+    const uint32_t band = y + rows < rect.y1 ? rows : rect.y1 - y;
+    size_t offset[2] = {x_first, y / tile_rows};
+    size_t global[2] = {(rect.x1 + tile_cols - 1) / tile_cols - x_first, (band + tile_rows - 1) / tile_rows};
+    size_t one[2] = {1, 1};
     st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, offset, global, packet > 1 ? one : NULL, 0, NULL, NULL);
     if (st == CL_SUCCESS) st = clFinish(r->cl.queue);
-    lc_progress_update(&bar, y + band, fp->height);
+    lc_progress_update(&bar, y + band - y_first, height);
   }
-  lc_progress_end(&bar, fp->height);
+  lc_progress_end(&bar, height);
   return st;
+}
+
+/* The image's pixels outside rect: the background, as the kernel's
+   pixel_colour makes it for a ray that adds nothing. */
+static cl_int fill_background(lc_Renderer *r, cl_mem image, const lc_FrameParams *fp, lc_PixelRect rect)
+{
+  if (rect.x0 == 0 && rect.y0 == 0 && rect.x1 == fp->width && rect.y1 == fp->height) return CL_SUCCESS;
+  uint8_t pixel[4] = {0, 0, 0, 255};
+  for (int a = 0; a < 3; a++) {
+    float c = fp->background[a] < 0.0f ? 0.0f : fp->background[a] > 1.0f ? 1.0f : fp->background[a];
+    pixel[a] = (uint8_t)rintf(c * 255.0f); /* convert_uchar_sat_rte: to nearest, ties to even */
+  }
+  return clEnqueueFillBuffer(r->cl.queue, image, pixel, sizeof pixel, 0, (size_t)fp->width * fp->height * 4, 0,
+                             NULL, NULL);
 }
 
 /* Sets the kernel's arguments and runs it (tf_table: tf_floats floats); the
    image and the per-row counts (ROW_COUNTS * height) come back in out and
    row_counts. */
-static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, const float *tf_table,
-                      size_t tf_floats, const uint64_t *skip, uint32_t nblocks, int progress, lc_Image *out,
+static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, lc_PixelRect rect,
+                      const float *tf_table, size_t tf_floats, const uint64_t *skip, uint32_t nblocks, int progress,
+                      lc_Image *out,
                       uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
@@ -444,7 +480,10 @@ static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FramePar
   for (cl_uint i = 0; i < 7 && st == CL_SUCCESS; i++) st = clSetKernelArg(k, i, sizeof(cl_mem), &args[i]);
   if ((rc = lc_cl_check(st, "clSetKernelArg", err)) != LC_OK) goto done;
   double t = lc_now();
-  if ((rc = lc_cl_check(cast(r, k, packet, fp, progress), "ray casting kernel", err)) != LC_OK) goto done;
+  if ((rc = lc_cl_check(fill_background(r, image, fp, rect), "clEnqueueFillBuffer", err)) != LC_OK) goto done;
+  if (rect.x0 < rect.x1 && rect.y0 < rect.y1 &&
+      (rc = lc_cl_check(cast(r, k, packet, rect, progress), "ray casting kernel", err)) != LC_OK)
+    goto done;
   *ms_render = ms_since(t);
   t = lc_now();
   st = clEnqueueReadBuffer(r->cl.queue, image, CL_TRUE, 0, (size_t)fp->width * fp->height * 4, out->rgba, 0, NULL, NULL);
@@ -664,8 +703,8 @@ int lc_render(lc_Renderer *r, lc_Brick *b, const lc_RenderOptions *asked, lc_Ima
   memcpy(fp.visible_hi, r->visible_hi, sizeof r->visible_hi);
   const float *kernel_tf = preint_size ? r->baked.preint : tf_table;
   const size_t kernel_tf_floats = 4 * (size_t)tables * (preint_size ? preint_size * preint_size : opt->tf_size);
-  rc = run_kernel(r, k, packet, &fp, kernel_tf, kernel_tf_floats, skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render,
-                  &st.ms_readback, err);
+  rc = run_kernel(r, k, packet, &fp, volume_pixels(r, h, &cam, opt->width, opt->height), kernel_tf, kernel_tf_floats,
+                  skip, h->nblocks, opt->progress, img, row_samples, &st.ms_render, &st.ms_readback, err);
   for (uint32_t y = 0; y < opt->height; y++) {
     st.samples += row_samples[y];
     st.samples_blended += row_samples[opt->height + y];

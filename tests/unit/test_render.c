@@ -410,6 +410,75 @@ static void test_shortcuts(lc_Brick *b, const char *name, const lc_TF *tf, const
   free(board);
 }
 
+/* Rays are cast only for the pixels whose rays can cross the volume's box
+   (volume_pixels in src/raycast.c): the rest show the background. Against the
+   general path, which casts every pixel: the volume in a corner of an image
+   of odd size (tiles cut by the rectangle's edges), orthographic and
+   perspective; the volume off screen (no ray cast); an eye inside the volume
+   (every ray cast and crossing it; there the general path's other
+   differences, no skipping and II blending every sample, show as up to 0.7
+   dE76 with voxels this large on screen, so its bound is 1). */
+static void test_volume_pixels(lc_Brick *b, const char *name, const lc_TF *tf)
+{
+  const lc_BrickHeader *h = lc_brick_header(b);
+  double centre[3], r = 0;
+  for (int a = 0; a < 3; a++) {
+    centre[a] = 0.5 * h->dims[a] * h->spacing[a];
+    r += centre[a] * centre[a];
+  }
+  r = sqrt(r);
+  enum { CORNER, OFF_SCREEN, INSIDE };
+  const struct {
+    const char *what;
+    double eye[3], target[3]; /* from the centre, in bounding radii */
+    int ortho, where;
+  } views[] = {
+      {"orthographic, volume in a corner", {2.0, 0.9, 0.7}, {0.0, 0.9, 0.7}, 1, CORNER},
+      {"perspective, volume in a corner", {2.5, -0.8, -0.6}, {0.0, -0.8, -0.6}, 0, CORNER},
+      {"orthographic, volume off screen", {2.0, 3.0, 0.0}, {0.0, 3.0, 0.0}, 1, OFF_SCREEN},
+      {"perspective, eye inside the volume", {0.1, 0.05, 0.02}, {-1.0, 0.0, 0.0}, 0, INSIDE},
+  };
+  lc_Err err = {0};
+  for (size_t v = 0; v < sizeof views / sizeof views[0]; v++) {
+    lc_Camera c = {.fov = 40, .ortho = views[v].ortho, .ortho_height = 1.5 * r, .up = {0, 0, 1}};
+    for (int a = 0; a < 3; a++) {
+      c.eye[a] = centre[a] + views[v].eye[a] * r;
+      c.target[a] = centre[a] + views[v].target[a] * r;
+    }
+    lc_RenderOptions opt = lc_render_defaults();
+    opt.width = 203, opt.height = 131;
+    opt.tf = tf;
+    opt.camera = in_world(h, c);
+    opt.background[0] = 0.2, opt.background[1] = 0.4, opt.background[2] = 0.6;
+    lc_Image *fast = NULL, *general = NULL;
+    lc_RenderStats sf, sg;
+    lc_DiffStats d;
+    int rc = render_fast_and_general(b, &opt, &fast, &general, &sf, &sg, &d, &err);
+    CHECK(rc == LC_OK, "%s, %s: %s", name, views[v].what, err.msg);
+    if (rc == LC_OK) {
+      const size_t pixels = (size_t)opt.width * opt.height;
+      size_t background = 0; /* pixels of the background's colour, (51, 102, 153) */
+      for (size_t px = 0; px < pixels; px++)
+        background += fast->rgba[4 * px] == 51 && fast->rgba[4 * px + 1] == 102 && fast->rgba[4 * px + 2] == 153 &&
+                      fast->rgba[4 * px + 3] == 255;
+      const int where = views[v].where;
+      printf("  %s, %s: %llu rays cross the volume, %zu of %zu pixels background; max dE76 %.3f against every "
+             "pixel cast\n", name, views[v].what, (unsigned long long)sf.rays_in_volume, background, pixels,
+             d.de76_max);
+      CHECK(d.de76_max <= (where == INSIDE ? 1.0 : 0.5) && sf.rays_in_volume == sg.rays_in_volume,
+            "%s, %s: max dE76 %.3f, %llu rays cross the volume against %llu with every pixel cast", name,
+            views[v].what, d.de76_max, (unsigned long long)sf.rays_in_volume, (unsigned long long)sg.rays_in_volume);
+      CHECK(where == CORNER ? background > pixels / 2 && background < pixels && sf.rays_in_volume > 0
+            : where == OFF_SCREEN ? background == pixels && sf.rays_in_volume == 0
+                                  : background == 0 && sf.rays_in_volume == pixels,
+            "%s, %s: %zu of %zu pixels background, %llu rays cross the volume", name, views[v].what, background,
+            pixels, (unsigned long long)sf.rays_in_volume);
+    }
+    lc_image_free(fast);
+    lc_image_free(general);
+  }
+}
+
 /* The hybrid policy's levels (threshold 0) for opt's frame under a budget of
    1/ratio of L0's bytes, as bench_peers.lua's R:1 frames (lc_selection_free
    frees *sel). */
@@ -1263,6 +1332,7 @@ int main(void)
   if (aneurism) test_ii_beats_nb(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (aneurism) test_shortcuts(aneurism, "aneurism", &vessels, oblique, 1.2);
   if (chest) test_shortcuts(chest, "chest", &skin_bone, oblique, 2.0);
+  if (chest) test_volume_pixels(chest, "chest", &skin_bone);
   if (chest) test_packet_matches_one_ray(chest, "chest (u8)", &skin_bone, oblique, 2.0);
   if (head) test_packet_matches_one_ray(head, "CT head (u16)", &bone, oblique, 1.5);
   test_cell_skipping();
