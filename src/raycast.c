@@ -458,8 +458,7 @@ static cl_int fill_background(lc_Renderer *r, cl_mem image, const lc_FrameParams
    row_counts. */
 static int run_kernel(lc_Renderer *r, cl_kernel k, int packet, const lc_FrameParams *fp, lc_PixelRect rect,
                       const float *tf_table, size_t tf_floats, const uint64_t *skip, uint32_t nblocks, int progress,
-                      lc_Image *out,
-                      uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
+                      lc_Image *out, uint32_t *row_samples, double *ms_render, double *ms_readback, lc_Err *err)
 {
   cl_int st = CL_SUCCESS;
   cl_context ctx = r->cl.context;
