@@ -895,10 +895,10 @@ static LC_INLINE void ref_fields_lanes(global const lc_BrickRef *bricks, intP in
 
 /* ii_sample's blended case on vectors, for the lanes in `lanes` (the others
    return 0): lane l's sample k[l] lies at p[l] = first + k step and its own
-   block (grid coordinates ox[l], oy[l], oz[l]) gives own_value[l] there. The same weights, sums
-   and fallback as ii_sample, but a block of weight 0 on every lane is not
-   sampled, a lane of weight 0 adds nothing, and with the shortcuts on, the own
-   block's sample is own_value (the same fetch). */
+   block (grid coordinates ox[l], oy[l], oz[l]) gives own_value[l] there. The
+   same weights, sums and fallback as ii_sample, but a block of weight 0 on
+   every lane is not sampled, a lane of weight 0 adds nothing, and with the
+   shortcuts on, the own block's sample is own_value (the same fetch). */
 static floatP ii_blend_lanes(global const LC_ATLAS_T *atlas, global const lc_BrickRef *bricks,
                              constant lc_FrameParams *fp, intP lanes, LanePoint p, LanePoint first, LanePoint step,
                              floatP k, intP ox, intP oy, intP oz, floatP own_value)

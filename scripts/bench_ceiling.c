@@ -18,10 +18,11 @@
  * skipped when no TF entry that range reaches, one entry of slack each side,
  * is visible (src/raycast.c's classify_cells); a block whose 64 cells all go is
  * skipped whole, and a ray's walk kept to the box around the blocks not skipped
- * whole (lc_render_visible_box). The rays, the walk through blocks and cells with its jumps to
- * the first sample past skipped ones (next_run), the sample positions (sample k at p_first + k
- * p_step, in the brick's coordinates first + k step, clamped into [0, B - 1]),
- * the inner loop's bound k_end and the compositing are the kernel's, in float.
+ * whole (lc_render_visible_box). The rays, the walk through blocks and cells
+ * with its jumps to the first sample past skipped ones (next_run), the sample
+ * positions (sample k at p_first + k p_step, in the brick's coordinates
+ * first + k step, clamped into [0, B - 1]), the inner loop's bound k_end and
+ * the compositing are the kernel's, in float.
  * What differs is how the loop is compiled and run (PoCL's OpenCL against gcc
  * and pthreads), which is what the benchmark measures: the Makefile builds it
  * with -O3 -march=native -ffast-math, the licence the kernel has from

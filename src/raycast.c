@@ -422,18 +422,18 @@ static cl_int cast(lc_Renderer *r, cl_kernel k, int packet, lc_PixelRect rect, i
   lc_progress_begin_count(&bar, "render", "rows", 1.0, progress);
   const uint32_t tile_rows = (uint32_t)packet_rows(packet), tile_cols = (uint32_t)packet / tile_rows;
   const uint32_t bands = bar.enabled ? 16 : 1;
-  const uint32_t y_first = rect.y0 / tile_rows * tile_rows, x_first = rect.x0 / tile_cols;
-  const uint32_t height = rect.y1 - y_first;
+  const uint32_t first_row = rect.y0 / tile_rows * tile_rows, first_tile_col = rect.x0 / tile_cols;
+  const uint32_t height = rect.y1 - first_row;
   const uint32_t rows = ((height + bands - 1) / bands + tile_rows - 1) / tile_rows * tile_rows;
   cl_int st = CL_SUCCESS;
-  for (uint32_t y = y_first; y < rect.y1 && st == CL_SUCCESS; y += rows) {
+  for (uint32_t y = first_row; y < rect.y1 && st == CL_SUCCESS; y += rows) {
     const uint32_t band = y + rows < rect.y1 ? rows : rect.y1 - y;
-    size_t offset[2] = {x_first, y / tile_rows};
-    size_t global[2] = {(rect.x1 + tile_cols - 1) / tile_cols - x_first, (band + tile_rows - 1) / tile_rows};
+    size_t offset[2] = {first_tile_col, y / tile_rows};
+    size_t global[2] = {(rect.x1 + tile_cols - 1) / tile_cols - first_tile_col, (band + tile_rows - 1) / tile_rows};
     size_t one[2] = {1, 1};
     st = clEnqueueNDRangeKernel(r->cl.queue, k, 2, offset, global, packet > 1 ? one : NULL, 0, NULL, NULL);
     if (st == CL_SUCCESS) st = clFinish(r->cl.queue);
-    lc_progress_update(&bar, y + band - y_first, height);
+    lc_progress_update(&bar, y + band - first_row, height);
   }
   lc_progress_end(&bar, height);
   return st;
